@@ -1,0 +1,325 @@
+//! Riemannian Gaussians on R3×S3 (6-D tangent covariance at the mean).
+//!
+//! The three operations a multi-stream policy needs:
+//! * [`Gaussian::estimate`] — Karcher mean and covariance of weighted samples (one stream
+//!   step over the demonstrations);
+//! * [`Gaussian::to_world`] — moving a Gaussian learned in frame `f` into the world with the
+//!   frame's current pose (paper eq. 2);
+//! * [`fuse`] / [`Gaussian::product`] — the Gauss–Newton product of experts (paper eq. 3),
+//!   with the iteration of riepybdlib so its reference values apply.
+
+use nalgebra::{Matrix3, Matrix6, Vector6};
+use serde::{Deserialize, Serialize};
+
+use crate::error::GeometryError;
+use crate::pose::{self, Pose, Tangent};
+
+/// A Gaussian on R3×S3: mean pose and covariance in the tangent space at the mean.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Gaussian {
+    /// Mean pose.
+    #[serde(with = "crate::pose::serde_pose")]
+    pub mean: Pose,
+    /// Covariance, 6×6, in the tangent space at `mean` (`[px,py,pz,rx,ry,rz]`).
+    pub cov: Matrix6<f64>,
+}
+
+/// Which covariance [`Gaussian::estimate`] computes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum CovarianceKind {
+    /// Full 6×6 sample covariance. With N ≤ 6 samples it has rank ≤ N−1: its determinant is
+    /// then set by the regularisation, not the data.
+    Full,
+    /// Per-axis variances only (MiDiGaP's choice): meaningful determinants from 5 demos.
+    #[default]
+    Diagonal,
+}
+
+/// How [`Gaussian::estimate`] turns samples into a covariance.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Estimation {
+    /// Full or diagonal covariance.
+    pub kind: CovarianceKind,
+    /// Variance added to every diagonal entry (m² and rad²): keeps the covariance invertible
+    /// when all demos agree exactly. Keep it far below τ_M² so it cannot create or hide a link.
+    pub floor: f64,
+    /// Use the unbiased 1/(N−1) (for weights: 1/(1−Σw²)) correction.
+    pub unbiased: bool,
+}
+
+impl Default for Estimation {
+    fn default() -> Self {
+        Self { kind: CovarianceKind::Diagonal, floor: 1e-10, unbiased: true }
+    }
+}
+
+/// Stopping rule of the Gauss–Newton product.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ProductOptions {
+    /// Stop when the update satisfies `δᵀδ ≤ tol`.
+    pub tol: f64,
+    /// At most this many iterations.
+    pub max_iter: usize,
+}
+
+impl ProductOptions {
+    /// riepybdlib's setting (`δᵀδ < 1e-5`, 50 iterations); loose (a last step of up to
+    /// ~3 mrad is not taken), kept for reproducing its reference values.
+    pub const RIEPYBDLIB: ProductOptions = ProductOptions { tol: 1e-5, max_iter: 50 };
+}
+
+impl Default for ProductOptions {
+    /// Tight enough that the fused mean is converged to numerical precision; the iteration
+    /// converges in 2–4 steps for realistic stream spreads, so this costs little.
+    fn default() -> Self {
+        Self { tol: 1e-20, max_iter: 50 }
+    }
+}
+
+/// One expert of a product given by mean and precision (inverse covariance), the form the
+/// policy runtime keeps so that no matrix is inverted per stream per step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Expert {
+    /// Mean pose.
+    pub mean: Pose,
+    /// Precision at `mean`.
+    pub precision: Matrix6<f64>,
+}
+
+impl Gaussian {
+    /// A Gaussian after checking that the mean is finite and the covariance symmetric positive
+    /// definite.
+    pub fn new(mean: Pose, cov: Matrix6<f64>) -> Result<Self, GeometryError> {
+        let g = Gaussian { mean, cov };
+        g.validate("gaussian")?;
+        Ok(g)
+    }
+
+    /// Checks finiteness, unit quaternion, symmetry and positive definiteness.
+    pub fn validate(&self, what: &str) -> Result<(), GeometryError> {
+        let t = self.mean.translation.vector;
+        for v in t.iter().chain(self.mean.rotation.coords.iter()) {
+            GeometryError::check_finite(|| format!("{what}: mean"), *v)?;
+        }
+        let n = self.mean.rotation.coords.norm();
+        if (n - 1.0).abs() > crate::quat::UNIT_TOLERANCE {
+            return Err(GeometryError::NonUnitQuaternion {
+                what: format!("{what}: mean"),
+                q: crate::quat::to_wxyz(&self.mean.rotation),
+                norm: n,
+            });
+        }
+        for v in self.cov.iter() {
+            GeometryError::check_finite(|| format!("{what}: covariance"), *v)?;
+        }
+        let asym = (self.cov - self.cov.transpose()).amax();
+        if asym > 1e-9 * self.cov.amax().max(1e-300) {
+            return Err(GeometryError::NotPositiveDefinite { what: format!("{what} (asymmetric)") });
+        }
+        if self.cov.cholesky().is_none() {
+            return Err(GeometryError::NotPositiveDefinite { what: what.to_string() });
+        }
+        Ok(())
+    }
+
+    /// Precision matrix `Σ⁻¹`.
+    pub fn precision(&self) -> Result<Matrix6<f64>, GeometryError> {
+        self.cov
+            .cholesky()
+            .map(|c| c.inverse())
+            .ok_or_else(|| GeometryError::NotPositiveDefinite { what: "gaussian".into() })
+    }
+
+    /// This Gaussian as a product expert.
+    pub fn expert(&self) -> Result<Expert, GeometryError> {
+        Ok(Expert { mean: self.mean, precision: self.precision()? })
+    }
+
+    /// Natural log of `det Σ`.
+    pub fn log_det_cov(&self) -> f64 {
+        match self.cov.cholesky() {
+            Some(c) => 2.0 * c.l_dirty().diagonal().iter().map(|d| d.ln()).sum::<f64>(),
+            None => f64::NEG_INFINITY,
+        }
+    }
+
+    /// Geometric-mean standard deviation `M = |det Λ|^(−1/(2d)) = det(Σ)^(1/12)` (paper eq. 5):
+    /// the average spread over the six axes, in metres / radians.
+    pub fn gmsd(&self) -> f64 {
+        (self.log_det_cov() / 12.0).exp()
+    }
+
+    /// Moves a Gaussian expressed in a frame into the world, given the frame's pose
+    /// (paper eq. 2).
+    ///
+    /// The mean is `frame · mean`. The position block of the covariance turns with the frame's
+    /// rotation (position tangents are world-frame differences); the rotation block is in body
+    /// coordinates, which left-multiplication by the frame leaves unchanged, so only the
+    /// position–rotation cross terms turn. This is the exact push-forward of the local
+    /// distribution; riepybdlib's `homogeneous_trans` instead parallel-transports the rotation
+    /// block from the frame's orientation to the new mean, which agrees with this for isotropic
+    /// rotation covariances (as in `shared/reference/`) and differs by a rotation otherwise.
+    pub fn to_world(&self, frame: &Pose) -> Gaussian {
+        Gaussian { mean: frame * self.mean, cov: rotate_position_block(&self.cov, &frame.rotation.to_rotation_matrix().into_inner()) }
+    }
+
+    /// Inverse of [`Gaussian::to_world`]: expresses a world Gaussian in a frame.
+    pub fn to_local(&self, frame: &Pose) -> Gaussian {
+        let r = frame.rotation.to_rotation_matrix().into_inner().transpose();
+        Gaussian { mean: frame.inv_mul(&self.mean), cov: rotate_position_block(&self.cov, &r) }
+    }
+
+    /// Karcher mean and covariance of samples with optional weights (normalised here).
+    ///
+    /// The mean iterates `μ ← Exp_μ(Σ wᵢ Log_μ(xᵢ))` from the first sample until the update is
+    /// below 1e-12 (or 100 iterations).
+    pub fn estimate(
+        samples: &[Pose],
+        weights: Option<&[f64]>,
+        opts: &Estimation,
+    ) -> Result<Gaussian, GeometryError> {
+        if samples.is_empty() {
+            return Err(GeometryError::TooFew { what: "Gaussian estimate".into(), needed: 1, got: 0 });
+        }
+        let n = samples.len();
+        let w: Vec<f64> = match weights {
+            Some(w) => {
+                if w.len() != n {
+                    return Err(GeometryError::LengthMismatch {
+                        what: "Gaussian estimate weights".into(),
+                        left: n,
+                        right: w.len(),
+                    });
+                }
+                let s: f64 = w.iter().sum();
+                if !(s > 0.0) || w.iter().any(|v| !v.is_finite() || *v < 0.0) {
+                    return Err(GeometryError::Invalid { what: "Gaussian estimate: weights must be finite, non-negative and not all zero".into() });
+                }
+                w.iter().map(|v| v / s).collect()
+            }
+            None => vec![1.0 / n as f64; n],
+        };
+        let mut mu = samples[0];
+        for _ in 0..100 {
+            let mut delta = Tangent::zeros();
+            for (x, wi) in samples.iter().zip(&w) {
+                delta += pose::log_at(&mu, x) * *wi;
+            }
+            mu = pose::exp_at(&mu, &delta);
+            if delta.norm_squared() < 1e-24 {
+                break;
+            }
+        }
+        let mut cov = Matrix6::zeros();
+        for (x, wi) in samples.iter().zip(&w) {
+            let d = pose::log_at(&mu, x);
+            match opts.kind {
+                CovarianceKind::Full => cov += d * d.transpose() * *wi,
+                CovarianceKind::Diagonal => {
+                    for k in 0..6 {
+                        cov[(k, k)] += d[k] * d[k] * *wi;
+                    }
+                }
+            }
+        }
+        if opts.unbiased {
+            let sw2: f64 = w.iter().map(|v| v * v).sum();
+            if sw2 < 1.0 {
+                cov /= 1.0 - sw2;
+            }
+        }
+        for k in 0..6 {
+            cov[(k, k)] += opts.floor;
+        }
+        Gaussian::new(mu, cov)
+    }
+
+    /// Product of Gaussians (see [`fuse`]).
+    pub fn product(gs: &[Gaussian], opts: &ProductOptions) -> Result<Gaussian, GeometryError> {
+        let experts: Vec<Expert> = gs.iter().map(|g| g.expert()).collect::<Result<_, _>>()?;
+        fuse(&experts, opts)
+    }
+}
+
+/// `T Σ Tᵀ` with `T = blockdiag(R, I)`: written out by blocks, because this runs per stream
+/// per control step.
+fn rotate_position_block(cov: &Matrix6<f64>, r: &Matrix3<f64>) -> Matrix6<f64> {
+    let pp = cov.fixed_view::<3, 3>(0, 0);
+    let pr = cov.fixed_view::<3, 3>(0, 3);
+    let rr = cov.fixed_view::<3, 3>(3, 3);
+    let new_pp = r * pp * r.transpose();
+    let new_pr = r * pr;
+    let mut out = Matrix6::zeros();
+    out.fixed_view_mut::<3, 3>(0, 0).copy_from(&new_pp);
+    out.fixed_view_mut::<3, 3>(0, 3).copy_from(&new_pr);
+    out.fixed_view_mut::<3, 3>(3, 0).copy_from(&new_pr.transpose());
+    out.fixed_view_mut::<3, 3>(3, 3).copy_from(&rr);
+    out
+}
+
+/// Moves an expert (mean and precision) into the world with a frame pose. Same as
+/// [`Gaussian::to_world`], on the precision (the position block turns by the same orthogonal
+/// matrix, so `T Λ Tᵀ` is the transformed precision).
+pub fn expert_to_world(e: &Expert, frame: &Pose) -> Expert {
+    Expert {
+        mean: frame * e.mean,
+        precision: rotate_position_block(&e.precision, &frame.rotation.to_rotation_matrix().into_inner()),
+    }
+}
+
+/// `T Λ Tᵀ` with `T = blockdiag(I, R)`: a precision moved to another base point.
+fn transport_rotation_block(lambda: &Matrix6<f64>, r: &Matrix3<f64>) -> Matrix6<f64> {
+    let pp = lambda.fixed_view::<3, 3>(0, 0);
+    let pr = lambda.fixed_view::<3, 3>(0, 3);
+    let rr = lambda.fixed_view::<3, 3>(3, 3);
+    let new_pr = pr * r.transpose();
+    let new_rr = r * rr * r.transpose();
+    let mut out = Matrix6::zeros();
+    out.fixed_view_mut::<3, 3>(0, 0).copy_from(&pp);
+    out.fixed_view_mut::<3, 3>(0, 3).copy_from(&new_pr);
+    out.fixed_view_mut::<3, 3>(3, 0).copy_from(&new_pr.transpose());
+    out.fixed_view_mut::<3, 3>(3, 3).copy_from(&new_rr);
+    out
+}
+
+/// Gauss–Newton product of experts on R3×S3 (paper eq. 3), riepybdlib's iteration generalised
+/// to any number of experts.
+///
+/// Starting at the first mean `μ`, each iteration transports every precision to `μ`, sets
+/// `Σ = (Σᵢ Λᵢ)⁻¹`, `δ = Σ Σᵢ Λᵢ Log_μ(μᵢ)` and `μ ← Exp_μ(δ)`, until `δᵀδ ≤ tol`. As in
+/// riepybdlib the returned covariance is the one computed in the last iteration, at the mean
+/// before its final update.
+pub fn fuse(experts: &[Expert], opts: &ProductOptions) -> Result<Gaussian, GeometryError> {
+    let first = experts
+        .first()
+        .ok_or_else(|| GeometryError::TooFew { what: "product of Gaussians".into(), needed: 1, got: 0 })?;
+    let mut mu = first.mean;
+    let mut sigma = Matrix6::zeros();
+    for _ in 0..opts.max_iter.max(1) {
+        let mut lambda_sum = Matrix6::zeros();
+        let mut eta = Vector6::zeros();
+        for e in experts {
+            let r = crate::quat::transport(&e.mean.rotation, &mu.rotation);
+            let lam = transport_rotation_block(&e.precision, &r);
+            let d = pose::log_at(&mu, &e.mean);
+            eta += lam * d;
+            lambda_sum += lam;
+        }
+        sigma = lambda_sum
+            .cholesky()
+            .map(|c| c.inverse())
+            .ok_or_else(|| GeometryError::NotPositiveDefinite { what: "sum of precisions in product".into() })?;
+        let delta = sigma * eta;
+        for v in delta.iter() {
+            GeometryError::check_finite(|| "product update".into(), *v)?;
+        }
+        mu = pose::exp_at(&mu, &delta);
+        if delta.norm_squared() <= opts.tol {
+            break;
+        }
+    }
+    // Symmetrise away round-off so downstream Cholesky checks see an exactly symmetric matrix.
+    let sigma = (sigma + sigma.transpose()) * 0.5;
+    Ok(Gaussian { mean: mu, cov: sigma })
+}
