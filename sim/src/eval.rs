@@ -1,0 +1,213 @@
+//! The DynaBench evaluation harness: episodes of a task under a condition, in parallel,
+//! reproducible from one seed, with success rates and Wilson 95 % intervals.
+
+use dynamac_core::Demonstration;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::agent::{Agent, Command, Observation};
+use crate::dynamics::{Condition, Dynamics};
+use crate::episode::{EpisodeResult, Recorder, StopRule, run};
+use crate::error::SimError;
+use crate::geometry::episode_seed;
+use crate::script::ScriptedAgent;
+use crate::tasks::{Task, task};
+
+/// Aggregate results of [`evaluate`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvalSummary {
+    /// Task name.
+    pub task: String,
+    /// Condition.
+    pub condition: Condition,
+    /// Episodes run.
+    pub episodes: usize,
+    /// Successful episodes.
+    pub successes: usize,
+    /// `successes / episodes` (0 for no episodes).
+    pub rate: f64,
+    /// Wilson score 95 % interval of the rate.
+    pub wilson95: (f64, f64),
+    /// Per-episode results, in episode order.
+    pub results: Vec<EpisodeResult>,
+}
+
+/// Wilson score interval at 95 % (z = 1.96): honest for small n and rates near 0 or 1,
+/// where the normal approximation collapses to a point.
+pub fn wilson_interval(successes: usize, n: usize) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let z = 1.959_963_984_540_054_f64;
+    let n_f = n as f64;
+    let p = successes.min(n) as f64 / n_f;
+    let z2 = z * z;
+    let denom = 1.0 + z2 / n_f;
+    let centre = (p + z2 / (2.0 * n_f)) / denom;
+    let half = z * (p * (1.0 - p) / n_f + z2 / (4.0 * n_f * n_f)).sqrt() / denom;
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+fn setup(
+    task: &dyn Task,
+    condition: Condition,
+    seed: u64,
+) -> Result<(crate::world::World, Dynamics), SimError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let config = task.sample_config(&mut rng)?;
+    let world = task.build_world(&config)?;
+    let dynamics = Dynamics::realise(task, &task.dynamics(condition), &mut rng)?;
+    Ok((world, dynamics))
+}
+
+fn setup_failure(e: &SimError) -> EpisodeResult {
+    EpisodeResult {
+        success: false,
+        failure: Some(format!("setup failed: {e}")),
+        final_position_error: f64::NAN,
+        steps: 0,
+    }
+}
+
+/// One evaluation episode with its own seed (see [`evaluate`] for how seeds are derived).
+pub fn run_episode(
+    task: &dyn Task,
+    condition: Condition,
+    seed: u64,
+    agent: &mut dyn Agent,
+) -> EpisodeResult {
+    match setup(task, condition, seed) {
+        Ok((mut world, mut dynamics)) => {
+            let stop = StopRule {
+                on_success: true,
+                finished: None,
+                tail: 0.0,
+            };
+            run(task, &mut world, agent, &mut dynamics, &stop, None)
+        }
+        Err(e) => setup_failure(&e),
+    }
+}
+
+/// One evaluation episode, also recorded at 100 Hz (for viewing and debugging).
+pub fn rollout(
+    task: &dyn Task,
+    condition: Condition,
+    seed: u64,
+    agent: &mut dyn Agent,
+) -> Result<(EpisodeResult, Demonstration), SimError> {
+    let (mut world, mut dynamics) = setup(task, condition, seed)?;
+    let stop = StopRule {
+        on_success: true,
+        finished: None,
+        tail: 0.0,
+    };
+    let mut rec = Recorder::default();
+    let result = run(
+        task,
+        &mut world,
+        agent,
+        &mut dynamics,
+        &stop,
+        Some(&mut rec),
+    );
+    Ok((result, rec.finish(&world)?))
+}
+
+/// Evaluates `episodes` episodes of `task` under `condition`, in parallel. Episode `i` is
+/// seeded with a hash of `seed` and `i`, so results do not depend on thread scheduling and
+/// two runs with the same seed are identical. Each episode gets a fresh agent.
+pub fn evaluate(
+    task: &dyn Task,
+    condition: Condition,
+    episodes: usize,
+    seed: u64,
+    make_agent: &(dyn Fn() -> Box<dyn Agent> + Sync),
+) -> EvalSummary {
+    let results: Vec<EpisodeResult> = (0..episodes)
+        .into_par_iter()
+        .map(|i| {
+            let mut agent = make_agent();
+            run_episode(
+                task,
+                condition,
+                episode_seed(seed, i as u64),
+                agent.as_mut(),
+            )
+        })
+        .collect();
+    let successes = results.iter().filter(|r| r.success).count();
+    EvalSummary {
+        task: task.name().to_string(),
+        condition,
+        episodes,
+        successes,
+        rate: if episodes == 0 {
+            0.0
+        } else {
+            successes as f64 / episodes as f64
+        },
+        wilson95: wilson_interval(successes, episodes),
+        results,
+    }
+}
+
+/// The task's scripted expert as an [`Agent`]: it re-plans its human-like variation at
+/// every reset from `seed` and the first observation, so it sees only what a policy sees.
+/// In static scenes it solves every task; under dynamics it is a reactive upper baseline.
+pub struct ExpertAgent {
+    task: Box<dyn Task>,
+    seed: u64,
+    script: Option<ScriptedAgent>,
+}
+
+impl std::fmt::Debug for ExpertAgent {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ExpertAgent")
+            .field("task", &self.task.name())
+            .field("seed", &self.seed)
+            .finish()
+    }
+}
+
+impl ExpertAgent {
+    /// The expert of the task called `name`.
+    pub fn new(name: &str, seed: u64) -> Result<Self, SimError> {
+        Ok(Self {
+            task: task(name)?,
+            seed,
+            script: None,
+        })
+    }
+}
+
+fn observation_hash(obs: &Observation) -> u64 {
+    obs.frames
+        .values()
+        .flat_map(|p| p.translation.vector.iter().copied())
+        .fold(0u64, |h, v| crate::geometry::mix64(h ^ v.to_bits()))
+}
+
+impl Agent for ExpertAgent {
+    fn reset(&mut self, obs: &Observation) {
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(crate::geometry::mix64(self.seed ^ observation_hash(obs)));
+        let mut script = self.task.expert(&mut rng);
+        script.reset(obs);
+        self.script = Some(script);
+    }
+
+    fn act(&mut self, obs: &Observation) -> Command {
+        match self.script.as_mut() {
+            Some(s) => s.act(obs),
+            None => {
+                self.reset(obs);
+                self.script
+                    .as_mut()
+                    .map_or_else(Command::new, |s| s.act(obs))
+            }
+        }
+    }
+}

@@ -1,0 +1,69 @@
+//! Shared scene layout: the table, arm homes and reaches, and expert building blocks.
+
+use dynamac_core::Pose;
+use dynamac_core::pose::pose;
+use nalgebra::Vector3;
+use rand_chacha::ChaCha8Rng;
+
+use crate::geometry::{Aabb, down, random_offset, translation};
+use crate::world::{Arm, World};
+
+/// Arm names of unimanual tasks.
+pub const UNIMANUAL: &[&str] = &["arm"];
+/// Arm names of bimanual tasks.
+pub const BIMANUAL: &[&str] = &["left", "right"];
+
+/// Reach of the single arm.
+pub const ARM_BOUNDS: Aabb = Aabb::new([0.15, -0.55, 0.0], [0.85, 0.55, 0.7]);
+/// Reach of the left arm (mounted on the +y side, reaching a little past the middle).
+pub const LEFT_BOUNDS: Aabb = Aabb::new([0.15, -0.3, 0.0], [0.85, 0.6, 0.7]);
+/// Reach of the right arm.
+pub const RIGHT_BOUNDS: Aabb = Aabb::new([0.15, -0.6, 0.0], [0.85, 0.3, 0.7]);
+
+/// Adds the arms of a task at their home poses (grippers down, open).
+pub fn add_arms(world: &mut World, arms: &[&str]) {
+    for &name in arms {
+        let (home, bounds) = match name {
+            "left" => (pose(Vector3::new(0.4, 0.3, 0.35), down(0.0)), LEFT_BOUNDS),
+            "right" => (pose(Vector3::new(0.4, -0.3, 0.35), down(0.0)), RIGHT_BOUNDS),
+            _ => (pose(Vector3::new(0.4, 0.0, 0.35), down(0.0)), ARM_BOUNDS),
+        };
+        world.add_arm(Arm::new(name, home, bounds));
+    }
+}
+
+/// A human-like grasp offset: 2–4 mm in a random direction, ~0.02 rad.
+pub fn grasp_noise(rng: &mut ChaCha8Rng) -> Pose {
+    random_offset(rng, (0.002, 0.004), 0.02)
+}
+
+/// `d` metres back along the gripper's approach axis (EE −z), in the EE frame.
+pub fn backoff(d: f64) -> Pose {
+    translation(0.0, 0.0, -d)
+}
+
+/// A pose raised by `dz` in the world.
+pub fn raised(p: &Pose, dz: f64) -> Pose {
+    let mut q = *p;
+    q.translation.vector.z += dz;
+    q
+}
+
+/// Of the `n`-fold symmetric variants of a top-down `site` (world pose), the one whose
+/// jaw axis is closest to `ee_yaw`, so the expert does not spin the wrist needlessly.
+pub fn nearest_fold(site: &Pose, n: u32, ee: &Pose) -> Pose {
+    let step = std::f64::consts::TAU / f64::from(n.max(1));
+    (0..n.max(1))
+        .map(|k| {
+            site * Pose::from_parts(
+                nalgebra::Translation3::identity(),
+                crate::geometry::rz(step * f64::from(k)),
+            )
+        })
+        .min_by(|a, b| {
+            let da = a.rotation.angle_to(&ee.rotation);
+            let db = b.rotation.angle_to(&ee.rotation);
+            da.total_cmp(&db)
+        })
+        .unwrap_or(*site)
+}

@@ -1,0 +1,90 @@
+//! The DynaBench tasks. Each task is a sample-then-verify scene sampler over a wide
+//! workspace, a world builder, a scripted expert, a success predicate and default dynamics.
+
+use std::collections::BTreeMap;
+
+use dynamac_core::Pose;
+use rand_chacha::ChaCha8Rng;
+
+use crate::dynamics::{Condition, DynamicsSpec};
+use crate::error::SimError;
+use crate::geometry::Aabb;
+use crate::script::ScriptedAgent;
+use crate::world::World;
+
+mod common;
+pub mod handover;
+
+pub use common::{BIMANUAL, UNIMANUAL};
+
+/// A scene configuration: the root pose of every object by name.
+pub type Config = BTreeMap<String, Pose>;
+
+/// Samples until `feasible` accepts, at most `tries` times (RLBench's sample-then-verify,
+/// which keeps placements as varied as the workspace allows).
+pub(crate) fn sample_feasible(
+    task: &str,
+    rng: &mut ChaCha8Rng,
+    mut sample: impl FnMut(&mut ChaCha8Rng) -> Config,
+    feasible: impl Fn(&Config) -> bool,
+) -> Result<Config, SimError> {
+    const TRIES: usize = 1000;
+    for _ in 0..TRIES {
+        let c = sample(rng);
+        if feasible(&c) {
+            return Ok(c);
+        }
+    }
+    Err(SimError::Infeasible {
+        task: task.to_string(),
+        tries: TRIES,
+    })
+}
+
+/// A DynaBench task.
+pub trait Task: Send + Sync {
+    /// Task name (`handover`, `place_cup`, ...).
+    fn name(&self) -> &str;
+    /// Arm names: `["arm"]` for unimanual, `["left", "right"]` for bimanual tasks.
+    fn arms(&self) -> &[&'static str];
+    /// Frame names the agent observes (objects and articulated links).
+    fn objects(&self) -> Vec<String>;
+    /// The region object positions are sampled in and kept in by the dynamics.
+    fn object_workspace(&self) -> Aabb;
+    /// A feasible configuration (sample-then-verify).
+    fn sample_config(&self, rng: &mut ChaCha8Rng) -> Result<Config, SimError>;
+    /// The world for a configuration, arms at home.
+    fn build_world(&self, config: &Config) -> Result<World, SimError>;
+    /// A scripted expert; `rng` draws its human-like variation (grasp offsets, timing).
+    fn expert(&self, rng: &mut ChaCha8Rng) -> ScriptedAgent;
+    /// Whether the task is solved.
+    fn success(&self, world: &World) -> bool;
+    /// An unrecoverable failure (the episode stops), with its reason.
+    fn failure(&self, _world: &World) -> Option<String> {
+        None
+    }
+    /// Why the task is not (yet) solved, for reports of timed-out episodes.
+    fn diagnose(&self, world: &World) -> String;
+    /// Position error of the goal quantity, metres (what "how close" means for this task).
+    fn goal_error(&self, world: &World) -> f64;
+    /// Episode time limit, seconds.
+    fn time_limit(&self) -> f64;
+    /// The default dynamics of a condition (none for `Static`).
+    fn dynamics(&self, condition: Condition) -> DynamicsSpec;
+}
+
+/// Names of the tasks whose experts are verified to work.
+pub fn task_names() -> &'static [&'static str] {
+    &["handover"]
+}
+
+/// A task by name.
+pub fn task(name: &str) -> Result<Box<dyn Task>, SimError> {
+    match name {
+        "handover" => Ok(Box::new(handover::Handover)),
+        _ => Err(SimError::UnknownTask {
+            name: name.to_string(),
+            known: task_names().iter().map(|s| s.to_string()).collect(),
+        }),
+    }
+}

@@ -1,0 +1,28 @@
+//! Every listed task's scripted expert solves 100 sampled static instances.
+
+use dynamac_sim::{demonstrate, task, task_names};
+
+fn expert_solves(name: &str, n: u64) {
+    let t = task(name).unwrap();
+    let failures: Vec<String> = (0..n)
+        .filter_map(|seed| demonstrate(t.as_ref(), seed).err().map(|e| e.to_string()))
+        .collect();
+    assert!(
+        failures.is_empty(),
+        "{name}: {} of {n} failed, e.g. {:?}",
+        failures.len(),
+        &failures[..failures.len().min(5)]
+    );
+}
+
+#[test]
+fn handover_expert_succeeds_on_100_instances() {
+    expert_solves("handover", 100);
+}
+
+#[test]
+fn every_listed_task_is_covered() {
+    for name in task_names() {
+        assert!(task(name).is_ok(), "{name}");
+    }
+}
