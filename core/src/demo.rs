@@ -90,12 +90,21 @@ fn check_times(what: &dyn Fn() -> String, t: &[f64], n_values: usize) -> Result<
         return Err(GeometryError::Empty { what: what() });
     }
     if t.len() != n_values {
-        return Err(GeometryError::LengthMismatch { what: what(), left: t.len(), right: n_values });
+        return Err(GeometryError::LengthMismatch {
+            what: what(),
+            left: t.len(),
+            right: n_values,
+        });
     }
     for (i, w) in t.windows(2).enumerate() {
         GeometryError::check_finite(what, w[1])?;
         if !(w[1] > w[0]) {
-            return Err(GeometryError::NonMonotonicTime { what: what(), index: i + 1, prev: w[0], next: w[1] });
+            return Err(GeometryError::NonMonotonicTime {
+                what: what(),
+                index: i + 1,
+                prev: w[0],
+                next: w[1],
+            });
         }
     }
     GeometryError::check_finite(what, t[0])
@@ -139,7 +148,11 @@ impl PoseTrack {
             }
             let n = p.rotation.coords.norm();
             if (n - 1.0).abs() > quat::UNIT_TOLERANCE {
-                return Err(GeometryError::NonUnitQuaternion { what: w(), q: quat::to_wxyz(&p.rotation), norm: n });
+                return Err(GeometryError::NonUnitQuaternion {
+                    what: w(),
+                    q: quat::to_wxyz(&p.rotation),
+                    norm: n,
+                });
             }
         }
         Ok(())
@@ -153,7 +166,10 @@ impl PoseTrack {
         }
         let (p0, p1) = (&self.poses[i], &self.poses[i + 1]);
         let p = p0.translation.vector.lerp(&p1.translation.vector, a);
-        let q = p0.rotation.try_slerp(&p1.rotation, a, 1e-12).unwrap_or(p0.rotation);
+        let q = p0
+            .rotation
+            .try_slerp(&p1.rotation, a, 1e-12)
+            .unwrap_or(p0.rotation);
         pose::pose(Vector3::from(p), q)
     }
 
@@ -176,7 +192,11 @@ impl ScalarTrack {
     /// Value at time `x`, linear, held at the ends.
     pub fn sample(&self, x: f64) -> f64 {
         let (i, a) = bracket(&self.t, x);
-        if a == 0.0 { self.v[i] } else { self.v[i] * (1.0 - a) + self.v[i + 1] * a }
+        if a == 0.0 {
+            self.v[i]
+        } else {
+            self.v[i] * (1.0 - a) + self.v[i + 1] * a
+        }
     }
 
     /// First and last time.
@@ -189,7 +209,9 @@ impl Demonstration {
     /// Checks every track.
     pub fn validate(&self) -> Result<(), GeometryError> {
         if self.arms.is_empty() {
-            return Err(GeometryError::Invalid { what: "demonstration has no arms".into() });
+            return Err(GeometryError::Invalid {
+                what: "demonstration has no arms".into(),
+            });
         }
         for (name, arm) in &self.arms {
             arm.ee.validate(&format!("arm {name}: end-effector"))?;
@@ -232,7 +254,9 @@ impl Demonstration {
     /// All tracks on one grid at `rate_hz` over the span they all cover, starting at 0 s.
     pub fn resample(&self, rate_hz: f64) -> Result<Demonstration, GeometryError> {
         if !(rate_hz.is_finite() && rate_hz > 0.0) {
-            return Err(GeometryError::Invalid { what: format!("resample rate must be positive, got {rate_hz}") });
+            return Err(GeometryError::Invalid {
+                what: format!("resample rate must be positive, got {rate_hz}"),
+            });
         }
         self.validate()?;
         let (lo, hi) = self.common_span();
@@ -243,7 +267,11 @@ impl Demonstration {
         }
         let n = ((hi - lo) * rate_hz + 1e-9).floor() as usize + 1;
         if n < 2 {
-            return Err(GeometryError::TooFew { what: "samples after resampling".into(), needed: 2, got: n });
+            return Err(GeometryError::TooFew {
+                what: "samples after resampling".into(),
+                needed: 2,
+                got: n,
+            });
         }
         let grid: Vec<f64> = (0..n).map(|i| lo + i as f64 / rate_hz).collect();
         let rebased: Vec<f64> = grid.iter().map(|x| x - lo).collect();
@@ -258,17 +286,37 @@ impl Demonstration {
         let arms = self
             .arms
             .iter()
-            .map(|(k, a)| (k.clone(), ArmTrack { ee: pose_track(&a.ee), gripper: scalar_track(&a.gripper) }))
+            .map(|(k, a)| {
+                (
+                    k.clone(),
+                    ArmTrack {
+                        ee: pose_track(&a.ee),
+                        gripper: scalar_track(&a.gripper),
+                    },
+                )
+            })
             .collect();
-        let frames = self.frames.iter().map(|(k, f)| (k.clone(), pose_track(f))).collect();
+        let frames = self
+            .frames
+            .iter()
+            .map(|(k, f)| (k.clone(), pose_track(f)))
+            .collect();
         let ground_truth = self.ground_truth.as_ref().map(|gt| GroundTruth {
             grasps: gt
                 .grasps
                 .iter()
-                .map(|g| GraspInterval { start: g.start - lo, end: g.end - lo, ..g.clone() })
+                .map(|g| GraspInterval {
+                    start: g.start - lo,
+                    end: g.end - lo,
+                    ..g.clone()
+                })
                 .collect(),
         });
-        Ok(Demonstration { arms, frames, ground_truth })
+        Ok(Demonstration {
+            arms,
+            frames,
+            ground_truth,
+        })
     }
 }
 
@@ -276,21 +324,28 @@ impl Dataset {
     /// Checks that there are demos, that each is valid, and that all share arms and frames;
     /// errors name the demo (0-based) and what differs.
     pub fn validate(&self) -> Result<(), GeometryError> {
-        let first = self
-            .demos
-            .first()
-            .ok_or_else(|| GeometryError::TooFew { what: "dataset demonstrations".into(), needed: 1, got: 0 })?;
+        let first = self.demos.first().ok_or_else(|| GeometryError::TooFew {
+            what: "dataset demonstrations".into(),
+            needed: 1,
+            got: 0,
+        })?;
         let arms: Vec<&String> = first.arms.keys().collect();
         let frames: Vec<&String> = first.frames.keys().collect();
         for (i, d) in self.demos.iter().enumerate() {
-            d.validate().map_err(|e| GeometryError::Invalid { what: format!("demo {i}: {e}") })?;
+            d.validate().map_err(|e| GeometryError::Invalid {
+                what: format!("demo {i}: {e}"),
+            })?;
             let a: Vec<&String> = d.arms.keys().collect();
             let f: Vec<&String> = d.frames.keys().collect();
             if a != arms {
-                return Err(GeometryError::Invalid { what: format!("demo {i} has arms {a:?}, demo 0 has {arms:?}") });
+                return Err(GeometryError::Invalid {
+                    what: format!("demo {i} has arms {a:?}, demo 0 has {arms:?}"),
+                });
             }
             if f != frames {
-                return Err(GeometryError::Invalid { what: format!("demo {i} has frames {f:?}, demo 0 has {frames:?}") });
+                return Err(GeometryError::Invalid {
+                    what: format!("demo {i} has frames {f:?}, demo 0 has {frames:?}"),
+                });
             }
         }
         Ok(())
@@ -303,8 +358,17 @@ impl Dataset {
             .demos
             .iter()
             .enumerate()
-            .map(|(i, d)| d.resample(self.rate_hz).map_err(|e| GeometryError::Invalid { what: format!("demo {i}: {e}") }))
+            .map(|(i, d)| {
+                d.resample(self.rate_hz)
+                    .map_err(|e| GeometryError::Invalid {
+                        what: format!("demo {i}: {e}"),
+                    })
+            })
             .collect::<Result<_, _>>()?;
-        Ok(Dataset { task: self.task.clone(), rate_hz: self.rate_hz, demos })
+        Ok(Dataset {
+            task: self.task.clone(),
+            rate_hz: self.rate_hz,
+            demos,
+        })
     }
 }

@@ -14,7 +14,11 @@ pub enum GeometryError {
     NotFinite { what: String, value: f64 },
     /// A quaternion whose norm is not 1 (beyond tolerance); poses must carry unit quaternions.
     #[error("{what}: quaternion [w,x,y,z] = {q:?} has norm {norm}, expected 1 (tolerance 1e-6)")]
-    NonUnitQuaternion { what: String, q: [f64; 4], norm: f64 },
+    NonUnitQuaternion {
+        what: String,
+        q: [f64; 4],
+        norm: f64,
+    },
     /// A covariance that is not symmetric positive definite (Cholesky failed).
     #[error("{what}: covariance is not symmetric positive definite")]
     NotPositiveDefinite { what: String },
@@ -23,16 +27,29 @@ pub enum GeometryError {
     Empty { what: String },
     /// Timestamps that do not strictly increase.
     #[error("{what}: timestamps must strictly increase, but t[{index}] = {next} follows {prev}")]
-    NonMonotonicTime { what: String, index: usize, prev: f64, next: f64 },
+    NonMonotonicTime {
+        what: String,
+        index: usize,
+        prev: f64,
+        next: f64,
+    },
     /// Two sequences that must have the same length do not.
     #[error("{what}: {left} timestamps but {right} values")]
-    LengthMismatch { what: String, left: usize, right: usize },
+    LengthMismatch {
+        what: String,
+        left: usize,
+        right: usize,
+    },
     /// A request outside of what the data covers.
     #[error("{what}")]
     Invalid { what: String },
     /// A product of no Gaussians, or an empty sample set.
     #[error("{what}: needs at least {needed}, got {got}")]
-    TooFew { what: String, needed: usize, got: usize },
+    TooFew {
+        what: String,
+        needed: usize,
+        got: usize,
+    },
 }
 
 impl GeometryError {
@@ -40,7 +57,10 @@ impl GeometryError {
         if value.is_finite() {
             Ok(())
         } else {
-            Err(Self::NotFinite { what: what(), value })
+            Err(Self::NotFinite {
+                what: what(),
+                value,
+            })
         }
     }
 }

@@ -50,7 +50,11 @@ pub struct Estimation {
 
 impl Default for Estimation {
     fn default() -> Self {
-        Self { kind: CovarianceKind::Diagonal, floor: 1e-10, unbiased: true }
+        Self {
+            kind: CovarianceKind::Diagonal,
+            floor: 1e-10,
+            unbiased: true,
+        }
     }
 }
 
@@ -66,14 +70,20 @@ pub struct ProductOptions {
 impl ProductOptions {
     /// riepybdlib's setting (`δᵀδ < 1e-5`, 50 iterations); loose (a last step of up to
     /// ~3 mrad is not taken), kept for reproducing its reference values.
-    pub const RIEPYBDLIB: ProductOptions = ProductOptions { tol: 1e-5, max_iter: 50 };
+    pub const RIEPYBDLIB: ProductOptions = ProductOptions {
+        tol: 1e-5,
+        max_iter: 50,
+    };
 }
 
 impl Default for ProductOptions {
     /// Tight enough that the fused mean is converged to numerical precision; the iteration
     /// converges in 2–4 steps for realistic stream spreads, so this costs little.
     fn default() -> Self {
-        Self { tol: 1e-20, max_iter: 50 }
+        Self {
+            tol: 1e-20,
+            max_iter: 50,
+        }
     }
 }
 
@@ -115,10 +125,14 @@ impl Gaussian {
         }
         let asym = (self.cov - self.cov.transpose()).amax();
         if asym > 1e-9 * self.cov.amax().max(1e-300) {
-            return Err(GeometryError::NotPositiveDefinite { what: format!("{what} (asymmetric)") });
+            return Err(GeometryError::NotPositiveDefinite {
+                what: format!("{what} (asymmetric)"),
+            });
         }
         if self.cov.cholesky().is_none() {
-            return Err(GeometryError::NotPositiveDefinite { what: what.to_string() });
+            return Err(GeometryError::NotPositiveDefinite {
+                what: what.to_string(),
+            });
         }
         Ok(())
     }
@@ -128,12 +142,17 @@ impl Gaussian {
         self.cov
             .cholesky()
             .map(|c| c.inverse())
-            .ok_or_else(|| GeometryError::NotPositiveDefinite { what: "gaussian".into() })
+            .ok_or_else(|| GeometryError::NotPositiveDefinite {
+                what: "gaussian".into(),
+            })
     }
 
     /// This Gaussian as a product expert.
     pub fn expert(&self) -> Result<Expert, GeometryError> {
-        Ok(Expert { mean: self.mean, precision: self.precision()? })
+        Ok(Expert {
+            mean: self.mean,
+            precision: self.precision()?,
+        })
     }
 
     /// Natural log of `det Σ`.
@@ -161,13 +180,22 @@ impl Gaussian {
     /// block from the frame's orientation to the new mean, which agrees with this for isotropic
     /// rotation covariances (as in `shared/reference/`) and differs by a rotation otherwise.
     pub fn to_world(&self, frame: &Pose) -> Gaussian {
-        Gaussian { mean: frame * self.mean, cov: rotate_position_block(&self.cov, &frame.rotation.to_rotation_matrix().into_inner()) }
+        Gaussian {
+            mean: frame * self.mean,
+            cov: rotate_position_block(
+                &self.cov,
+                &frame.rotation.to_rotation_matrix().into_inner(),
+            ),
+        }
     }
 
     /// Inverse of [`Gaussian::to_world`]: expresses a world Gaussian in a frame.
     pub fn to_local(&self, frame: &Pose) -> Gaussian {
         let r = frame.rotation.to_rotation_matrix().into_inner().transpose();
-        Gaussian { mean: frame.inv_mul(&self.mean), cov: rotate_position_block(&self.cov, &r) }
+        Gaussian {
+            mean: frame.inv_mul(&self.mean),
+            cov: rotate_position_block(&self.cov, &r),
+        }
     }
 
     /// Karcher mean and covariance of samples with optional weights (normalised here).
@@ -180,7 +208,11 @@ impl Gaussian {
         opts: &Estimation,
     ) -> Result<Gaussian, GeometryError> {
         if samples.is_empty() {
-            return Err(GeometryError::TooFew { what: "Gaussian estimate".into(), needed: 1, got: 0 });
+            return Err(GeometryError::TooFew {
+                what: "Gaussian estimate".into(),
+                needed: 1,
+                got: 0,
+            });
         }
         let n = samples.len();
         let w: Vec<f64> = match weights {
@@ -253,7 +285,8 @@ fn rotate_position_block(cov: &Matrix6<f64>, r: &Matrix3<f64>) -> Matrix6<f64> {
     let mut out = Matrix6::zeros();
     out.fixed_view_mut::<3, 3>(0, 0).copy_from(&new_pp);
     out.fixed_view_mut::<3, 3>(0, 3).copy_from(&new_pr);
-    out.fixed_view_mut::<3, 3>(3, 0).copy_from(&new_pr.transpose());
+    out.fixed_view_mut::<3, 3>(3, 0)
+        .copy_from(&new_pr.transpose());
     out.fixed_view_mut::<3, 3>(3, 3).copy_from(&rr);
     out
 }
@@ -264,7 +297,10 @@ fn rotate_position_block(cov: &Matrix6<f64>, r: &Matrix3<f64>) -> Matrix6<f64> {
 pub fn expert_to_world(e: &Expert, frame: &Pose) -> Expert {
     Expert {
         mean: frame * e.mean,
-        precision: rotate_position_block(&e.precision, &frame.rotation.to_rotation_matrix().into_inner()),
+        precision: rotate_position_block(
+            &e.precision,
+            &frame.rotation.to_rotation_matrix().into_inner(),
+        ),
     }
 }
 
@@ -278,7 +314,8 @@ fn transport_rotation_block(lambda: &Matrix6<f64>, r: &Matrix3<f64>) -> Matrix6<
     let mut out = Matrix6::zeros();
     out.fixed_view_mut::<3, 3>(0, 0).copy_from(&pp);
     out.fixed_view_mut::<3, 3>(0, 3).copy_from(&new_pr);
-    out.fixed_view_mut::<3, 3>(3, 0).copy_from(&new_pr.transpose());
+    out.fixed_view_mut::<3, 3>(3, 0)
+        .copy_from(&new_pr.transpose());
     out.fixed_view_mut::<3, 3>(3, 3).copy_from(&new_rr);
     out
 }
@@ -291,9 +328,11 @@ fn transport_rotation_block(lambda: &Matrix6<f64>, r: &Matrix3<f64>) -> Matrix6<
 /// riepybdlib the returned covariance is the one computed in the last iteration, at the mean
 /// before its final update.
 pub fn fuse(experts: &[Expert], opts: &ProductOptions) -> Result<Gaussian, GeometryError> {
-    let first = experts
-        .first()
-        .ok_or_else(|| GeometryError::TooFew { what: "product of Gaussians".into(), needed: 1, got: 0 })?;
+    let first = experts.first().ok_or_else(|| GeometryError::TooFew {
+        what: "product of Gaussians".into(),
+        needed: 1,
+        got: 0,
+    })?;
     let mut mu = first.mean;
     let mut sigma = Matrix6::zeros();
     for _ in 0..opts.max_iter.max(1) {
@@ -306,10 +345,11 @@ pub fn fuse(experts: &[Expert], opts: &ProductOptions) -> Result<Gaussian, Geome
             eta += lam * d;
             lambda_sum += lam;
         }
-        sigma = lambda_sum
-            .cholesky()
-            .map(|c| c.inverse())
-            .ok_or_else(|| GeometryError::NotPositiveDefinite { what: "sum of precisions in product".into() })?;
+        sigma = lambda_sum.cholesky().map(|c| c.inverse()).ok_or_else(|| {
+            GeometryError::NotPositiveDefinite {
+                what: "sum of precisions in product".into(),
+            }
+        })?;
         let delta = sigma * eta;
         for v in delta.iter() {
             GeometryError::check_finite(|| "product update".into(), *v)?;
@@ -321,5 +361,8 @@ pub fn fuse(experts: &[Expert], opts: &ProductOptions) -> Result<Gaussian, Geome
     }
     // Symmetrise away round-off so downstream Cholesky checks see an exactly symmetric matrix.
     let sigma = (sigma + sigma.transpose()) * 0.5;
-    Ok(Gaussian { mean: mu, cov: sigma })
+    Ok(Gaussian {
+        mean: mu,
+        cov: sigma,
+    })
 }

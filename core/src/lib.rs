@@ -17,7 +17,9 @@ pub mod gaussian;
 pub mod pose;
 pub mod quat;
 
-pub use demo::{ArmTrack, Dataset, Demonstration, GraspInterval, GroundTruth, PoseTrack, ScalarTrack};
+pub use demo::{
+    ArmTrack, Dataset, Demonstration, GraspInterval, GroundTruth, PoseTrack, ScalarTrack,
+};
 pub use error::GeometryError;
 pub use gaussian::{CovarianceKind, Estimation, Gaussian, ProductOptions};
 pub use pose::{Pose, Tangent};

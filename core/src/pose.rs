@@ -93,7 +93,10 @@ pub mod serde_pose {
     impl From<&Pose> for PoseRepr {
         fn from(x: &Pose) -> Self {
             let t = x.translation.vector;
-            PoseRepr { p: [t.x, t.y, t.z], q: quat::to_wxyz(&x.rotation) }
+            PoseRepr {
+                p: [t.x, t.y, t.z],
+                q: quat::to_wxyz(&x.rotation),
+            }
         }
     }
 
@@ -130,7 +133,8 @@ pub mod serde_poses {
         v.into_iter()
             .enumerate()
             .map(|(i, r)| {
-                from_parts_checked(|| format!("pose {i}"), r.p, r.q).map_err(serde::de::Error::custom)
+                from_parts_checked(|| format!("pose {i}"), r.p, r.q)
+                    .map_err(serde::de::Error::custom)
             })
             .collect()
     }

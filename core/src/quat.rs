@@ -21,7 +21,11 @@ pub const UNIT_TOLERANCE: f64 = 1e-6;
 
 /// Logarithm at the identity, shortest representative (`q` and `-q` give the same result).
 pub fn log_e(q: &Quat) -> Vector3<f64> {
-    let (w, v) = if q.w < 0.0 { (-q.w, -q.imag()) } else { (q.w, q.imag()) };
+    let (w, v) = if q.w < 0.0 {
+        (-q.w, -q.imag())
+    } else {
+        (q.w, q.imag())
+    };
     log_from_parts(w, v)
 }
 
@@ -90,9 +94,15 @@ pub fn from_wxyz(what: impl Fn() -> String, q: [f64; 4]) -> Result<Quat, Geometr
     }
     let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
     if (norm - 1.0).abs() > UNIT_TOLERANCE {
-        return Err(GeometryError::NonUnitQuaternion { what: what(), q, norm });
+        return Err(GeometryError::NonUnitQuaternion {
+            what: what(),
+            q,
+            norm,
+        });
     }
-    Ok(UnitQuaternion::new_normalize(Quaternion::new(q[0], q[1], q[2], q[3])))
+    Ok(UnitQuaternion::new_normalize(Quaternion::new(
+        q[0], q[1], q[2], q[3],
+    )))
 }
 
 /// `[w, x, y, z]` of a unit quaternion, the order used in every file we write.

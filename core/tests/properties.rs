@@ -7,7 +7,8 @@ use nalgebra::{Matrix6, UnitQuaternion, Vector3, Vector6};
 use proptest::prelude::*;
 
 fn arb_vec3(scale: f64) -> impl Strategy<Value = Vector3<f64>> {
-    (-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64).prop_map(move |(a, b, c)| Vector3::new(a, b, c) * scale)
+    (-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64)
+        .prop_map(move |(a, b, c)| Vector3::new(a, b, c) * scale)
 }
 
 fn arb_quat() -> impl Strategy<Value = quat::Quat> {
@@ -20,15 +21,17 @@ fn arb_pose() -> impl Strategy<Value = Pose> {
 
 /// A random symmetric positive-definite covariance with stds between 1 mm and 0.3.
 fn arb_cov() -> impl Strategy<Value = Matrix6<f64>> {
-    (proptest::collection::vec(-1.0..1.0f64, 36), proptest::collection::vec(0.001..0.3f64, 6)).prop_map(
-        |(a, s)| {
+    (
+        proptest::collection::vec(-1.0..1.0f64, 36),
+        proptest::collection::vec(0.001..0.3f64, 6),
+    )
+        .prop_map(|(a, s)| {
             let a = Matrix6::from_column_slice(&a);
             let q = a.qr().q();
             let d = Matrix6::from_diagonal(&Vector6::from_iterator(s.iter().map(|x| x * x)));
             let c = q * d * q.transpose();
             (c + c.transpose()) * 0.5
-        },
-    )
+        })
 }
 
 proptest! {

@@ -13,17 +13,30 @@ use serde_json::Value;
 const TOL: f64 = 1e-9;
 
 fn reference() -> Value {
-    let here = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/riemannian-geometry.json");
+    let here = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/riemannian-geometry.json"
+    );
     let text = std::fs::read_to_string(here).expect("reference copy in core/tests/data");
-    let shared = concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/reference/riemannian-geometry.json");
+    let shared = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../shared/reference/riemannian-geometry.json"
+    );
     if let Ok(s) = std::fs::read_to_string(shared) {
-        assert_eq!(s, text, "core/tests/data copy differs from shared/reference: refresh it");
+        assert_eq!(
+            s, text,
+            "core/tests/data copy differs from shared/reference: refresh it"
+        );
     }
     serde_json::from_str(&text).expect("valid JSON")
 }
 
 fn vecf(v: &Value) -> Vec<f64> {
-    v.as_array().expect("array").iter().map(|x| x.as_f64().expect("number")).collect()
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect()
 }
 
 fn q(v: &Value) -> Quat {
@@ -71,16 +84,44 @@ fn quaternion_maps() {
     let r = reference();
     let qs = &r["quat"];
     let (g, h, k) = (q(&qs["g"]), q(&qs["h"]), q(&qs["k"]));
-    assert_v(quat::log_e(&g).as_slice(), &vecf(&qs["log_e(g)"]), "log_e(g)");
-    assert_v(quat::log_e_full(&k).as_slice(), &vecf(&qs["log_e(k)_default_arccos"]), "log_e(k) full");
-    assert_v(quat::log_e(&k).as_slice(), &vecf(&qs["log_e(k)_arccos_star"]), "log_e(k) star");
+    assert_v(
+        quat::log_e(&g).as_slice(),
+        &vecf(&qs["log_e(g)"]),
+        "log_e(g)",
+    );
+    assert_v(
+        quat::log_e_full(&k).as_slice(),
+        &vecf(&qs["log_e(k)_default_arccos"]),
+        "log_e(k) full",
+    );
+    assert_v(
+        quat::log_e(&k).as_slice(),
+        &vecf(&qs["log_e(k)_arccos_star"]),
+        "log_e(k) star",
+    );
     let minus_k = UnitQuaternion::new_unchecked(-k.into_inner());
-    assert_v(quat::log_e(&minus_k).as_slice(), &vecf(&qs["log_e(-k)_arccos_star"]), "log_e(-k) star");
+    assert_v(
+        quat::log_e(&minus_k).as_slice(),
+        &vecf(&qs["log_e(-k)_arccos_star"]),
+        "log_e(-k) star",
+    );
     let u = Vector3::new(0.1, -0.2, 0.3);
     assert_q(&quat::exp_e(&u), &qs["exp_e([0.1,-0.2,0.3])"], "exp_e");
-    assert_v(quat::log_at(&g, &h).as_slice(), &vecf(&qs["Log_g(h)=log_e(g^-1 h)"]), "Log_g(h)");
-    assert_q(&quat::exp_at(&g, &u), &qs["Exp_g([0.1,-0.2,0.3])=g*exp_e(u)"], "Exp_g(u)");
-    assert_q(&quat::action(&g, &Quat::identity(), &h), &qs["action_e->h(g)=h*e^-1*g"], "action");
+    assert_v(
+        quat::log_at(&g, &h).as_slice(),
+        &vecf(&qs["Log_g(h)=log_e(g^-1 h)"]),
+        "Log_g(h)",
+    );
+    assert_q(
+        &quat::exp_at(&g, &u),
+        &qs["Exp_g([0.1,-0.2,0.3])=g*exp_e(u)"],
+        "Exp_g(u)",
+    );
+    assert_q(
+        &quat::action(&g, &Quat::identity(), &h),
+        &qs["action_e->h(g)=h*e^-1*g"],
+        "action",
+    );
 }
 
 #[test]
@@ -91,9 +132,16 @@ fn parallel_transport() {
     let t = quat::transport(&g, &h);
     // The reference lists the transported basis vectors as rows, i.e. Tᵀ.
     let want = m3(&qs["PT_g->h(I3) (rows = transported basis)"]);
-    assert!((t.transpose() - want).amax() < TOL, "PT matrix: got {t}, want transpose of {want}");
+    assert!(
+        (t.transpose() - want).amax() < TOL,
+        "PT matrix: got {t}, want transpose of {want}"
+    );
     let v = t * Vector3::new(0.1, -0.2, 0.3);
-    assert_v(v.as_slice(), &vecf(&qs["PT_g->h([0.1,-0.2,0.3])"]), "PT vector");
+    assert_v(
+        v.as_slice(),
+        &vecf(&qs["PT_g->h([0.1,-0.2,0.3])"]),
+        "PT vector",
+    );
 }
 
 #[test]
@@ -113,7 +161,10 @@ fn product_on_s3() {
     assert_q(&prod.mean.rotation, &p["mu"], "S3 product mean");
     let want = m3(&p["Sigma"]);
     let got = prod.cov.fixed_view::<3, 3>(3, 3).into_owned();
-    assert!((got - want).amax() < TOL, "S3 product Sigma: got {got}, want {want}");
+    assert!(
+        (got - want).amax() < TOL,
+        "S3 product Sigma: got {got}, want {want}"
+    );
 }
 
 #[test]
@@ -124,16 +175,27 @@ fn product_on_r3xs3() {
     let b = Gaussian::new(pose_of(&p["mu2"]), m6(&p["Sigma2"])).unwrap();
     let prod = Gaussian::product(&[a.clone(), b.clone()], &ProductOptions::RIEPYBDLIB).unwrap();
     let mu = p["mu_prod"].as_array().unwrap();
-    assert_v(prod.mean.translation.vector.as_slice(), &vecf(&mu[0]), "product position");
+    assert_v(
+        prod.mean.translation.vector.as_slice(),
+        &vecf(&mu[0]),
+        "product position",
+    );
     assert_q(&prod.mean.rotation, &mu[1], "product rotation");
     let want = m6(&p["Sigma_prod"]);
-    assert!((prod.cov - want).amax() < TOL, "product Sigma: got {}, want {want}", prod.cov);
+    assert!(
+        (prod.cov - want).amax() < TOL,
+        "product Sigma: got {}, want {want}",
+        prod.cov
+    );
 
     // Our default (converged) iteration differs from riepybdlib's loose stop only by the
     // step riepybdlib does not take.
     let tight = Gaussian::product(&[a, b], &ProductOptions::default()).unwrap();
     let (dp, dr) = pose::distance(&tight.mean, &prod.mean);
-    assert!(dp < 1e-6 && dr < 1e-3, "converged product moved by {dp} m / {dr} rad");
+    assert!(
+        dp < 1e-6 && dr < 1e-3,
+        "converged product moved by {dp} m / {dr} rad"
+    );
 }
 
 #[test]
@@ -148,10 +210,18 @@ fn moving_a_gaussian_by_a_frame() {
     let local = Gaussian::new(pose_of(&src["mu1"]), m6(&src["Sigma1"])).unwrap();
     let world = local.to_world(&frame);
     let mu = ht["mu"].as_array().unwrap();
-    assert_v(world.mean.translation.vector.as_slice(), &vecf(&mu[0]), "moved position");
+    assert_v(
+        world.mean.translation.vector.as_slice(),
+        &vecf(&mu[0]),
+        "moved position",
+    );
     assert_q(&world.mean.rotation, &mu[1], "moved rotation");
     let want = m6(&ht["Sigma"]);
-    assert!((world.cov - want).amax() < TOL, "moved Sigma: got {}, want {want}", world.cov);
+    assert!(
+        (world.cov - want).amax() < TOL,
+        "moved Sigma: got {}, want {want}",
+        world.cov
+    );
     // And back.
     let back = world.to_local(&frame);
     assert!((back.cov - local.cov).amax() < 1e-15);

@@ -1,0 +1,212 @@
+//! Training configuration: thresholds, segmentation and the ablations of the benchmark.
+//!
+//! Serialised into every model file so a model says how it was made.
+
+use dynamac_core::gaussian::Estimation;
+use serde::{Deserialize, Serialize};
+
+/// Which variant of the method to train: DynaMAC or one of the ablations of the paper's
+/// tables.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, Hash, PartialOrd, Ord,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Full DynaMAC: dynamic frames, link analysis, virtual frames, selection.
+    #[default]
+    Dynamac,
+    /// Vanilla MiDiGaP/TAPAS: every frame is taken at t = 0 (of the demo, and at the episode's
+    /// reset at run time); no link analysis, no virtual frames.
+    StaticFrames,
+    /// Dynamic frames without link analysis (held objects' streams stay in).
+    NoLinkAnalysis,
+    /// Plain multi-stream learning with moving frames: no link analysis and no virtual frames
+    /// (the collapse of the paper's section "Manipulation in Dynamic Environments").
+    VanillaDynamic,
+    /// Dynamic frames with link analysis but no virtual frames.
+    NoVirtualFrames,
+    /// Dynamic frames, links and virtual frames, but every unlinked candidate kept.
+    NoSelection,
+}
+
+impl Method {
+    /// All methods, DynaMAC first.
+    pub const ALL: [Method; 5] = [
+        Method::Dynamac,
+        Method::StaticFrames,
+        Method::NoLinkAnalysis,
+        Method::NoVirtualFrames,
+        Method::NoSelection,
+    ];
+
+    /// The name used in CLI flags and result files.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Method::Dynamac => "dynamac",
+            Method::StaticFrames => "static_frames",
+            Method::NoLinkAnalysis => "no_link_analysis",
+            Method::NoVirtualFrames => "no_virtual_frames",
+            Method::NoSelection => "no_selection",
+            Method::VanillaDynamic => "vanilla_dynamic",
+        }
+    }
+
+    /// Parses [`Method::as_str`] names (the benchmark's five and `vanilla_dynamic`).
+    pub fn parse(s: &str) -> Option<Method> {
+        Method::ALL
+            .into_iter()
+            .chain([Method::VanillaDynamic])
+            .find(|m| m.as_str() == s)
+    }
+
+    /// Frames move at run time (everything but the static-frame ablation).
+    pub fn dynamic_frames(&self) -> bool {
+        !matches!(self, Method::StaticFrames)
+    }
+
+    /// Linked frames are dropped.
+    pub fn link_analysis(&self) -> bool {
+        matches!(
+            self,
+            Method::Dynamac | Method::NoVirtualFrames | Method::NoSelection
+        )
+    }
+
+    /// Virtual end-effector frames are added at skill starts.
+    pub fn virtual_frames(&self) -> bool {
+        matches!(
+            self,
+            Method::Dynamac | Method::NoLinkAnalysis | Method::NoSelection
+        )
+    }
+
+    /// Frames are selected by relative precision ω.
+    pub fn selection(&self) -> bool {
+        !matches!(self, Method::NoSelection)
+    }
+}
+
+/// Skill segmentation (TAPAS-style).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SegmentationConfig {
+    /// Gripper openings below this (metres) count as closed.
+    pub gripper_closed_below: f64,
+    /// Also split at end-effector speed minima (when every demo has the same number of them
+    /// between gripper events).
+    pub speed_minima: bool,
+    /// A speed minimum is a run of steps with speed below this fraction of the demo's peak.
+    pub speed_threshold: f64,
+    /// A minimum must last at least this many seconds.
+    pub min_pause: f64,
+    /// Boundaries closer than this (seconds) to the ends of the demo or to another boundary are
+    /// dropped.
+    pub min_skill_duration: f64,
+}
+
+impl Default for SegmentationConfig {
+    fn default() -> Self {
+        Self {
+            gripper_closed_below: 0.04,
+            speed_minima: false,
+            speed_threshold: 0.05,
+            min_pause: 0.25,
+            min_skill_duration: 0.5,
+        }
+    }
+}
+
+/// Kinematic-link analysis.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct LinkConfig {
+    /// τ_M: geometric-mean std (m / rad) under which a step counts as linked.
+    pub tau_m: f64,
+    /// A frame is linked in a skill when the longest run of steps with `M < τ_M` covers at least
+    /// this fraction of the skill: brief pre-grasp dips do not count.
+    pub min_fraction: f64,
+    /// Co-motion: within a demo the end-effector→frame pose counts as constant when its
+    /// position stays within this many metres of its skill mean...
+    pub co_motion_position: f64,
+    /// ...and its rotation within this many radians (full angle)...
+    pub co_motion_rotation: f64,
+    /// ...while the end-effector itself travels at least this far (metres).
+    pub co_motion_min_travel: f64,
+    /// Fraction of demos that must show co-motion for the co-motion signal to report a link.
+    pub co_motion_demos: f64,
+    /// Which signals decide a link.
+    pub rule: LinkRule,
+}
+
+/// How the two link signals combine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LinkRule {
+    /// Only the paper's precision signal (sustained `M < τ_M`).
+    Precision,
+    /// Only within-demo co-motion.
+    CoMotion,
+    /// Either signal.
+    Either,
+}
+
+impl Default for LinkConfig {
+    fn default() -> Self {
+        Self {
+            tau_m: 0.01,
+            min_fraction: 0.5,
+            co_motion_position: 0.01,
+            co_motion_rotation: 0.05,
+            co_motion_min_travel: 0.05,
+            co_motion_demos: 0.8,
+            rule: LinkRule::Either,
+        }
+    }
+}
+
+/// Everything that shapes a trained model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct TrainConfig {
+    /// The method or ablation.
+    pub method: Method,
+    /// Control rate, Hz: demos are resampled to it and the policy steps at it.
+    pub rate_hz: f64,
+    /// Skill segmentation.
+    pub segmentation: SegmentationConfig,
+    /// Link analysis.
+    pub links: LinkConfig,
+    /// τ_ω: keep frames whose relative precision exceeds it.
+    pub tau_omega: f64,
+    /// Per-step covariance estimation (diagonal with a floor by default).
+    pub estimation: Estimation,
+    /// Offer the `world` frame as a static candidate.
+    pub world_frame: bool,
+    /// Minimum number of demonstrations.
+    pub min_demos: usize,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            method: Method::Dynamac,
+            rate_hz: 20.0,
+            segmentation: SegmentationConfig::default(),
+            links: LinkConfig::default(),
+            tau_omega: 0.05,
+            estimation: Estimation::default(),
+            world_frame: true,
+            min_demos: 2,
+        }
+    }
+}
+
+impl TrainConfig {
+    /// The default configuration for a method.
+    pub fn for_method(method: Method) -> Self {
+        Self {
+            method,
+            ..Self::default()
+        }
+    }
+}

@@ -1,0 +1,443 @@
+//! Algorithm 1 of the paper, per arm: segment → per skill: streams of every candidate, link
+//! analysis, virtual frames, selection → the model and the report.
+//!
+//! Generic over the base policy through [`BasePolicy`]; [`train`] uses MiDiGaP-style streams.
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use dynamac_core::pose::{self, Pose};
+use dynamac_core::{ArmTrack, Dataset, Demonstration};
+
+use crate::config::TrainConfig;
+use crate::error::TrainError;
+use crate::links::{self, LinkEvidence};
+use crate::model::{
+    ArmModel, FORMAT, FrameKind, FrameModel, Model, SkillModel, StepGaussian, VERSION,
+};
+use crate::overrides::Overrides;
+use crate::report::{ArmReport, FrameReport, SkillReport, TrainReport};
+use crate::segment::{self, Boundaries};
+use crate::select;
+use crate::stream::{BasePolicy, MiDiGaP, StreamModel};
+
+/// A candidate frame of an arm and where its pose comes from in the demos.
+#[derive(Debug, Clone)]
+struct Candidate {
+    name: String,
+    kind: FrameKind,
+    /// Object frame name or other arm name.
+    source: String,
+    /// Virtual frames: the skill whose start pose they are.
+    skill: Option<usize>,
+}
+
+/// Progress of a training run: `(done, total)` units of work (skills over all arms).
+pub type Progress<'a> = &'a mut dyn FnMut(usize, usize);
+
+/// Trains DynaMAC (or the configured ablation) with MiDiGaP-style streams.
+pub fn train(
+    dataset: &Dataset,
+    config: &TrainConfig,
+    overrides: &Overrides,
+) -> Result<(Model, TrainReport), TrainError> {
+    train_with(
+        &MiDiGaP {
+            estimation: config.estimation,
+        },
+        dataset,
+        config,
+        overrides,
+        &mut |_, _| {},
+    )
+}
+
+/// Trains with any base policy, reporting progress.
+pub fn train_with<B: BasePolicy>(
+    base: &B,
+    dataset: &Dataset,
+    config: &TrainConfig,
+    overrides: &Overrides,
+    progress: Progress<'_>,
+) -> Result<(Model, TrainReport), TrainError> {
+    let start = Instant::now();
+    if dataset.demos.len() < config.min_demos.max(2) {
+        return Err(TrainError::TooFewDemos {
+            needed: config.min_demos.max(2),
+            got: dataset.demos.len(),
+        });
+    }
+    let resampled = Dataset {
+        rate_hz: config.rate_hz,
+        ..dataset.clone()
+    }
+    .resampled()
+    .map_err(|e| TrainError::Data(e.to_string()))?;
+    let demos = &resampled.demos;
+    let arm_names: Vec<String> = demos[0].arms.keys().cloned().collect();
+    for o in overrides
+        .boundaries
+        .keys()
+        .chain(overrides.links.iter().map(|l| &l.arm))
+        .chain(overrides.frames.iter().map(|f| &f.arm))
+    {
+        if !arm_names.contains(o) {
+            return Err(TrainError::Override(format!(
+                "names arm `{o}`, dataset has {arm_names:?}"
+            )));
+        }
+    }
+
+    let mut per_arm = Vec::new();
+    for arm in &arm_names {
+        let tracks: Vec<&ArmTrack> = demos.iter().map(|d| &d.arms[arm]).collect();
+        let bounds = match overrides.boundaries.get(arm) {
+            Some(times) => segment::boundaries_from_times(arm, &tracks, times, config.rate_hz)?,
+            None => segment::segment_arm(arm, &tracks, config.rate_hz, &config.segmentation)?,
+        };
+        per_arm.push((arm.clone(), bounds));
+    }
+    let total: usize = per_arm.iter().map(|(_, b)| b[0].len() - 1).sum();
+    let mut done = 0;
+
+    let mut arms = Vec::new();
+    let mut reports = Vec::new();
+    for (arm, bounds) in per_arm {
+        let mut candidates = Vec::new();
+        if config.world_frame {
+            candidates.push(Candidate {
+                name: "world".into(),
+                kind: FrameKind::World,
+                source: String::new(),
+                skill: None,
+            });
+        }
+        for name in demos[0].frames.keys() {
+            candidates.push(Candidate {
+                name: name.clone(),
+                kind: FrameKind::Object,
+                source: name.clone(),
+                skill: None,
+            });
+        }
+        for other in arm_names.iter().filter(|o| **o != arm) {
+            candidates.push(Candidate {
+                name: format!("{other}_ee"),
+                kind: FrameKind::OtherArm,
+                source: other.clone(),
+                skill: None,
+            });
+        }
+        let (model, report) = fit_arm(
+            base,
+            &arm,
+            demos,
+            &bounds,
+            candidates,
+            config,
+            overrides,
+            &mut || {
+                done += 1;
+                progress(done, total);
+            },
+        )?;
+        arms.push(model);
+        reports.push(report);
+    }
+    for o in &overrides.links {
+        check_override_target(&reports, &o.arm, o.skill, &o.frame)?;
+    }
+    for o in &overrides.frames {
+        check_override_target(&reports, &o.arm, o.skill, &o.frame)?;
+    }
+
+    let model = Model {
+        format: FORMAT.into(),
+        version: VERSION,
+        created_by: format!("dynamac-trainer {}", env!("CARGO_PKG_VERSION")),
+        task: dataset.task.clone(),
+        config: config.clone(),
+        arms,
+    };
+    let report = TrainReport {
+        task: dataset.task.clone(),
+        method: config.method,
+        n_demos: demos.len(),
+        rate_hz: config.rate_hz,
+        arms: reports,
+        fit_ms: start.elapsed().as_secs_f64() * 1e3,
+    };
+    Ok((model, report))
+}
+
+fn check_override_target(
+    reports: &[ArmReport],
+    arm: &str,
+    skill: usize,
+    frame: &str,
+) -> Result<(), TrainError> {
+    let a = reports
+        .iter()
+        .find(|r| r.arm == arm)
+        .ok_or_else(|| TrainError::Override(format!("unknown arm `{arm}`")))?;
+    let s = a.skills.get(skill).ok_or_else(|| {
+        TrainError::Override(format!(
+            "arm `{arm}` has {} skills, override names skill {skill}",
+            a.skills.len()
+        ))
+    })?;
+    if s.frame(frame).is_none() {
+        let names: Vec<&str> = s.frames.iter().map(|f| f.name.as_str()).collect();
+        return Err(TrainError::Override(format!(
+            "arm `{arm}` skill {skill} has no frame `{frame}` (has {names:?})"
+        )));
+    }
+    Ok(())
+}
+
+/// Pose of a candidate frame in demo `n` at fractional sample `x`.
+fn frame_pose(
+    c: &Candidate,
+    demo: &Demonstration,
+    arm: &str,
+    bounds: &[usize],
+    x: f64,
+    dynamic: bool,
+) -> Pose {
+    let track = match c.kind {
+        FrameKind::World => return Pose::identity(),
+        FrameKind::Virtual => {
+            let j = c.skill.unwrap_or(0);
+            return demo.arms[arm].ee.poses[bounds[j]];
+        }
+        FrameKind::Object => &demo.frames[&c.source],
+        FrameKind::OtherArm => &demo.arms[&c.source].ee,
+    };
+    if dynamic {
+        segment::pose_at(track, x)
+    } else {
+        track.poses[0]
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn fit_arm<B: BasePolicy>(
+    base: &B,
+    arm: &str,
+    demos: &[Demonstration],
+    bounds: &Boundaries,
+    mut candidates: Vec<Candidate>,
+    cfg: &TrainConfig,
+    ov: &Overrides,
+    tick: &mut dyn FnMut(),
+) -> Result<(ArmModel, ArmReport), TrainError> {
+    let method = cfg.method;
+    let n_skills = bounds[0].len() - 1;
+    let mut skills = Vec::with_capacity(n_skills);
+    let mut skill_reports = Vec::with_capacity(n_skills);
+    for k in 0..n_skills {
+        if method.virtual_frames() {
+            // V ← V ∪ {EE_{t_k}}: the end-effector pose at this skill's start, kept for later skills.
+            candidates.push(Candidate {
+                name: format!("{arm}_ee@skill{k}"),
+                kind: FrameKind::Virtual,
+                source: arm.into(),
+                skill: Some(k),
+            });
+        }
+        let idx = segment::normalised_indices(bounds, k);
+        let n_steps = idx[0].len();
+        let ee_world: Vec<Vec<Pose>> = demos
+            .iter()
+            .zip(&idx)
+            .map(|(d, ix)| {
+                ix.iter()
+                    .map(|x| segment::pose_at(&d.arms[arm].ee, *x))
+                    .collect()
+            })
+            .collect();
+        let gripper: Vec<f64> = (0..n_steps)
+            .map(|s| {
+                demos
+                    .iter()
+                    .zip(&idx)
+                    .map(|(d, ix)| sample_scalar(&d.arms[arm].gripper.v, ix[s]))
+                    .sum::<f64>()
+                    / demos.len() as f64
+            })
+            .collect();
+
+        struct Fitted<S> {
+            stream: S,
+            evidence: Option<LinkEvidence>,
+            linked: bool,
+            overridden: bool,
+        }
+        let mut fitted = Vec::with_capacity(candidates.len());
+        for c in &candidates {
+            let frame_world: Vec<Vec<Pose>> = demos
+                .iter()
+                .enumerate()
+                .map(|(n, d)| {
+                    idx[n]
+                        .iter()
+                        .map(|x| frame_pose(c, d, arm, &bounds[n], *x, method.dynamic_frames()))
+                        .collect()
+                })
+                .collect();
+            let local: Vec<Vec<Pose>> = frame_world
+                .iter()
+                .zip(&ee_world)
+                .map(|(fw, ew)| {
+                    fw.iter()
+                        .zip(ew)
+                        .map(|(f, e)| pose::to_local(f, e))
+                        .collect()
+                })
+                .collect();
+            let stream = base.fit_stream(&local)?;
+            let evidence = matches!(c.kind, FrameKind::Object | FrameKind::OtherArm)
+                .then(|| links::analyse(&stream, &local, &ee_world, &frame_world, &cfg.links));
+            let analysed = method.link_analysis() && evidence.as_ref().is_some_and(|e| e.linked);
+            let forced = ov.link(arm, k, &c.name);
+            fitted.push(Fitted {
+                stream,
+                evidence,
+                linked: forced.unwrap_or(analysed),
+                overridden: forced.is_some(),
+            });
+        }
+
+        // Selection over the unlinked candidates and the virtual frames.
+        let pool: Vec<usize> = (0..fitted.len()).filter(|i| !fitted[*i].linked).collect();
+        let log_dets: Vec<Vec<f64>> = pool
+            .iter()
+            .map(|i| fitted[*i].stream.log_det_curve())
+            .collect();
+        let w = select::omega(&log_dets);
+        let mut omega = vec![0.0; fitted.len()];
+        for (p, i) in pool.iter().enumerate() {
+            omega[*i] = w[p];
+        }
+        let mut selected: Vec<bool> = (0..fitted.len())
+            .map(|i| !fitted[i].linked && (!method.selection() || omega[i] > cfg.tau_omega))
+            .collect();
+        let mut sel_overridden = vec![false; fitted.len()];
+        for (i, c) in candidates.iter().enumerate() {
+            if let Some(s) = ov.frame(arm, k, &c.name) {
+                if s && fitted[i].linked {
+                    return Err(TrainError::Override(format!(
+                        "arm `{arm}` skill {k}: frame `{}` is pinned but linked; suppress the link too",
+                        c.name
+                    )));
+                }
+                selected[i] = s;
+                sel_overridden[i] = true;
+            }
+        }
+        if !selected.iter().any(|s| *s) {
+            // Every skill needs at least one stream: fall back to the most precise candidate.
+            if let Some(best) = pool
+                .iter()
+                .copied()
+                .max_by(|a, b| omega[*a].total_cmp(&omega[*b]))
+            {
+                selected[best] = true;
+            } else {
+                return Err(TrainError::Data(format!(
+                    "arm `{arm}` skill {k}: every candidate frame is linked; nothing to drive the skill"
+                )));
+            }
+        }
+
+        let mut frames = Vec::with_capacity(candidates.len());
+        let mut frame_reports = Vec::with_capacity(candidates.len());
+        for (i, (c, f)) in candidates.iter().zip(fitted).enumerate() {
+            let steps = if selected[i] {
+                (0..n_steps)
+                    .map(|t| StepGaussian::from_gaussian(f.stream.marginal(t)))
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            frame_reports.push(FrameReport {
+                name: c.name.clone(),
+                kind: c.kind,
+                m_curve: f.stream.gmsd_curve(),
+                evidence: f.evidence,
+                linked: f.linked,
+                omega: omega[i],
+                selected: selected[i],
+                overridden: f.overridden || sel_overridden[i],
+            });
+            frames.push(FrameModel {
+                name: c.name.clone(),
+                kind: c.kind,
+                source_skill: c.skill,
+                arm: (c.kind == FrameKind::OtherArm).then(|| c.source.clone()),
+                omega: omega[i],
+                linked: f.linked,
+                selected: selected[i],
+                steps,
+            });
+        }
+        let spans = demos
+            .iter()
+            .zip(bounds)
+            .map(|(d, b)| (d.arms[arm].ee.t[b[k]], d.arms[arm].ee.t[b[k + 1]]))
+            .collect();
+        skills.push(SkillModel {
+            n_steps,
+            gripper,
+            frames,
+        });
+        skill_reports.push(SkillReport {
+            index: k,
+            n_steps,
+            spans,
+            frames: frame_reports,
+        });
+        tick();
+    }
+    let report = ArmReport {
+        arm: arm.into(),
+        boundaries: bounds.clone(),
+        skills: skill_reports,
+    };
+    Ok((
+        ArmModel {
+            name: arm.into(),
+            skills,
+        },
+        report,
+    ))
+}
+
+fn sample_scalar(v: &[f64], x: f64) -> f64 {
+    let i = (x.floor() as usize).min(v.len() - 1);
+    let a = x - i as f64;
+    if i + 1 >= v.len() {
+        v[i]
+    } else {
+        v[i] * (1.0 - a) + v[i + 1] * a
+    }
+}
+
+/// Frame names per arm a dataset offers as candidates (for reports before training).
+pub fn candidate_names(
+    demo: &Demonstration,
+    config: &TrainConfig,
+) -> BTreeMap<String, Vec<String>> {
+    let arms: Vec<&String> = demo.arms.keys().collect();
+    arms.iter()
+        .map(|a| {
+            let mut v = Vec::new();
+            if config.world_frame {
+                v.push("world".to_string());
+            }
+            v.extend(demo.frames.keys().cloned());
+            v.extend(arms.iter().filter(|o| *o != a).map(|o| format!("{o}_ee")));
+            ((*a).clone(), v)
+        })
+        .collect()
+}

@@ -1,0 +1,298 @@
+//! The model file: a self-describing, versioned JSON document that a robot loads.
+//!
+//! Layout (documented in `docs/model-format.md`): `format`, `version`, `created_by`, `task`,
+//! the training `config`, and per arm: skills → frames (name, kind, ω, linked, selected) →
+//! per-step local Gaussians (selected frames only) + the gripper command per step.
+//! [`Model::load`] validates every field and names the one that is wrong.
+
+use std::path::Path;
+
+use dynamac_core::gaussian::Gaussian;
+use dynamac_core::pose::Pose;
+use dynamac_core::pose::serde_pose::PoseRepr;
+use nalgebra::Matrix6;
+use serde::{Deserialize, Serialize};
+
+use crate::config::TrainConfig;
+use crate::error::ModelError;
+
+/// Value of the `format` field.
+pub const FORMAT: &str = "dynamac-model";
+/// Version this build writes and reads.
+pub const VERSION: u32 = 1;
+
+/// What a frame is, which decides where its pose comes from at run time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Hash)]
+#[serde(rename_all = "snake_case")]
+pub enum FrameKind {
+    /// The world origin (static).
+    World,
+    /// A tracked object, by its frame name.
+    Object,
+    /// The other arm's end-effector (dynamic).
+    OtherArm,
+    /// This arm's end-effector pose at the start of skill `source_skill` (static once taken).
+    Virtual,
+}
+
+/// One Gaussian of a stream step as written in the file (covariance as 6 rows).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StepGaussian {
+    /// Mean local pose.
+    pub mean: PoseRepr,
+    /// Covariance rows, `[px,py,pz,rx,ry,rz]`.
+    pub cov: [[f64; 6]; 6],
+}
+
+impl StepGaussian {
+    /// From a core Gaussian.
+    pub fn from_gaussian(g: &Gaussian) -> Self {
+        let mut cov = [[0.0; 6]; 6];
+        for (i, row) in cov.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = g.cov[(i, j)];
+            }
+        }
+        StepGaussian {
+            mean: PoseRepr::from(&g.mean),
+            cov,
+        }
+    }
+
+    /// To a core Gaussian, checked.
+    pub fn to_gaussian(&self) -> Result<Gaussian, dynamac_core::GeometryError> {
+        let mean = Pose::try_from(self.mean)?;
+        let cov = Matrix6::from_fn(|i, j| self.cov[i][j]);
+        Gaussian::new(mean, cov)
+    }
+}
+
+/// One candidate frame of one skill.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameModel {
+    /// Frame name (`cup`, `left_ee`, `right_ee@skill1`, `world`).
+    pub name: String,
+    /// Where its pose comes from.
+    pub kind: FrameKind,
+    /// For the arm's own end-effector at the start of that skill: which skill (virtual frames).
+    /// For other-arm frames: the other arm's name is `name` without `_ee`; see `arm`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source_skill: Option<usize>,
+    /// For other-arm frames, the arm whose end-effector it is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub arm: Option<String>,
+    /// Relative precision ω (paper eq. 6).
+    pub omega: f64,
+    /// Kinematically linked to the end-effector in this skill (after overrides).
+    pub linked: bool,
+    /// Used by the policy in this skill.
+    pub selected: bool,
+    /// Per-step local Gaussians (selected frames only; empty otherwise).
+    #[serde(default)]
+    pub steps: Vec<StepGaussian>,
+}
+
+/// One skill of one arm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SkillModel {
+    /// Number of control steps.
+    pub n_steps: usize,
+    /// Gripper opening command per step (metres), the mean over demos.
+    pub gripper: Vec<f64>,
+    /// Candidate frames.
+    pub frames: Vec<FrameModel>,
+}
+
+/// The policy of one arm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ArmModel {
+    /// Arm name.
+    pub name: String,
+    /// Skills in order.
+    pub skills: Vec<SkillModel>,
+}
+
+/// A trained DynaMAC model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Model {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// File version, [`VERSION`].
+    pub version: u32,
+    /// Producer and its version.
+    pub created_by: String,
+    /// Task name.
+    pub task: String,
+    /// How it was trained.
+    pub config: TrainConfig,
+    /// One policy per arm.
+    pub arms: Vec<ArmModel>,
+}
+
+impl Model {
+    /// Writes the model as pretty JSON (write to a temporary file, then rename, so a robot never
+    /// reads half a model).
+    pub fn save(&self, path: &Path) -> Result<(), ModelError> {
+        let p = path.display().to_string();
+        let text = serde_json::to_string_pretty(self).map_err(|e| ModelError::Parse {
+            path: p.clone(),
+            source: e,
+        })?;
+        let tmp = path.with_extension("json.tmp");
+        std::fs::write(&tmp, text).map_err(|e| ModelError::Io {
+            path: tmp.display().to_string(),
+            source: e,
+        })?;
+        std::fs::rename(&tmp, path).map_err(|e| ModelError::Io { path: p, source: e })
+    }
+
+    /// Reads and validates a model file.
+    pub fn load(path: &Path) -> Result<Model, ModelError> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io {
+            path: p.clone(),
+            source: e,
+        })?;
+        Model::from_json(&p, &text)
+    }
+
+    /// Parses and validates a model from JSON text; `origin` names it in errors.
+    pub fn from_json(origin: &str, text: &str) -> Result<Model, ModelError> {
+        // Check the tag and version before the full shape, so an old or foreign file gets the
+        // precise error rather than a missing-field one.
+        let value: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| ModelError::Parse {
+                path: origin.into(),
+                source: e,
+            })?;
+        let format = value
+            .get("format")
+            .and_then(|v| v.as_str())
+            .unwrap_or("<missing>")
+            .to_string();
+        if format != FORMAT {
+            return Err(ModelError::Format {
+                path: origin.into(),
+                found: format,
+            });
+        }
+        let version = value.get("version").and_then(|v| v.as_u64()).unwrap_or(0) as u32;
+        if version != VERSION {
+            return Err(ModelError::Version {
+                path: origin.into(),
+                found: version,
+                supported: VERSION,
+            });
+        }
+        let model: Model = serde_json::from_value(value).map_err(|e| ModelError::Parse {
+            path: origin.into(),
+            source: e,
+        })?;
+        model.validate(origin)?;
+        Ok(model)
+    }
+
+    /// Checks every field; the error names the field path.
+    pub fn validate(&self, origin: &str) -> Result<(), ModelError> {
+        let bad = |field: String, problem: String| ModelError::Invalid {
+            path: origin.into(),
+            field,
+            problem,
+        };
+        if self.arms.is_empty() {
+            return Err(bad("arms".into(), "no arms".into()));
+        }
+        if !(self.config.rate_hz.is_finite() && self.config.rate_hz > 0.0) {
+            return Err(bad(
+                "config.rate_hz".into(),
+                format!("must be positive, is {}", self.config.rate_hz),
+            ));
+        }
+        let arm_names: Vec<&str> = self.arms.iter().map(|a| a.name.as_str()).collect();
+        for (a, arm) in self.arms.iter().enumerate() {
+            if arm.skills.is_empty() {
+                return Err(bad(format!("arms[{a}].skills"), "no skills".into()));
+            }
+            for (s, skill) in arm.skills.iter().enumerate() {
+                let sp = format!("arms[{a}].skills[{s}]");
+                if skill.n_steps == 0 {
+                    return Err(bad(format!("{sp}.n_steps"), "must be at least 1".into()));
+                }
+                if skill.gripper.len() != skill.n_steps {
+                    return Err(bad(
+                        format!("{sp}.gripper"),
+                        format!("{} values for {} steps", skill.gripper.len(), skill.n_steps),
+                    ));
+                }
+                if let Some(i) = skill.gripper.iter().position(|g| !g.is_finite()) {
+                    return Err(bad(format!("{sp}.gripper[{i}]"), "not finite".into()));
+                }
+                if !skill.frames.iter().any(|f| f.selected) {
+                    return Err(bad(format!("{sp}.frames"), "no frame is selected".into()));
+                }
+                for (f, frame) in skill.frames.iter().enumerate() {
+                    let fp = format!("{sp}.frames[{f}]");
+                    if !(frame.omega.is_finite() && (0.0..=1.0 + 1e-9).contains(&frame.omega)) {
+                        return Err(bad(
+                            format!("{fp}.omega"),
+                            format!("must be in [0, 1], is {}", frame.omega),
+                        ));
+                    }
+                    match frame.kind {
+                        FrameKind::Virtual => match frame.source_skill {
+                            Some(k) if k <= s => {}
+                            other => {
+                                return Err(bad(
+                                    format!("{fp}.source_skill"),
+                                    format!(
+                                        "virtual frame needs a source skill ≤ {s}, has {other:?}"
+                                    ),
+                                ));
+                            }
+                        },
+                        FrameKind::OtherArm => match &frame.arm {
+                            Some(o) if o != &arm.name && arm_names.contains(&o.as_str()) => {}
+                            other => {
+                                return Err(bad(
+                                    format!("{fp}.arm"),
+                                    format!(
+                                        "other-arm frame must name another arm of the model, has {other:?}"
+                                    ),
+                                ));
+                            }
+                        },
+                        _ => {}
+                    }
+                    if frame.selected {
+                        if frame.linked {
+                            return Err(bad(
+                                format!("{fp}"),
+                                "a linked frame cannot be selected".into(),
+                            ));
+                        }
+                        if frame.steps.len() != skill.n_steps {
+                            return Err(bad(
+                                format!("{fp}.steps"),
+                                format!(
+                                    "{} Gaussians for {} steps",
+                                    frame.steps.len(),
+                                    skill.n_steps
+                                ),
+                            ));
+                        }
+                    }
+                    for (t, g) in frame.steps.iter().enumerate() {
+                        g.to_gaussian()
+                            .map_err(|e| bad(format!("{fp}.steps[{t}]"), e.to_string()))?;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Names of the arms.
+    pub fn arm_names(&self) -> Vec<String> {
+        self.arms.iter().map(|a| a.name.clone()).collect()
+    }
+}

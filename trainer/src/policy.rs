@@ -1,0 +1,362 @@
+//! The policy runtime: what a robot links (this crate and `dynamac-core` only).
+//!
+//! Each control step, for the current skill and step, every selected frame's local Gaussian is
+//! moved into the world by the frame's *current* pose (objects and the other arm as observed
+//! now; virtual frames as the arm's own end-effector when the skill started) and the streams
+//! are fused by the Gauss–Newton product. The fused mean is the command; its covariance is
+//! returned for compliant controllers. Skills are sequenced by time, optionally waiting while
+//! the end-effector lags the command (as TAPAS does).
+
+use std::collections::BTreeMap;
+
+use dynamac_core::gaussian::{Expert, Gaussian, ProductOptions, expert_to_world, fuse};
+use dynamac_core::pose::{self, Pose};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{ModelError, PolicyError};
+use crate::model::{FrameKind, Model};
+
+/// What the policy sees each step: the current pose of every tracked frame and of every arm's
+/// end-effector.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Observation {
+    /// End-effector poses by arm name.
+    pub ee: BTreeMap<String, Pose>,
+    /// Object frame poses by frame name.
+    pub frames: BTreeMap<String, Pose>,
+}
+
+/// One arm's command for this step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Command {
+    /// Target end-effector pose (the fused mean).
+    pub target: Pose,
+    /// Gripper opening command, metres.
+    pub gripper: f64,
+    /// The fused Gaussian (its covariance suits a compliant controller).
+    pub fused: Gaussian,
+    /// Skill and step that produced it.
+    pub skill: usize,
+    /// Step within the skill.
+    pub step: usize,
+    /// The last step of the last skill has been commanded.
+    pub finished: bool,
+}
+
+/// Run-time options.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PolicyOptions {
+    /// Hold the step while the end-effector is further than this (metres) from the previous
+    /// command; `None` steps purely by time.
+    pub wait_when_lagging: Option<f64>,
+    /// Never hold longer than this many consecutive steps.
+    pub max_wait_steps: usize,
+    /// Stopping rule of the fusion.
+    pub product: ProductOptions,
+}
+
+impl Default for PolicyOptions {
+    fn default() -> Self {
+        Self {
+            wait_when_lagging: None,
+            max_wait_steps: 40,
+            product: ProductOptions {
+                tol: 1e-14,
+                max_iter: 20,
+            },
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+enum Source {
+    World,
+    Object(String),
+    OtherArm(String),
+    Virtual(usize),
+}
+
+#[derive(Debug, Clone)]
+struct RtFrame {
+    source: Source,
+    experts: Vec<Expert>,
+}
+
+#[derive(Debug, Clone)]
+struct RtSkill {
+    gripper: Vec<f64>,
+    frames: Vec<RtFrame>,
+}
+
+#[derive(Debug, Clone)]
+struct State {
+    skill: usize,
+    step: usize,
+    virtuals: Vec<Option<Pose>>,
+    pending_virtual: bool,
+    snapshot: Option<Observation>,
+    waited: usize,
+    last_target: Option<Pose>,
+    finished: bool,
+}
+
+/// The policy of one arm.
+#[derive(Debug, Clone)]
+pub struct ArmPolicy {
+    name: String,
+    skills: Vec<RtSkill>,
+    dynamic: bool,
+    opts: PolicyOptions,
+    state: Option<State>,
+    buf: Vec<Expert>,
+}
+
+fn check(name: &str, p: &Pose) -> Result<(), PolicyError> {
+    let ok = p
+        .translation
+        .vector
+        .iter()
+        .chain(p.rotation.coords.iter())
+        .all(|v| v.is_finite())
+        && (p.rotation.coords.norm() - 1.0).abs() < 1e-6;
+    if ok {
+        Ok(())
+    } else {
+        Err(PolicyError::BadPose(name.to_string()))
+    }
+}
+
+impl ArmPolicy {
+    fn from_model(model: &Model, arm: usize, opts: PolicyOptions) -> Result<Self, ModelError> {
+        let a = &model.arms[arm];
+        let bad = |field: String, problem: String| ModelError::Invalid {
+            path: "model".into(),
+            field,
+            problem,
+        };
+        let mut skills = Vec::new();
+        for (s, sk) in a.skills.iter().enumerate() {
+            let mut frames = Vec::new();
+            for (f, fr) in sk.frames.iter().enumerate().filter(|(_, f)| f.selected) {
+                let source = match fr.kind {
+                    FrameKind::World => Source::World,
+                    FrameKind::Object => Source::Object(fr.name.clone()),
+                    FrameKind::OtherArm => Source::OtherArm(fr.arm.clone().unwrap_or_default()),
+                    FrameKind::Virtual => Source::Virtual(fr.source_skill.unwrap_or(0)),
+                };
+                let experts = fr
+                    .steps
+                    .iter()
+                    .enumerate()
+                    .map(|(t, g)| {
+                        let g = g.to_gaussian().map_err(|e| {
+                            bad(
+                                format!("arms[{arm}].skills[{s}].frames[{f}].steps[{t}]"),
+                                e.to_string(),
+                            )
+                        })?;
+                        g.expert().map_err(|e| {
+                            bad(
+                                format!("arms[{arm}].skills[{s}].frames[{f}].steps[{t}]"),
+                                e.to_string(),
+                            )
+                        })
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                frames.push(RtFrame { source, experts });
+            }
+            skills.push(RtSkill {
+                gripper: sk.gripper.clone(),
+                frames,
+            });
+        }
+        Ok(ArmPolicy {
+            name: a.name.clone(),
+            skills,
+            dynamic: model.config.method.dynamic_frames(),
+            opts,
+            state: None,
+            buf: Vec::new(),
+        })
+    }
+
+    /// Arm name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Starts an episode: skill 0, step 0; the first virtual frame is the current
+    /// end-effector pose; a static-frame policy also freezes every frame here.
+    pub fn reset(&mut self, obs: &Observation) -> Result<(), PolicyError> {
+        let ee = *obs
+            .ee
+            .get(&self.name)
+            .ok_or_else(|| PolicyError::MissingArm(self.name.clone()))?;
+        check(&self.name, &ee)?;
+        let mut virtuals = vec![None; self.skills.len()];
+        virtuals[0] = Some(ee);
+        self.state = Some(State {
+            skill: 0,
+            step: 0,
+            virtuals,
+            pending_virtual: false,
+            snapshot: (!self.dynamic).then(|| obs.clone()),
+            waited: 0,
+            last_target: None,
+            finished: false,
+        });
+        Ok(())
+    }
+
+    /// Skill and step the next [`ArmPolicy::step`] will command.
+    pub fn progress(&self) -> Option<(usize, usize)> {
+        self.state.as_ref().map(|s| (s.skill, s.step))
+    }
+
+    /// Number of skills.
+    pub fn n_skills(&self) -> usize {
+        self.skills.len()
+    }
+
+    /// One control step.
+    pub fn step(&mut self, obs: &Observation) -> Result<Command, PolicyError> {
+        let st = self.state.as_mut().ok_or(PolicyError::NotReset)?;
+        let ee = *obs
+            .ee
+            .get(&self.name)
+            .ok_or_else(|| PolicyError::MissingArm(self.name.clone()))?;
+        check(&self.name, &ee)?;
+        if st.pending_virtual {
+            st.virtuals[st.skill] = Some(ee);
+            st.pending_virtual = false;
+        }
+        let frames_obs = st.snapshot.as_ref().unwrap_or(obs);
+        let skill = &self.skills[st.skill];
+        let t = st.step;
+        self.buf.clear();
+        for f in &skill.frames {
+            let frame = match &f.source {
+                Source::World => Pose::identity(),
+                Source::Object(n) => {
+                    *frames_obs
+                        .frames
+                        .get(n)
+                        .ok_or_else(|| PolicyError::MissingFrame {
+                            arm: self.name.clone(),
+                            frame: n.clone(),
+                            skill: st.skill,
+                        })?
+                }
+                Source::OtherArm(a) => {
+                    *frames_obs
+                        .ee
+                        .get(a)
+                        .ok_or_else(|| PolicyError::MissingFrame {
+                            arm: self.name.clone(),
+                            frame: format!("{a}_ee"),
+                            skill: st.skill,
+                        })?
+                }
+                Source::Virtual(j) => st.virtuals[*j].ok_or_else(|| PolicyError::MissingFrame {
+                    arm: self.name.clone(),
+                    frame: format!("{}_ee@skill{j}", self.name),
+                    skill: st.skill,
+                })?,
+            };
+            check(&self.name, &frame)?;
+            self.buf.push(expert_to_world(&f.experts[t], &frame));
+        }
+        let fused = fuse(&self.buf, &self.opts.product).map_err(|e| PolicyError::Fusion {
+            arm: self.name.clone(),
+            problem: e.to_string(),
+        })?;
+        let mut cmd = Command {
+            target: fused.mean,
+            gripper: skill.gripper[t],
+            fused,
+            skill: st.skill,
+            step: t,
+            finished: st.finished,
+        };
+
+        // Advance: hold while lagging (bounded), else next step, next skill, or finished.
+        let lagging = match (self.opts.wait_when_lagging, st.last_target) {
+            (Some(thr), Some(prev)) => {
+                pose::distance(&ee, &prev).0 > thr && st.waited < self.opts.max_wait_steps
+            }
+            _ => false,
+        };
+        st.last_target = Some(cmd.target);
+        if lagging {
+            st.waited += 1;
+        } else {
+            st.waited = 0;
+            if t + 1 < skill.gripper.len() {
+                st.step += 1;
+            } else if st.skill + 1 < self.skills.len() {
+                st.skill += 1;
+                st.step = 0;
+                st.pending_virtual = true;
+            } else {
+                st.finished = true;
+            }
+        }
+        cmd.finished = st.finished;
+        Ok(cmd)
+    }
+}
+
+/// The policies of all arms of a model, stepped together.
+#[derive(Debug, Clone)]
+pub struct Policy {
+    arms: Vec<ArmPolicy>,
+}
+
+impl Policy {
+    /// Builds the runtime from a (validated) model; precisions are computed once here.
+    pub fn new(model: &Model, opts: PolicyOptions) -> Result<Self, ModelError> {
+        model.validate("model")?;
+        let arms = (0..model.arms.len())
+            .map(|i| ArmPolicy::from_model(model, i, opts))
+            .collect::<Result<_, _>>()?;
+        Ok(Policy { arms })
+    }
+
+    /// Arm policies.
+    pub fn arms(&self) -> &[ArmPolicy] {
+        &self.arms
+    }
+
+    /// Resets every arm.
+    pub fn reset(&mut self, obs: &Observation) -> Result<(), PolicyError> {
+        self.arms.iter_mut().try_for_each(|a| a.reset(obs))
+    }
+
+    /// Steps every arm with the same observation.
+    pub fn step(&mut self, obs: &Observation) -> Result<BTreeMap<String, Command>, PolicyError> {
+        self.arms
+            .iter_mut()
+            .map(|a| Ok((a.name.clone(), a.step(obs)?)))
+            .collect()
+    }
+
+    /// Steps every arm into a reused buffer (no map allocation; for tight loops).
+    pub fn step_into(
+        &mut self,
+        obs: &Observation,
+        out: &mut Vec<Command>,
+    ) -> Result<(), PolicyError> {
+        out.clear();
+        for a in &mut self.arms {
+            out.push(a.step(obs)?);
+        }
+        Ok(())
+    }
+
+    /// Whether every arm has finished its last skill.
+    pub fn finished(&self) -> bool {
+        self.arms
+            .iter()
+            .all(|a| a.state.as_ref().is_some_and(|s| s.finished))
+    }
+}

@@ -1,0 +1,159 @@
+//! What training found, for the CLI, the annotator and the studio: boundaries, `M` curves,
+//! link evidence, ω and the selected frames, per arm and skill.
+
+use std::fmt::Write as _;
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::Method;
+use crate::links::LinkEvidence;
+use crate::model::FrameKind;
+
+/// One candidate frame in one skill.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameReport {
+    /// Frame name.
+    pub name: String,
+    /// Frame kind.
+    pub kind: FrameKind,
+    /// `M_t` per step (geometric-mean std, m / rad).
+    pub m_curve: Vec<f64>,
+    /// Link evidence (objects and the other arm only).
+    pub evidence: Option<LinkEvidence>,
+    /// Final link decision.
+    pub linked: bool,
+    /// Relative precision ω (0 for linked frames, which are not candidates).
+    pub omega: f64,
+    /// Used by the policy.
+    pub selected: bool,
+    /// A human override decided `linked` or `selected`.
+    pub overridden: bool,
+}
+
+/// One skill of one arm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SkillReport {
+    /// Skill index.
+    pub index: usize,
+    /// Time-normalised length, steps.
+    pub n_steps: usize,
+    /// Per demo: start and end time of the skill, seconds.
+    pub spans: Vec<(f64, f64)>,
+    /// Candidates.
+    pub frames: Vec<FrameReport>,
+}
+
+impl SkillReport {
+    /// Names of the selected frames.
+    pub fn selected(&self) -> Vec<&str> {
+        self.frames
+            .iter()
+            .filter(|f| f.selected)
+            .map(|f| f.name.as_str())
+            .collect()
+    }
+
+    /// Names of the linked frames.
+    pub fn linked(&self) -> Vec<&str> {
+        self.frames
+            .iter()
+            .filter(|f| f.linked)
+            .map(|f| f.name.as_str())
+            .collect()
+    }
+
+    /// A frame by name.
+    pub fn frame(&self, name: &str) -> Option<&FrameReport> {
+        self.frames.iter().find(|f| f.name == name)
+    }
+}
+
+/// One arm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ArmReport {
+    /// Arm name.
+    pub arm: String,
+    /// Per demo the boundary sample indices `[0, …, last]` on the control-rate grid.
+    pub boundaries: Vec<Vec<usize>>,
+    /// Skills.
+    pub skills: Vec<SkillReport>,
+}
+
+/// The whole training run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainReport {
+    /// Task name.
+    pub task: String,
+    /// Method or ablation.
+    pub method: Method,
+    /// Number of demonstrations.
+    pub n_demos: usize,
+    /// Control rate, Hz.
+    pub rate_hz: f64,
+    /// Arms.
+    pub arms: Vec<ArmReport>,
+    /// Wall time of the fit, milliseconds.
+    pub fit_ms: f64,
+}
+
+impl TrainReport {
+    /// An arm's report.
+    pub fn arm(&self, name: &str) -> Option<&ArmReport> {
+        self.arms.iter().find(|a| a.arm == name)
+    }
+
+    /// A readable multi-line summary: per arm and skill, the span, links with their evidence
+    /// and the selected frames with ω.
+    pub fn summary(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "task {} · method {} · {} demos at {} Hz · fit {:.1} ms",
+            self.task,
+            self.method.as_str(),
+            self.n_demos,
+            self.rate_hz,
+            self.fit_ms
+        );
+        for arm in &self.arms {
+            let _ = writeln!(s, "arm {}: {} skills", arm.arm, arm.skills.len());
+            for sk in &arm.skills {
+                let (a, b) = sk
+                    .spans
+                    .iter()
+                    .fold((0.0, 0.0), |(x, y), (p, q)| (x + p, y + q));
+                let n = sk.spans.len().max(1) as f64;
+                let _ = writeln!(
+                    s,
+                    "  skill {} ({:.2}–{:.2} s on average, {} steps)",
+                    sk.index,
+                    a / n,
+                    b / n,
+                    sk.n_steps
+                );
+                for f in &sk.frames {
+                    if f.linked {
+                        let ev = f.evidence.as_ref();
+                        let _ = writeln!(
+                            s,
+                            "    linked   {:<18} min M {:.4}, sustained {:.0}%, co-motion in {:.0}% of demos{}",
+                            f.name,
+                            ev.map_or(f64::NAN, |e| e.min_m),
+                            ev.map_or(0.0, |e| 100.0 * e.sustained_fraction),
+                            ev.map_or(0.0, |e| 100.0 * e.co_motion_fraction),
+                            if f.overridden { " (override)" } else { "" }
+                        );
+                    }
+                }
+                let sel: Vec<String> = sk
+                    .frames
+                    .iter()
+                    .filter(|f| f.selected)
+                    .map(|f| format!("{} (ω {:.2})", f.name, f.omega))
+                    .collect();
+                let _ = writeln!(s, "    selected {}", sel.join(", "));
+            }
+        }
+        s
+    }
+}

@@ -1,0 +1,238 @@
+//! Skill segmentation (TAPAS-style): gripper open/close events, optionally end-effector
+//! speed minima; the same number of skills in every demo; time normalisation of each skill to
+//! its mean length.
+//!
+//! Boundaries are sample indices on the resampled (control-rate) grid. Skill `k` of a demo
+//! covers samples `b[k] ..= b[k+1]`: the boundary sample is shared, so the end pose of one
+//! skill is the start pose of the next.
+
+use dynamac_core::pose::{self, Pose};
+use dynamac_core::{ArmTrack, PoseTrack};
+
+use crate::config::SegmentationConfig;
+use crate::error::TrainError;
+
+/// Per demo: `[0, b_1, …, b_{K-1}, last]`, the same length for every demo.
+pub type Boundaries = Vec<Vec<usize>>;
+
+/// Indices where the gripper has finished closing or opening.
+///
+/// The threshold is the midpoint of the demo's own opening range (a gripper that closes on an
+/// object stops at the object's width, not at zero), and the boundary is placed where the
+/// jaws settle, so that a held object is attached for the whole of the next skill.
+pub fn gripper_events(gripper: &[f64], cfg: &SegmentationConfig) -> Vec<usize> {
+    let (lo, hi) = gripper
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(*v), b.max(*v))
+        });
+    if !(hi - lo > 1e-3) {
+        return Vec::new();
+    }
+    let mid = if cfg.gripper_closed_below > lo && cfg.gripper_closed_below < hi {
+        cfg.gripper_closed_below.min(0.5 * (lo + hi))
+    } else {
+        0.5 * (lo + hi)
+    };
+    let closed = |v: f64| v < mid;
+    let mut events = Vec::new();
+    let mut state = closed(gripper[0]);
+    let mut i = 1;
+    while i < gripper.len() {
+        if closed(gripper[i]) != state {
+            state = closed(gripper[i]);
+            // Settle: the first step after the crossing where the jaws stop moving.
+            let mut j = i;
+            while j + 1 < gripper.len() && (gripper[j + 1] - gripper[j]).abs() > 1e-4 {
+                j += 1;
+            }
+            events.push(j);
+            i = j + 1;
+        } else {
+            i += 1;
+        }
+    }
+    events
+}
+
+/// Indices of the middles of pauses (speed below `threshold × peak` for `min_pause`) strictly
+/// inside `lo..hi`, at least `min_gap` samples away from either end.
+fn speed_minima(
+    poses: &[Pose],
+    rate_hz: f64,
+    lo: usize,
+    hi: usize,
+    cfg: &SegmentationConfig,
+) -> Vec<usize> {
+    if hi <= lo + 2 {
+        return Vec::new();
+    }
+    let speed: Vec<f64> = (lo..hi)
+        .map(|i| {
+            let (dp, _) = pose::distance(&poses[i], &poses[i + 1]);
+            dp * rate_hz
+        })
+        .collect();
+    let peak = speed.iter().cloned().fold(0.0, f64::max);
+    if peak <= 0.0 {
+        return Vec::new();
+    }
+    let min_len = (cfg.min_pause * rate_hz).ceil() as usize;
+    let min_gap = (cfg.min_skill_duration * rate_hz).ceil() as usize;
+    let mut out = Vec::new();
+    let mut run_start = None;
+    for (k, s) in speed
+        .iter()
+        .enumerate()
+        .chain(std::iter::once((speed.len(), &f64::INFINITY)))
+    {
+        let slow = *s < cfg.speed_threshold * peak;
+        match (slow, run_start) {
+            (true, None) => run_start = Some(k),
+            (false, Some(a)) => {
+                if k - a >= min_len {
+                    let mid = lo + (a + k) / 2;
+                    if mid >= lo + min_gap && mid + min_gap <= hi {
+                        out.push(mid);
+                    }
+                }
+                run_start = None;
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+/// Segments one arm across all demos: gripper events first (they must agree in count across
+/// demos), then speed minima between them where every demo has the same number.
+pub fn segment_arm(
+    arm: &str,
+    tracks: &[&ArmTrack],
+    rate_hz: f64,
+    cfg: &SegmentationConfig,
+) -> Result<Boundaries, TrainError> {
+    let events: Vec<Vec<usize>> = tracks
+        .iter()
+        .map(|t| gripper_events(&t.gripper.v, cfg))
+        .collect();
+    let counts: Vec<usize> = events.iter().map(Vec::len).collect();
+    if counts.windows(2).any(|w| w[0] != w[1]) {
+        return Err(TrainError::Segmentation(format!(
+            "arm `{arm}`: demos have different numbers of gripper open/close events {counts:?}; \
+             re-record the odd ones or set boundaries in annotations.toml"
+        )));
+    }
+    let min_gap = (cfg.min_skill_duration * rate_hz).ceil() as usize;
+    let mut out = Vec::with_capacity(tracks.len());
+    for (t, ev) in tracks.iter().zip(&events) {
+        let last = t.ee.t.len() - 1;
+        let mut b = vec![0];
+        for e in ev {
+            // An event in the first or last moments would make an empty skill.
+            if *e >= min_gap && *e + min_gap <= last {
+                b.push(*e);
+            }
+        }
+        b.push(last);
+        out.push(b);
+    }
+    let lens: Vec<usize> = out.iter().map(Vec::len).collect();
+    if lens.windows(2).any(|w| w[0] != w[1]) {
+        return Err(TrainError::Segmentation(format!(
+            "arm `{arm}`: a gripper event falls too close to the start or end in some demos ({lens:?} boundaries)"
+        )));
+    }
+    if cfg.speed_minima {
+        let k = out[0].len() - 1;
+        let mut refined: Vec<Vec<usize>> = out.iter().map(|b| vec![b[0]]).collect();
+        for s in 0..k {
+            let minima: Vec<Vec<usize>> = tracks
+                .iter()
+                .zip(&out)
+                .map(|(t, b)| speed_minima(&t.ee.poses, rate_hz, b[s], b[s + 1], cfg))
+                .collect();
+            let same = minima.windows(2).all(|w| w[0].len() == w[1].len());
+            for (r, (m, b)) in refined.iter_mut().zip(minima.iter().zip(&out)) {
+                if same {
+                    r.extend(m);
+                }
+                r.push(b[s + 1]);
+            }
+        }
+        out = refined;
+    }
+    Ok(out)
+}
+
+/// Checks human-edited boundaries (times in seconds, interior only) and turns them into
+/// indices.
+pub fn boundaries_from_times(
+    arm: &str,
+    tracks: &[&ArmTrack],
+    times: &[Vec<f64>],
+    rate_hz: f64,
+) -> Result<Boundaries, TrainError> {
+    if times.len() != tracks.len() {
+        return Err(TrainError::Override(format!(
+            "arm `{arm}`: boundaries given for {} demos, dataset has {}",
+            times.len(),
+            tracks.len()
+        )));
+    }
+    let mut out = Vec::new();
+    for (n, (t, ts)) in tracks.iter().zip(times).enumerate() {
+        let last = t.ee.t.len() - 1;
+        let mut b = vec![0];
+        for x in ts {
+            let i = (x * rate_hz).round();
+            if !(i > 0.0 && (i as usize) < last) || (i as usize) <= *b.last().unwrap_or(&0) {
+                return Err(TrainError::Override(format!(
+                    "arm `{arm}`, demo {n}: boundary at {x} s is outside the demo or not increasing"
+                )));
+            }
+            b.push(i as usize);
+        }
+        b.push(last);
+        out.push(b);
+    }
+    if out.windows(2).any(|w| w[0].len() != w[1].len()) {
+        return Err(TrainError::Override(format!(
+            "arm `{arm}`: every demo needs the same number of boundaries"
+        )));
+    }
+    Ok(out)
+}
+
+/// Pose of a track at a fractional sample index (slerp between neighbours).
+pub fn pose_at(track: &PoseTrack, x: f64) -> Pose {
+    let i = (x.floor() as usize).min(track.poses.len() - 1);
+    let a = x - i as f64;
+    if a <= 1e-12 || i + 1 >= track.poses.len() {
+        return track.poses[i];
+    }
+    let (p0, p1) = (&track.poses[i], &track.poses[i + 1]);
+    let p = p0.translation.vector.lerp(&p1.translation.vector, a);
+    let q = p0
+        .rotation
+        .try_slerp(&p1.rotation, a, 1e-12)
+        .unwrap_or(p0.rotation);
+    pose::pose(p, q)
+}
+
+/// Fractional sample indices of each demo's skill `k`, resampled to the mean length over demos.
+pub fn normalised_indices(bounds: &Boundaries, k: usize) -> Vec<Vec<f64>> {
+    let lens: Vec<usize> = bounds.iter().map(|b| b[k + 1] - b[k] + 1).collect();
+    let mean = (lens.iter().sum::<usize>() as f64 / lens.len() as f64)
+        .round()
+        .max(2.0) as usize;
+    bounds
+        .iter()
+        .zip(&lens)
+        .map(|(b, l)| {
+            (0..mean)
+                .map(|j| b[k] as f64 + j as f64 * (*l as f64 - 1.0) / (mean as f64 - 1.0))
+                .collect()
+        })
+        .collect()
+}
