@@ -1,1 +1,33 @@
-//! placeholder
+//! `dynamac-recorder`: demonstrations on disk.
+//!
+//! * [`msg`] — the ROS 2 messages an episode holds, CDR encode/decode, schema texts.
+//! * [`topics`] — which topic carries which arm's pose, gripper and which object; presets.
+//! * [`writer`] — one rosbag2-layout MCAP file per episode, crash-tolerant while recording.
+//! * [`reader`] — episode MCAP → [`dynamac_core::Demonstration`], recovering damaged files.
+//! * [`dataset`] — the dataset folder (`dataset.toml`, `episodes/`, `annotations.toml`).
+//! * [`recover`] — rewrite a crashed `.mcap.partial` into a valid `.mcap`.
+//! * [`import`] — demonstrations from rosbag2 MCAP bags recorded by other tools.
+//!
+//! Libraries never print: progress and warnings go through `tracing`.
+
+pub mod dataset;
+pub mod error;
+pub mod import;
+pub mod msg;
+pub mod reader;
+pub mod recover;
+mod rosbag2;
+mod scan;
+pub mod topics;
+pub mod writer;
+
+pub use dataset::{DatasetConfig, DatasetDir, EpisodeEntry};
+pub use error::{RecorderError, Result};
+pub use import::import_bag;
+pub use reader::{Episode, ReadReport, read_episode, read_episode_with};
+pub use recover::{RecoveryReport, recover};
+pub use topics::{ArmTopics, ObjectSource, Preset, TopicMap};
+pub use writer::{EpisodeMeta, EpisodeWriter, write_demonstration};
+
+/// Version string written into every episode.
+pub const RECORDER_VERSION: &str = concat!("dynamac-recorder ", env!("CARGO_PKG_VERSION"));

@@ -1,0 +1,511 @@
+//! The dataset folder:
+//!
+//! ```text
+//! dataset.toml        task, arms, frames, topic map, rate, episode list
+//! episodes/NNNN.mcap  one rosbag2-layout MCAP per demonstration (NNNN.mcap.partial while recording)
+//! annotations.toml    human overrides (owned by the annotator; may be absent)
+//! models/             trained model files
+//! discarded/          episodes taken out of the dataset (kept, never deleted)
+//! ```
+//!
+//! `dataset.toml` is rewritten atomically (temp file, fsync, rename), so a crash while adding
+//! an episode leaves either the old list or the new one, never half a file. A recording whose
+//! setup (task, arms, frames, topics, rate) differs from the dataset's is refused before
+//! anything is written, with every difference named: mixing setups silently would poison
+//! training in ways that are very hard to trace back.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use dynamac_core::Demonstration;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{RecorderError, Result};
+use crate::reader::{self, Episode};
+use crate::recover::{self, RecoveryReport};
+use crate::topics::TopicMap;
+use crate::writer::{EpisodeMeta, EpisodeWriter, PARTIAL_SUFFIX};
+
+/// File name of the dataset description.
+pub const DATASET_FILE: &str = "dataset.toml";
+/// File name of the annotations.
+pub const ANNOTATIONS_FILE: &str = "annotations.toml";
+/// Format tag in `dataset.toml`.
+pub const FORMAT: &str = "dynamac-dataset";
+/// Format version in `dataset.toml`.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// The recording setup a dataset's episodes share.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DatasetConfig {
+    /// Task name.
+    pub task: String,
+    /// Control rate demonstrations are resampled to, Hz.
+    pub rate_hz: f64,
+    /// Arm names (the topic map's arms).
+    pub arms: Vec<String>,
+    /// Frame names (the topic map's objects).
+    pub frames: Vec<String>,
+    /// The wiring.
+    pub topics: TopicMap,
+}
+
+impl DatasetConfig {
+    /// A config whose arms and frames are those of `topics`.
+    pub fn new(task: &str, rate_hz: f64, topics: TopicMap) -> Self {
+        Self {
+            task: task.to_string(),
+            rate_hz,
+            arms: topics.arm_names(),
+            frames: topics.frame_names(),
+            topics,
+        }
+    }
+
+    /// Checks the rate and that arms/frames agree with the topic map.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        if !(self.rate_hz.is_finite() && self.rate_hz > 0.0) {
+            return Err(format!("rate_hz must be positive, got {}", self.rate_hz));
+        }
+        if self.task.trim().is_empty() {
+            return Err("task is empty".into());
+        }
+        self.topics.validate().map_err(|e| e.to_string())?;
+        if self.arms != self.topics.arm_names() {
+            return Err(format!(
+                "arms {:?} but the topic map has arms {:?}",
+                self.arms,
+                self.topics.arm_names()
+            ));
+        }
+        if self.frames != self.topics.frame_names() {
+            return Err(format!(
+                "frames {:?} but the topic map has objects {:?}",
+                self.frames,
+                self.topics.frame_names()
+            ));
+        }
+        Ok(())
+    }
+
+    /// Every difference from `other`, human-readable (empty when the setups match).
+    pub fn differences(&self, other: &DatasetConfig) -> Vec<String> {
+        let mut d = Vec::new();
+        if self.task != other.task {
+            d.push(format!("task {:?} vs {:?}", self.task, other.task));
+        }
+        if self.rate_hz != other.rate_hz {
+            d.push(format!("rate {} Hz vs {} Hz", self.rate_hz, other.rate_hz));
+        }
+        if self.arms != other.arms {
+            d.push(format!("arms {:?} vs {:?}", self.arms, other.arms));
+        }
+        if self.frames != other.frames {
+            d.push(format!("frames {:?} vs {:?}", self.frames, other.frames));
+        }
+        d.extend(self.topics.differences(&other.topics));
+        d
+    }
+}
+
+/// One episode in `dataset.toml`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeEntry {
+    /// File name inside `episodes/`.
+    pub file: String,
+    /// Who demonstrated.
+    #[serde(default)]
+    pub operator: String,
+    /// Free text.
+    #[serde(default)]
+    pub notes: String,
+    /// Wall-clock start, ns since the Unix epoch.
+    pub start_wall_time_ns: i64,
+    /// Length of the demonstration (common span of all tracks), seconds.
+    pub duration_s: f64,
+    /// Messages in the file.
+    pub messages: u64,
+    /// Whether the file was recovered from a crash.
+    #[serde(default)]
+    pub recovered: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct DatasetFile {
+    format: String,
+    version: u32,
+    task: String,
+    rate_hz: f64,
+    arms: Vec<String>,
+    frames: Vec<String>,
+    topics: TopicMap,
+    #[serde(default)]
+    episodes: Vec<EpisodeEntry>,
+}
+
+impl DatasetFile {
+    fn config(&self) -> DatasetConfig {
+        DatasetConfig {
+            task: self.task.clone(),
+            rate_hz: self.rate_hz,
+            arms: self.arms.clone(),
+            frames: self.frames.clone(),
+            topics: self.topics.clone(),
+        }
+    }
+}
+
+/// An open dataset folder.
+#[derive(Debug)]
+pub struct DatasetDir {
+    root: PathBuf,
+    file: DatasetFile,
+}
+
+fn mkdir(p: &Path) -> Result<()> {
+    std::fs::create_dir_all(p).map_err(|e| RecorderError::io(p, "creating directory", e))
+}
+
+/// `NNNN` of `NNNN.mcap` / `NNNN.mcap.partial` / `NNNN.recovered.mcap`.
+fn episode_index(name: &str) -> Option<u32> {
+    let digits: String = name.chars().take_while(|c| c.is_ascii_digit()).collect();
+    if digits.is_empty() || !name[digits.len()..].starts_with('.') {
+        return None;
+    }
+    digits.parse().ok()
+}
+
+impl DatasetDir {
+    /// Creates the folder layout and `dataset.toml`; refuses if a dataset is already there.
+    pub fn create(dir: &Path, config: &DatasetConfig) -> Result<Self> {
+        config.validate().map_err(|problem| RecorderError::Config {
+            path: dir.join(DATASET_FILE),
+            problem,
+        })?;
+        let toml_path = dir.join(DATASET_FILE);
+        if toml_path.exists() {
+            return Err(RecorderError::Config {
+                path: toml_path,
+                problem: "a dataset already exists here".into(),
+            });
+        }
+        for sub in ["episodes", "models", "discarded"] {
+            mkdir(&dir.join(sub))?;
+        }
+        let file = DatasetFile {
+            format: FORMAT.into(),
+            version: FORMAT_VERSION,
+            task: config.task.clone(),
+            rate_hz: config.rate_hz,
+            arms: config.arms.clone(),
+            frames: config.frames.clone(),
+            topics: config.topics.clone(),
+            episodes: Vec::new(),
+        };
+        let ds = Self {
+            root: dir.to_path_buf(),
+            file,
+        };
+        ds.save()?;
+        tracing::info!(path = %dir.display(), task = %config.task, "dataset created");
+        Ok(ds)
+    }
+
+    /// Opens an existing dataset; creates missing subfolders.
+    pub fn open(dir: &Path) -> Result<Self> {
+        let path = dir.join(DATASET_FILE);
+        let text =
+            std::fs::read_to_string(&path).map_err(|e| RecorderError::io(&path, "reading", e))?;
+        let file: DatasetFile = toml::from_str(&text).map_err(|e| RecorderError::Config {
+            path: path.clone(),
+            problem: e.to_string(),
+        })?;
+        if file.format != FORMAT || file.version != FORMAT_VERSION {
+            return Err(RecorderError::Config {
+                path,
+                problem: format!(
+                    "format {:?} version {}, this recorder reads {FORMAT:?} version {FORMAT_VERSION}",
+                    file.format, file.version
+                ),
+            });
+        }
+        file.config()
+            .validate()
+            .map_err(|problem| RecorderError::Config {
+                path: path.clone(),
+                problem,
+            })?;
+        for sub in ["episodes", "models", "discarded"] {
+            mkdir(&dir.join(sub))?;
+        }
+        Ok(Self {
+            root: dir.to_path_buf(),
+            file,
+        })
+    }
+
+    /// Writes `dataset.toml` atomically.
+    fn save(&self) -> Result<()> {
+        let path = self.root.join(DATASET_FILE);
+        let text = toml::to_string(&self.file).map_err(|e| RecorderError::Config {
+            path: path.clone(),
+            problem: format!("cannot serialise: {e}"),
+        })?;
+        let tmp = self.root.join(format!(".{DATASET_FILE}.tmp"));
+        let mut f =
+            std::fs::File::create(&tmp).map_err(|e| RecorderError::io(&tmp, "writing", e))?;
+        f.write_all(text.as_bytes())
+            .map_err(|e| RecorderError::io(&tmp, "writing", e))?;
+        f.sync_all()
+            .map_err(|e| RecorderError::io(&tmp, "syncing", e))?;
+        drop(f);
+        std::fs::rename(&tmp, &path).map_err(|e| RecorderError::io(&path, "replacing", e))
+    }
+
+    /// The folder.
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    /// The shared setup.
+    pub fn config(&self) -> DatasetConfig {
+        self.file.config()
+    }
+
+    /// The episodes in `dataset.toml`, in recording order.
+    pub fn episodes(&self) -> &[EpisodeEntry] {
+        &self.file.episodes
+    }
+
+    /// `episodes/`.
+    pub fn episodes_dir(&self) -> PathBuf {
+        self.root.join("episodes")
+    }
+
+    /// `models/`.
+    pub fn models_dir(&self) -> PathBuf {
+        self.root.join("models")
+    }
+
+    /// `discarded/`.
+    pub fn discarded_dir(&self) -> PathBuf {
+        self.root.join("discarded")
+    }
+
+    /// `annotations.toml` (may not exist).
+    pub fn annotations_path(&self) -> PathBuf {
+        self.root.join(ANNOTATIONS_FILE)
+    }
+
+    /// The annotations as a TOML table, `None` when the file is absent. The annotator owns
+    /// their schema; the recorder only carries them.
+    pub fn annotations(&self) -> Result<Option<toml::Table>> {
+        let p = self.annotations_path();
+        match std::fs::read_to_string(&p) {
+            Ok(t) => toml::from_str(&t)
+                .map(Some)
+                .map_err(|e| RecorderError::Config {
+                    path: p,
+                    problem: e.to_string(),
+                }),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(RecorderError::io(p, "reading", e)),
+        }
+    }
+
+    fn used_indices(&self) -> Vec<u32> {
+        let mut out: Vec<u32> = self
+            .file
+            .episodes
+            .iter()
+            .filter_map(|e| episode_index(&e.file))
+            .collect();
+        for dir in [self.episodes_dir(), self.discarded_dir()] {
+            if let Ok(rd) = std::fs::read_dir(&dir) {
+                out.extend(
+                    rd.filter_map(|e| e.ok())
+                        .filter_map(|e| episode_index(&e.file_name().to_string_lossy())),
+                );
+            }
+        }
+        out
+    }
+
+    /// `episodes/NNNN.mcap` with NNNN one past every index in use (listed, on disk, partial or
+    /// discarded), so a number is never reused.
+    pub fn next_episode_path(&self) -> PathBuf {
+        let next = self.used_indices().into_iter().max().map_or(0, |m| m + 1);
+        self.episodes_dir().join(format!("{next:04}.mcap"))
+    }
+
+    /// Refuses a setup that differs from the dataset's, naming every difference.
+    pub fn check_setup(&self, setup: &DatasetConfig) -> Result<()> {
+        let d = self.config().differences(setup);
+        if d.is_empty() {
+            Ok(())
+        } else {
+            Err(RecorderError::SetupMismatch {
+                path: self.root.join(DATASET_FILE),
+                differences: d.join("; "),
+            })
+        }
+    }
+
+    /// Checks the setup and starts the next episode's writer. The topic map written into the
+    /// episode is the dataset's.
+    pub fn start_episode(
+        &self,
+        setup: &DatasetConfig,
+        meta: &EpisodeMeta,
+    ) -> Result<EpisodeWriter> {
+        self.check_setup(setup)?;
+        let mut meta = meta.clone();
+        meta.task = self.file.task.clone();
+        meta.arms = self.file.arms.clone();
+        meta.frames = self.file.frames.clone();
+        EpisodeWriter::create(&self.next_episode_path(), &meta, &self.file.topics)
+    }
+
+    /// Adds a finished episode file. A file outside `episodes/` is copied in under the next
+    /// number. The file is read (so a broken one is refused now, not at training time) and its
+    /// embedded setup must match the dataset's.
+    pub fn add_episode(&mut self, path: &Path) -> Result<EpisodeEntry> {
+        let ep = reader::read_episode(path)?;
+        let d = self.episode_differences(&ep);
+        if !d.is_empty() {
+            return Err(RecorderError::SetupMismatch {
+                path: path.to_path_buf(),
+                differences: d.join("; "),
+            });
+        }
+        let inside = path.parent().and_then(|p| p.canonicalize().ok())
+            == self.episodes_dir().canonicalize().ok();
+        let file_name = path
+            .file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let target = if inside
+            && episode_index(&file_name).is_some()
+            && !file_name.ends_with(PARTIAL_SUFFIX)
+        {
+            path.to_path_buf()
+        } else {
+            let t = self.next_episode_path();
+            std::fs::copy(path, &t)
+                .map_err(|e| RecorderError::io(&t, "copying episode into the dataset", e))?;
+            t
+        };
+        let file = target
+            .file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        if self.file.episodes.iter().any(|e| e.file == file) {
+            return Err(RecorderError::Config {
+                path: self.root.join(DATASET_FILE),
+                problem: format!("episode {file} is already listed"),
+            });
+        }
+        let (lo, hi) = ep.demo.common_span();
+        let meta = ep.meta.clone();
+        let entry = EpisodeEntry {
+            file,
+            operator: meta
+                .as_ref()
+                .map(|m| m.operator.clone())
+                .unwrap_or_default(),
+            notes: meta.as_ref().map(|m| m.notes.clone()).unwrap_or_default(),
+            start_wall_time_ns: meta.as_ref().map_or(0, |m| m.start_wall_time_ns),
+            duration_s: (hi - lo).max(0.0),
+            messages: ep.report.messages_total as u64,
+            recovered: !ep.report.complete,
+        };
+        self.file.episodes.push(entry.clone());
+        self.save()?;
+        tracing::info!(path = %target.display(), "episode added to dataset");
+        Ok(entry)
+    }
+
+    fn episode_differences(&self, ep: &Episode) -> Vec<String> {
+        let mut d = self.file.topics.differences(&ep.topics);
+        if let Some(m) = &ep.meta {
+            if m.task != self.file.task {
+                d.push(format!("task {:?} vs {:?}", self.file.task, m.task));
+            }
+            if m.arms != self.file.arms {
+                d.push(format!("arms {:?} vs {:?}", self.file.arms, m.arms));
+            }
+            if m.frames != self.file.frames {
+                d.push(format!("frames {:?} vs {:?}", self.file.frames, m.frames));
+            }
+        }
+        d
+    }
+
+    /// Moves an episode to `discarded/` and removes it from the list.
+    pub fn discard_episode(&mut self, file: &str) -> Result<()> {
+        let idx = self
+            .file
+            .episodes
+            .iter()
+            .position(|e| e.file == file)
+            .ok_or_else(|| RecorderError::Config {
+                path: self.root.join(DATASET_FILE),
+                problem: format!("no episode {file} in the dataset"),
+            })?;
+        let from = self.episodes_dir().join(file);
+        let to = self.discarded_dir().join(file);
+        std::fs::rename(&from, &to)
+            .map_err(|e| RecorderError::io(&from, "moving to discarded/", e))?;
+        self.file.episodes.remove(idx);
+        self.save()
+    }
+
+    /// Recovers every `episodes/*.mcap.partial` left by a crash, adds the result to the
+    /// dataset and moves the partial file to `discarded/`.
+    pub fn recover_partials(&mut self) -> Result<Vec<RecoveryReport>> {
+        let dir = self.episodes_dir();
+        let rd = std::fs::read_dir(&dir).map_err(|e| RecorderError::io(&dir, "listing", e))?;
+        let mut partials: Vec<PathBuf> = rd
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.to_string_lossy().ends_with(PARTIAL_SUFFIX))
+            .collect();
+        partials.sort();
+        let mut out = Vec::new();
+        for p in partials {
+            let report = recover::recover(&p)?;
+            let name = p.file_name().map(|s| s.to_os_string()).unwrap_or_default();
+            let to = self.discarded_dir().join(name);
+            std::fs::rename(&p, &to)
+                .map_err(|e| RecorderError::io(&p, "moving to discarded/", e))?;
+            self.add_episode(&report.output)?;
+            out.push(report);
+        }
+        Ok(out)
+    }
+
+    /// Every listed episode as a demonstration, in list order.
+    pub fn load_demonstrations(&self) -> Result<Vec<(PathBuf, Demonstration)>> {
+        self.file
+            .episodes
+            .iter()
+            .map(|e| {
+                let p = self.episodes_dir().join(&e.file);
+                reader::read_episode(&p).map(|ep| (p, ep.demo))
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::episode_index;
+
+    #[test]
+    fn episode_indices_parse_from_all_file_forms() {
+        assert_eq!(episode_index("0007.mcap"), Some(7));
+        assert_eq!(episode_index("0012.mcap.partial"), Some(12));
+        assert_eq!(episode_index("0003.recovered.mcap"), Some(3));
+        assert_eq!(episode_index("notes.txt"), None);
+        assert_eq!(episode_index("12abc"), None);
+    }
+}

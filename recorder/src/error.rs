@@ -1,0 +1,130 @@
+//! Typed errors of the recorder.
+//!
+//! Every error names the file it concerns and, where it applies, the topic and the byte
+//! offset, because the person reading it is usually holding a dataset of dozens of episodes
+//! and needs to know which one to look at (or discard).
+
+use std::path::PathBuf;
+
+use dynamac_core::GeometryError;
+use thiserror::Error;
+
+use crate::msg::CdrError;
+
+/// What went wrong while recording, reading, importing or recovering episodes.
+#[derive(Debug, Error)]
+pub enum RecorderError {
+    /// The operating system refused a file operation.
+    #[error("{path}: {action}: {source}")]
+    Io {
+        path: PathBuf,
+        action: &'static str,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file does not start with the MCAP magic bytes.
+    #[error("{path}: not an MCAP file (missing magic bytes at offset 0)")]
+    NotMcap { path: PathBuf },
+    /// The MCAP layer failed (writing, or a record that does not parse).
+    #[error("{path}: MCAP {action}: {source}")]
+    Mcap {
+        path: PathBuf,
+        action: &'static str,
+        #[source]
+        source: mcap::McapError,
+    },
+    /// A message body that is not valid CDR for its declared type.
+    #[error("{path}: topic {topic}: message {index} (log time {log_time_ns} ns): {source}")]
+    Cdr {
+        path: PathBuf,
+        topic: String,
+        index: usize,
+        log_time_ns: u64,
+        #[source]
+        source: CdrError,
+    },
+    /// A topic the topic map needs was recorded with a type we do not expect.
+    #[error("{path}: topic {topic} has type {found}, expected {expected}")]
+    WrongTopicType {
+        path: PathBuf,
+        topic: String,
+        found: String,
+        expected: String,
+    },
+    /// A topic the topic map needs has a message encoding other than CDR.
+    #[error("{path}: topic {topic} has message encoding {found:?}, expected \"cdr\"")]
+    WrongEncoding {
+        path: PathBuf,
+        topic: String,
+        found: String,
+    },
+    /// A topic the topic map needs is absent from the file, or has no usable messages.
+    #[error("{path}: {role}: topic {topic} {problem}")]
+    MissingTopic {
+        path: PathBuf,
+        topic: String,
+        role: String,
+        problem: String,
+    },
+    /// Message contents that decode but make no sense as a demonstration (NaN, non-unit
+    /// quaternion, no samples, ...).
+    #[error("{path}: topic {topic}: {source}")]
+    InvalidData {
+        path: PathBuf,
+        topic: String,
+        #[source]
+        source: GeometryError,
+    },
+    /// The writer was asked to write a topic the episode's topic map does not declare, or with
+    /// the wrong message type.
+    #[error("{path}: cannot write topic {topic}: {problem}")]
+    UnknownTopic {
+        path: PathBuf,
+        topic: String,
+        problem: String,
+    },
+    /// A TOML file that does not parse or does not describe what it should.
+    #[error("{path}: {problem}")]
+    Config { path: PathBuf, problem: String },
+    /// A topic map or preset that is inconsistent in itself.
+    #[error("topic map: {0}")]
+    TopicMap(String),
+    /// An episode whose setup differs from its dataset's.
+    #[error("{path}: recording setup differs from the dataset's: {differences}")]
+    SetupMismatch { path: PathBuf, differences: String },
+    /// Episode metadata that is missing or malformed.
+    #[error("{path}: episode metadata: {problem}")]
+    Metadata { path: PathBuf, problem: String },
+    /// Nothing could be salvaged from a damaged file.
+    #[error("{path}: nothing recoverable: {problem}")]
+    Unrecoverable { path: PathBuf, problem: String },
+}
+
+/// Shorthand for results of this crate.
+pub type Result<T, E = RecorderError> = std::result::Result<T, E>;
+
+impl RecorderError {
+    pub(crate) fn io(
+        path: impl Into<PathBuf>,
+        action: &'static str,
+        source: std::io::Error,
+    ) -> Self {
+        Self::Io {
+            path: path.into(),
+            action,
+            source,
+        }
+    }
+
+    pub(crate) fn mcap(
+        path: impl Into<PathBuf>,
+        action: &'static str,
+        source: mcap::McapError,
+    ) -> Self {
+        Self::Mcap {
+            path: path.into(),
+            action,
+            source,
+        }
+    }
+}

@@ -1,0 +1,96 @@
+//! ROS 2 message types an episode holds, their CDR encoding and their schema texts.
+//!
+//! Hand-written rather than generated: five small, frozen message types do not justify a
+//! code generator or a ROS installation at build time, and owning the decoder lets every
+//! malformed byte become an error with an offset instead of a panic.
+
+mod cdr;
+pub mod defs;
+mod types;
+
+pub use cdr::{CDR_LE_HEADER, CdrError, CdrReader, CdrWriter};
+pub use types::{
+    Header, JointState, PoseStamped, Quat, RosMessage, RosPose, TfMessage, Time, TransformStamped,
+    Vector3,
+};
+
+/// Message encoding of every channel we write (rosbag2's name for plain CDR).
+pub const MESSAGE_ENCODING: &str = "cdr";
+/// Schema encoding of every schema we write.
+pub const SCHEMA_ENCODING: &str = "ros2msg";
+
+/// The message types the recorder understands, by their rosbag2 type names.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+pub enum MsgType {
+    /// `geometry_msgs/msg/PoseStamped`.
+    PoseStamped,
+    /// `sensor_msgs/msg/JointState`.
+    JointState,
+    /// `tf2_msgs/msg/TFMessage`.
+    TfMessage,
+}
+
+impl MsgType {
+    /// Full type name, e.g. `geometry_msgs/msg/PoseStamped`.
+    pub fn name(self) -> &'static str {
+        match self {
+            MsgType::PoseStamped => PoseStamped::TYPE,
+            MsgType::JointState => JointState::TYPE,
+            MsgType::TfMessage => TfMessage::TYPE,
+        }
+    }
+
+    /// Schema text.
+    pub fn definition(self) -> &'static str {
+        match self {
+            MsgType::PoseStamped => PoseStamped::DEFINITION,
+            MsgType::JointState => JointState::DEFINITION,
+            MsgType::TfMessage => TfMessage::DEFINITION,
+        }
+    }
+
+    /// RIHS01 type hash.
+    pub fn type_hash(self) -> &'static str {
+        match self {
+            MsgType::PoseStamped => PoseStamped::TYPE_HASH,
+            MsgType::JointState => JointState::TYPE_HASH,
+            MsgType::TfMessage => TfMessage::TYPE_HASH,
+        }
+    }
+
+    /// Parses a type name; accepts the ROS 1-style short form (`geometry_msgs/PoseStamped`)
+    /// some tools write too.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "geometry_msgs/msg/PoseStamped" | "geometry_msgs/PoseStamped" => {
+                Some(MsgType::PoseStamped)
+            }
+            "sensor_msgs/msg/JointState" | "sensor_msgs/JointState" => Some(MsgType::JointState),
+            "tf2_msgs/msg/TFMessage" | "tf2_msgs/TFMessage" => Some(MsgType::TfMessage),
+            _ => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn definitions_name_their_dependencies() {
+        for t in [
+            MsgType::PoseStamped,
+            MsgType::JointState,
+            MsgType::TfMessage,
+        ] {
+            let d = t.definition();
+            assert!(d.contains("MSG: std_msgs/Header"), "{}", t.name());
+            assert!(d.contains("MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n"));
+            assert!(d.contains(&format!("{}\nMSG: ", "=".repeat(80))));
+            assert_eq!(MsgType::from_name(t.name()), Some(t));
+            assert!(t.type_hash().starts_with("RIHS01_"));
+        }
+    }
+}

@@ -1,0 +1,447 @@
+//! The ROS 2 messages an episode holds, as plain Rust structs.
+//!
+//! Field order and types follow the `.msg` files exactly, because CDR has no field names: a
+//! struct that drifts from its definition text decodes garbage without any error.
+
+use dynamac_core::Pose;
+use nalgebra::{Quaternion, Translation3, UnitQuaternion};
+
+use super::cdr::{CdrError, CdrReader, CdrWriter};
+use super::defs;
+
+/// A message type we can encode, decode and describe in a rosbag2 schema.
+pub trait RosMessage: Sized {
+    /// Full type name as rosbag2 writes it, e.g. `geometry_msgs/msg/PoseStamped`.
+    const TYPE: &'static str;
+    /// The `ros2msg` schema text: the type's definition followed by its dependencies.
+    const DEFINITION: &'static str;
+    /// The RIHS01 type-description hash ROS 2 Iron and later put in bag metadata.
+    const TYPE_HASH: &'static str;
+
+    /// Appends the fields (no encapsulation header) to `w`.
+    fn write_fields(&self, w: &mut CdrWriter);
+    /// Reads the fields (after the encapsulation header) from `r`.
+    fn read_fields(r: &mut CdrReader<'_>) -> Result<Self, CdrError>;
+
+    /// Serialized CDR message with the little-endian encapsulation header.
+    fn to_cdr(&self) -> Vec<u8> {
+        let mut w = CdrWriter::new();
+        self.write_fields(&mut w);
+        w.into_bytes()
+    }
+
+    /// Decodes a serialized message; never panics on malformed input.
+    fn from_cdr(data: &[u8]) -> Result<Self, CdrError> {
+        let mut r = CdrReader::new(data)?;
+        Self::read_fields(&mut r)
+    }
+}
+
+/// `builtin_interfaces/Time`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Time {
+    /// Seconds (since the epoch for wall-clock stamps).
+    pub sec: i32,
+    /// Nanoseconds within the second, `0..1e9`.
+    pub nanosec: u32,
+}
+
+impl Time {
+    /// From nanoseconds; `sec` saturates outside the `int32` range ROS 2 can represent.
+    pub fn from_nanos(ns: i64) -> Self {
+        let sec = ns.div_euclid(1_000_000_000);
+        let nanosec = ns.rem_euclid(1_000_000_000) as u32;
+        let sec = i32::try_from(sec).unwrap_or(if sec < 0 { i32::MIN } else { i32::MAX });
+        Self { sec, nanosec }
+    }
+
+    /// Nanoseconds (may be negative for stamps before the epoch).
+    pub fn as_nanos(&self) -> i64 {
+        i64::from(self.sec) * 1_000_000_000 + i64::from(self.nanosec)
+    }
+
+    fn write(&self, w: &mut CdrWriter) {
+        w.i32(self.sec);
+        w.u32(self.nanosec);
+    }
+
+    fn read(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
+        Ok(Self {
+            sec: r.i32("stamp.sec")?,
+            nanosec: r.u32("stamp.nanosec")?,
+        })
+    }
+}
+
+/// `std_msgs/Header`.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Header {
+    /// Acquisition time of the data.
+    pub stamp: Time,
+    /// Frame the data is expressed in.
+    pub frame_id: String,
+}
+
+impl Header {
+    /// A header stamped at `stamp_ns` in frame `frame_id`.
+    pub fn new(stamp_ns: i64, frame_id: &str) -> Self {
+        Self {
+            stamp: Time::from_nanos(stamp_ns),
+            frame_id: frame_id.to_string(),
+        }
+    }
+
+    fn write(&self, w: &mut CdrWriter) {
+        self.stamp.write(w);
+        w.string(&self.frame_id);
+    }
+
+    fn read(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
+        Ok(Self {
+            stamp: Time::read(r)?,
+            frame_id: r.string("header.frame_id")?,
+        })
+    }
+}
+
+/// `geometry_msgs/Point` / `geometry_msgs/Vector3` (same layout).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Vector3 {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+}
+
+/// `geometry_msgs/Quaternion`, stored `x, y, z, w` as on the wire.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Quat {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+    /// w.
+    pub w: f64,
+}
+
+impl Default for Quat {
+    fn default() -> Self {
+        Self {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 1.0,
+        }
+    }
+}
+
+fn write_vec3(w: &mut CdrWriter, v: &Vector3) {
+    w.f64(v.x);
+    w.f64(v.y);
+    w.f64(v.z);
+}
+
+fn read_vec3(r: &mut CdrReader<'_>, what: &str) -> Result<Vector3, CdrError> {
+    Ok(Vector3 {
+        x: r.f64(what)?,
+        y: r.f64(what)?,
+        z: r.f64(what)?,
+    })
+}
+
+fn write_quat(w: &mut CdrWriter, q: &Quat) {
+    w.f64(q.x);
+    w.f64(q.y);
+    w.f64(q.z);
+    w.f64(q.w);
+}
+
+fn read_quat(r: &mut CdrReader<'_>, what: &str) -> Result<Quat, CdrError> {
+    Ok(Quat {
+        x: r.f64(what)?,
+        y: r.f64(what)?,
+        z: r.f64(what)?,
+        w: r.f64(what)?,
+    })
+}
+
+/// `geometry_msgs/Pose` (also the layout of `geometry_msgs/Transform`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RosPose {
+    /// Position (or translation).
+    pub position: Vector3,
+    /// Orientation (or rotation).
+    pub orientation: Quat,
+}
+
+impl RosPose {
+    /// From a core pose.
+    pub fn from_pose(p: &Pose) -> Self {
+        let t = p.translation.vector;
+        let q = p.rotation.quaternion();
+        Self {
+            position: Vector3 {
+                x: t.x,
+                y: t.y,
+                z: t.z,
+            },
+            orientation: Quat {
+                x: q.i,
+                y: q.j,
+                z: q.k,
+                w: q.w,
+            },
+        }
+    }
+
+    /// To a core pose *without* checks (callers validate through core's checked
+    /// constructors, which name the offending message).
+    pub fn to_pose_unchecked(&self) -> Pose {
+        let q = Quaternion::new(
+            self.orientation.w,
+            self.orientation.x,
+            self.orientation.y,
+            self.orientation.z,
+        );
+        Pose::from_parts(
+            Translation3::new(self.position.x, self.position.y, self.position.z),
+            UnitQuaternion::new_unchecked(q),
+        )
+    }
+
+    /// Position and `[w, x, y, z]` quaternion, the order core's checked constructors take.
+    pub fn parts(&self) -> ([f64; 3], [f64; 4]) {
+        let (p, q) = (self.position, self.orientation);
+        ([p.x, p.y, p.z], [q.w, q.x, q.y, q.z])
+    }
+}
+
+/// `geometry_msgs/msg/PoseStamped`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PoseStamped {
+    /// Stamp and frame.
+    pub header: Header,
+    /// The pose.
+    pub pose: RosPose,
+}
+
+impl RosMessage for PoseStamped {
+    const TYPE: &'static str = "geometry_msgs/msg/PoseStamped";
+    const DEFINITION: &'static str = defs::POSE_STAMPED;
+    const TYPE_HASH: &'static str = defs::POSE_STAMPED_HASH;
+
+    fn write_fields(&self, w: &mut CdrWriter) {
+        self.header.write(w);
+        write_vec3(w, &self.pose.position);
+        write_quat(w, &self.pose.orientation);
+    }
+
+    fn read_fields(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
+        let header = Header::read(r)?;
+        let position = read_vec3(r, "pose.position")?;
+        let orientation = read_quat(r, "pose.orientation")?;
+        Ok(Self {
+            header,
+            pose: RosPose {
+                position,
+                orientation,
+            },
+        })
+    }
+}
+
+/// `sensor_msgs/msg/JointState`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct JointState {
+    /// Stamp and frame.
+    pub header: Header,
+    /// Joint names.
+    pub name: Vec<String>,
+    /// Positions (rad or m), same order as `name`.
+    pub position: Vec<f64>,
+    /// Velocities (may be empty).
+    pub velocity: Vec<f64>,
+    /// Efforts (may be empty).
+    pub effort: Vec<f64>,
+}
+
+impl JointState {
+    /// Position of the named joint, if present.
+    pub fn position_of(&self, joint: &str) -> Option<f64> {
+        self.name
+            .iter()
+            .position(|n| n == joint)
+            .and_then(|i| self.position.get(i).copied())
+    }
+}
+
+impl RosMessage for JointState {
+    const TYPE: &'static str = "sensor_msgs/msg/JointState";
+    const DEFINITION: &'static str = defs::JOINT_STATE;
+    const TYPE_HASH: &'static str = defs::JOINT_STATE_HASH;
+
+    fn write_fields(&self, w: &mut CdrWriter) {
+        self.header.write(w);
+        w.string_seq(&self.name);
+        w.f64_seq(&self.position);
+        w.f64_seq(&self.velocity);
+        w.f64_seq(&self.effort);
+    }
+
+    fn read_fields(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
+        Ok(Self {
+            header: Header::read(r)?,
+            name: r.string_seq("name")?,
+            position: r.f64_seq("position")?,
+            velocity: r.f64_seq("velocity")?,
+            effort: r.f64_seq("effort")?,
+        })
+    }
+}
+
+/// `geometry_msgs/msg/TransformStamped`: the pose of `child_frame_id` in `header.frame_id`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TransformStamped {
+    /// Stamp and parent frame.
+    pub header: Header,
+    /// Child frame.
+    pub child_frame_id: String,
+    /// Translation and rotation (same layout as a pose).
+    pub transform: RosPose,
+}
+
+/// `tf2_msgs/msg/TFMessage`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TfMessage {
+    /// The transforms.
+    pub transforms: Vec<TransformStamped>,
+}
+
+impl RosMessage for TfMessage {
+    const TYPE: &'static str = "tf2_msgs/msg/TFMessage";
+    const DEFINITION: &'static str = defs::TF_MESSAGE;
+    const TYPE_HASH: &'static str = defs::TF_MESSAGE_HASH;
+
+    fn write_fields(&self, w: &mut CdrWriter) {
+        w.seq_len(self.transforms.len());
+        for t in &self.transforms {
+            t.header.write(w);
+            w.string(&t.child_frame_id);
+            write_vec3(w, &t.transform.position);
+            write_quat(w, &t.transform.orientation);
+        }
+    }
+
+    fn read_fields(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
+        // A transform is at least 4+4+4+4 + 7*8 bytes; 64 keeps the count check honest.
+        let n = r.seq_len("transforms", 64)?;
+        let mut transforms = Vec::with_capacity(n);
+        for _ in 0..n {
+            let header = Header::read(r)?;
+            let child_frame_id = r.string("child_frame_id")?;
+            let position = read_vec3(r, "transform.translation")?;
+            let orientation = read_quat(r, "transform.rotation")?;
+            transforms.push(TransformStamped {
+                header,
+                child_frame_id,
+                transform: RosPose {
+                    position,
+                    orientation,
+                },
+            });
+        }
+        Ok(Self { transforms })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn time_from_negative_nanos_keeps_nanosec_in_range() {
+        let t = Time::from_nanos(-1);
+        assert_eq!((t.sec, t.nanosec), (-1, 999_999_999));
+        assert_eq!(t.as_nanos(), -1);
+    }
+
+    #[test]
+    fn pose_stamped_has_the_layout_ros2_writes() {
+        let m = PoseStamped {
+            header: Header::new(1_500_000_002, "w"),
+            pose: RosPose {
+                position: Vector3 {
+                    x: 1.0,
+                    y: 2.0,
+                    z: 3.0,
+                },
+                orientation: Quat::default(),
+            },
+        };
+        let b = m.to_cdr();
+        // hdr 4 | sec 4 | nsec 4 | strlen 4 | "w\0" 2 | pad 2 (to 16 rel) | 7 f64
+        assert_eq!(b.len(), 4 + 4 + 4 + 4 + 2 + 2 + 56);
+        assert_eq!(&b[..4], &[0, 1, 0, 0]);
+        assert_eq!(PoseStamped::from_cdr(&b).expect("decode"), m);
+    }
+
+    #[test]
+    fn joint_state_and_tf_round_trip() {
+        let js = JointState {
+            header: Header::new(42, "base"),
+            name: vec!["fr3_finger_joint1".into(), "fr3_finger_joint2".into()],
+            position: vec![0.02, 0.021],
+            velocity: vec![],
+            effort: vec![0.5, 0.25],
+        };
+        assert_eq!(JointState::from_cdr(&js.to_cdr()).expect("decode"), js);
+        assert_eq!(js.position_of("fr3_finger_joint2"), Some(0.021));
+        let tf = TfMessage {
+            transforms: vec![
+                TransformStamped {
+                    header: Header::new(7, "world"),
+                    child_frame_id: "cup".into(),
+                    ..Default::default()
+                },
+                TransformStamped {
+                    header: Header::new(8, "world"),
+                    child_frame_id: "bowl".into(),
+                    ..Default::default()
+                },
+            ],
+        };
+        assert_eq!(TfMessage::from_cdr(&tf.to_cdr()).expect("decode"), tf);
+    }
+
+    #[test]
+    fn every_truncation_is_an_error_not_a_panic() {
+        let js = JointState {
+            header: Header::new(42, "base"),
+            name: vec!["a".into(), "b".into()],
+            position: vec![0.1, 0.2],
+            velocity: vec![0.0, 0.0],
+            effort: vec![0.0, 0.0],
+        };
+        let b = js.to_cdr();
+        for n in 0..b.len() {
+            assert!(
+                JointState::from_cdr(&b[..n]).is_err(),
+                "prefix of {n} bytes decoded"
+            );
+        }
+        let ps = PoseStamped::default().to_cdr();
+        for n in 0..ps.len() {
+            assert!(PoseStamped::from_cdr(&ps[..n]).is_err());
+        }
+        // Random corruption: flip each byte, must never panic.
+        for i in 0..b.len() {
+            let mut c = b.clone();
+            c[i] ^= 0xff;
+            let _ = JointState::from_cdr(&c);
+        }
+    }
+}

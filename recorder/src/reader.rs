@@ -1,0 +1,510 @@
+//! Episode MCAP → [`Demonstration`].
+//!
+//! Times come from header stamps (acquisition time), not log times (receive time, which
+//! carries network and executor jitter), rebased so that 0 is the episode's time origin.
+//!
+//! Decisions, and why:
+//! * **Damaged files are read, not refused.** A `.mcap.partial` from a crash, or a file cut
+//!   short by a full disk, yields every message of every complete chunk, with a warning
+//!   saying how many were kept and where the damage starts ([`ReadReport::damage`]).
+//! * **Out-of-order stamps are dropped with a warning, not an error.** A late message on a
+//!   live topic (stamp ≤ the previous one) is stale; keeping it would make the track
+//!   non-monotonic and refusing the whole episode for it would throw away a good
+//!   demonstration. The count per topic is in [`ReadReport::dropped_out_of_order`].
+//! * **A zero stamp falls back to the log time** (publishers that never set the header).
+//! * **Everything else is an error** naming file and topic: malformed CDR, NaN or non-unit
+//!   quaternions, a required topic that is absent, empty or of the wrong type.
+//! * Topics the map does not use are ignored (imported bags carry cameras, diagnostics...).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use dynamac_core::pose::from_parts_checked;
+use dynamac_core::{ArmTrack, Demonstration, Pose, PoseTrack, ScalarTrack};
+
+use crate::error::{RecorderError, Result};
+use crate::msg::{
+    JointState, MESSAGE_ENCODING, MsgType, PoseStamped, RosMessage, RosPose, TfMessage,
+};
+use crate::scan::{self, Scan, ScannedMessage};
+use crate::topics::{ObjectSource, TopicMap};
+use crate::writer::{EPISODE_METADATA, EpisodeMeta};
+
+/// What reading found besides the demonstration.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ReadReport {
+    /// Whether the file ended properly; `false` means it was recovered.
+    pub complete: bool,
+    /// Where reading stopped early, for damaged files.
+    pub damage: Option<String>,
+    /// Complete chunks read.
+    pub chunks: usize,
+    /// Messages in the file (complete chunks only, for damaged files).
+    pub messages_total: usize,
+    /// Messages that went into the demonstration.
+    pub messages_used: usize,
+    /// Per topic, messages dropped because their stamp did not increase.
+    pub dropped_out_of_order: BTreeMap<String, usize>,
+    /// Topics in the file that the topic map does not use.
+    pub ignored_topics: Vec<String>,
+    /// Everything that was also logged as a warning.
+    pub warnings: Vec<String>,
+}
+
+/// An episode read from disk.
+#[derive(Debug, Clone)]
+pub struct Episode {
+    /// The file.
+    pub path: PathBuf,
+    /// The demonstration, times in seconds from `time_origin_ns`.
+    pub demo: Demonstration,
+    /// The `dynamac_episode` metadata (the last record), if the file has one.
+    pub meta: Option<EpisodeMeta>,
+    /// The topic map used to interpret the file.
+    pub topics: TopicMap,
+    /// Header stamp (ns) of demonstration time 0.
+    pub time_origin_ns: i64,
+    /// Damage, drops, ignored topics.
+    pub report: ReadReport,
+}
+
+/// Reads an episode written by this crate, interpreting it with the topic map stored in its
+/// `dynamac_episode` metadata.
+pub fn read_episode(path: &Path) -> Result<Episode> {
+    let scan = scan::scan_file(path)?;
+    let (meta, topics) = episode_meta(path, &scan)?.ok_or_else(|| RecorderError::Metadata {
+        path: path.to_path_buf(),
+        problem: format!(
+            "no {EPISODE_METADATA} record (not written by dynamac; import it with a topic map)"
+        ),
+    })?;
+    interpret(path, &scan, &topics, Some(meta))
+}
+
+/// Reads an episode (or any rosbag2 MCAP) with an explicit topic map.
+pub fn read_episode_with(path: &Path, topics: &TopicMap) -> Result<Episode> {
+    let scan = scan::scan_file(path)?;
+    let meta = match episode_meta(path, &scan) {
+        Ok(m) => m.map(|(m, _)| m),
+        Err(e) => {
+            tracing::warn!(path = %path.display(), error = %e, "ignoring unreadable episode metadata");
+            None
+        }
+    };
+    interpret(path, &scan, topics, meta)
+}
+
+pub(crate) fn episode_meta(path: &Path, scan: &Scan) -> Result<Option<(EpisodeMeta, TopicMap)>> {
+    match scan.last_metadata(EPISODE_METADATA) {
+        None => Ok(None),
+        Some(m) => {
+            let (meta, topics, _status) = EpisodeMeta::from_record(path, &m.metadata)?;
+            Ok(Some((meta, topics)))
+        }
+    }
+}
+
+/// Per topic, the messages in file order (which our writer keeps in log-time order).
+struct ByTopic<'a> {
+    path: &'a Path,
+    scan: &'a Scan,
+    topics: BTreeMap<String, (MsgType, Vec<&'a ScannedMessage>)>,
+}
+
+impl<'a> ByTopic<'a> {
+    fn new(path: &'a Path, scan: &'a Scan, map: &TopicMap) -> Result<(Self, Vec<String>)> {
+        let mut wanted: BTreeMap<String, MsgType> = map.channels().into_iter().collect();
+        let mut channel_topic: BTreeMap<u16, String> = BTreeMap::new();
+        let mut ignored = Vec::new();
+        for (id, c) in &scan.channels {
+            let Some(want) = wanted.get(&c.topic) else {
+                if !ignored.contains(&c.topic) {
+                    ignored.push(c.topic.clone());
+                }
+                continue;
+            };
+            let schema = scan
+                .schemas
+                .get(&c.schema_id)
+                .map(|s| s.name.as_str())
+                .unwrap_or("(no schema)");
+            if MsgType::from_name(schema) != Some(*want) {
+                return Err(RecorderError::WrongTopicType {
+                    path: path.to_path_buf(),
+                    topic: c.topic.clone(),
+                    found: schema.to_string(),
+                    expected: want.name().to_string(),
+                });
+            }
+            if c.message_encoding != MESSAGE_ENCODING {
+                return Err(RecorderError::WrongEncoding {
+                    path: path.to_path_buf(),
+                    topic: c.topic.clone(),
+                    found: c.message_encoding.clone(),
+                });
+            }
+            channel_topic.insert(*id, c.topic.clone());
+        }
+        let mut topics: BTreeMap<String, (MsgType, Vec<&ScannedMessage>)> = wanted
+            .iter_mut()
+            .map(|(t, ty)| (t.clone(), (*ty, Vec::new())))
+            .collect();
+        for m in &scan.messages {
+            if let Some(t) = channel_topic.get(&m.channel_id)
+                && let Some((_, v)) = topics.get_mut(t)
+            {
+                v.push(m);
+            }
+        }
+        for (_, v) in topics.values_mut() {
+            v.sort_by_key(|m| m.log_time);
+        }
+        ignored.sort();
+        Ok((Self { path, scan, topics }, ignored))
+    }
+
+    fn present(&self, topic: &str) -> bool {
+        self.scan.channels.values().any(|c| c.topic == topic)
+    }
+
+    fn messages(&self, topic: &str) -> &[&'a ScannedMessage] {
+        self.topics.get(topic).map_or(&[], |(_, v)| v.as_slice())
+    }
+
+    fn decode<M: RosMessage>(&self, topic: &str) -> Result<Vec<(&'a ScannedMessage, M)>> {
+        self.messages(topic)
+            .iter()
+            .enumerate()
+            .map(|(i, m)| {
+                M::from_cdr(&m.data)
+                    .map(|d| (*m, d))
+                    .map_err(|source| RecorderError::Cdr {
+                        path: self.path.to_path_buf(),
+                        topic: topic.to_string(),
+                        index: i,
+                        log_time_ns: m.log_time,
+                        source,
+                    })
+            })
+            .collect()
+    }
+}
+
+/// Raw samples of one track before rebasing: (stamp ns, value).
+struct Raw<T> {
+    what: String,
+    topic: String,
+    samples: Vec<(i64, T)>,
+}
+
+fn stamp_or_log(stamp_ns: i64, log_time: u64, zero_stamps: &mut usize) -> i64 {
+    if stamp_ns == 0 {
+        *zero_stamps += 1;
+        i64::try_from(log_time).unwrap_or(i64::MAX)
+    } else {
+        stamp_ns
+    }
+}
+
+struct Ctx<'a> {
+    path: &'a Path,
+    report: ReadReport,
+}
+
+impl Ctx<'_> {
+    fn warn(&mut self, msg: String) {
+        tracing::warn!(path = %self.path.display(), "{msg}");
+        self.report.warnings.push(msg);
+    }
+
+    fn missing(&self, topic: &str, role: &str, problem: &str) -> RecorderError {
+        RecorderError::MissingTopic {
+            path: self.path.to_path_buf(),
+            topic: topic.to_string(),
+            role: role.to_string(),
+            problem: problem.to_string(),
+        }
+    }
+
+    /// Drops non-increasing stamps, rebases to seconds.
+    fn finish_raw<T: Clone>(&mut self, raw: &Raw<T>, origin: i64) -> (Vec<f64>, Vec<T>) {
+        let mut t = Vec::with_capacity(raw.samples.len());
+        let mut v = Vec::with_capacity(raw.samples.len());
+        let mut last: Option<i64> = None;
+        let mut dropped = 0usize;
+        for (s, x) in &raw.samples {
+            if last.is_some_and(|l| *s <= l) {
+                dropped += 1;
+                continue;
+            }
+            last = Some(*s);
+            t.push((*s - origin) as f64 * 1e-9);
+            v.push(x.clone());
+        }
+        if dropped > 0 {
+            *self
+                .report
+                .dropped_out_of_order
+                .entry(raw.topic.clone())
+                .or_insert(0) += dropped;
+            self.warn(format!(
+                "{}: topic {}: dropped {dropped} of {} messages whose header stamp did not increase",
+                raw.what,
+                raw.topic,
+                raw.samples.len()
+            ));
+        }
+        self.report.messages_used += t.len();
+        (t, v)
+    }
+
+    fn pose_track(&mut self, raw: &Raw<RosPose>, origin: i64) -> Result<PoseTrack> {
+        let (t, v) = self.finish_raw(raw, origin);
+        let invalid = |source| RecorderError::InvalidData {
+            path: self.path.to_path_buf(),
+            topic: raw.topic.clone(),
+            source,
+        };
+        let poses = v
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let (pos, q) = p.parts();
+                from_parts_checked(
+                    || format!("{}: message {i} (t = {:.6} s)", raw.what, t[i]),
+                    pos,
+                    q,
+                )
+            })
+            .collect::<std::result::Result<Vec<Pose>, _>>()
+            .map_err(invalid)?;
+        PoseTrack::new(&raw.what, t, poses).map_err(invalid)
+    }
+}
+
+/// Builds the demonstration from a scan.
+pub(crate) fn interpret(
+    path: &Path,
+    scan: &Scan,
+    map: &TopicMap,
+    meta: Option<EpisodeMeta>,
+) -> Result<Episode> {
+    let mut cx = Ctx {
+        path,
+        report: ReadReport {
+            complete: scan.complete,
+            damage: scan.damage.clone(),
+            chunks: scan.chunks_kept,
+            messages_total: scan.messages.len(),
+            ..Default::default()
+        },
+    };
+    if !scan.complete {
+        let d = scan.damage.clone().unwrap_or_default();
+        cx.warn(format!(
+            "damaged or unfinished file recovered: kept {} messages from {} complete chunks ({d})",
+            scan.messages.len(),
+            scan.chunks_kept
+        ));
+    }
+    let (by, ignored) = ByTopic::new(path, scan, map)?;
+    cx.report.ignored_topics = ignored;
+    let mut zero_stamps = 0usize;
+
+    let mut arm_raw = Vec::new();
+    for (arm, t) in &map.arms {
+        let ee_what = format!("arm {arm} end-effector pose");
+        if !by.present(&t.ee_pose) {
+            return Err(cx.missing(&t.ee_pose, &ee_what, "is not in the file"));
+        }
+        let ee = Raw {
+            what: ee_what.clone(),
+            topic: t.ee_pose.clone(),
+            samples: by
+                .decode::<PoseStamped>(&t.ee_pose)?
+                .into_iter()
+                .map(|(m, p)| {
+                    (
+                        stamp_or_log(p.header.stamp.as_nanos(), m.log_time, &mut zero_stamps),
+                        p.pose,
+                    )
+                })
+                .collect(),
+        };
+        if ee.samples.is_empty() {
+            return Err(cx.missing(&t.ee_pose, &ee_what, "has no messages"));
+        }
+        let g_what = format!("arm {arm} gripper");
+        if !by.present(&t.gripper) {
+            return Err(cx.missing(&t.gripper, &g_what, "is not in the file"));
+        }
+        let mut lacking = 0usize;
+        let mut samples = Vec::new();
+        for (m, js) in by.decode::<JointState>(&t.gripper)? {
+            let vals: Option<Vec<f64>> =
+                t.gripper_joints.iter().map(|j| js.position_of(j)).collect();
+            match vals {
+                Some(v) => samples.push((
+                    stamp_or_log(js.header.stamp.as_nanos(), m.log_time, &mut zero_stamps),
+                    v.iter().sum(),
+                )),
+                None => lacking += 1,
+            }
+        }
+        if samples.is_empty() {
+            let problem = format!(
+                "has no message with all of the joints {:?}",
+                t.gripper_joints
+            );
+            return Err(cx.missing(&t.gripper, &g_what, &problem));
+        }
+        if lacking > 0 {
+            cx.warn(format!(
+                "{g_what}: topic {}: skipped {lacking} messages lacking joints {:?}",
+                t.gripper, t.gripper_joints
+            ));
+        }
+        arm_raw.push((
+            arm.clone(),
+            ee,
+            Raw {
+                what: g_what,
+                topic: t.gripper.clone(),
+                samples,
+            },
+        ));
+    }
+
+    let mut tf_cache: BTreeMap<String, Vec<(&ScannedMessage, TfMessage)>> = BTreeMap::new();
+    let mut frame_raw = Vec::new();
+    for (name, src) in &map.objects {
+        let what = format!("object {name}");
+        let topic = src.topic();
+        if !by.present(topic) {
+            return Err(cx.missing(topic, &what, "is not in the file"));
+        }
+        let samples: Vec<(i64, RosPose)> = match src {
+            ObjectSource::Pose { topic } => by
+                .decode::<PoseStamped>(topic)?
+                .into_iter()
+                .map(|(m, p)| {
+                    (
+                        stamp_or_log(p.header.stamp.as_nanos(), m.log_time, &mut zero_stamps),
+                        p.pose,
+                    )
+                })
+                .collect(),
+            ObjectSource::Tf {
+                topic,
+                child_frame,
+                parent_frame,
+            } => {
+                if !tf_cache.contains_key(topic) {
+                    tf_cache.insert(topic.clone(), by.decode::<TfMessage>(topic)?);
+                }
+                let msgs = tf_cache.get(topic).map_or(&[][..], |v| v.as_slice());
+                let mut out = Vec::new();
+                for (m, tf) in msgs {
+                    for tr in &tf.transforms {
+                        if tr.child_frame_id.trim_start_matches('/')
+                            != child_frame.trim_start_matches('/')
+                        {
+                            continue;
+                        }
+                        if let Some(p) = parent_frame
+                            && tr.header.frame_id.trim_start_matches('/')
+                                != p.trim_start_matches('/')
+                        {
+                            continue;
+                        }
+                        out.push((
+                            stamp_or_log(tr.header.stamp.as_nanos(), m.log_time, &mut zero_stamps),
+                            tr.transform,
+                        ));
+                    }
+                }
+                out
+            }
+        };
+        if samples.is_empty() {
+            let problem = match src {
+                ObjectSource::Tf { child_frame, .. } => {
+                    format!("has no transform with child frame {child_frame:?}")
+                }
+                ObjectSource::Pose { .. } => "has no messages".to_string(),
+            };
+            return Err(cx.missing(topic, &what, &problem));
+        }
+        frame_raw.push((
+            name.clone(),
+            Raw {
+                what,
+                topic: topic.to_string(),
+                samples,
+            },
+        ));
+    }
+    if zero_stamps > 0 {
+        cx.warn(format!(
+            "{zero_stamps} messages had a zero header stamp; used their log time instead"
+        ));
+    }
+
+    let origin = meta
+        .as_ref()
+        .and_then(|m| m.time_origin_ns)
+        .unwrap_or_else(|| {
+            let firsts = arm_raw
+                .iter()
+                .flat_map(|(_, e, g)| {
+                    [
+                        e.samples.first().map(|s| s.0),
+                        g.samples.first().map(|s| s.0),
+                    ]
+                })
+                .chain(
+                    frame_raw
+                        .iter()
+                        .map(|(_, f)| f.samples.first().map(|s| s.0)),
+                );
+            firsts.flatten().min().unwrap_or(0)
+        });
+
+    let mut arms = BTreeMap::new();
+    for (arm, ee, g) in &arm_raw {
+        let ee_track = cx.pose_track(ee, origin)?;
+        let (t, v) = cx.finish_raw(g, origin);
+        let gripper = ScalarTrack { t, v };
+        gripper
+            .validate(&g.what)
+            .map_err(|source| RecorderError::InvalidData {
+                path: path.to_path_buf(),
+                topic: g.topic.clone(),
+                source,
+            })?;
+        arms.insert(
+            arm.clone(),
+            ArmTrack {
+                ee: ee_track,
+                gripper,
+            },
+        );
+    }
+    let mut frames = BTreeMap::new();
+    for (name, raw) in &frame_raw {
+        frames.insert(name.clone(), cx.pose_track(raw, origin)?);
+    }
+    let demo = Demonstration {
+        arms,
+        frames,
+        ground_truth: None,
+    };
+    Ok(Episode {
+        path: path.to_path_buf(),
+        demo,
+        meta,
+        topics: map.clone(),
+        time_origin_ns: origin,
+        report: cx.report,
+    })
+}

@@ -1,0 +1,191 @@
+//! A lenient, linear pass over an MCAP file that keeps everything before the first damage.
+//!
+//! Record framing (`opcode u8 | length u64 | body`) is walked here rather than by the mcap
+//! crate's readers so that we know the byte offset of every record: a crash leaves a file that
+//! ends mid-record (usually mid-chunk), and the report should say where. Record bodies and
+//! chunk contents are parsed by the mcap crate. A chunk is kept only if it decompresses and
+//! every record inside parses, so a recovered episode never holds half a chunk.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use mcap::records::{self, Record};
+
+use crate::error::{RecorderError, Result};
+
+/// A schema record.
+#[derive(Debug, Clone)]
+pub(crate) struct ScannedSchema {
+    pub name: String,
+    pub encoding: String,
+    pub data: Vec<u8>,
+}
+
+/// A channel record.
+#[derive(Debug, Clone)]
+pub(crate) struct ScannedChannel {
+    pub topic: String,
+    pub schema_id: u16,
+    pub message_encoding: String,
+    pub metadata: BTreeMap<String, String>,
+}
+
+/// A message record.
+#[derive(Debug, Clone)]
+pub(crate) struct ScannedMessage {
+    pub channel_id: u16,
+    pub sequence: u32,
+    pub log_time: u64,
+    pub publish_time: u64,
+    pub data: Vec<u8>,
+}
+
+/// What a pass over the file found.
+#[derive(Debug, Default)]
+pub(crate) struct Scan {
+    pub profile: String,
+    pub library: String,
+    pub schemas: BTreeMap<u16, ScannedSchema>,
+    pub channels: BTreeMap<u16, ScannedChannel>,
+    pub messages: Vec<ScannedMessage>,
+    pub metadata: Vec<records::Metadata>,
+    /// Chunks read whole.
+    pub chunks_kept: usize,
+    /// Whether the file ended properly (footer and closing magic).
+    pub complete: bool,
+    /// Where and why reading stopped early, when it did.
+    pub damage: Option<String>,
+}
+
+impl Scan {
+    /// The last metadata record called `name`.
+    pub fn last_metadata(&self, name: &str) -> Option<&records::Metadata> {
+        self.metadata.iter().rev().find(|m| m.name == name)
+    }
+
+    fn apply(&mut self, rec: Record<'_>) {
+        match rec {
+            Record::Header(h) => {
+                self.profile = h.profile;
+                self.library = h.library;
+            }
+            Record::Schema { header, data } => {
+                self.schemas.entry(header.id).or_insert(ScannedSchema {
+                    name: header.name,
+                    encoding: header.encoding,
+                    data: data.into_owned(),
+                });
+            }
+            Record::Channel(c) => {
+                self.channels.entry(c.id).or_insert(ScannedChannel {
+                    topic: c.topic,
+                    schema_id: c.schema_id,
+                    message_encoding: c.message_encoding,
+                    metadata: c.metadata,
+                });
+            }
+            Record::Message { header, data } => self.messages.push(ScannedMessage {
+                channel_id: header.channel_id,
+                sequence: header.sequence,
+                log_time: header.log_time,
+                publish_time: header.publish_time,
+                data: data.into_owned(),
+            }),
+            Record::Metadata(m) => self.metadata.push(m),
+            _ => {}
+        }
+    }
+}
+
+fn read_chunk<'a>(
+    header: records::ChunkHeader,
+    data: &'a [u8],
+) -> std::result::Result<Vec<Record<'a>>, String> {
+    let reader = mcap::read::ChunkReader::new(header, data).map_err(|e| e.to_string())?;
+    reader
+        .collect::<std::result::Result<Vec<_>, _>>()
+        .map_err(|e| e.to_string())
+}
+
+/// Reads the whole file into memory and scans it.
+pub(crate) fn scan_file(path: &Path) -> Result<Scan> {
+    let buf = std::fs::read(path).map_err(|e| RecorderError::io(path, "reading", e))?;
+    scan_bytes(path, &buf)
+}
+
+/// Scans an in-memory MCAP file; `path` only names it in errors and reports.
+pub(crate) fn scan_bytes(path: &Path, buf: &[u8]) -> Result<Scan> {
+    if buf.len() < mcap::MAGIC.len() || &buf[..mcap::MAGIC.len()] != mcap::MAGIC {
+        return Err(RecorderError::NotMcap {
+            path: path.to_path_buf(),
+        });
+    }
+    let mut s = Scan::default();
+    let mut pos = mcap::MAGIC.len();
+    let mut saw_footer = false;
+    loop {
+        let rest = &buf[pos..];
+        if saw_footer {
+            if rest == mcap::MAGIC {
+                s.complete = true;
+            } else {
+                s.damage = Some(format!(
+                    "footer at offset {pos} is not followed by exactly the closing magic"
+                ));
+            }
+            break;
+        }
+        if rest.is_empty() {
+            s.damage = Some(format!(
+                "file ends at offset {pos} without a footer (truncated between records)"
+            ));
+            break;
+        }
+        if rest.len() < 9 {
+            s.damage = Some(format!("file ends inside a record header at offset {pos}"));
+            break;
+        }
+        let op = rest[0];
+        let mut len_bytes = [0u8; 8];
+        len_bytes.copy_from_slice(&rest[1..9]);
+        let len = u64::from_le_bytes(len_bytes);
+        let avail = (rest.len() - 9) as u64;
+        if len > avail {
+            s.damage = Some(format!(
+                "record at offset {pos} (opcode 0x{op:02x}) needs {len} bytes but the file ends after {avail}: truncated"
+            ));
+            break;
+        }
+        let body = &rest[9..9 + len as usize];
+        let rec = match mcap::parse_record(op, body) {
+            Ok(r) => r,
+            Err(e) => {
+                s.damage = Some(format!(
+                    "record at offset {pos} (opcode 0x{op:02x}) does not parse: {e}"
+                ));
+                break;
+            }
+        };
+        match rec {
+            Record::Chunk { header, data } => match read_chunk(header, &data) {
+                Ok(records) => {
+                    for r in records {
+                        s.apply(r);
+                    }
+                    s.chunks_kept += 1;
+                }
+                Err(e) => {
+                    s.damage = Some(format!("chunk at offset {pos} is damaged: {e}"));
+                    break;
+                }
+            },
+            Record::Footer(_) => saw_footer = true,
+            other => s.apply(other),
+        }
+        pos += 9 + len as usize;
+    }
+    if let Some(d) = &s.damage {
+        tracing::debug!(path = %path.display(), damage = %d, "MCAP scan stopped early");
+    }
+    Ok(s)
+}

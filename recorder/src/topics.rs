@@ -1,0 +1,499 @@
+//! Which topic carries what: per arm its end-effector pose and gripper, per object its pose.
+//!
+//! The topic map is stored in `dataset.toml` and inside every episode, so an episode file can
+//! be turned into a [`dynamac_core::Demonstration`] without outside knowledge, and a dataset
+//! can refuse an episode recorded with different wiring.
+//!
+//! Presets (`assets/presets/*.toml`) are templates: `{arm}` and `{object}` in topic names are
+//! replaced by the names the user chose, so one preset serves any number of objects.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{RecorderError, Result};
+use crate::msg::MsgType;
+
+fn default_world() -> String {
+    "world".to_string()
+}
+
+/// Topics of one arm.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmTopics {
+    /// End-effector pose in the world (`geometry_msgs/msg/PoseStamped`).
+    pub ee_pose: String,
+    /// Gripper joint states (`sensor_msgs/msg/JointState`).
+    pub gripper: String,
+    /// Finger joints whose positions add up to the opening (a Franka hand's two fingers each
+    /// move half the width).
+    pub gripper_joints: Vec<String>,
+    /// Arm joint states (`sensor_msgs/msg/JointState`), recorded for review only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint_states: Option<String>,
+}
+
+/// Where an object's pose comes from.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ObjectSource {
+    /// A `geometry_msgs/msg/PoseStamped` topic of its own.
+    Pose {
+        /// The topic.
+        topic: String,
+    },
+    /// A transform in a `tf2_msgs/msg/TFMessage` topic (a mocap bridge publishing `/tf`).
+    Tf {
+        /// The topic, usually `/tf`.
+        topic: String,
+        /// `child_frame_id` of the object's transform.
+        child_frame: String,
+        /// Required `header.frame_id`; any parent is accepted when absent (it is then taken
+        /// to be the world).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        parent_frame: Option<String>,
+    },
+}
+
+impl ObjectSource {
+    /// The topic this source reads.
+    pub fn topic(&self) -> &str {
+        match self {
+            ObjectSource::Pose { topic } | ObjectSource::Tf { topic, .. } => topic,
+        }
+    }
+
+    /// The message type of that topic.
+    pub fn msg_type(&self) -> MsgType {
+        match self {
+            ObjectSource::Pose { .. } => MsgType::PoseStamped,
+            ObjectSource::Tf { .. } => MsgType::TfMessage,
+        }
+    }
+}
+
+/// The wiring of one recording setup.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TopicMap {
+    /// `frame_id` written into the headers of the poses we publish (demonstrations are in
+    /// the world frame).
+    #[serde(default = "default_world")]
+    pub world_frame: String,
+    /// Per arm (`left`, `right`, or `arm`) its topics.
+    pub arms: BTreeMap<String, ArmTopics>,
+    /// Per object (frame name) its source.
+    #[serde(default)]
+    pub objects: BTreeMap<String, ObjectSource>,
+}
+
+/// The role a topic plays, for error messages and type checks.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) struct Role {
+    pub what: String,
+    pub msg_type: MsgType,
+    /// Whether two roles may share the topic (TF topics carry many objects; a JointState
+    /// topic may carry the fingers and the arm joints).
+    pub shareable: bool,
+}
+
+impl TopicMap {
+    /// Parses TOML and validates.
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Self> {
+        let map: TopicMap = toml::from_str(text).map_err(|e| RecorderError::Config {
+            path: path.to_path_buf(),
+            problem: format!("topic map: {e}"),
+        })?;
+        map.validate()?;
+        Ok(map)
+    }
+
+    /// Reads and validates a TOML file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| RecorderError::io(path, "reading topic map", e))?;
+        Self::from_toml_str(&text, path)
+    }
+
+    /// As TOML.
+    pub fn to_toml_string(&self) -> Result<String> {
+        toml::to_string(self).map_err(|e| RecorderError::TopicMap(format!("cannot serialise: {e}")))
+    }
+
+    /// Arm names, sorted.
+    pub fn arm_names(&self) -> Vec<String> {
+        self.arms.keys().cloned().collect()
+    }
+
+    /// Object (frame) names, sorted.
+    pub fn frame_names(&self) -> Vec<String> {
+        self.objects.keys().cloned().collect()
+    }
+
+    pub(crate) fn roles(&self) -> Vec<(String, Role)> {
+        let mut out = Vec::new();
+        for (arm, t) in &self.arms {
+            out.push((
+                t.ee_pose.clone(),
+                Role {
+                    what: format!("arm {arm} end-effector pose"),
+                    msg_type: MsgType::PoseStamped,
+                    shareable: false,
+                },
+            ));
+            out.push((
+                t.gripper.clone(),
+                Role {
+                    what: format!("arm {arm} gripper"),
+                    msg_type: MsgType::JointState,
+                    shareable: true,
+                },
+            ));
+            if let Some(j) = &t.joint_states {
+                out.push((
+                    j.clone(),
+                    Role {
+                        what: format!("arm {arm} joint states"),
+                        msg_type: MsgType::JointState,
+                        shareable: true,
+                    },
+                ));
+            }
+        }
+        for (name, src) in &self.objects {
+            out.push((
+                src.topic().to_string(),
+                Role {
+                    what: format!("object {name}"),
+                    msg_type: src.msg_type(),
+                    shareable: matches!(src, ObjectSource::Tf { .. }),
+                },
+            ));
+        }
+        out
+    }
+
+    /// Every topic once, with its type, sorted by topic name.
+    pub fn channels(&self) -> Vec<(String, MsgType)> {
+        let mut m = BTreeMap::new();
+        for (topic, role) in self.roles() {
+            m.entry(topic).or_insert(role.msg_type);
+        }
+        m.into_iter().collect()
+    }
+
+    /// The type of `topic`, if the map uses it.
+    pub fn topic_type(&self, topic: &str) -> Option<MsgType> {
+        self.roles()
+            .into_iter()
+            .find(|(t, _)| t == topic)
+            .map(|(_, r)| r.msg_type)
+    }
+
+    /// Checks names, topics and that no topic plays two incompatible roles.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |m: String| Err(RecorderError::TopicMap(m));
+        if self.arms.is_empty() {
+            return bad("no arms".into());
+        }
+        for (arm, t) in &self.arms {
+            if arm.trim().is_empty() {
+                return bad("an arm has an empty name".into());
+            }
+            if t.gripper_joints.is_empty() {
+                return bad(format!(
+                    "arm {arm}: gripper_joints is empty (list the finger joints)"
+                ));
+            }
+        }
+        for (name, src) in &self.objects {
+            if name.trim().is_empty() {
+                return bad("an object has an empty name".into());
+            }
+            if self.arms.contains_key(name) {
+                return bad(format!("object {name} has the name of an arm"));
+            }
+            if let ObjectSource::Tf { child_frame, .. } = src
+                && child_frame.is_empty()
+            {
+                return bad(format!("object {name}: empty child_frame"));
+            }
+        }
+        let mut seen: BTreeMap<String, Role> = BTreeMap::new();
+        for (topic, role) in self.roles() {
+            if !topic.starts_with('/') || topic.len() < 2 || topic.contains(char::is_whitespace) {
+                return bad(format!(
+                    "{}: topic {topic:?} is not an absolute ROS topic name",
+                    role.what
+                ));
+            }
+            if let Some(prev) = seen.get(&topic) {
+                if prev.msg_type != role.msg_type {
+                    return bad(format!(
+                        "topic {topic} is used as {} ({}) and as {} ({})",
+                        prev.what,
+                        prev.msg_type.name(),
+                        role.what,
+                        role.msg_type.name()
+                    ));
+                }
+                if !(prev.shareable && role.shareable) {
+                    return bad(format!(
+                        "topic {topic} is used both as {} and as {}",
+                        prev.what, role.what
+                    ));
+                }
+            } else {
+                seen.insert(topic, role);
+            }
+        }
+        Ok(())
+    }
+
+    /// Human-readable differences from `other` (empty when equal), for setup checks.
+    pub fn differences(&self, other: &TopicMap) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.world_frame != other.world_frame {
+            out.push(format!(
+                "world frame {:?} vs {:?}",
+                self.world_frame, other.world_frame
+            ));
+        }
+        let arms: BTreeSet<&String> = self.arms.keys().chain(other.arms.keys()).collect();
+        for arm in arms {
+            match (self.arms.get(arm), other.arms.get(arm)) {
+                (Some(a), Some(b)) if a != b => {
+                    out.push(format!("arm {arm} topics {a:?} vs {b:?}"))
+                }
+                (Some(_), None) => out.push(format!("arm {arm} missing in the new setup")),
+                (None, Some(_)) => out.push(format!("arm {arm} not in the dataset")),
+                _ => {}
+            }
+        }
+        let objs: BTreeSet<&String> = self.objects.keys().chain(other.objects.keys()).collect();
+        for o in objs {
+            match (self.objects.get(o), other.objects.get(o)) {
+                (Some(a), Some(b)) if a != b => {
+                    out.push(format!("object {o} source {a:?} vs {b:?}"))
+                }
+                (Some(_), None) => out.push(format!("object {o} missing in the new setup")),
+                (None, Some(_)) => out.push(format!("object {o} not in the dataset")),
+                _ => {}
+            }
+        }
+        out
+    }
+
+    /// A map from the named built-in preset.
+    pub fn from_preset(preset: &str, arms: &[&str], objects: &[&str]) -> Result<Self> {
+        Preset::builtin(preset)?.topic_map(arms, objects)
+    }
+}
+
+/// Arm topics with `{arm}` placeholders.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmTemplate {
+    /// See [`ArmTopics::ee_pose`].
+    pub ee_pose: String,
+    /// See [`ArmTopics::gripper`].
+    pub gripper: String,
+    /// See [`ArmTopics::gripper_joints`].
+    pub gripper_joints: Vec<String>,
+    /// See [`ArmTopics::joint_states`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint_states: Option<String>,
+}
+
+/// A topic-map template for a robot setup.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Preset {
+    /// Preset name (file stem).
+    pub name: String,
+    /// One line for humans.
+    #[serde(default)]
+    pub description: String,
+    /// Arm names used when the caller names none.
+    pub arms: Vec<String>,
+    /// See [`TopicMap::world_frame`].
+    #[serde(default = "default_world")]
+    pub world_frame: String,
+    /// Per-arm topics; `{arm}` is replaced by the arm name.
+    pub arm: ArmTemplate,
+    /// Per-object source; `{object}` is replaced by the object name.
+    pub object: ObjectSource,
+}
+
+const BUILTIN: &[(&str, &str)] = &[
+    (
+        "franka-bimanual",
+        include_str!("../../assets/presets/franka-bimanual.toml"),
+    ),
+    (
+        "franka-single",
+        include_str!("../../assets/presets/franka-single.toml"),
+    ),
+];
+
+impl Preset {
+    /// Names of the presets compiled into the crate.
+    pub fn builtin_names() -> Vec<&'static str> {
+        BUILTIN.iter().map(|(n, _)| *n).collect()
+    }
+
+    /// A preset compiled into the crate (`franka-bimanual`, `franka-single`).
+    pub fn builtin(name: &str) -> Result<Self> {
+        let (_, text) = BUILTIN.iter().find(|(n, _)| *n == name).ok_or_else(|| {
+            RecorderError::TopicMap(format!(
+                "no preset {name:?}; built-in presets: {:?}",
+                Self::builtin_names()
+            ))
+        })?;
+        Self::from_toml_str(text, Path::new(&format!("assets/presets/{name}.toml")))
+    }
+
+    /// Parses a preset.
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Self> {
+        toml::from_str(text).map_err(|e| RecorderError::Config {
+            path: path.to_path_buf(),
+            problem: format!("preset: {e}"),
+        })
+    }
+
+    /// Reads a preset file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| RecorderError::io(path, "reading preset", e))?;
+        Self::from_toml_str(&text, path)
+    }
+
+    /// The topic map for these arms (the preset's own when empty) and objects; fails if the
+    /// result is inconsistent, e.g. two arms with a template that has no `{arm}`.
+    pub fn topic_map(&self, arms: &[&str], objects: &[&str]) -> Result<TopicMap> {
+        let arm_names: Vec<String> = if arms.is_empty() {
+            self.arms.clone()
+        } else {
+            arms.iter().map(|s| s.to_string()).collect()
+        };
+        let sub_arm = |s: &str, arm: &str| s.replace("{arm}", arm);
+        let mut map = TopicMap {
+            world_frame: self.world_frame.clone(),
+            arms: BTreeMap::new(),
+            objects: BTreeMap::new(),
+        };
+        for arm in &arm_names {
+            let t = &self.arm;
+            let topics = ArmTopics {
+                ee_pose: sub_arm(&t.ee_pose, arm),
+                gripper: sub_arm(&t.gripper, arm),
+                gripper_joints: t.gripper_joints.iter().map(|j| sub_arm(j, arm)).collect(),
+                joint_states: t.joint_states.as_deref().map(|j| sub_arm(j, arm)),
+            };
+            if map.arms.insert(arm.clone(), topics).is_some() {
+                return Err(RecorderError::TopicMap(format!("arm {arm} named twice")));
+            }
+        }
+        for obj in objects {
+            let sub = |s: &str| s.replace("{object}", obj);
+            let src = match &self.object {
+                ObjectSource::Pose { topic } => ObjectSource::Pose { topic: sub(topic) },
+                ObjectSource::Tf {
+                    topic,
+                    child_frame,
+                    parent_frame,
+                } => ObjectSource::Tf {
+                    topic: sub(topic),
+                    child_frame: sub(child_frame),
+                    parent_frame: parent_frame.clone(),
+                },
+            };
+            if map.objects.insert(obj.to_string(), src).is_some() {
+                return Err(RecorderError::TopicMap(format!("object {obj} named twice")));
+            }
+        }
+        map.validate()
+            .map_err(|e| RecorderError::TopicMap(format!("preset {}: {e}", self.name)))?;
+        Ok(map)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bimanual_preset_namespaces_each_arm() {
+        let m = TopicMap::from_preset("franka-bimanual", &[], &["cup", "bowl"]).expect("preset");
+        assert_eq!(m.arm_names(), vec!["left", "right"]);
+        assert_eq!(
+            m.arms["left"].ee_pose,
+            "/left/franka_robot_state_broadcaster/current_pose"
+        );
+        assert_eq!(
+            m.arms["right"].gripper,
+            "/right/franka_gripper/joint_states"
+        );
+        assert_eq!(
+            m.arms["left"].gripper_joints,
+            vec!["fr3_finger_joint1", "fr3_finger_joint2"]
+        );
+        assert_eq!(
+            m.objects["cup"],
+            ObjectSource::Pose {
+                topic: "/objects/cup/pose".into()
+            }
+        );
+        let text = m.to_toml_string().expect("toml");
+        assert_eq!(
+            TopicMap::from_toml_str(&text, Path::new("x.toml")).expect("parse"),
+            m
+        );
+    }
+
+    #[test]
+    fn single_preset_refuses_two_arms() {
+        let m = TopicMap::from_preset("franka-single", &[], &["cup"]).expect("preset");
+        assert_eq!(m.arm_names(), vec!["arm"]);
+        let e = TopicMap::from_preset("franka-single", &["a", "b"], &[]).expect_err("collision");
+        assert!(
+            e.to_string()
+                .contains("used both as arm a end-effector pose and as arm b"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn tf_objects_may_share_a_topic_but_types_may_not_clash() {
+        let text = r#"
+            [arms.arm]
+            ee_pose = "/ee"
+            gripper = "/g"
+            gripper_joints = ["f1", "f2"]
+            [objects.cup]
+            kind = "tf"
+            topic = "/tf"
+            child_frame = "cup"
+            [objects.bowl]
+            kind = "tf"
+            topic = "/tf"
+            child_frame = "bowl"
+        "#;
+        let m = TopicMap::from_toml_str(text, Path::new("m.toml")).expect("valid");
+        assert_eq!(m.channels().len(), 3);
+        let clash = text.replace(
+            "topic = \"/tf\"\n            child_frame = \"bowl\"",
+            "topic = \"/g\"\n            child_frame = \"bowl\"",
+        );
+        let e = TopicMap::from_toml_str(&clash, Path::new("m.toml")).expect_err("clash");
+        assert!(e.to_string().contains("sensor_msgs/msg/JointState"), "{e}");
+    }
+
+    #[test]
+    fn unknown_preset_lists_the_known_ones() {
+        let e = Preset::builtin("ur5").expect_err("unknown");
+        assert!(e.to_string().contains("franka-bimanual"));
+    }
+}
