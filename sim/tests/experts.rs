@@ -1,5 +1,8 @@
 //! Every listed task's scripted expert solves 100 sampled static instances.
 
+// Tests may unwrap: a panic with the value is the clearest failure report.
+#![allow(clippy::unwrap_used)]
+
 use dynamac_sim::{demonstrate, task, task_names};
 
 fn expert_solves(name: &str, n: u64) {
@@ -25,4 +28,14 @@ fn every_listed_task_is_covered() {
     for name in task_names() {
         assert!(task(name).is_ok(), "{name}");
     }
+}
+
+#[test]
+fn place_cup_expert_succeeds_on_100_instances() {
+    expert_solves("place_cup", 100);
+}
+
+#[test]
+fn lift_tray_expert_succeeds_on_100_instances() {
+    expert_solves("lift_tray", 100);
 }

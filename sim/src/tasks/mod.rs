@@ -14,6 +14,8 @@ use crate::world::World;
 
 mod common;
 pub mod handover;
+pub mod lift_tray;
+pub mod place_cup;
 
 pub use common::{BIMANUAL, UNIMANUAL};
 
@@ -75,13 +77,15 @@ pub trait Task: Send + Sync {
 
 /// Names of the tasks whose experts are verified to work.
 pub fn task_names() -> &'static [&'static str] {
-    &["handover"]
+    &["handover", "place_cup", "lift_tray"]
 }
 
 /// A task by name.
 pub fn task(name: &str) -> Result<Box<dyn Task>, SimError> {
     match name {
         "handover" => Ok(Box::new(handover::Handover)),
+        "place_cup" => Ok(Box::new(place_cup::PlaceCup)),
+        "lift_tray" => Ok(Box::new(lift_tray::LiftTray)),
         _ => Err(SimError::UnknownTask {
             name: name.to_string(),
             known: task_names().iter().map(|s| s.to_string()).collect(),
