@@ -1,1 +1,65 @@
-fn main() {}
+//! `dynamac`: the DynaMAC Studio command line.
+
+mod agent;
+mod cmd;
+mod progress;
+
+use clap::{Parser, Subcommand};
+
+/// DynaMAC Studio: learn dynamic multi-stream policies from a handful of demonstrations.
+///
+/// Start with `dynamac demo`: it simulates demonstrations, records them as MCAP, reviews
+/// them, trains, exports a model and evaluates it in static and dynamic scenes.
+#[derive(Debug, Parser)]
+#[command(name = "dynamac", version, propagate_version = true)]
+struct Cli {
+    /// More log output (-v info, -vv debug); RUST_LOG overrides.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    verbose: u8,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// The whole pipeline on a simulated task: demos → MCAP dataset → review → train → export →
+    /// evaluate (static and dynamic scenes). No robot and no ROS install needed.
+    Demo(cmd::demo::Args),
+    /// Train a model from a dataset folder (episodes/*.mcap + dataset.toml [+ annotations.toml]);
+    /// prints what segmentation, link analysis and selection found.
+    Train(cmd::train::Args),
+    /// Validate a model file and print its arms, skills and selected frames (exit 1 with the
+    /// named problem on an invalid file).
+    Inspect(cmd::inspect::Args),
+    /// DynaBench: train on static demos and evaluate DynaMAC and its ablations in static,
+    /// smoothly moving, teleporting and arm-perturbed scenes; writes results.csv and results.md.
+    Bench(cmd::bench::Args),
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let level = match cli.verbose {
+        0 => "warn",
+        1 => "info",
+        _ => "debug",
+    };
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(level));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .init();
+    let result = match cli.command {
+        Command::Demo(a) => cmd::demo::run(a),
+        Command::Train(a) => cmd::train::run(a),
+        Command::Inspect(a) => cmd::inspect::run(a),
+        Command::Bench(a) => cmd::bench::run(a),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -256,16 +256,7 @@ fn fit_arm<B: BasePolicy>(
                     .collect()
             })
             .collect();
-        let gripper: Vec<f64> = (0..n_steps)
-            .map(|s| {
-                demos
-                    .iter()
-                    .zip(&idx)
-                    .map(|(d, ix)| sample_scalar(&d.arms[arm].gripper.v, ix[s]))
-                    .sum::<f64>()
-                    / demos.len() as f64
-            })
-            .collect();
+        let gripper = gripper_command(demos, arm, &idx, n_steps);
 
         struct Fitted<S> {
             stream: S,
@@ -411,6 +402,47 @@ fn fit_arm<B: BasePolicy>(
         },
         report,
     ))
+}
+
+/// The gripper command per step: closed (0) where most demos had the gripper closed, else the
+/// demos' mean full opening.
+///
+/// Demos record the *measured* opening, which stops at the object's width when the jaws close
+/// on it; replaying that as a command would never close the gripper. A binary command with the
+/// closed/open test of the segmentation (midpoint of each demo's own range) is what the
+/// operator actually did.
+fn gripper_command(
+    demos: &[Demonstration],
+    arm: &str,
+    idx: &[Vec<f64>],
+    n_steps: usize,
+) -> Vec<f64> {
+    let ranges: Vec<(f64, f64)> = demos
+        .iter()
+        .map(|d| {
+            d.arms[arm]
+                .gripper
+                .v
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                    (a.min(*v), b.max(*v))
+                })
+        })
+        .collect();
+    let open = ranges.iter().map(|r| r.1).sum::<f64>() / ranges.len() as f64;
+    (0..n_steps)
+        .map(|s| {
+            let closed = demos
+                .iter()
+                .zip(idx)
+                .zip(&ranges)
+                .filter(|((d, ix), (lo, hi))| {
+                    hi - lo > 1e-3 && sample_scalar(&d.arms[arm].gripper.v, ix[s]) < 0.5 * (lo + hi)
+                })
+                .count();
+            if 2 * closed > demos.len() { 0.0 } else { open }
+        })
+        .collect()
 }
 
 fn sample_scalar(v: &[f64], x: f64) -> f64 {

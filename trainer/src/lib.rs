@@ -30,3 +30,17 @@ pub use model::{FrameKind, Model};
 pub use overrides::Overrides;
 pub use policy::{Command, Observation, Policy, PolicyOptions};
 pub use report::TrainReport;
+
+/// The base policy a configuration asks for (MiDiGaP with its estimation settings).
+pub trait MiDiGaPExt {
+    /// The MiDiGaP base policy for this configuration.
+    fn midigap(&self) -> stream::MiDiGaP;
+}
+
+impl MiDiGaPExt for TrainConfig {
+    fn midigap(&self) -> stream::MiDiGaP {
+        stream::MiDiGaP {
+            estimation: self.estimation,
+        }
+    }
+}
