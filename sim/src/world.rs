@@ -352,6 +352,26 @@ impl Object {
         }
     }
 
+    /// An articulated object with its base at `pose`, grasped by sites on its link.
+    pub fn articulated(
+        name: &str,
+        pose: Pose,
+        articulation: Articulation,
+        sites: Vec<Site>,
+        grip_width: f64,
+    ) -> Self {
+        Self {
+            name: name.to_string(),
+            rest_z: pose.translation.vector.z,
+            pose,
+            sites,
+            grip_width,
+            articulation: Some(articulation),
+            support: None,
+            holders: Vec::new(),
+        }
+    }
+
     /// The frame a site or hold refers to: the link for articulated objects, else the object.
     pub fn grasp_frame(&self) -> Pose {
         match &self.articulation {

@@ -39,3 +39,8 @@ fn place_cup_expert_succeeds_on_100_instances() {
 fn lift_tray_expert_succeeds_on_100_instances() {
     expert_solves("lift_tray", 100);
 }
+
+#[test]
+fn open_microwave_expert_succeeds_on_100_instances() {
+    expert_solves("open_microwave", 100);
+}

@@ -15,6 +15,7 @@ use crate::world::World;
 mod common;
 pub mod handover;
 pub mod lift_tray;
+pub mod open_microwave;
 pub mod place_cup;
 
 pub use common::{BIMANUAL, UNIMANUAL};
@@ -77,7 +78,7 @@ pub trait Task: Send + Sync {
 
 /// Names of the tasks whose experts are verified to work.
 pub fn task_names() -> &'static [&'static str] {
-    &["handover", "place_cup", "lift_tray"]
+    &["handover", "place_cup", "lift_tray", "open_microwave"]
 }
 
 /// A task by name.
@@ -86,6 +87,7 @@ pub fn task(name: &str) -> Result<Box<dyn Task>, SimError> {
         "handover" => Ok(Box::new(handover::Handover)),
         "place_cup" => Ok(Box::new(place_cup::PlaceCup)),
         "lift_tray" => Ok(Box::new(lift_tray::LiftTray)),
+        "open_microwave" => Ok(Box::new(open_microwave::OpenMicrowave)),
         _ => Err(SimError::UnknownTask {
             name: name.to_string(),
             known: task_names().iter().map(|s| s.to_string()).collect(),

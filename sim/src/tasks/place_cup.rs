@@ -26,6 +26,8 @@ const PEG_TOP: f64 = 0.10;
 const SEAT_Z: f64 = 0.01;
 /// Lateral clearance between bore and peg, metres.
 const CLEARANCE: f64 = 0.012;
+/// Radius of the cup's base: a peg under it but outside the bore jams the insertion.
+const CUP_RADIUS: f64 = 0.03;
 /// Grasp height on the cup (its rim).
 const GRASP_Z: f64 = 0.07;
 
@@ -198,7 +200,7 @@ impl Task for PlaceCup {
         }
         let c = cup_in_peg(world)?;
         let lateral = c.xy().norm();
-        (c.z < PEG_TOP - 0.005 && c.z > -0.02 && lateral > CLEARANCE && lateral < 0.05)
+        (c.z < PEG_TOP - 0.005 && c.z > -0.02 && lateral > CLEARANCE && lateral < CUP_RADIUS)
             .then(|| format!("cup hit the peg ({:.1} mm off its axis)", lateral * 1000.0))
     }
 
