@@ -417,7 +417,7 @@ impl DatasetDir {
             start_wall_time_ns: meta.as_ref().map_or(0, |m| m.start_wall_time_ns),
             duration_s: (hi - lo).max(0.0),
             messages: ep.report.messages_total as u64,
-            recovered: !ep.report.complete,
+            recovered: !ep.report.complete || ep.status.as_deref() == Some("recovered"),
         };
         self.file.episodes.push(entry.clone());
         self.save()?;

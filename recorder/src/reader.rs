@@ -60,6 +60,8 @@ pub struct Episode {
     pub demo: Demonstration,
     /// The `dynamac_episode` metadata (the last record), if the file has one.
     pub meta: Option<EpisodeMeta>,
+    /// `status` of that record: `recording` (crashed), `complete`, or `recovered`.
+    pub status: Option<String>,
     /// The topic map used to interpret the file.
     pub topics: TopicMap,
     /// Header stamp (ns) of demonstration time 0.
@@ -72,35 +74,41 @@ pub struct Episode {
 /// `dynamac_episode` metadata.
 pub fn read_episode(path: &Path) -> Result<Episode> {
     let scan = scan::scan_file(path)?;
-    let (meta, topics) = episode_meta(path, &scan)?.ok_or_else(|| RecorderError::Metadata {
-        path: path.to_path_buf(),
-        problem: format!(
-            "no {EPISODE_METADATA} record (not written by dynamac; import it with a topic map)"
-        ),
-    })?;
-    interpret(path, &scan, &topics, Some(meta))
+    let (meta, topics, status) =
+        episode_meta(path, &scan)?.ok_or_else(|| RecorderError::Metadata {
+            path: path.to_path_buf(),
+            problem: format!(
+                "no {EPISODE_METADATA} record (not written by dynamac; import it with a topic map)"
+            ),
+        })?;
+    let mut ep = interpret(path, &scan, &topics, Some(meta))?;
+    ep.status = Some(status);
+    Ok(ep)
 }
 
 /// Reads an episode (or any rosbag2 MCAP) with an explicit topic map.
 pub fn read_episode_with(path: &Path, topics: &TopicMap) -> Result<Episode> {
     let scan = scan::scan_file(path)?;
-    let meta = match episode_meta(path, &scan) {
-        Ok(m) => m.map(|(m, _)| m),
+    let (meta, status) = match episode_meta(path, &scan) {
+        Ok(Some((m, _, st))) => (Some(m), Some(st)),
+        Ok(None) => (None, None),
         Err(e) => {
             tracing::warn!(path = %path.display(), error = %e, "ignoring unreadable episode metadata");
-            None
+            (None, None)
         }
     };
-    interpret(path, &scan, topics, meta)
+    let mut ep = interpret(path, &scan, topics, meta)?;
+    ep.status = status;
+    Ok(ep)
 }
 
-pub(crate) fn episode_meta(path: &Path, scan: &Scan) -> Result<Option<(EpisodeMeta, TopicMap)>> {
+pub(crate) fn episode_meta(
+    path: &Path,
+    scan: &Scan,
+) -> Result<Option<(EpisodeMeta, TopicMap, String)>> {
     match scan.last_metadata(EPISODE_METADATA) {
         None => Ok(None),
-        Some(m) => {
-            let (meta, topics, _status) = EpisodeMeta::from_record(path, &m.metadata)?;
-            Ok(Some((meta, topics)))
-        }
+        Some(m) => Ok(Some(EpisodeMeta::from_record(path, &m.metadata)?)),
     }
 }
 
@@ -503,6 +511,7 @@ pub(crate) fn interpret(
         path: path.to_path_buf(),
         demo,
         meta,
+        status: None,
         topics: map.clone(),
         time_origin_ns: origin,
         report: cx.report,

@@ -18,9 +18,7 @@ use crate::error::{RecorderError, Result};
 use crate::msg::MsgType;
 use crate::rosbag2::{self, BagSummary, TopicSummary};
 use crate::scan;
-use crate::writer::{
-    EPISODE_METADATA, EpisodeMeta, PARTIAL_SUFFIX, ROSBAG2_METADATA, partial_path,
-};
+use crate::writer::{EPISODE_METADATA, EpisodeMeta, PARTIAL_SUFFIX, ROSBAG2_METADATA};
 
 /// What recovery kept.
 #[derive(Debug, Clone, PartialEq)]
@@ -75,7 +73,10 @@ pub fn recover_to(path: &Path, output: &Path) -> Result<RecoveryReport> {
             std::io::Error::new(std::io::ErrorKind::AlreadyExists, "output exists"),
         ));
     }
-    let tmp = partial_path(output);
+    // Not `partial_path(output)`: for `NNNN.mcap.partial` that is the input itself.
+    let mut tmp = output.as_os_str().to_owned();
+    tmp.push(".recovering");
+    let tmp = PathBuf::from(tmp);
     let file = File::options()
         .write(true)
         .create_new(true)

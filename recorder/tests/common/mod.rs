@@ -2,11 +2,10 @@
 #![allow(dead_code)]
 
 use std::collections::BTreeMap;
-use std::path::Path;
 
 use dynamac_core::{ArmTrack, Demonstration, Pose, PoseTrack, ScalarTrack};
 use dynamac_recorder::{EpisodeMeta, ObjectSource, TopicMap};
-use nalgebra::{Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Translation3, UnitQuaternion};
 
 /// Bimanual preset with a PoseStamped `cup` and a TF `bowl`.
 pub fn topic_map() -> TopicMap {
@@ -117,13 +116,4 @@ pub fn assert_demo_eq(a: &Demonstration, b: &Demonstration) {
         assert!(max_pose_error(x, &b.frames[k]) < 1e-12, "frame {k}");
         assert!(max_time_error(&x.t, &b.frames[k].t) < 1e-9);
     }
-}
-
-/// Unused-vector helper so rustc sees nalgebra used in every test crate.
-pub fn unit_z() -> Vector3<f64> {
-    Vector3::z()
-}
-
-pub fn exists(p: &Path) -> bool {
-    p.exists()
 }
