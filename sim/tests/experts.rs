@@ -44,3 +44,8 @@ fn lift_tray_expert_succeeds_on_100_instances() {
 fn open_microwave_expert_succeeds_on_100_instances() {
     expert_solves("open_microwave", 100);
 }
+
+#[test]
+fn stack_wine_expert_succeeds_on_100_instances() {
+    expert_solves("stack_wine", 100);
+}

@@ -17,6 +17,7 @@ pub mod handover;
 pub mod lift_tray;
 pub mod open_microwave;
 pub mod place_cup;
+pub mod stack_wine;
 
 pub use common::{BIMANUAL, UNIMANUAL};
 
@@ -78,7 +79,13 @@ pub trait Task: Send + Sync {
 
 /// Names of the tasks whose experts are verified to work.
 pub fn task_names() -> &'static [&'static str] {
-    &["handover", "place_cup", "lift_tray", "open_microwave"]
+    &[
+        "handover",
+        "place_cup",
+        "lift_tray",
+        "open_microwave",
+        "stack_wine",
+    ]
 }
 
 /// A task by name.
@@ -88,6 +95,7 @@ pub fn task(name: &str) -> Result<Box<dyn Task>, SimError> {
         "place_cup" => Ok(Box::new(place_cup::PlaceCup)),
         "lift_tray" => Ok(Box::new(lift_tray::LiftTray)),
         "open_microwave" => Ok(Box::new(open_microwave::OpenMicrowave)),
+        "stack_wine" => Ok(Box::new(stack_wine::StackWine)),
         _ => Err(SimError::UnknownTask {
             name: name.to_string(),
             known: task_names().iter().map(|s| s.to_string()).collect(),
