@@ -90,7 +90,7 @@ def check_mcap(path, expected):
             check(sc.encoding == "ros2msg", f"mcap: {ch.topic}: schema encoding {sc.encoding!r}")
             check(ch.message_encoding == "cdr", f"mcap: {ch.topic}: message encoding {ch.message_encoding!r}")
             qos = YAML(typ="safe").load(ch.metadata.get("offered_qos_profiles", ""))
-            check(isinstance(qos, list) and qos and qos[0].get("reliability") == "reliable",
+            check(isinstance(qos, list) and qos and qos[0].get("reliability") == 1 and qos[0].get("durability") == 2,
                   f"mcap: {ch.topic}: offered_qos_profiles parses as a QoS list")
         for topic, spec in expected["topics"].items():
             check(types.get(topic) == spec["type"], f"mcap: {topic} has schema {spec['type']}")
@@ -107,7 +107,9 @@ def check_mcap(path, expected):
             counts = {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]}
             for topic, spec in expected["topics"].items():
                 check(counts.get(topic) == spec["count"], f"mcap: rosbag2 metadata counts {topic}")
-            check(info["storage_identifier"] == "mcap" and info["version"] == 9, "mcap: rosbag2 metadata version 9, mcap")
+            tq = YAML(typ="safe").load(info["topics_with_message_count"][0]["topic_metadata"]["offered_qos_profiles"])
+            check(isinstance(tq, list) and tq[0]["history"] == 1, "mcap: rosbag2 metadata QoS is a YAML string (format 8)")
+            check(info["storage_identifier"] == "mcap" and info["version"] == 8, "mcap: rosbag2 metadata version 8, mcap")
 
         decoded = {}
         n = 0
@@ -130,7 +132,8 @@ def check_rosbags(path, expected):
             check(c is not None and c.msgtype == spec["type"], f"rosbags: {topic} connection of type {spec['type']}")
             if c is not None:
                 qos = getattr(c.ext, "offered_qos_profiles", [])
-                check(len(qos) == 1 and qos[0].depth == 10, f"rosbags: {topic}: QoS parsed")
+                check(len(qos) == 1 and qos[0].depth == 10 and qos[0].reliability.name == "RELIABLE"
+                      and qos[0].durability.name == "VOLATILE", f"rosbags: {topic}: QoS parsed (reliable, volatile, depth 10)")
         n = 0
         for conn, _t, raw in reader.messages():
             msg = reader.deserialize(raw, conn.msgtype)

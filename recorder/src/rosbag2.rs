@@ -1,11 +1,14 @@
 //! The parts of rosbag2's MCAP layout that are YAML: the per-channel `offered_qos_profiles`
-//! and the `rosbag2` metadata record (`serialized_metadata`, the bag's `metadata.yaml` body),
-//! written as rosbag2 ≥ Jazzy (bag format version 9) writes them.
+//! and the `rosbag2` metadata record (`serialized_metadata`, the bag's `metadata.yaml` body).
 //!
-//! `ros2 bag info`/`play` on a single `.mcap` read the metadata record instead of a
-//! `metadata.yaml`, so episodes in one shared `episodes/` folder stay playable on their own.
-//! The YAML is emitted by hand: the structure is fixed and tiny, and every string is
-//! double-quoted (JSON escaping is valid YAML), so no YAML library is needed.
+//! We write bag format version 8, with QoS enums as integers: Humble's rosbag2 (what
+//! franka_ros2 mostly runs on) parses channel QoS only as integers and ignores the metadata
+//! record, while Jazzy and later read a version-8 record with integer QoS correctly; version
+//! 9's string enums would break `ros2 bag play` on Humble. `ros2 bag info`/`play` on a single
+//! `.mcap` (Iron and later) read the metadata record instead of a `metadata.yaml`, so episodes
+//! in one shared `episodes/` folder stay playable on their own. The YAML is emitted by hand:
+//! the structure is fixed and tiny, and every string is double-quoted (JSON escaping is valid
+//! YAML), so no YAML library is needed.
 
 use std::collections::BTreeMap;
 
@@ -15,10 +18,12 @@ use crate::msg::MsgType;
 const INFINITE: &str = "sec: 9223372036\n    nsec: 854775807";
 
 /// The QoS a default ROS 2 publisher offers (reliable, volatile, keep-last 10), in the
-/// channel-metadata form: a YAML list with one profile.
+/// channel-metadata form: a YAML list with one profile, rmw enum values as integers
+/// (history 1 = keep_last, reliability 1 = reliable, durability 2 = volatile, liveliness 1 =
+/// automatic).
 pub(crate) fn default_offered_qos() -> String {
     format!(
-        "- history: keep_last\n  depth: 10\n  reliability: reliable\n  durability: volatile\n  deadline:\n    {INFINITE}\n  lifespan:\n    {INFINITE}\n  liveliness: automatic\n  liveliness_lease_duration:\n    {INFINITE}\n  avoid_ros_namespace_conventions: false"
+        "- history: 1\n  depth: 10\n  reliability: 1\n  durability: 2\n  deadline:\n    {INFINITE}\n  lifespan:\n    {INFINITE}\n  liveliness: 1\n  liveliness_lease_duration:\n    {INFINITE}\n  avoid_ros_namespace_conventions: false"
     )
 }
 
@@ -62,7 +67,7 @@ pub(crate) struct BagSummary {
 pub(crate) fn serialized_metadata(s: &BagSummary) -> String {
     let total: u64 = s.topics.iter().map(|t| t.count).sum();
     let mut y = String::new();
-    y.push_str("version: 9\n");
+    y.push_str("version: 8\n");
     y.push_str("storage_identifier: mcap\n");
     y.push_str(&format!("duration:\n  nanoseconds: {}\n", s.duration_ns));
     y.push_str(&format!(
@@ -71,13 +76,14 @@ pub(crate) fn serialized_metadata(s: &BagSummary) -> String {
     ));
     y.push_str(&format!("message_count: {total}\n"));
     y.push_str("topics_with_message_count:\n");
-    let qos = default_offered_qos().replace('\n', "\n      ");
+    // Version 8 stores each topic's QoS as a YAML string inside the YAML.
+    let qos = q(&default_offered_qos());
     for t in &s.topics {
         y.push_str("  - topic_metadata:\n");
         y.push_str(&format!("      name: {}\n", q(&t.topic)));
         y.push_str(&format!("      type: {}\n", q(&t.type_name)));
         y.push_str("      serialization_format: cdr\n");
-        y.push_str(&format!("      offered_qos_profiles:\n      {qos}\n"));
+        y.push_str(&format!("      offered_qos_profiles: {qos}\n"));
         y.push_str(&format!(
             "      type_description_hash: {}\n",
             q(&t.type_hash)

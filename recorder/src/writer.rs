@@ -430,6 +430,16 @@ impl EpisodeWriter {
         self.write_message(topic, log_time_ns, publish, msg)
     }
 
+    /// Closes the open chunk and hands it to the OS now. Live recorders call this from a
+    /// timer so a quiet stretch (no new messages to trigger the interval check) is not held
+    /// in memory either.
+    pub fn flush(&mut self) -> Result<()> {
+        self.chunk_start_log = None;
+        self.mcap
+            .flush()
+            .map_err(|e| RecorderError::mcap(&self.partial, "closing chunk", e))
+    }
+
     /// Writes the final metadata and summary, syncs and renames `….partial` to the final
     /// name; returns it.
     pub fn finish(mut self) -> Result<PathBuf> {

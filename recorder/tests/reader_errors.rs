@@ -212,3 +212,25 @@ fn extra_topics_are_ignored_and_reported() {
     assert_eq!(ep.report.ignored_topics, vec!["/objects/cup/pose"]);
     assert!(!ep.demo.frames.contains_key("cup"));
 }
+
+#[test]
+fn zero_stamps_fall_back_to_log_time() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let p = dir.path().join("0000.mcap");
+    let q = [1.0, 0.0, 0.0, 0.0];
+    // Log times are 1000, 1001, 1002 ns; stamps 0 (unset), 0, 5000.
+    bag_with_gripper(&p, &[pose_msg(0, q), pose_msg(0, q), pose_msg(5000, q)]);
+    let ep = read_episode(&p).expect("read");
+    let t = &ep.demo.arms["arm"].ee.t;
+    for (got, want) in t.iter().zip([1000e-9, 1001e-9, 5000e-9]) {
+        assert!((got - want).abs() < 1e-15, "{t:?}");
+    }
+    assert!(
+        ep.report
+            .warnings
+            .iter()
+            .any(|w| w.contains("2 messages had a zero header stamp")),
+        "{:?}",
+        ep.report.warnings
+    );
+}

@@ -66,7 +66,7 @@ fn file_has_the_rosbag2_layout() {
         assert_eq!(c.message_encoding, "cdr");
         let qos = &c.metadata["offered_qos_profiles"];
         assert!(
-            qos.starts_with("- history: keep_last\n  depth: 10\n  reliability: reliable"),
+            qos.starts_with("- history: 1\n  depth: 10\n  reliability: 1\n  durability: 2\n"),
             "{qos}"
         );
     }
@@ -88,7 +88,7 @@ fn file_has_the_rosbag2_layout() {
         if m.name == "rosbag2" {
             let y = &m.metadata["serialized_metadata"];
             assert!(
-                y.starts_with("version: 9\nstorage_identifier: mcap\n"),
+                y.starts_with("version: 8\nstorage_identifier: mcap\n"),
                 "{y}"
             );
             assert!(y.contains("name: \"/left/franka_robot_state_broadcaster/current_pose\""));
