@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used)]
 //! Geometry hot paths of the policy step: fusing 8 R3×S3 Gaussians and moving one Gaussian
 //! into the world. Target (issue 2): both under 2 µs median on one core.
 

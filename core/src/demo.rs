@@ -184,7 +184,7 @@ impl ScalarTrack {
     pub fn validate(&self, what: &str) -> Result<(), GeometryError> {
         check_times(&|| what.to_string(), &self.t, self.v.len())?;
         for v in &self.v {
-            GeometryError::check_finite(&|| what.to_string(), *v)?;
+            GeometryError::check_finite(|| what.to_string(), *v)?;
         }
         Ok(())
     }

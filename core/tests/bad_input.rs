@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used)]
 //! Bad input gives typed errors, never a panic or a silent NaN.
 
 use dynamac_core::demo::{ArmTrack, Demonstration, PoseTrack, ScalarTrack};

@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used)]
 //! Property tests of the geometry (proptest).
 
 use dynamac_core::gaussian::{Gaussian, ProductOptions};
@@ -12,7 +13,7 @@ fn arb_vec3(scale: f64) -> impl Strategy<Value = Vector3<f64>> {
 }
 
 fn arb_quat() -> impl Strategy<Value = quat::Quat> {
-    arb_vec3(3.0).prop_map(|v| UnitQuaternion::from_scaled_axis(v))
+    arb_vec3(3.0).prop_map(UnitQuaternion::from_scaled_axis)
 }
 
 fn arb_pose() -> impl Strategy<Value = Pose> {

@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used)]
 //! Reproduces every value of `shared/reference/riemannian-geometry.json` (computed with
 //! riepybdlib, an independent implementation) to 1e-9.
 //!

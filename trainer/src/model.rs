@@ -266,7 +266,7 @@ impl Model {
                     if frame.selected {
                         if frame.linked {
                             return Err(bad(
-                                format!("{fp}"),
+                                fp.clone(),
                                 "a linked frame cannot be selected".into(),
                             ));
                         }

@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used)]
 //! The behaviours DynaMAC exists for, on synthetic demos (see `common`).
 
 mod common;

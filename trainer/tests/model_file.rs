@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used)]
 //! Model save → load → step is bit-identical; broken files give errors that name the field.
 
 mod common;

@@ -60,7 +60,7 @@ pub fn failure_summary(s: &EvalSummary) -> String {
         }
     }
     let mut v: Vec<(&str, usize)> = counts.into_iter().collect();
-    v.sort_by(|a, b| b.1.cmp(&a.1));
+    v.sort_by_key(|x| std::cmp::Reverse(x.1));
     v.iter()
         .take(3)
         .map(|(f, n)| format!("{n}× {f}"))

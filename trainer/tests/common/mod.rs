@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used)]
 //! Synthetic demonstrations for trainer tests: keyframed end-effector motions (min-jerk),
 //! grippers, and objects that become rigidly attached while grasped. Independent of
 //! `dynamac-sim` so the trainer's tests pin the algorithm, not the simulator.

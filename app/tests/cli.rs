@@ -1,0 +1,88 @@
+//! The README's main command, end to end, at a small scale; and `inspect` on good and bad files.
+
+use std::process::Command;
+
+fn dynamac() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_dynamac"))
+}
+
+#[test]
+fn demo_runs_end_to_end_and_its_model_inspects() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("run");
+    let o = dynamac()
+        .args(["demo", "--episodes", "4", "--out"])
+        .arg(&out)
+        .output()
+        .expect("run demo");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "demo failed:\n{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let episodes: Vec<_> = std::fs::read_dir(out.join("dataset/episodes"))
+        .expect("episodes")
+        .collect();
+    assert_eq!(episodes.len(), 5, "five MCAP episodes");
+    let model = out.join("dataset/models/handover.dynamac.json");
+    assert!(model.exists());
+    for needle in ["linked", "selected", "left_ee", "static_frames", "outputs:"] {
+        assert!(
+            stdout.contains(needle),
+            "demo output lacks `{needle}`:\n{stdout}"
+        );
+    }
+    let o = dynamac()
+        .arg("inspect")
+        .arg(&model)
+        .output()
+        .expect("inspect");
+    assert!(o.status.success());
+    assert!(String::from_utf8_lossy(&o.stdout).contains("arm right"));
+
+    // Retraining from the folder with `train` gives a valid model too.
+    let m2 = dir.path().join("m2.json");
+    let o = dynamac()
+        .arg("train")
+        .arg(out.join("dataset"))
+        .arg("-o")
+        .arg(&m2)
+        .output()
+        .expect("train");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(m2.exists());
+}
+
+#[test]
+fn inspect_names_the_problem_of_a_bad_model() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, r#"{"format": "dynamac-model", "version": 7}"#).expect("write");
+    let o = dynamac()
+        .arg("inspect")
+        .arg(&bad)
+        .output()
+        .expect("inspect");
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("bad.json") && err.contains("version"), "{err}");
+    let o = dynamac()
+        .arg("inspect")
+        .arg(dir.path().join("missing.json"))
+        .output()
+        .expect("inspect");
+    assert_eq!(o.status.code(), Some(1));
+}
+
+#[test]
+fn train_refuses_a_folder_that_is_not_a_dataset() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let o = dynamac()
+        .arg("train")
+        .arg(dir.path())
+        .output()
+        .expect("train");
+    assert_eq!(o.status.code(), Some(1));
+    assert!(!String::from_utf8_lossy(&o.stderr).is_empty());
+}
