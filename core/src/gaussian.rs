@@ -334,31 +334,34 @@ pub fn fuse(experts: &[Expert], opts: &ProductOptions) -> Result<Gaussian, Geome
         got: 0,
     })?;
     let mut mu = first.mean;
-    let mut sigma = Matrix6::zeros();
+    let mut chol = None;
     for _ in 0..opts.max_iter.max(1) {
         let mut lambda_sum = Matrix6::zeros();
         let mut eta = Vector6::zeros();
         for e in experts {
-            let r = crate::quat::transport(&e.mean.rotation, &mu.rotation);
-            let lam = transport_rotation_block(&e.precision, &r);
             let d = pose::log_at(&mu, &e.mean);
+            // Transport from μᵢ to μ turns by −Log_e(μᵢ⁻¹μ) = +Log_e(μ⁻¹μᵢ): the rotation part
+            // of `d`, so the relative rotation is computed once per expert, not twice.
+            let r = nalgebra::Rotation3::from_scaled_axis(d.fixed_rows::<3>(3).into_owned()).into_inner();
+            let lam = transport_rotation_block(&e.precision, &r);
             eta += lam * d;
             lambda_sum += lam;
         }
-        sigma = lambda_sum.cholesky().map(|c| c.inverse()).ok_or_else(|| {
-            GeometryError::NotPositiveDefinite {
-                what: "sum of precisions in product".into(),
-            }
+        let c = lambda_sum.cholesky().ok_or_else(|| GeometryError::NotPositiveDefinite {
+            what: "sum of precisions in product".into(),
         })?;
-        let delta = sigma * eta;
+        // Solve rather than invert inside the loop; the covariance is needed only at the end.
+        let delta = c.solve(&eta);
         for v in delta.iter() {
             GeometryError::check_finite(|| "product update".into(), *v)?;
         }
+        chol = Some(c);
         mu = pose::exp_at(&mu, &delta);
         if delta.norm_squared() <= opts.tol {
             break;
         }
     }
+    let sigma = chol.map(|c| c.inverse()).unwrap_or_else(Matrix6::zeros);
     // Symmetrise away round-off so downstream Cholesky checks see an exactly symmetric matrix.
     let sigma = (sigma + sigma.transpose()) * 0.5;
     Ok(Gaussian {
