@@ -246,7 +246,7 @@ impl Ctx<'_> {
                 continue;
             }
             last = Some(*s);
-            t.push((*s - origin) as f64 * 1e-9);
+            t.push(s.saturating_sub(origin) as f64 * 1e-9);
             v.push(x.clone());
         }
         if dropped > 0 {

@@ -97,15 +97,97 @@ impl Scan {
     }
 }
 
-fn read_chunk<'a>(
-    header: records::ChunkHeader,
-    data: &'a [u8],
-) -> std::result::Result<Vec<Record<'a>>, String> {
-    let reader = mcap::read::ChunkReader::new(header, data).map_err(|e| e.to_string())?;
-    reader
-        .collect::<std::result::Result<Vec<_>, _>>()
-        .map_err(|e| e.to_string())
+/// Largest uncompressed chunk we accept; real chunks are ~1 MiB (ours) up to a few hundred
+/// MiB (bags with large images).
+const MAX_CHUNK_BYTES: u64 = 512 * 1024 * 1024;
+
+/// Decompresses a chunk and checks its size and CRC.
+///
+/// Done here rather than by `mcap::read::ChunkReader` because that reader trusts the length
+/// of every record inside the chunk and allocates it up front: one flipped bit in a length
+/// aborts the whole process with an out-of-memory error. Here output is bounded by the
+/// header's `uncompressed_size`, itself bounded by [`MAX_CHUNK_BYTES`].
+fn decompress_chunk(
+    header: &records::ChunkHeader,
+    data: &[u8],
+) -> std::result::Result<Vec<u8>, String> {
+    use std::io::Read;
+    let size = header.uncompressed_size;
+    if size > MAX_CHUNK_BYTES {
+        return Err(format!(
+            "chunk header claims {size} uncompressed bytes (limit {MAX_CHUNK_BYTES})"
+        ));
+    }
+    let mut out = Vec::new();
+    let limit = size + 1;
+    let res = match header.compression.as_str() {
+        "" => {
+            out.extend_from_slice(data);
+            Ok(0)
+        }
+        "zstd" => {
+            zstd::stream::read::Decoder::new(data).and_then(|d| d.take(limit).read_to_end(&mut out))
+        }
+        "lz4" => lz4::Decoder::new(data).and_then(|d| d.take(limit).read_to_end(&mut out)),
+        other => return Err(format!("unsupported chunk compression {other:?}")),
+    };
+    res.map_err(|e| format!("{} decompression failed: {e}", header.compression))?;
+    if out.len() as u64 != size {
+        return Err(format!(
+            "chunk decompresses to {} bytes, header says {size}",
+            out.len()
+        ));
+    }
+    if header.uncompressed_crc != 0 {
+        let crc = crc32fast::hash(&out);
+        if crc != header.uncompressed_crc {
+            return Err(format!(
+                "chunk CRC {crc:08x} does not match {:08x}",
+                header.uncompressed_crc
+            ));
+        }
+    }
+    Ok(out)
 }
+
+/// The schema, channel and message records inside a chunk; any damage rejects the chunk.
+fn chunk_records(
+    header: &records::ChunkHeader,
+    data: &[u8],
+) -> std::result::Result<Vec<Record<'static>>, String> {
+    let buf = decompress_chunk(header, data)?;
+    let mut out = Vec::new();
+    let mut pos = 0usize;
+    while pos < buf.len() {
+        let rest = &buf[pos..];
+        if rest.len() < 9 {
+            return Err(format!(
+                "chunk ends inside a record header at chunk offset {pos}"
+            ));
+        }
+        let op = rest[0];
+        let mut len_bytes = [0u8; 8];
+        len_bytes.copy_from_slice(&rest[1..9]);
+        let len = u64::from_le_bytes(len_bytes);
+        if len > (rest.len() - 9) as u64 {
+            return Err(format!(
+                "record at chunk offset {pos} claims {len} bytes, past the chunk's end"
+            ));
+        }
+        let body = &rest[9..9 + len as usize];
+        if matches!(op, 0x03..=0x05) {
+            let rec = mcap::parse_record(op, body).map_err(|e| {
+                format!("record at chunk offset {pos} (opcode 0x{op:02x}) does not parse: {e}")
+            })?;
+            out.push(rec.into_owned());
+        }
+        pos += 9 + len as usize;
+    }
+    Ok(out)
+}
+
+/// Opcodes of header, footer, schema, channel, message, chunk and metadata records.
+const WANTED: [u8; 7] = [0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x0C];
 
 /// Reads the whole file into memory and scans it.
 pub(crate) fn scan_file(path: &Path) -> Result<Scan> {
@@ -157,6 +239,12 @@ pub(crate) fn scan_bytes(path: &Path, buf: &[u8]) -> Result<Scan> {
             break;
         }
         let body = &rest[9..9 + len as usize];
+        // Only the records we use are parsed: indexes, statistics and attachments are
+        // rebuilt or not needed, and skipping them keeps damage there from stopping the scan.
+        if !WANTED.contains(&op) {
+            pos += 9 + len as usize;
+            continue;
+        }
         let rec = match mcap::parse_record(op, body) {
             Ok(r) => r,
             Err(e) => {
@@ -167,7 +255,7 @@ pub(crate) fn scan_bytes(path: &Path, buf: &[u8]) -> Result<Scan> {
             }
         };
         match rec {
-            Record::Chunk { header, data } => match read_chunk(header, &data) {
+            Record::Chunk { header, data } => match chunk_records(&header, &data) {
                 Ok(records) => {
                     for r in records {
                         s.apply(r);

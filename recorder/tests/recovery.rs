@@ -163,3 +163,41 @@ fn dataset_recovers_partials_left_by_a_crash() {
     assert!(dir.path().join("discarded/0000.mcap.partial").exists());
     assert_eq!(ds.load_demonstrations().expect("load").len(), 1);
 }
+
+#[test]
+fn corrupted_bytes_never_panic() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let topics = common::topic_map();
+    let full = dir.path().join("full.mcap");
+    write_demonstration(
+        &full,
+        &common::demo(1.0, 200.0),
+        &topics,
+        &common::meta(&topics),
+    )
+    .expect("write");
+    let bytes = std::fs::read(&full).expect("read");
+    let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (state >> 33) as usize
+    };
+    let (mut ok, mut err) = (0, 0);
+    for i in 0..200 {
+        let mut b = bytes.clone();
+        for _ in 0..1 + i % 4 {
+            let at = next() % b.len();
+            b[at] ^= 1 << (next() % 8);
+        }
+        let p = dir.path().join(format!("c{i}.mcap"));
+        std::fs::write(&p, &b).expect("write");
+        match read_episode(&p) {
+            Ok(_) => ok += 1,
+            Err(_) => err += 1,
+        }
+        let _ = recover(&p);
+    }
+    eprintln!("corrupted files: {ok} read, {err} refused");
+}
