@@ -22,8 +22,16 @@ fn dataset6() -> dynamac_core::Dataset {
     for (i, d) in ds.demos.iter_mut().enumerate() {
         let t = d.frames["cube"].t.clone();
         for k in 0..3 {
-            let pose = p(0.2 + 0.1 * k as f64, -0.4 + 0.01 * i as f64, 0.0, UnitQuaternion::identity());
-            d.frames.insert(format!("distractor{k}"), PoseTrack::new("d", t.clone(), vec![pose; t.len()]).unwrap());
+            let pose = p(
+                0.2 + 0.1 * k as f64,
+                -0.4 + 0.01 * i as f64,
+                0.0,
+                UnitQuaternion::identity(),
+            );
+            d.frames.insert(
+                format!("distractor{k}"),
+                PoseTrack::new("d", t.clone(), vec![pose; t.len()]).unwrap(),
+            );
         }
     }
     ds
@@ -31,7 +39,10 @@ fn dataset6() -> dynamac_core::Dataset {
 
 fn bench(c: &mut Criterion) {
     let ds = dataset6();
-    let cfg = TrainConfig { rate_hz: 40.0, ..TrainConfig::default() };
+    let cfg = TrainConfig {
+        rate_hz: 40.0,
+        ..TrainConfig::default()
+    };
     let steps = ds.demos[0].resample(40.0).unwrap().len();
     eprintln!("demo 0 has {steps} steps at 40 Hz");
     c.bench_function("bimanual fit (5 demos, ~400 steps, 6 frames/arm)", |b| {
@@ -39,13 +50,27 @@ fn bench(c: &mut Criterion) {
     });
 
     // Step with every unlinked candidate kept (no selection) so each arm fuses ≥ 6 streams.
-    let cfg = TrainConfig { rate_hz: 40.0, ..TrainConfig::for_method(Method::NoSelection) };
+    let cfg = TrainConfig {
+        rate_hz: 40.0,
+        ..TrainConfig::for_method(Method::NoSelection)
+    };
     let (model, _) = train(&ds, &cfg, &Overrides::default()).unwrap();
-    let frames_per_arm: Vec<usize> = model.arms.iter().map(|a| a.skills[0].frames.iter().filter(|f| f.selected).count()).collect();
+    let frames_per_arm: Vec<usize> = model
+        .arms
+        .iter()
+        .map(|a| a.skills[0].frames.iter().filter(|f| f.selected).count())
+        .collect();
     eprintln!("selected frames in skill 0 per arm: {frames_per_arm:?}");
     let obs = Observation {
-        ee: BTreeMap::from([("left".into(), p(0.3, 0.3, 0.4, down(0.0))), ("right".into(), p(0.3, -0.3, 0.4, down(0.0)))]),
-        frames: ds.demos[0].frames.iter().map(|(k, v)| (k.clone(), v.poses[0])).collect(),
+        ee: BTreeMap::from([
+            ("left".into(), p(0.3, 0.3, 0.4, down(0.0))),
+            ("right".into(), p(0.3, -0.3, 0.4, down(0.0))),
+        ]),
+        frames: ds.demos[0]
+            .frames
+            .iter()
+            .map(|(k, v)| (k.clone(), v.poses[0]))
+            .collect(),
     };
     let mut policy = Policy::new(&model, PolicyOptions::default()).unwrap();
     policy.reset(&obs).unwrap();

@@ -301,11 +301,18 @@ fn fit_arm<B: BasePolicy>(
 
         // Selection over the unlinked candidates and the virtual frames.
         let pool: Vec<usize> = (0..fitted.len()).filter(|i| !fitted[*i].linked).collect();
-        let log_dets: Vec<Vec<f64>> = pool
+        // ω per block, then the larger: a determinant over all six axes mixes metres and
+        // radians, so a frame that pins the rotation to a milliradian (a virtual frame while
+        // carrying) outweighs one that pins the position to millimetres (the peg the cup goes
+        // onto) and the latter would be dropped. Selecting on each block keeps both; the
+        // product then takes each axis from the stream that is precise in it. This is the
+        // paper's weighted-precision remark made concrete.
+        let (pos, rot): (Vec<Vec<f64>>, Vec<Vec<f64>>) = pool
             .iter()
-            .map(|i| fitted[*i].stream.log_det_curve())
-            .collect();
-        let w = select::omega(&log_dets);
+            .map(|i| fitted[*i].stream.log_det_block_curves())
+            .unzip();
+        let (wp, wr) = (select::omega(&pos), select::omega(&rot));
+        let w: Vec<f64> = wp.iter().zip(&wr).map(|(a, b)| a.max(*b)).collect();
         let mut omega = vec![0.0; fitted.len()];
         for (p, i) in pool.iter().enumerate() {
             omega[*i] = w[p];

@@ -29,6 +29,19 @@ pub trait StreamModel {
             .map(|t| self.marginal(t).log_det_cov())
             .collect()
     }
+    /// `ln det` of the position and of the rotation block of `Σ_t` per step.
+    fn log_det_block_curves(&self) -> (Vec<f64>, Vec<f64>) {
+        let block = |t: usize, o: usize| {
+            let c = self.marginal(t).cov.fixed_view::<3, 3>(o, o).into_owned();
+            c.cholesky().map_or(f64::INFINITY, |ch| {
+                2.0 * ch.l_dirty().diagonal().iter().map(|d| d.ln()).sum::<f64>()
+            })
+        };
+        (
+            (0..self.n_steps()).map(|t| block(t, 0)).collect(),
+            (0..self.n_steps()).map(|t| block(t, 3)).collect(),
+        )
+    }
 }
 
 /// A base policy: fits one stream from local poses `samples[demo][step]`.
