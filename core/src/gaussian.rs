@@ -342,14 +342,17 @@ pub fn fuse(experts: &[Expert], opts: &ProductOptions) -> Result<Gaussian, Geome
             let d = pose::log_at(&mu, &e.mean);
             // Transport from μᵢ to μ turns by −Log_e(μᵢ⁻¹μ) = +Log_e(μ⁻¹μᵢ): the rotation part
             // of `d`, so the relative rotation is computed once per expert, not twice.
-            let r = nalgebra::Rotation3::from_scaled_axis(d.fixed_rows::<3>(3).into_owned()).into_inner();
+            let r = nalgebra::Rotation3::from_scaled_axis(d.fixed_rows::<3>(3).into_owned())
+                .into_inner();
             let lam = transport_rotation_block(&e.precision, &r);
             eta += lam * d;
             lambda_sum += lam;
         }
-        let c = lambda_sum.cholesky().ok_or_else(|| GeometryError::NotPositiveDefinite {
-            what: "sum of precisions in product".into(),
-        })?;
+        let c = lambda_sum
+            .cholesky()
+            .ok_or_else(|| GeometryError::NotPositiveDefinite {
+                what: "sum of precisions in product".into(),
+            })?;
         // Solve rather than invert inside the loop; the covariance is needed only at the end.
         let delta = c.solve(&eta);
         for v in delta.iter() {
