@@ -153,6 +153,33 @@ impl DynamicsSpec {
             perturb: None,
         }
     }
+
+    /// The chain of pick-and-place tasks: everything moves while the arm reaches for the
+    /// object (starting at 0.5–1.5 s), then the free objects move again while it is carried
+    /// (starting at 3.5–4.5 s); the held object never moves with the scene.
+    pub fn reach_then_carry(condition: Condition) -> Self {
+        let chain = |a, b| Self {
+            moves: vec![
+                MoveSpec {
+                    start: (0.5, 1.5),
+                    kind: a,
+                },
+                MoveSpec {
+                    start: (3.5, 4.5),
+                    kind: b,
+                },
+            ],
+            perturb: None,
+        };
+        match condition {
+            Condition::Static | Condition::PerturbArm => Self::none(),
+            Condition::Smooth => chain(
+                MoveKind::Smooth { duration: 2.0 },
+                MoveKind::Smooth { duration: 1.5 },
+            ),
+            Condition::Teleport => chain(MoveKind::Teleport, MoveKind::Teleport),
+        }
+    }
 }
 
 #[derive(Debug, Clone)]

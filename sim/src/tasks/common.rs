@@ -5,7 +5,12 @@ use dynamac_core::pose::pose;
 use nalgebra::Vector3;
 use rand_chacha::ChaCha8Rng;
 
+use rand::Rng;
+
+use crate::GRIPPER_OPEN;
+use crate::agent::Observation;
 use crate::geometry::{Aabb, down, random_offset, translation};
+use crate::script::{Segment, Timing, hold};
 use crate::world::{Arm, World};
 
 /// Arm names of unimanual tasks.
@@ -66,4 +71,35 @@ pub fn nearest_fold(site: &Pose, n: u32, ee: &Pose) -> Pose {
             da.total_cmp(&db)
         })
         .unwrap_or(*site)
+}
+
+/// A uniformly random `(x, y)` inside `region`: where object placements are drawn.
+pub fn uniform_xy(rng: &mut ChaCha8Rng, region: &Aabb) -> (f64, f64) {
+    (
+        rng.random_range(region.min[0]..=region.max[0]),
+        rng.random_range(region.min[1]..=region.max[1]),
+    )
+}
+
+/// How every expert takes hold of a grasp site: reach to 10 cm behind `grasp` (0.25 m/s, at
+/// least `reach_min` s), move onto it in 0.8 s, close the gripper in 0.5 s. `labels` name the
+/// first two segments.
+pub fn take_hold<G>(labels: [&'static str; 2], grasp: G, reach_min: f64) -> [Segment; 3]
+where
+    G: Fn(&Observation, &Observation) -> Option<Pose> + Send + Clone + 'static,
+{
+    let behind = grasp.clone();
+    [
+        Segment::new(
+            labels[0],
+            Timing::Speed {
+                speed: 0.25,
+                min: reach_min,
+            },
+            GRIPPER_OPEN,
+            Box::new(move |o, s| Some(behind(o, s)? * backoff(0.1))),
+        ),
+        Segment::new(labels[1], Timing::Fixed(0.8), GRIPPER_OPEN, Box::new(grasp)),
+        Segment::new("close", Timing::Fixed(0.5), 0.0, hold()),
+    ]
 }

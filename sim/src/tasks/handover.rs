@@ -12,7 +12,7 @@ use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use super::common::{BIMANUAL, add_arms, backoff, grasp_noise, nearest_fold, raised};
+use super::common::{BIMANUAL, add_arms, grasp_noise, nearest_fold, raised, take_hold, uniform_xy};
 use super::{Config, Task, sample_feasible};
 use crate::agent::GRIPPER_OPEN;
 use crate::dynamics::{Condition, DynamicsSpec, MoveKind, PerturbSpec, Trigger};
@@ -87,8 +87,7 @@ impl Task for Handover {
             self.name(),
             rng,
             |rng| {
-                let x = rng.random_range(REGION.min[0]..=REGION.max[0]);
-                let y = rng.random_range(REGION.min[1]..=REGION.max[1]);
+                let (x, y) = uniform_xy(rng, &REGION);
                 let yaw =
                     rng.random_range(-std::f64::consts::FRAC_PI_4..=std::f64::consts::FRAC_PI_4);
                 [("cube".to_string(), yaw_pose(x, y, HALF, yaw))].into()
@@ -139,18 +138,11 @@ impl Task for Handover {
             let x = left0.inv_mul(&(right_site(cube0) * side_noise));
             Some(o.ee.get("left")? * x)
         };
+        let [reach, descend, close] = take_hold(["reach", "descend"], grasp, 1.0);
         let left = vec![
-            Segment::new(
-                "reach",
-                Timing::Speed {
-                    speed: 0.25,
-                    min: 1.0,
-                },
-                GRIPPER_OPEN,
-                Box::new(move |o, s| Some(grasp(o, s)? * backoff(0.1))),
-            ),
-            Segment::new("descend", Timing::Fixed(0.8), GRIPPER_OPEN, Box::new(grasp)),
-            Segment::new("close", Timing::Fixed(0.5), 0.0, hold()),
+            reach,
+            descend,
+            close,
             Segment::new(
                 "lift",
                 Timing::Fixed(0.8),
@@ -174,24 +166,11 @@ impl Task for Handover {
                 Box::new(|_, s| Some(translation(0.0, 0.1, 0.08) * s.ee.get("left")?)),
             ),
         ];
+        let [reach, descend, close] = take_hold(["pre_handoff", "handoff"], handoff, 1.2);
         let right = vec![
-            Segment::new(
-                "pre_handoff",
-                Timing::Speed {
-                    speed: 0.25,
-                    min: 1.2,
-                },
-                GRIPPER_OPEN,
-                Box::new(move |o, s| Some(handoff(o, s)? * backoff(0.1))),
-            )
-            .after(0, 4),
-            Segment::new(
-                "handoff",
-                Timing::Fixed(0.8),
-                GRIPPER_OPEN,
-                Box::new(handoff),
-            ),
-            Segment::new("close", Timing::Fixed(0.5), 0.0, hold()),
+            reach.after(0, 4),
+            descend,
+            close,
             Segment::new(
                 "carry_away",
                 Timing::Fixed(1.2),

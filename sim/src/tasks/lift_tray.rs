@@ -11,10 +11,10 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::common::{
-    BIMANUAL, LEFT_BOUNDS, RIGHT_BOUNDS, add_arms, backoff, grasp_noise, nearest_fold, raised,
+    BIMANUAL, LEFT_BOUNDS, RIGHT_BOUNDS, add_arms, grasp_noise, nearest_fold, raised, take_hold,
+    uniform_xy,
 };
 use super::{Config, Task, sample_feasible};
-use crate::agent::GRIPPER_OPEN;
 use crate::dynamics::{Condition, DynamicsSpec, MoveKind, PerturbSpec, Trigger};
 use crate::error::SimError;
 use crate::geometry::{Aabb, down, yaw_pose, z_axis_angle};
@@ -75,8 +75,7 @@ impl Task for LiftTray {
             self.name(),
             rng,
             |rng| {
-                let x = rng.random_range(REGION.min[0]..=REGION.max[0]);
-                let y = rng.random_range(REGION.min[1]..=REGION.max[1]);
+                let (x, y) = uniform_xy(rng, &REGION);
                 let yaw = rng.random_range(-0.4..=0.4);
                 [("tray".to_string(), yaw_pose(x, y, REST_Z, yaw))].into()
             },
@@ -116,20 +115,11 @@ impl Task for LiftTray {
                 let tray = o.frames.get("tray")?;
                 Some(nearest_fold(&(tray * site(arm)), 2, s.ee.get(arm)?) * noise)
             };
+            let [reach, descend, close] = take_hold(["reach", "descend"], grasp, 1.2);
             vec![
-                Segment::new(
-                    "reach",
-                    Timing::Speed {
-                        speed: 0.25,
-                        min: 1.2,
-                    },
-                    GRIPPER_OPEN,
-                    Box::new(move |o, s| Some(grasp(o, s)? * backoff(0.1))),
-                )
-                .jitter(jitter(rng)),
-                Segment::new("descend", Timing::Fixed(0.8), GRIPPER_OPEN, Box::new(grasp))
-                    .jitter(jitter(rng)),
-                Segment::new("close", Timing::Fixed(0.5), 0.0, hold()).jitter(jitter(rng)),
+                reach.jitter(jitter(rng)),
+                descend.jitter(jitter(rng)),
+                close.jitter(jitter(rng)),
                 Segment::new(
                     "lift",
                     Timing::Fixed(1.5),

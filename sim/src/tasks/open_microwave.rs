@@ -12,7 +12,7 @@ use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use super::common::{ARM_BOUNDS, UNIMANUAL, add_arms, backoff, grasp_noise};
+use super::common::{ARM_BOUNDS, UNIMANUAL, add_arms, backoff, grasp_noise, take_hold, uniform_xy};
 use super::{Config, Task, sample_feasible};
 use crate::agent::GRIPPER_OPEN;
 use crate::dynamics::{Condition, DynamicsSpec, MoveKind};
@@ -104,8 +104,7 @@ impl Task for OpenMicrowave {
             self.name(),
             rng,
             |rng| {
-                let x = rng.random_range(REGION.min[0]..=REGION.max[0]);
-                let y = rng.random_range(REGION.min[1]..=REGION.max[1]);
+                let (x, y) = uniform_xy(rng, &REGION);
                 let yaw = std::f64::consts::PI + rng.random_range(-0.5..=0.5);
                 [("microwave".to_string(), yaw_pose(x, y, 0.0, yaw))].into()
             },
@@ -161,24 +160,8 @@ impl Task for OpenMicrowave {
                 Some(handle(base, q) * rel)
             }
         };
-        let mut arm = vec![
-            Segment::new(
-                "reach",
-                Timing::Speed {
-                    speed: 0.25,
-                    min: 1.2,
-                },
-                GRIPPER_OPEN,
-                Box::new(move |o, s| Some(grasp(o, s)? * backoff(0.1))),
-            ),
-            Segment::new(
-                "approach",
-                Timing::Fixed(0.8),
-                GRIPPER_OPEN,
-                Box::new(grasp),
-            ),
-            Segment::new("close", Timing::Fixed(0.5), 0.0, hold()),
-        ];
+        let [reach, descend, close] = take_hold(["reach", "approach"], grasp, 1.2);
+        let mut arm = vec![reach, descend, close];
         const STEPS: usize = 5;
         for k in 1..=STEPS {
             let q = EXPERT_ANGLE * k as f64 / STEPS as f64;

@@ -10,10 +10,10 @@ use nalgebra::{Point3, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use super::common::{UNIMANUAL, add_arms, backoff, grasp_noise, raised};
+use super::common::{UNIMANUAL, add_arms, grasp_noise, raised, take_hold, uniform_xy};
 use super::{Config, Task, sample_feasible};
 use crate::agent::GRIPPER_OPEN;
-use crate::dynamics::{Condition, DynamicsSpec, MoveKind, MoveSpec};
+use crate::dynamics::{Condition, DynamicsSpec};
 use crate::error::SimError;
 use crate::geometry::{Aabb, translation, yaw_pose, z_axis_angle};
 use crate::script::{ScriptedAgent, Segment, Timing, hold, jitter};
@@ -72,8 +72,7 @@ impl Task for PlaceCup {
             rng,
             |rng| {
                 let mut place = |name: &str| {
-                    let x = rng.random_range(REGION.min[0]..=REGION.max[0]);
-                    let y = rng.random_range(REGION.min[1]..=REGION.max[1]);
+                    let (x, y) = uniform_xy(rng, &REGION);
                     let yaw = rng.random_range(-std::f64::consts::PI..=std::f64::consts::PI);
                     (name.to_string(), yaw_pose(x, y, 0.0, yaw))
                 };
@@ -133,18 +132,11 @@ impl Task for PlaceCup {
                 Some(goal_cup * cup0.inv_mul(ee0))
             }
         };
+        let [reach, descend, close] = take_hold(["reach", "descend"], grasp, 1.0);
         let arm = vec![
-            Segment::new(
-                "reach",
-                Timing::Speed {
-                    speed: 0.25,
-                    min: 1.0,
-                },
-                GRIPPER_OPEN,
-                Box::new(move |o, s| Some(grasp(o, s)? * backoff(0.1))),
-            ),
-            Segment::new("descend", Timing::Fixed(0.8), GRIPPER_OPEN, Box::new(grasp)),
-            Segment::new("close", Timing::Fixed(0.5), 0.0, hold()),
+            reach,
+            descend,
+            close,
             Segment::new(
                 "lift",
                 Timing::Fixed(0.8),
@@ -228,28 +220,6 @@ impl Task for PlaceCup {
     }
 
     fn dynamics(&self, condition: Condition) -> DynamicsSpec {
-        // A chain: everything moves while the arm reaches for the cup, then the peg moves
-        // again while the cup is carried (the held cup never moves with the scene).
-        let chain = |kind_a, kind_b| DynamicsSpec {
-            moves: vec![
-                MoveSpec {
-                    start: (0.5, 1.5),
-                    kind: kind_a,
-                },
-                MoveSpec {
-                    start: (3.5, 4.5),
-                    kind: kind_b,
-                },
-            ],
-            perturb: None,
-        };
-        match condition {
-            Condition::Static | Condition::PerturbArm => DynamicsSpec::none(),
-            Condition::Smooth => chain(
-                MoveKind::Smooth { duration: 2.0 },
-                MoveKind::Smooth { duration: 1.5 },
-            ),
-            Condition::Teleport => chain(MoveKind::Teleport, MoveKind::Teleport),
-        }
+        DynamicsSpec::reach_then_carry(condition)
     }
 }

@@ -11,10 +11,13 @@ use nalgebra::{Point3, Rotation3, UnitQuaternion, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use super::common::{ARM_BOUNDS, UNIMANUAL, add_arms, backoff, grasp_noise, nearest_fold, raised};
+use super::common::{
+    ARM_BOUNDS, UNIMANUAL, add_arms, backoff, grasp_noise, nearest_fold, raised, take_hold,
+    uniform_xy,
+};
 use super::{Config, Task, sample_feasible};
 use crate::agent::GRIPPER_OPEN;
-use crate::dynamics::{Condition, DynamicsSpec, MoveKind, MoveSpec};
+use crate::dynamics::{Condition, DynamicsSpec};
 use crate::error::SimError;
 use crate::geometry::{Aabb, yaw_pose, z_axis_angle};
 use crate::script::{ScriptedAgent, Segment, Timing, hold, jitter};
@@ -104,8 +107,7 @@ impl Task for StackWine {
             rng,
             |rng| {
                 let mut place = |name: &str, yaw: (f64, f64)| {
-                    let x = rng.random_range(REGION.min[0]..=REGION.max[0]);
-                    let y = rng.random_range(REGION.min[1]..=REGION.max[1]);
+                    let (x, y) = uniform_xy(rng, &REGION);
                     (
                         name.to_string(),
                         yaw_pose(x, y, 0.0, rng.random_range(yaw.0..=yaw.1)),
@@ -165,23 +167,11 @@ impl Task for StackWine {
             })?;
             Some(nearest_fold(&best, 2, s.ee.get("arm")?) * noise)
         };
+        let [reach, descend, close] = take_hold(["reach", "approach"], grasp, 1.2);
         let arm = vec![
-            Segment::new(
-                "reach",
-                Timing::Speed {
-                    speed: 0.25,
-                    min: 1.2,
-                },
-                GRIPPER_OPEN,
-                Box::new(move |o, s| Some(grasp(o, s)? * backoff(0.1))),
-            ),
-            Segment::new(
-                "approach",
-                Timing::Fixed(0.8),
-                GRIPPER_OPEN,
-                Box::new(grasp),
-            ),
-            Segment::new("close", Timing::Fixed(0.5), 0.0, hold()),
+            reach,
+            descend,
+            close,
             Segment::new(
                 "lift",
                 Timing::Fixed(1.0),
@@ -244,28 +234,6 @@ impl Task for StackWine {
     }
 
     fn dynamics(&self, condition: Condition) -> DynamicsSpec {
-        // As for place_cup: everything moves during the reach, the rack again during the
-        // carry (the held bottle never moves with the scene).
-        let chain = |a, b| DynamicsSpec {
-            moves: vec![
-                MoveSpec {
-                    start: (0.5, 1.5),
-                    kind: a,
-                },
-                MoveSpec {
-                    start: (3.5, 4.5),
-                    kind: b,
-                },
-            ],
-            perturb: None,
-        };
-        match condition {
-            Condition::Static | Condition::PerturbArm => DynamicsSpec::none(),
-            Condition::Smooth => chain(
-                MoveKind::Smooth { duration: 2.0 },
-                MoveKind::Smooth { duration: 1.5 },
-            ),
-            Condition::Teleport => chain(MoveKind::Teleport, MoveKind::Teleport),
-        }
+        DynamicsSpec::reach_then_carry(condition)
     }
 }
