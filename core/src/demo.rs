@@ -124,6 +124,18 @@ fn bracket(t: &[f64], x: f64) -> (usize, f64) {
     (i, a)
 }
 
+/// Sample `i` and the fraction towards `i + 1` of a fractional index, clamped to `len`
+/// samples (a fraction within 1e-12 of a sample snaps to it).
+fn split_index(x: f64, len: usize) -> (usize, f64) {
+    let i = (x.floor() as usize).min(len.saturating_sub(1));
+    let a = x - i as f64;
+    if a <= 1e-12 || i + 1 >= len {
+        (i, 0.0)
+    } else {
+        (i, a)
+    }
+}
+
 impl PoseTrack {
     /// A checked track: times strictly increasing, poses finite with unit quaternions, made
     /// sign-continuous.
@@ -161,6 +173,17 @@ impl PoseTrack {
     /// Pose at time `x`: linear in position, slerp in orientation, held at the ends.
     pub fn sample(&self, x: f64) -> Pose {
         let (i, a) = bracket(&self.t, x);
+        self.interpolate(i, a)
+    }
+
+    /// Pose at a fractional sample index (on a resampled grid), interpolated as
+    /// [`PoseTrack::sample`]: what time normalisation of skills needs.
+    pub fn at_index(&self, x: f64) -> Pose {
+        let (i, a) = split_index(x, self.poses.len());
+        self.interpolate(i, a)
+    }
+
+    fn interpolate(&self, i: usize, a: f64) -> Pose {
         if a == 0.0 {
             return self.poses[i];
         }
@@ -192,6 +215,16 @@ impl ScalarTrack {
     /// Value at time `x`, linear, held at the ends.
     pub fn sample(&self, x: f64) -> f64 {
         let (i, a) = bracket(&self.t, x);
+        self.interpolate(i, a)
+    }
+
+    /// Value at a fractional sample index, interpolated as [`ScalarTrack::sample`].
+    pub fn at_index(&self, x: f64) -> f64 {
+        let (i, a) = split_index(x, self.v.len());
+        self.interpolate(i, a)
+    }
+
+    fn interpolate(&self, i: usize, a: f64) -> f64 {
         if a == 0.0 {
             self.v[i]
         } else {

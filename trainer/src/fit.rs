@@ -214,7 +214,7 @@ fn frame_pose(
         FrameKind::OtherArm => &demo.arms[&c.source].ee,
     };
     if dynamic {
-        segment::pose_at(track, x)
+        track.at_index(x)
     } else {
         track.poses[0]
     }
@@ -250,16 +250,14 @@ fn fit_arm<B: BasePolicy>(
         let ee_world: Vec<Vec<Pose>> = demos
             .iter()
             .zip(&idx)
-            .map(|(d, ix)| {
-                ix.iter()
-                    .map(|x| segment::pose_at(&d.arms[arm].ee, *x))
-                    .collect()
-            })
+            .map(|(d, ix)| ix.iter().map(|x| d.arms[arm].ee.at_index(*x)).collect())
             .collect();
         let gripper = gripper_command(demos, arm, &idx, n_steps);
 
         struct Fitted<S> {
             stream: S,
+            /// `M_t` per step, computed once for link analysis and the report.
+            m_curve: Vec<f64>,
             evidence: Option<LinkEvidence>,
             linked: bool,
             overridden: bool,
@@ -287,12 +285,14 @@ fn fit_arm<B: BasePolicy>(
                 })
                 .collect();
             let stream = base.fit_stream(&local)?;
+            let m_curve = stream.gmsd_curve();
             let evidence = matches!(c.kind, FrameKind::Object | FrameKind::OtherArm)
-                .then(|| links::analyse(&stream, &local, &ee_world, &frame_world, &cfg.links));
+                .then(|| links::analyse(&m_curve, &local, &ee_world, &frame_world, &cfg.links));
             let analysed = method.link_analysis() && evidence.as_ref().is_some_and(|e| e.linked);
             let forced = ov.link(arm, k, &c.name);
             fitted.push(Fitted {
                 stream,
+                m_curve,
                 evidence,
                 linked: forced.unwrap_or(analysed),
                 overridden: forced.is_some(),
@@ -361,7 +361,7 @@ fn fit_arm<B: BasePolicy>(
             frame_reports.push(FrameReport {
                 name: c.name.clone(),
                 kind: c.kind,
-                m_curve: f.stream.gmsd_curve(),
+                m_curve: f.m_curve,
                 evidence: f.evidence,
                 linked: f.linked,
                 omega: omega[i],
@@ -426,15 +426,7 @@ fn gripper_command(
 ) -> Vec<f64> {
     let ranges: Vec<(f64, f64)> = demos
         .iter()
-        .map(|d| {
-            d.arms[arm]
-                .gripper
-                .v
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                    (a.min(*v), b.max(*v))
-                })
-        })
+        .map(|d| segment::opening_range(&d.arms[arm].gripper.v))
         .collect();
     let open = ranges.iter().map(|r| r.1).sum::<f64>() / ranges.len() as f64;
     (0..n_steps)
@@ -444,22 +436,12 @@ fn gripper_command(
                 .zip(idx)
                 .zip(&ranges)
                 .filter(|((d, ix), (lo, hi))| {
-                    hi - lo > 1e-3 && sample_scalar(&d.arms[arm].gripper.v, ix[s]) < 0.5 * (lo + hi)
+                    hi - lo > 1e-3 && d.arms[arm].gripper.at_index(ix[s]) < 0.5 * (lo + hi)
                 })
                 .count();
             if 2 * closed > demos.len() { 0.0 } else { open }
         })
         .collect()
-}
-
-fn sample_scalar(v: &[f64], x: f64) -> f64 {
-    let i = (x.floor() as usize).min(v.len() - 1);
-    let a = x - i as f64;
-    if i + 1 >= v.len() {
-        v[i]
-    } else {
-        v[i] * (1.0 - a) + v[i + 1] * a
-    }
 }
 
 /// Frame names per arm a dataset offers as candidates (for reports before training).

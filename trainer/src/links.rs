@@ -14,13 +14,10 @@ use dynamac_core::pose::{self, Pose};
 use serde::{Deserialize, Serialize};
 
 use crate::config::{LinkConfig, LinkRule};
-use crate::stream::StreamModel;
 
 /// Evidence for or against a link of one frame in one skill.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LinkEvidence {
-    /// `M_t` per step.
-    pub m_curve: Vec<f64>,
     /// Smallest `M_t`.
     pub min_m: f64,
     /// Longest run of `M_t < τ_M` as a fraction of the skill.
@@ -71,25 +68,24 @@ fn moves(frame_world: &[Pose], min_travel: f64) -> bool {
         >= min_travel
 }
 
-/// Analyses one frame in one skill from its stream and the local, end-effector and frame world
-/// poses of every demo (`[demo][step]`).
+/// Analyses one frame in one skill from its stream's `M_t` curve and the local, end-effector
+/// and frame world poses of every demo (`[demo][step]`).
 ///
 /// The precision signal only counts where the frame itself moves in (most) demos: a frame that
 /// stays put while the end-effector moves cannot be rigidly tied to it, however precisely the
 /// motion is placed relative to it (retreating straight up from a placed object gives a stream
 /// as precise as carrying it, because both inherit the spread of the grasp).
-pub fn analyse<S: StreamModel>(
-    stream: &S,
+pub fn analyse(
+    m_curve: &[f64],
     local: &[Vec<Pose>],
     ee_world: &[Vec<Pose>],
     frame_world: &[Vec<Pose>],
     cfg: &LinkConfig,
 ) -> LinkEvidence {
-    let m_curve = stream.gmsd_curve();
     let n = m_curve.len().max(1);
     let mut best = 0usize;
     let mut run = 0usize;
-    for m in &m_curve {
+    for m in m_curve {
         run = if *m < cfg.tau_m { run + 1 } else { 0 };
         best = best.max(run);
     }
@@ -116,7 +112,6 @@ pub fn analyse<S: StreamModel>(
     };
     let min_m = m_curve.iter().cloned().fold(f64::INFINITY, f64::min);
     LinkEvidence {
-        m_curve,
         min_m,
         sustained_fraction,
         precision_link,

@@ -6,8 +6,8 @@
 //! covers samples `b[k] ..= b[k+1]`: the boundary sample is shared, so the end pose of one
 //! skill is the start pose of the next.
 
+use dynamac_core::ArmTrack;
 use dynamac_core::pose::{self, Pose};
-use dynamac_core::{ArmTrack, PoseTrack};
 
 use crate::config::SegmentationConfig;
 use crate::error::TrainError;
@@ -15,17 +15,23 @@ use crate::error::TrainError;
 /// Per demo: `[0, b_1, …, b_{K-1}, last]`, the same length for every demo.
 pub type Boundaries = Vec<Vec<usize>>;
 
+/// Smallest and largest gripper opening of a demo: the range its closed/open test is relative
+/// to.
+pub fn opening_range(gripper: &[f64]) -> (f64, f64) {
+    gripper
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(*v), b.max(*v))
+        })
+}
+
 /// Indices where the gripper has finished closing or opening.
 ///
 /// The threshold is the midpoint of the demo's own opening range (a gripper that closes on an
 /// object stops at the object's width, not at zero), and the boundary is placed where the
 /// jaws settle, so that a held object is attached for the whole of the next skill.
 pub fn gripper_events(gripper: &[f64], cfg: &SegmentationConfig) -> Vec<usize> {
-    let (lo, hi) = gripper
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(*v), b.max(*v))
-        });
+    let (lo, hi) = opening_range(gripper);
     if !(hi - lo > 1e-3) {
         return Vec::new();
     }
@@ -202,22 +208,6 @@ pub fn boundaries_from_times(
         )));
     }
     Ok(out)
-}
-
-/// Pose of a track at a fractional sample index (slerp between neighbours).
-pub fn pose_at(track: &PoseTrack, x: f64) -> Pose {
-    let i = (x.floor() as usize).min(track.poses.len() - 1);
-    let a = x - i as f64;
-    if a <= 1e-12 || i + 1 >= track.poses.len() {
-        return track.poses[i];
-    }
-    let (p0, p1) = (&track.poses[i], &track.poses[i + 1]);
-    let p = p0.translation.vector.lerp(&p1.translation.vector, a);
-    let q = p0
-        .rotation
-        .try_slerp(&p1.rotation, a, 1e-12)
-        .unwrap_or(p0.rotation);
-    pose::pose(p, q)
 }
 
 /// Fractional sample indices of each demo's skill `k`, resampled to the mean length over demos.
