@@ -4,87 +4,85 @@
 //! Readers (Foxglove, `mcap-ros2-support`, `rosbags`) parse these texts to decode CDR, so
 //! they must match the struct layouts in [`super::types`] field for field.
 
+// The texts share their dependency blocks; building them from one copy of each keeps the
+// three schemas consistent (rosbag2 lists every dependency once, depth first).
+macro_rules! msg {
+    ($name:literal) => {
+        concat!(
+            "================================================================================\n",
+            "MSG: ",
+            $name,
+            "\n"
+        )
+    };
+}
+macro_rules! header_and_time {
+    () => {
+        concat!(
+            msg!("std_msgs/Header"),
+            "builtin_interfaces/Time stamp\n",
+            "string frame_id\n",
+            msg!("builtin_interfaces/Time"),
+            "int32 sec\n",
+            "uint32 nanosec\n"
+        )
+    };
+}
+macro_rules! xyz {
+    () => {
+        "float64 x\nfloat64 y\nfloat64 z\n"
+    };
+}
+macro_rules! quaternion {
+    () => {
+        concat!(msg!("geometry_msgs/Quaternion"), xyz!(), "float64 w\n")
+    };
+}
+
 /// Schema text of `geometry_msgs/msg/PoseStamped`.
-pub const POSE_STAMPED: &str = "std_msgs/Header header\n\
-geometry_msgs/Pose pose\n\
-================================================================================\n\
-MSG: std_msgs/Header\n\
-builtin_interfaces/Time stamp\n\
-string frame_id\n\
-================================================================================\n\
-MSG: builtin_interfaces/Time\n\
-int32 sec\n\
-uint32 nanosec\n\
-================================================================================\n\
-MSG: geometry_msgs/Pose\n\
-geometry_msgs/Point position\n\
-geometry_msgs/Quaternion orientation\n\
-================================================================================\n\
-MSG: geometry_msgs/Point\n\
-float64 x\n\
-float64 y\n\
-float64 z\n\
-================================================================================\n\
-MSG: geometry_msgs/Quaternion\n\
-float64 x\n\
-float64 y\n\
-float64 z\n\
-float64 w\n\
-";
+pub const POSE_STAMPED: &str = concat!(
+    "std_msgs/Header header\n",
+    "geometry_msgs/Pose pose\n",
+    header_and_time!(),
+    msg!("geometry_msgs/Pose"),
+    "geometry_msgs/Point position\n",
+    "geometry_msgs/Quaternion orientation\n",
+    msg!("geometry_msgs/Point"),
+    xyz!(),
+    quaternion!()
+);
 /// RIHS01 type hash of `geometry_msgs/msg/PoseStamped` (Iron and later).
 pub const POSE_STAMPED_HASH: &str =
     "RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8";
 
 /// Schema text of `sensor_msgs/msg/JointState`.
-pub const JOINT_STATE: &str = "std_msgs/Header header\n\
-string[] name\n\
-float64[] position\n\
-float64[] velocity\n\
-float64[] effort\n\
-================================================================================\n\
-MSG: std_msgs/Header\n\
-builtin_interfaces/Time stamp\n\
-string frame_id\n\
-================================================================================\n\
-MSG: builtin_interfaces/Time\n\
-int32 sec\n\
-uint32 nanosec\n\
-";
+pub const JOINT_STATE: &str = concat!(
+    "std_msgs/Header header\n",
+    "string[] name\n",
+    "float64[] position\n",
+    "float64[] velocity\n",
+    "float64[] effort\n",
+    header_and_time!()
+);
 /// RIHS01 type hash of `sensor_msgs/msg/JointState` (Iron and later).
 pub const JOINT_STATE_HASH: &str =
     "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e";
 
 /// Schema text of `tf2_msgs/msg/TFMessage`.
-pub const TF_MESSAGE: &str = "geometry_msgs/TransformStamped[] transforms\n\
-================================================================================\n\
-MSG: geometry_msgs/TransformStamped\n\
-std_msgs/Header header\n\
-string child_frame_id\n\
-geometry_msgs/Transform transform\n\
-================================================================================\n\
-MSG: std_msgs/Header\n\
-builtin_interfaces/Time stamp\n\
-string frame_id\n\
-================================================================================\n\
-MSG: builtin_interfaces/Time\n\
-int32 sec\n\
-uint32 nanosec\n\
-================================================================================\n\
-MSG: geometry_msgs/Transform\n\
-geometry_msgs/Vector3 translation\n\
-geometry_msgs/Quaternion rotation\n\
-================================================================================\n\
-MSG: geometry_msgs/Vector3\n\
-float64 x\n\
-float64 y\n\
-float64 z\n\
-================================================================================\n\
-MSG: geometry_msgs/Quaternion\n\
-float64 x\n\
-float64 y\n\
-float64 z\n\
-float64 w\n\
-";
+pub const TF_MESSAGE: &str = concat!(
+    "geometry_msgs/TransformStamped[] transforms\n",
+    msg!("geometry_msgs/TransformStamped"),
+    "std_msgs/Header header\n",
+    "string child_frame_id\n",
+    "geometry_msgs/Transform transform\n",
+    header_and_time!(),
+    msg!("geometry_msgs/Transform"),
+    "geometry_msgs/Vector3 translation\n",
+    "geometry_msgs/Quaternion rotation\n",
+    msg!("geometry_msgs/Vector3"),
+    xyz!(),
+    quaternion!()
+);
 /// RIHS01 type hash of `tf2_msgs/msg/TFMessage` (Iron and later).
 pub const TF_MESSAGE_HASH: &str =
     "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087";
