@@ -366,6 +366,26 @@ impl DatasetDir {
         EpisodeWriter::create(&self.next_episode_path(), &meta, &self.file.topics)
     }
 
+    /// Writes a demonstration (from a simulator, or converted) as the next episode with the
+    /// dataset's topic map and adds it; `meta`'s task, arms and frames are the dataset's.
+    pub fn add_demonstration(
+        &mut self,
+        demo: &Demonstration,
+        meta: &EpisodeMeta,
+    ) -> Result<EpisodeEntry> {
+        let mut meta = meta.clone();
+        meta.task = self.file.task.clone();
+        meta.arms = self.file.arms.clone();
+        meta.frames = self.file.frames.clone();
+        let written = crate::writer::write_demonstration(
+            &self.next_episode_path(),
+            demo,
+            &self.file.topics,
+            &meta,
+        )?;
+        self.add_episode(&written)
+    }
+
     /// Adds a finished episode file. A file outside `episodes/` is copied in under the next
     /// number. The file is read (so a broken one is refused now, not at training time) and its
     /// embedded setup must match the dataset's.

@@ -2,7 +2,7 @@
 //! trained from the files equals, in structure, the one trained from memory, and the poses
 //! survive the files to 1e-12.
 
-use dynamac_recorder::{DatasetConfig, DatasetDir, EpisodeMeta, TopicMap, write_demonstration};
+use dynamac_recorder::{DatasetConfig, DatasetDir, EpisodeMeta, TopicMap};
 use dynamac_trainer::{Overrides, TrainConfig, train};
 
 #[test]
@@ -18,11 +18,9 @@ fn training_from_mcap_matches_training_from_memory() {
         &DatasetConfig::new("handover", 20.0, topics.clone()),
     )
     .expect("dataset");
+    let meta = EpisodeMeta::new("handover", &topics);
     for d in &demos {
-        let p = ds.next_episode_path();
-        let written = write_demonstration(&p, d, &topics, &EpisodeMeta::new("handover", &topics))
-            .expect("write");
-        ds.add_episode(&written).expect("add");
+        ds.add_demonstration(d, &meta).expect("write and add");
     }
     let back: Vec<_> = ds
         .load_demonstrations()

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use dynamac_recorder::{DatasetConfig, DatasetDir, EpisodeMeta, TopicMap, write_demonstration};
+use dynamac_recorder::{DatasetConfig, DatasetDir, EpisodeMeta, TopicMap};
 use dynamac_sim::Condition;
 use dynamac_trainer::{Method, Model, PolicyOptions, TrainConfig};
 
@@ -166,12 +166,10 @@ pub fn write_dataset(
     let config = DatasetConfig::new(task, 20.0, topics.clone());
     let mut ds = DatasetDir::create(dir, &config)
         .with_context(|| format!("creating dataset {}", dir.display()))?;
+    let mut meta = EpisodeMeta::new(task, &topics);
+    meta.operator = "dynamac-sim expert".into();
     for d in demos {
-        let path = ds.next_episode_path();
-        let mut meta = EpisodeMeta::new(task, &topics);
-        meta.operator = "dynamac-sim expert".into();
-        let written = write_demonstration(&path, d, &topics, &meta)?;
-        ds.add_episode(&written)?;
+        ds.add_demonstration(d, &meta)?;
     }
     Ok(ds)
 }

@@ -44,8 +44,8 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(m) = &a.method {
         cfg.method = Method::parse(m).with_context(|| format!("unknown method `{m}`"))?;
     }
-    let n_skills_guess = loaded.dataset.demos.first().map_or(1, |d| d.arms.len() * 4) as u64;
-    let pb = progress::bar(n_skills_guess, "training");
+    // The number of skills is known only after segmentation; the callback sets the length.
+    let pb = progress::bar(0, "training");
     let (model, report) = dynamac_trainer::train_with(
         &cfg.midigap(),
         &loaded.dataset,
