@@ -77,11 +77,13 @@ impl ProductOptions {
 }
 
 impl Default for ProductOptions {
-    /// Tight enough that the fused mean is converged to numerical precision; the iteration
-    /// converges in 2–4 steps for realistic stream spreads, so this costs little.
+    /// Stop once an update is below 1 µm / 1 µrad (`δᵀδ ≤ 1e-12`). The iteration converges
+    /// quadratically, so the mean is then within ~1e-9 of the fixed point (measured on the
+    /// benchmark's 8 experts: 5e-10 rad after 2 iterations, 5e-13 after 3); every further
+    /// iteration costs ~1 µs of an 8-stream policy step for nothing a robot can resolve.
     fn default() -> Self {
         Self {
-            tol: 1e-20,
+            tol: 1e-12,
             max_iter: 50,
         }
     }
@@ -304,20 +306,33 @@ pub fn expert_to_world(e: &Expert, frame: &Pose) -> Expert {
     }
 }
 
-/// `T Λ Tᵀ` with `T = blockdiag(I, R)`: a precision moved to another base point.
-fn transport_rotation_block(lambda: &Matrix6<f64>, r: &Matrix3<f64>) -> Matrix6<f64> {
+/// Adds one expert's precision, transported by `T = blockdiag(I, r)`, to `lambda_sum` and its
+/// `Λ d` to `eta`, block by block (no 6×6 temporaries on the policy's hot path).
+fn accumulate(
+    lambda: &Matrix6<f64>,
+    r: &Matrix3<f64>,
+    dp: &nalgebra::Vector3<f64>,
+    dr: &nalgebra::Vector3<f64>,
+    lambda_sum: &mut Matrix6<f64>,
+    eta: &mut Vector6<f64>,
+) {
     let pp = lambda.fixed_view::<3, 3>(0, 0);
-    let pr = lambda.fixed_view::<3, 3>(0, 3);
-    let rr = lambda.fixed_view::<3, 3>(3, 3);
-    let new_pr = pr * r.transpose();
-    let new_rr = r * rr * r.transpose();
-    let mut out = Matrix6::zeros();
-    out.fixed_view_mut::<3, 3>(0, 0).copy_from(&pp);
-    out.fixed_view_mut::<3, 3>(0, 3).copy_from(&new_pr);
-    out.fixed_view_mut::<3, 3>(3, 0)
-        .copy_from(&new_pr.transpose());
-    out.fixed_view_mut::<3, 3>(3, 3).copy_from(&new_rr);
-    out
+    let pr = lambda.fixed_view::<3, 3>(0, 3) * r.transpose();
+    let rr = r * lambda.fixed_view::<3, 3>(3, 3) * r.transpose();
+    let ep = pp * dp + pr * dr;
+    let er = pr.transpose() * dp + rr * dr;
+    let mut top = eta.fixed_rows_mut::<3>(0);
+    top += ep;
+    let mut bottom = eta.fixed_rows_mut::<3>(3);
+    bottom += er;
+    let mut b = lambda_sum.fixed_view_mut::<3, 3>(0, 0);
+    b += pp;
+    let mut b = lambda_sum.fixed_view_mut::<3, 3>(0, 3);
+    b += pr;
+    let mut b = lambda_sum.fixed_view_mut::<3, 3>(3, 0);
+    b += pr.transpose();
+    let mut b = lambda_sum.fixed_view_mut::<3, 3>(3, 3);
+    b += rr;
 }
 
 /// Gauss–Newton product of experts on R3×S3 (paper eq. 3), riepybdlib's iteration generalised
@@ -338,15 +353,24 @@ pub fn fuse(experts: &[Expert], opts: &ProductOptions) -> Result<Gaussian, Geome
     for _ in 0..opts.max_iter.max(1) {
         let mut lambda_sum = Matrix6::zeros();
         let mut eta = Vector6::zeros();
+        let mu_inv = mu.rotation.inverse();
         for e in experts {
-            let d = pose::log_at(&mu, &e.mean);
-            // Transport from μᵢ to μ turns by −Log_e(μᵢ⁻¹μ) = +Log_e(μ⁻¹μᵢ): the rotation part
-            // of `d`, so the relative rotation is computed once per expert, not twice.
-            let r = nalgebra::Rotation3::from_scaled_axis(d.fixed_rows::<3>(3).into_owned())
-                .into_inner();
-            let lam = transport_rotation_block(&e.precision, &r);
-            eta += lam * d;
-            lambda_sum += lam;
+            // Relative rotation μ⁻¹μᵢ on the sheet with w ≥ 0 (the shortest Log's).
+            let mut rel = (mu_inv * e.mean.rotation).into_inner();
+            if rel.w < 0.0 {
+                rel = -rel;
+            }
+            let rel = nalgebra::UnitQuaternion::new_unchecked(rel);
+            let dr = crate::quat::log_e(&rel);
+            let dp = e.mean.translation.vector - mu.translation.vector;
+            // Transport from μᵢ to μ turns by +Log_e(μ⁻¹μᵢ) = θn (see `quat::transport`): the
+            // rotation of the half-way quaternion √rel = (1 + rel)/|1 + rel|, which needs no
+            // trigonometry.
+            let half = nalgebra::UnitQuaternion::new_normalize(
+                rel.into_inner() + nalgebra::Quaternion::identity(),
+            );
+            let r = half.to_rotation_matrix().into_inner();
+            accumulate(&e.precision, &r, &dp, &dr, &mut lambda_sum, &mut eta);
         }
         let c = lambda_sum
             .cholesky()

@@ -60,10 +60,7 @@ impl Default for PolicyOptions {
         Self {
             wait_when_lagging: None,
             max_wait_steps: 40,
-            product: ProductOptions {
-                tol: 1e-14,
-                max_iter: 20,
-            },
+            product: ProductOptions::default(),
         }
     }
 }
