@@ -159,7 +159,11 @@ impl Default for LinkConfig {
             co_motion_rotation: 0.05,
             co_motion_min_travel: 0.05,
             co_motion_demos: 0.8,
-            rule: LinkRule::Either,
+            // Evidence (tests/tests/links_vs_ground_truth.rs, every DynaBench task): co-motion
+            // finds all 6 true links with no false one; the precision signal also fires where
+            // another agent moves the frame and this arm moves precisely relative to it
+            // (approaching the cube the other arm carries, retreating from it).
+            rule: LinkRule::CoMotion,
         }
     }
 }
