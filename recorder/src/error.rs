@@ -95,6 +95,21 @@ pub enum RecorderError {
     /// Episode metadata that is missing or malformed.
     #[error("{path}: episode metadata: {problem}")]
     Metadata { path: PathBuf, problem: String },
+    /// The DDS layer refused something (creating the participant, a topic, a subscription,
+    /// a publisher, or publishing).
+    #[error("DDS: {action}{}: {problem}", topic.as_ref().map(|t| format!(" (topic {t})")).unwrap_or_default())]
+    Dds {
+        action: &'static str,
+        topic: Option<String>,
+        problem: String,
+    },
+    /// A live-recording call that does not fit the recorder's state (stop without an episode,
+    /// start while one is running, a writer thread that died).
+    #[error("live recorder: {0}")]
+    Live(String),
+    /// An episode in which topics the topic map needs never arrived.
+    #[error("{path}: required topics silent during the episode: {}", topics.join(", "))]
+    SilentTopics { path: PathBuf, topics: Vec<String> },
     /// Nothing could be salvaged from a damaged file.
     #[error("{path}: nothing recoverable: {problem}")]
     Unrecoverable { path: PathBuf, problem: String },

@@ -7,12 +7,15 @@
 //! * [`dataset`] — the dataset folder (`dataset.toml`, `episodes/`, `annotations.toml`).
 //! * [`recover`] — rewrite a crashed `.mcap.partial` into a valid `.mcap`.
 //! * [`import`] — demonstrations from rosbag2 MCAP bags recorded by other tools.
+//! * `live` (feature `ros2`) — record episodes from live ROS 2 topics over DDS, with health.
 //!
 //! Libraries never print: progress and warnings go through `tracing`.
 
 pub mod dataset;
 pub mod error;
 pub mod import;
+#[cfg(feature = "ros2")]
+pub mod live;
 pub mod msg;
 pub mod reader;
 pub mod recover;

@@ -2,6 +2,10 @@
 //!
 //! Field order and types follow the `.msg` files exactly, because CDR has no field names: a
 //! struct that drifts from its definition text decodes garbage without any error.
+//!
+//! The serde derives exist for the live DDS path (feature `ros2`): ros2-client only hands out
+//! typed samples, deserialised by RustDDS's serde CDR decoder, so the same field order serves
+//! both decoders; a test checks the two agree byte for byte.
 
 use dynamac_core::Pose;
 use nalgebra::{Quaternion, Translation3, UnitQuaternion};
@@ -38,7 +42,7 @@ pub trait RosMessage: Sized {
 }
 
 /// `builtin_interfaces/Time`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Time {
     /// Seconds (since the epoch for wall-clock stamps).
     pub sec: i32,
@@ -74,7 +78,7 @@ impl Time {
 }
 
 /// `std_msgs/Header`.
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Header {
     /// Acquisition time of the data.
     pub stamp: Time,
@@ -105,7 +109,7 @@ impl Header {
 }
 
 /// `geometry_msgs/Point` / `geometry_msgs/Vector3` (same layout).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Vector3 {
     /// x.
     pub x: f64,
@@ -116,7 +120,7 @@ pub struct Vector3 {
 }
 
 /// `geometry_msgs/Quaternion`, stored `x, y, z, w` as on the wire.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Quat {
     /// x.
     pub x: f64,
@@ -170,7 +174,7 @@ fn read_quat(r: &mut CdrReader<'_>, what: &str) -> Result<Quat, CdrError> {
 }
 
 /// `geometry_msgs/Pose` (also the layout of `geometry_msgs/Transform`).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct RosPose {
     /// Position (or translation).
     pub position: Vector3,
@@ -221,7 +225,7 @@ impl RosPose {
 }
 
 /// `geometry_msgs/msg/PoseStamped`.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct PoseStamped {
     /// Stamp and frame.
     pub header: Header,
@@ -255,7 +259,7 @@ impl RosMessage for PoseStamped {
 }
 
 /// `sensor_msgs/msg/JointState`.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct JointState {
     /// Stamp and frame.
     pub header: Header,
@@ -304,7 +308,7 @@ impl RosMessage for JointState {
 }
 
 /// `geometry_msgs/msg/TransformStamped`: the pose of `child_frame_id` in `header.frame_id`.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct TransformStamped {
     /// Stamp and parent frame.
     pub header: Header,
@@ -315,7 +319,7 @@ pub struct TransformStamped {
 }
 
 /// `tf2_msgs/msg/TFMessage`.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct TfMessage {
     /// The transforms.
     pub transforms: Vec<TransformStamped>,
@@ -415,6 +419,64 @@ mod tests {
             ],
         };
         assert_eq!(TfMessage::from_cdr(&tf.to_cdr()).expect("decode"), tf);
+    }
+
+    #[cfg(feature = "ros2")]
+    fn serde_decode<T: serde::de::DeserializeOwned>(b: &[u8]) -> T {
+        let (v, used) =
+            cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(&b[4..]).expect("serde decode");
+        assert_eq!(
+            used,
+            b.len() - 4,
+            "serde decoder consumed a different length"
+        );
+        v
+    }
+
+    /// The live path decodes with RustDDS's serde CDR; the file path with our own reader.
+    /// Both must see the same bytes as the same message, or live episodes would be garbage.
+    #[cfg(feature = "ros2")]
+    #[test]
+    fn serde_cdr_decodes_what_the_hand_encoder_writes() {
+        let js = JointState {
+            header: Header::new(1_700_000_000_123_456_789, "base"),
+            name: vec!["a".into(), "bc".into()],
+            position: vec![0.1, -0.2],
+            velocity: vec![],
+            effort: vec![3.0],
+        };
+        let b = js.to_cdr();
+        let back: JointState = serde_decode(&b);
+        assert_eq!(back, js);
+        let ps = PoseStamped {
+            header: Header::new(5, "world"),
+            pose: RosPose {
+                position: Vector3 {
+                    x: 1.0,
+                    y: 2.0,
+                    z: 3.0,
+                },
+                orientation: Quat {
+                    x: 0.5,
+                    y: 0.5,
+                    z: 0.5,
+                    w: 0.5,
+                },
+            },
+        };
+        let b = ps.to_cdr();
+        let back: PoseStamped = serde_decode(&b);
+        assert_eq!(back, ps);
+        let tf = TfMessage {
+            transforms: vec![TransformStamped {
+                header: Header::new(9, "world"),
+                child_frame_id: "cup".into(),
+                transform: ps.pose,
+            }],
+        };
+        let b = tf.to_cdr();
+        let back: TfMessage = serde_decode(&b);
+        assert_eq!(back, tf);
     }
 
     #[test]

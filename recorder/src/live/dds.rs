@@ -1,0 +1,267 @@
+//! The DDS side of live recording: participant, topics, QoS, typed subscriptions and
+//! publishers for the three message types a topic map uses.
+//!
+//! ros2-client has no raw-bytes subscription, so samples arrive typed (RustDDS's serde CDR
+//! decoder into the structs of [`crate::msg`]) and the writer re-encodes them with our own
+//! encoder; a unit test in `msg::types` checks both agree byte for byte.
+
+use std::net::{IpAddr, Ipv4Addr};
+
+use ros2_client::dds::rustdds::DomainParticipantBuilder;
+use ros2_client::{
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
+    Subscription,
+    qos::{Durability, History, WhenFull},
+};
+
+use crate::error::{RecorderError, Result};
+use crate::msg::{JointState, MsgType, PoseStamped, TfMessage};
+
+/// Where the DDS participant talks; the default is domain 0 on every interface.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct DdsOptions {
+    /// ROS 2 domain (`ROS_DOMAIN_ID`).
+    pub domain_id: u16,
+    /// Use only the loopback interface (127.0.0.1): a simulated robot on this machine, tests,
+    /// benchmarks. A real robot on the LAN needs `false`.
+    pub loopback_only: bool,
+}
+
+pub(crate) fn dds_err(
+    action: &'static str,
+    topic: Option<&str>,
+    e: impl std::fmt::Display,
+) -> RecorderError {
+    RecorderError::Dds {
+        action,
+        topic: topic.map(str::to_string),
+        problem: e.to_string(),
+    }
+}
+
+/// A ROS 2 context on the configured domain and interfaces.
+pub fn context(opts: &DdsOptions) -> Result<Context> {
+    let mut b = DomainParticipantBuilder::new(opts.domain_id);
+    if opts.loopback_only {
+        b = b.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
+    }
+    let dp = b
+        .build()
+        .map_err(|e| dds_err("creating the DDS participant", None, e))?;
+    Context::from_domain_participant(dp).map_err(|e| dds_err("creating the ROS 2 context", None, e))
+}
+
+/// A plain node: no rosout, no parameter services (nothing here spins them).
+pub fn node(ctx: &Context, name: &str) -> Result<Node> {
+    let n = NodeName::new("/", name).map_err(|e| dds_err("naming the node", None, e))?;
+    ctx.new_node(
+        n,
+        NodeOptions::new()
+            .enable_rosout(false)
+            .start_parameter_services(false),
+    )
+    .map_err(|e| dds_err("creating the node", None, e))
+}
+
+/// Subscriber QoS. Best-effort, because franka_ros2 publishes its 1 kHz state best-effort and
+/// a reliable reader never matches a best-effort writer (a best-effort reader matches both).
+/// Keep-last 2000 (two seconds at 1 kHz) so a scheduling hiccup of the receive thread does
+/// not overwrite samples in the reader cache before they are taken.
+pub fn subscriber_qos() -> QosProfile {
+    QosProfile::subscription_default()
+        .reliability_best_effort()
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 2000 })
+}
+
+/// Publisher QoS for 1 kHz state: best-effort, as franka_ros2 does, so `publish` never
+/// waits for acknowledgements.
+pub fn fast_publisher_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_best_effort()
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 100 })
+}
+
+/// Publisher QoS for slower topics (object trackers): reliable, keep-last 100, failing
+/// rather than blocking when the send window is full.
+pub fn reliable_publisher_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::Fail)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 100 })
+}
+
+fn type_name(t: MsgType) -> MessageTypeName {
+    match t {
+        MsgType::PoseStamped => MessageTypeName::new("geometry_msgs", "PoseStamped"),
+        MsgType::JointState => MessageTypeName::new("sensor_msgs", "JointState"),
+        MsgType::TfMessage => MessageTypeName::new("tf2_msgs", "TFMessage"),
+    }
+}
+
+fn topic(
+    node: &Node,
+    topic: &str,
+    t: MsgType,
+    qos: &QosProfile,
+) -> Result<ros2_client::dds::rustdds::Topic> {
+    let name = Name::parse(topic).map_err(|e| dds_err("parsing the topic name", Some(topic), e))?;
+    node.create_topic(&name, type_name(t), qos)
+        .map_err(|e| dds_err("creating the topic", Some(topic), e))
+}
+
+/// A received message of one of the supported types.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Payload {
+    /// `geometry_msgs/msg/PoseStamped`.
+    Pose(PoseStamped),
+    /// `sensor_msgs/msg/JointState`.
+    Joints(JointState),
+    /// `tf2_msgs/msg/TFMessage`.
+    Tf(TfMessage),
+}
+
+impl Payload {
+    /// Header stamp in ns (the first transform's for TF; 0 for an empty TF message).
+    pub fn stamp_ns(&self) -> i64 {
+        match self {
+            Payload::Pose(m) => m.header.stamp.as_nanos(),
+            Payload::Joints(m) => m.header.stamp.as_nanos(),
+            Payload::Tf(m) => m
+                .transforms
+                .first()
+                .map_or(0, |t| t.header.stamp.as_nanos()),
+        }
+    }
+}
+
+/// A typed subscription to one topic.
+pub(crate) enum TypedSubscription {
+    Pose(Subscription<PoseStamped>),
+    Joints(Subscription<JointState>),
+    Tf(Subscription<TfMessage>),
+}
+
+impl TypedSubscription {
+    pub(crate) fn new(node: &mut Node, name: &str, t: MsgType) -> Result<Self> {
+        let qos = subscriber_qos();
+        let tp = topic(node, name, t, &qos)?;
+        let e = |e| dds_err("creating the subscription", Some(name), e);
+        Ok(match t {
+            MsgType::PoseStamped => {
+                Self::Pose(node.create_subscription(&tp, Some(qos)).map_err(e)?)
+            }
+            MsgType::JointState => {
+                Self::Joints(node.create_subscription(&tp, Some(qos)).map_err(e)?)
+            }
+            MsgType::TfMessage => Self::Tf(node.create_subscription(&tp, Some(qos)).map_err(e)?),
+        })
+    }
+
+    /// The next sample, if any; decoding errors are returned as text (the caller logs them
+    /// with the topic and keeps going).
+    pub(crate) fn take(&self) -> std::result::Result<Option<Payload>, String> {
+        let r = match self {
+            Self::Pose(s) => s.take().map(|o| o.map(|(m, _)| Payload::Pose(m))),
+            Self::Joints(s) => s.take().map(|o| o.map(|(m, _)| Payload::Joints(m))),
+            Self::Tf(s) => s.take().map(|o| o.map(|(m, _)| Payload::Tf(m))),
+        };
+        r.map_err(|e| e.to_string())
+    }
+
+    pub(crate) fn register(
+        &mut self,
+        registry: &ros2_client::dds::rustdds::mio1::Registry,
+        token: ros2_client::dds::rustdds::mio1::Token,
+    ) -> std::io::Result<()> {
+        use ros2_client::dds::rustdds::mio1::{Interest, event::Source};
+        match self {
+            Self::Pose(s) => s.register(registry, token, Interest::READABLE),
+            Self::Joints(s) => s.register(registry, token, Interest::READABLE),
+            Self::Tf(s) => s.register(registry, token, Interest::READABLE),
+        }
+    }
+}
+
+enum TypedPublisher {
+    Pose(Publisher<PoseStamped>),
+    Joints(Publisher<JointState>),
+    Tf(Publisher<TfMessage>),
+}
+
+/// Publishes the topics of a topic map: what a simulated robot (`dynamac sim-robot`), the
+/// tests and the benchmark use to stand in for franka_ros2 and an object tracker.
+pub struct TopicPublisher {
+    // Field order: publishers before the node before the context, so they drop in that order.
+    publishers: std::collections::BTreeMap<String, TypedPublisher>,
+    _node: Node,
+    _ctx: Context,
+}
+
+impl std::fmt::Debug for TopicPublisher {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TopicPublisher")
+            .field("topics", &self.publishers.keys().collect::<Vec<_>>())
+            .finish_non_exhaustive()
+    }
+}
+
+impl TopicPublisher {
+    /// A node named `node_name` with one publisher per `(topic, type, fast)`; `fast` topics
+    /// are best-effort (1 kHz robot state), the others reliable.
+    pub fn new(
+        opts: &DdsOptions,
+        node_name: &str,
+        topics: &[(String, MsgType, bool)],
+    ) -> Result<Self> {
+        let ctx = context(opts)?;
+        let mut node = node(&ctx, node_name)?;
+        let mut publishers = std::collections::BTreeMap::new();
+        for (name, t, fast) in topics {
+            let qos = if *fast {
+                fast_publisher_qos()
+            } else {
+                reliable_publisher_qos()
+            };
+            let tp = topic(&node, name, *t, &qos)?;
+            let e = |e| dds_err("creating the publisher", Some(name), e);
+            let p = match t {
+                MsgType::PoseStamped => {
+                    TypedPublisher::Pose(node.create_publisher(&tp, Some(qos)).map_err(e)?)
+                }
+                MsgType::JointState => {
+                    TypedPublisher::Joints(node.create_publisher(&tp, Some(qos)).map_err(e)?)
+                }
+                MsgType::TfMessage => {
+                    TypedPublisher::Tf(node.create_publisher(&tp, Some(qos)).map_err(e)?)
+                }
+            };
+            publishers.insert(name.clone(), p);
+        }
+        Ok(Self {
+            publishers,
+            _node: node,
+            _ctx: ctx,
+        })
+    }
+
+    /// Publishes `msg` on `topic` (whose type must be the payload's).
+    pub fn publish(&self, topic: &str, msg: Payload) -> Result<()> {
+        let p = self
+            .publishers
+            .get(topic)
+            .ok_or_else(|| dds_err("publishing", Some(topic), "topic has no publisher"))?;
+        let e = |e: String| dds_err("publishing", Some(topic), e);
+        match (p, msg) {
+            (TypedPublisher::Pose(p), Payload::Pose(m)) => {
+                p.publish(m).map_err(|x| e(x.to_string()))
+            }
+            (TypedPublisher::Joints(p), Payload::Joints(m)) => {
+                p.publish(m).map_err(|x| e(x.to_string()))
+            }
+            (TypedPublisher::Tf(p), Payload::Tf(m)) => p.publish(m).map_err(|x| e(x.to_string())),
+            _ => Err(e("message type does not match the topic's".into())),
+        }
+    }
+}

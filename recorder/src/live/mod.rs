@@ -1,0 +1,721 @@
+//! Live recording from ROS 2 (feature `ros2`).
+//!
+//! ```text
+//!  DDS (RustDDS threads) ─► receive thread ──try_send──► bounded queue ─► writer thread ─► EpisodeWriter
+//!                            (health stats)   (full: count a drop, warn)    (flush every 250 ms)
+//! ```
+//!
+//! The receive thread never blocks on the disk: when the queue is full the message is
+//! counted as dropped (per topic, visible in [`Health`]) and a warning is logged at most once a
+//! second. Blocking there would let the DDS reader caches overflow instead, losing samples
+//! silently and for every topic at once. Commands (start, stop) travel through the same
+//! queue as the samples, so a stop is written after every sample that was queued before it.
+//!
+//! Each message keeps its receive time as MCAP `log_time` and its header stamp as
+//! `publish_time`, as rosbag2 does.
+
+pub mod dds;
+
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, TrySendError, bounded};
+use ros2_client::dds::rustdds::mio1::{Events, Poll, Token};
+
+use crate::dataset::{DatasetConfig, DatasetDir, EpisodeEntry};
+use crate::error::{RecorderError, Result};
+use crate::msg::MsgType;
+use crate::topics::TopicMap;
+use crate::writer::{EpisodeMeta, EpisodeWriter, wall_now_ns};
+
+pub use dds::{DdsOptions, Payload, TopicPublisher};
+
+/// How the live recorder runs.
+#[derive(Debug, Clone)]
+pub struct LiveConfig {
+    /// DDS domain and interfaces.
+    pub dds: DdsOptions,
+    /// Messages the queue between the receive and the writer thread holds; 65 536 is about
+    /// 20 s of two 1 kHz arms with grippers and joint states, far more than a disk stall.
+    pub queue_capacity: usize,
+    /// How often the writer hands the open chunk to the OS even when messages are scarce.
+    pub flush_interval: Duration,
+    /// A required topic whose newest message is older than this is reported silent.
+    pub silent_after: Duration,
+    /// ROS node name.
+    pub node_name: String,
+}
+
+impl Default for LiveConfig {
+    fn default() -> Self {
+        Self {
+            dds: DdsOptions::default(),
+            queue_capacity: 65_536,
+            flush_interval: Duration::from_millis(250),
+            silent_after: Duration::from_secs(1),
+            node_name: "dynamac_recorder".into(),
+        }
+    }
+}
+
+/// Live state of one topic.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TopicHealth {
+    /// Topic name.
+    pub topic: String,
+    /// Its message type.
+    pub msg_type: MsgType,
+    /// What the topic map uses it for (`arm left end-effector pose`, ...).
+    pub roles: Vec<String>,
+    /// Whether an episode without it is unusable (poses, grippers, objects; joint states
+    /// are optional).
+    pub required: bool,
+    /// Messages received since the recorder started.
+    pub received: u64,
+    /// Messages received during the current (or last) episode.
+    pub episode_messages: u64,
+    /// Messages received in the last second.
+    pub rate_hz: f64,
+    /// Time since the newest message (`None`: never heard).
+    pub newest_age: Option<Duration>,
+    /// Messages dropped because the queue was full, since the recorder started.
+    pub drops: u64,
+    /// Of those, during the current (or last) episode.
+    pub episode_drops: u64,
+}
+
+/// A snapshot of the live recorder, for a status line or the studio's health panel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Health {
+    /// Per topic, in topic-name order.
+    pub topics: Vec<TopicHealth>,
+    /// Whether an episode is being recorded.
+    pub recording: bool,
+    /// Time since the current episode started.
+    pub episode_elapsed: Option<Duration>,
+    /// Bytes of the current (or last) episode file handed to the OS.
+    pub bytes_written: u64,
+    /// Messages waiting in the queue.
+    pub queue_len: usize,
+    /// The first write error of the current episode, if any.
+    pub write_error: Option<String>,
+    /// Required topics silent for longer than [`LiveConfig::silent_after`] (or never heard).
+    pub silent_required: Vec<String>,
+}
+
+impl Health {
+    /// Dropped messages over all topics since the recorder started.
+    pub fn drops(&self) -> u64 {
+        self.topics.iter().map(|t| t.drops).sum()
+    }
+
+    /// Dropped messages over all topics in the current (or last) episode.
+    pub fn episode_drops(&self) -> u64 {
+        self.topics.iter().map(|t| t.episode_drops).sum()
+    }
+
+    /// Messages of the current (or last) episode over all topics.
+    pub fn episode_messages(&self) -> u64 {
+        self.topics.iter().map(|t| t.episode_messages).sum()
+    }
+
+    /// Required topics that delivered nothing during the current (or last) episode.
+    pub fn required_unheard_in_episode(&self) -> Vec<String> {
+        self.topics
+            .iter()
+            .filter(|t| t.required && t.episode_messages == 0)
+            .map(|t| t.topic.clone())
+            .collect()
+    }
+
+    /// One line: state, time, messages, bytes, drops, per-topic rates, silent topics.
+    pub fn status_line(&self) -> String {
+        let state = if self.recording {
+            format!(
+                "REC {:5.1} s",
+                self.episode_elapsed.map_or(0.0, |d| d.as_secs_f64())
+            )
+        } else {
+            "idle".to_string()
+        };
+        let rates: Vec<String> = self
+            .topics
+            .iter()
+            .map(|t| format!("{}={:.0}Hz", short_topic(&t.topic), t.rate_hz))
+            .collect();
+        let mut line = format!(
+            "{state} | {} msgs | {:.1} MiB | drops {} | {}",
+            self.episode_messages(),
+            self.bytes_written as f64 / (1024.0 * 1024.0),
+            self.episode_drops(),
+            rates.join(" ")
+        );
+        if !self.silent_required.is_empty() {
+            line.push_str(&format!(" | SILENT: {}", self.silent_required.join(", ")));
+        }
+        if let Some(e) = &self.write_error {
+            line.push_str(&format!(" | WRITE ERROR: {e}"));
+        }
+        line
+    }
+}
+
+/// `/left/franka_robot_state_broadcaster/current_pose` → `left/current_pose`.
+fn short_topic(t: &str) -> String {
+    let parts: Vec<&str> = t.trim_start_matches('/').split('/').collect();
+    match parts.as_slice() {
+        [one] => (*one).to_string(),
+        [first, .., last] => format!("{first}/{last}"),
+        [] => t.to_string(),
+    }
+}
+
+struct TopicStats {
+    topic: String,
+    msg_type: MsgType,
+    roles: Vec<String>,
+    required: bool,
+    received: u64,
+    episode_messages: u64,
+    drops: u64,
+    episode_drops: u64,
+    newest: Option<Instant>,
+    recent: VecDeque<Instant>,
+}
+
+struct Shared {
+    stats: Mutex<Vec<TopicStats>>,
+    recording: AtomicBool,
+    stop: AtomicBool,
+    bytes_written: AtomicU64,
+    write_error: Mutex<Option<String>>,
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    // A panic elsewhere must not take the health panel down with it.
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+struct Sample {
+    topic: usize,
+    log_ns: u64,
+    payload: Payload,
+}
+
+enum Cmd {
+    Start(Box<EpisodeWriter>),
+    Stop(Sender<Option<Result<PathBuf>>>),
+    Shutdown,
+}
+
+enum Item {
+    Sample(Sample),
+    Cmd(Cmd),
+}
+
+struct Current {
+    started: Instant,
+    partial: PathBuf,
+}
+
+/// The result of [`LiveRecorder::stop_and_save`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SavedEpisode {
+    /// The entry added to `dataset.toml`.
+    pub entry: EpisodeEntry,
+    /// The episode file.
+    pub path: PathBuf,
+    /// Health at the moment the episode stopped (per-topic episode counts and drops).
+    pub health: Health,
+}
+
+/// Records episodes of a dataset from live ROS 2 topics; see the module docs.
+///
+/// The studio drives it with [`start_episode`](Self::start_episode),
+/// [`stop_and_save`](Self::stop_and_save), [`discard`](Self::discard),
+/// [`rerecord_last`](Self::rerecord_last) and polls [`health`](Self::health).
+pub struct LiveRecorder {
+    dataset: DatasetDir,
+    setup: DatasetConfig,
+    config: LiveConfig,
+    shared: Arc<Shared>,
+    queue: Sender<Item>,
+    queue_view: Receiver<Item>,
+    receive: Option<JoinHandle<()>>,
+    writer: Option<JoinHandle<()>>,
+    current: Option<Current>,
+    last_saved: Option<String>,
+}
+
+impl std::fmt::Debug for LiveRecorder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LiveRecorder")
+            .field("dataset", &self.dataset.root())
+            .field("recording", &self.current.as_ref().map(|c| &c.partial))
+            .field("last_saved", &self.last_saved)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Topics of a map with their roles and whether they are required.
+fn topic_table(topics: &TopicMap) -> Vec<(String, MsgType, Vec<String>, bool)> {
+    let mut out: Vec<(String, MsgType, Vec<String>, bool)> = Vec::new();
+    for (topic, role) in topics.roles() {
+        let required = !role.what.ends_with("joint states");
+        match out.iter_mut().find(|(t, ..)| *t == topic) {
+            Some(e) => {
+                e.2.push(role.what);
+                e.3 |= required;
+            }
+            None => out.push((topic, role.msg_type, vec![role.what], required)),
+        }
+    }
+    out.sort_by(|a, b| a.0.cmp(&b.0));
+    out
+}
+
+impl LiveRecorder {
+    /// Subscribes to every topic of the dataset's topic map and starts the receive and writer
+    /// threads. Messages are counted in [`health`](Self::health) from now on; they are
+    /// written only between [`start_episode`](Self::start_episode) and a stop.
+    pub fn start(dataset: DatasetDir, config: LiveConfig) -> Result<Self> {
+        let setup = dataset.config();
+        let table = topic_table(&setup.topics);
+        let ctx = dds::context(&config.dds)?;
+        let mut node = dds::node(&ctx, &config.node_name)?;
+        let poll = Poll::new().map_err(|e| dds::dds_err("creating the poll", None, e))?;
+        let mut subs = Vec::new();
+        for (i, (topic, t, ..)) in table.iter().enumerate() {
+            let mut s = dds::TypedSubscription::new(&mut node, topic, *t)?;
+            s.register(poll.registry(), Token(i))
+                .map_err(|e| dds::dds_err("registering the subscription", Some(topic), e))?;
+            subs.push(s);
+        }
+        let shared = Arc::new(Shared {
+            stats: Mutex::new(
+                table
+                    .iter()
+                    .map(|(topic, t, roles, required)| TopicStats {
+                        topic: topic.clone(),
+                        msg_type: *t,
+                        roles: roles.clone(),
+                        required: *required,
+                        received: 0,
+                        episode_messages: 0,
+                        drops: 0,
+                        episode_drops: 0,
+                        newest: None,
+                        recent: VecDeque::new(),
+                    })
+                    .collect(),
+            ),
+            recording: AtomicBool::new(false),
+            stop: AtomicBool::new(false),
+            bytes_written: AtomicU64::new(0),
+            write_error: Mutex::new(None),
+        });
+        let (tx, rx) = bounded::<Item>(config.queue_capacity.max(16));
+        let names: Vec<String> = table.iter().map(|(t, ..)| t.clone()).collect();
+        let writer = {
+            let shared = shared.clone();
+            let rx = rx.clone();
+            let names = names.clone();
+            let flush = config.flush_interval;
+            std::thread::Builder::new()
+                .name("dynamac-rec-writer".into())
+                .spawn(move || writer_loop(rx, shared, names, flush))
+                .map_err(|e| RecorderError::Live(format!("spawning the writer thread: {e}")))?
+        };
+        let receive = {
+            let shared = shared.clone();
+            let tx = tx.clone();
+            std::thread::Builder::new()
+                .name("dynamac-rec-receive".into())
+                .spawn(move || {
+                    // The node and context live as long as the subscriptions do.
+                    let _keep = (ctx, node);
+                    receive_loop(poll, subs, names, tx, shared)
+                })
+                .map_err(|e| RecorderError::Live(format!("spawning the receive thread: {e}")))?
+        };
+        tracing::info!(dataset = %dataset.root().display(), topics = table.len(), domain = config.dds.domain_id, "live recorder subscribed");
+        Ok(Self {
+            dataset,
+            setup,
+            config,
+            shared,
+            queue: tx,
+            queue_view: rx,
+            receive: Some(receive),
+            writer: Some(writer),
+            current: None,
+            last_saved: None,
+        })
+    }
+
+    /// The dataset being recorded into.
+    pub fn dataset(&self) -> &DatasetDir {
+        &self.dataset
+    }
+
+    /// Whether an episode is being recorded.
+    pub fn is_recording(&self) -> bool {
+        self.current.is_some()
+    }
+
+    /// The file name of the last episode saved by this recorder (cleared by a discard).
+    pub fn last_saved(&self) -> Option<&str> {
+        self.last_saved.as_deref()
+    }
+
+    fn send_cmd(&self, cmd: Cmd) -> Result<()> {
+        self.queue
+            .send_timeout(Item::Cmd(cmd), Duration::from_secs(10))
+            .map_err(|_| RecorderError::Live("the writer thread does not take commands".into()))
+    }
+
+    /// Starts the next episode of the dataset (`episodes/NNNN.mcap.partial`); returns the
+    /// partial file's path.
+    pub fn start_episode(&mut self, meta: &EpisodeMeta) -> Result<PathBuf> {
+        if self.current.is_some() {
+            return Err(RecorderError::Live(
+                "an episode is already being recorded".into(),
+            ));
+        }
+        let w = self.dataset.start_episode(&self.setup, meta)?;
+        let partial = w.partial_path().to_path_buf();
+        {
+            let mut stats = lock(&self.shared.stats);
+            for s in stats.iter_mut() {
+                s.episode_messages = 0;
+                s.episode_drops = 0;
+            }
+        }
+        *lock(&self.shared.write_error) = None;
+        self.shared.bytes_written.store(0, Ordering::Relaxed);
+        // Start before the flag: every sample queued after the flag is behind the writer.
+        self.send_cmd(Cmd::Start(Box::new(w)))?;
+        self.shared.recording.store(true, Ordering::Release);
+        tracing::info!(path = %partial.display(), "episode recording");
+        self.current = Some(Current {
+            started: Instant::now(),
+            partial: partial.clone(),
+        });
+        Ok(partial)
+    }
+
+    /// Stops writing and finishes the file; returns its final path and the health then.
+    fn stop_writer(&mut self) -> Result<(PathBuf, Health)> {
+        let cur = self
+            .current
+            .take()
+            .ok_or_else(|| RecorderError::Live("no episode is being recorded".into()))?;
+        self.shared.recording.store(false, Ordering::Release);
+        let (reply_tx, reply_rx) = bounded(1);
+        self.send_cmd(Cmd::Stop(reply_tx))?;
+        let health = self.health_at(Some(cur.started.elapsed()));
+        let reply = reply_rx
+            .recv_timeout(Duration::from_secs(60))
+            .map_err(|_| {
+                RecorderError::Live(format!(
+                    "{}: the writer thread did not finish the episode",
+                    cur.partial.display()
+                ))
+            })?;
+        match reply {
+            Some(Ok(path)) => Ok((path, health)),
+            Some(Err(e)) => Err(e),
+            None => Err(RecorderError::Live(format!(
+                "{}: writing stopped early ({}); the partial file can be recovered",
+                cur.partial.display(),
+                health.write_error.as_deref().unwrap_or("unknown error")
+            ))),
+        }
+    }
+
+    fn move_to_discarded(&self, path: &Path) -> Result<PathBuf> {
+        let name = path
+            .file_name()
+            .map(|s| s.to_os_string())
+            .unwrap_or_default();
+        let to = self.dataset.discarded_dir().join(name);
+        std::fs::rename(path, &to)
+            .map_err(|e| RecorderError::io(path, "moving to discarded/", e))?;
+        Ok(to)
+    }
+
+    /// Stops the episode, finishes its file and adds it to the dataset. An episode in which
+    /// a required topic delivered nothing is moved to `discarded/` and reported as
+    /// [`RecorderError::SilentTopics`]: it could not be trained on.
+    pub fn stop_and_save(&mut self) -> Result<SavedEpisode> {
+        let (path, health) = self.stop_writer()?;
+        let silent = health.required_unheard_in_episode();
+        if !silent.is_empty() {
+            let moved = self.move_to_discarded(&path)?;
+            tracing::warn!(path = %moved.display(), silent = ?silent, "episode discarded: required topics silent");
+            return Err(RecorderError::SilentTopics {
+                path: moved,
+                topics: silent,
+            });
+        }
+        if health.episode_drops() > 0 {
+            tracing::warn!(path = %path.display(), drops = health.episode_drops(), "episode saved with dropped messages");
+        }
+        let entry = self.dataset.add_episode(&path)?;
+        self.last_saved = Some(entry.file.clone());
+        Ok(SavedEpisode {
+            entry,
+            path,
+            health,
+        })
+    }
+
+    /// Throws away the episode being recorded, or else the last one this recorder saved:
+    /// the file goes to `discarded/` (never deleted). Returns the file name, `None` when
+    /// there was nothing to discard.
+    pub fn discard(&mut self) -> Result<Option<String>> {
+        if self.current.is_some() {
+            let (path, _) = self.stop_writer()?;
+            let moved = self.move_to_discarded(&path)?;
+            tracing::info!(path = %moved.display(), "episode discarded while recording");
+            return Ok(moved.file_name().map(|s| s.to_string_lossy().into_owned()));
+        }
+        match self.last_saved.take() {
+            Some(file) => {
+                self.dataset.discard_episode(&file)?;
+                tracing::info!(file = %file, "last episode discarded");
+                Ok(Some(file))
+            }
+            None => Ok(None),
+        }
+    }
+
+    /// Discards the current or last episode (see [`discard`](Self::discard)) and starts a
+    /// new one.
+    pub fn rerecord_last(&mut self, meta: &EpisodeMeta) -> Result<PathBuf> {
+        self.discard()?;
+        self.start_episode(meta)
+    }
+
+    /// A snapshot of every topic's rate, counts, age and drops.
+    pub fn health(&self) -> Health {
+        self.health_at(self.current.as_ref().map(|c| c.started.elapsed()))
+    }
+
+    fn health_at(&self, episode_elapsed: Option<Duration>) -> Health {
+        let now = Instant::now();
+        let second = Duration::from_secs(1);
+        let topics: Vec<TopicHealth> = lock(&self.shared.stats)
+            .iter()
+            .map(|s| TopicHealth {
+                topic: s.topic.clone(),
+                msg_type: s.msg_type,
+                roles: s.roles.clone(),
+                required: s.required,
+                received: s.received,
+                episode_messages: s.episode_messages,
+                rate_hz: s
+                    .recent
+                    .iter()
+                    .filter(|t| now.duration_since(**t) <= second)
+                    .count() as f64,
+                newest_age: s.newest.map(|t| now.duration_since(t)),
+                drops: s.drops,
+                episode_drops: s.episode_drops,
+            })
+            .collect();
+        let silent_required = topics
+            .iter()
+            .filter(|t| t.required && t.newest_age.is_none_or(|a| a > self.config.silent_after))
+            .map(|t| t.topic.clone())
+            .collect();
+        Health {
+            topics,
+            recording: self.current.is_some(),
+            episode_elapsed,
+            bytes_written: self.shared.bytes_written.load(Ordering::Relaxed),
+            queue_len: self.queue_view.len(),
+            write_error: lock(&self.shared.write_error).clone(),
+            silent_required,
+        }
+    }
+
+    /// Stops the threads. An episode still recording is left as its flushed
+    /// `.mcap.partial` (recoverable with [`crate::recover`]); call
+    /// [`stop_and_save`](Self::stop_and_save) first to keep it.
+    pub fn close(mut self) {
+        self.shutdown();
+    }
+
+    fn shutdown(&mut self) {
+        self.shared.recording.store(false, Ordering::Release);
+        self.shared.stop.store(true, Ordering::Release);
+        if let Some(h) = self.receive.take() {
+            let _ = h.join();
+        }
+        if self.writer.is_some() {
+            let _ = self.send_cmd(Cmd::Shutdown);
+        }
+        if let Some(h) = self.writer.take() {
+            let _ = h.join();
+        }
+        if let Some(c) = self.current.take() {
+            tracing::warn!(path = %c.partial.display(), "recorder closed while recording; the partial episode can be recovered");
+        }
+    }
+}
+
+impl Drop for LiveRecorder {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}
+
+fn receive_loop(
+    mut poll: Poll,
+    subs: Vec<dds::TypedSubscription>,
+    names: Vec<String>,
+    tx: Sender<Item>,
+    shared: Arc<Shared>,
+) {
+    let mut events = Events::with_capacity(64);
+    let mut last_warn: Option<Instant> = None;
+    let window = Duration::from_secs(1);
+    while !shared.stop.load(Ordering::Acquire) {
+        if let Err(e) = poll.poll(&mut events, Some(Duration::from_millis(20)))
+            && e.kind() != std::io::ErrorKind::Interrupted
+        {
+            tracing::warn!(error = %e, "DDS poll failed");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        // Take from every reader on every wake-up (edge-triggered readiness may coalesce);
+        // bounded per reader so one flooding topic cannot starve the stop flag.
+        for (i, sub) in subs.iter().enumerate() {
+            for _ in 0..10_000 {
+                let payload = match sub.take() {
+                    Ok(Some(p)) => p,
+                    Ok(None) => break,
+                    Err(e) => {
+                        tracing::warn!(topic = %names[i], error = %e, "undecodable sample skipped");
+                        continue;
+                    }
+                };
+                let log_ns = u64::try_from(wall_now_ns()).unwrap_or(0);
+                let now = Instant::now();
+                let recording = shared.recording.load(Ordering::Acquire);
+                let mut stats = lock(&shared.stats);
+                let st = &mut stats[i];
+                st.received += 1;
+                st.newest = Some(now);
+                st.recent.push_back(now);
+                while st
+                    .recent
+                    .front()
+                    .is_some_and(|t| now.duration_since(*t) > window)
+                {
+                    st.recent.pop_front();
+                }
+                if !recording {
+                    continue;
+                }
+                st.episode_messages += 1;
+                let sample = Item::Sample(Sample {
+                    topic: i,
+                    log_ns,
+                    payload,
+                });
+                match tx.try_send(sample) {
+                    Ok(()) => {}
+                    Err(TrySendError::Full(_)) => {
+                        st.drops += 1;
+                        st.episode_drops += 1;
+                        if last_warn.is_none_or(|t| now.duration_since(t) > window) {
+                            last_warn = Some(now);
+                            tracing::warn!(topic = %st.topic, drops = st.episode_drops, "recorder queue full: dropping messages (the disk cannot keep up)");
+                        }
+                    }
+                    Err(TrySendError::Disconnected(_)) => {
+                        tracing::error!("writer thread gone; stopping the receive thread");
+                        return;
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn stamp_u64(ns: i64) -> u64 {
+    u64::try_from(ns).unwrap_or(0)
+}
+
+fn write_sample(w: &mut EpisodeWriter, names: &[String], s: &Sample) -> Result<()> {
+    let topic = names.get(s.topic).map_or("", String::as_str);
+    let publish = stamp_u64(s.payload.stamp_ns());
+    match &s.payload {
+        Payload::Pose(m) => w.write_message(topic, s.log_ns, publish, m),
+        Payload::Joints(m) => w.write_message(topic, s.log_ns, publish, m),
+        Payload::Tf(m) => w.write_tf(topic, s.log_ns, m),
+    }
+}
+
+fn writer_loop(rx: Receiver<Item>, shared: Arc<Shared>, names: Vec<String>, flush: Duration) {
+    let mut current: Option<Box<EpisodeWriter>> = None;
+    let mut last_flush = Instant::now();
+    let fail = |current: &mut Option<Box<EpisodeWriter>>, e: RecorderError| {
+        tracing::error!(error = %e, "episode writing failed; the partial file can be recovered");
+        *lock(&shared.write_error) = Some(e.to_string());
+        // Drop (not finish): the partial file stays as it is on disk, for recovery.
+        *current = None;
+    };
+    loop {
+        let timeout = flush.saturating_sub(last_flush.elapsed());
+        match rx.recv_timeout(timeout) {
+            Ok(Item::Sample(s)) => {
+                if let Some(w) = current.as_mut()
+                    && let Err(e) = write_sample(w, &names, &s)
+                {
+                    fail(&mut current, e);
+                }
+            }
+            Ok(Item::Cmd(Cmd::Start(w))) => {
+                current = Some(w);
+                last_flush = Instant::now();
+            }
+            Ok(Item::Cmd(Cmd::Stop(reply))) => {
+                let result = current.take().map(|w| w.finish());
+                if let Some(Ok(p)) = &result
+                    && let Ok(md) = std::fs::metadata(p)
+                {
+                    shared.bytes_written.store(md.len(), Ordering::Relaxed);
+                }
+                let _ = reply.send(result);
+            }
+            Ok(Item::Cmd(Cmd::Shutdown)) | Err(RecvTimeoutError::Disconnected) => {
+                if let Some(mut w) = current.take()
+                    && let Err(e) = w.flush()
+                {
+                    tracing::error!(error = %e, "flushing the partial episode at shutdown");
+                }
+                return;
+            }
+            Err(RecvTimeoutError::Timeout) => {}
+        }
+        if last_flush.elapsed() >= flush {
+            last_flush = Instant::now();
+            if let Some(w) = current.as_mut() {
+                match w.flush() {
+                    Ok(()) => {
+                        if let Ok(md) = std::fs::metadata(w.partial_path()) {
+                            shared.bytes_written.store(md.len(), Ordering::Relaxed);
+                        }
+                    }
+                    Err(e) => fail(&mut current, e),
+                }
+            }
+        }
+    }
+}
