@@ -34,6 +34,18 @@ enum Command {
     /// DynaBench: train on static demos and evaluate DynaMAC and its ablations in static,
     /// smoothly moving, teleporting and arm-perturbed scenes; writes results.csv and results.md.
     Bench(cmd::bench::Args),
+    /// Record N episodes of fixed length from live ROS 2 topics into a dataset (no keyboard);
+    /// exit 1 naming any required topic that stayed silent.
+    #[cfg(feature = "ros2")]
+    Record(cmd::record::RecordArgs),
+    /// Publish dynamac-sim scripted demonstrations on a preset's ROS 2 topics at robot rates
+    /// (arms 1 kHz, objects 100 Hz): a robot to record from without a robot.
+    #[cfg(feature = "ros2")]
+    SimRobot(cmd::record::SimRobotArgs),
+    /// Rewrite a crashed `.mcap.partial` (or truncated `.mcap`) into a valid episode.
+    Recover(cmd::record::RecoverArgs),
+    /// Import rosbag2 MCAP bags into a dataset, interpreted with a topic map.
+    Import(cmd::record::ImportArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -43,8 +55,14 @@ fn main() -> std::process::ExitCode {
         1 => "info",
         _ => "debug",
     };
+    // RustDDS logs every unreachable discovery locator as a warning; keep it for -vv.
+    let dds = if cli.verbose < 2 {
+        ",rustdds=off,ros2_client=error"
+    } else {
+        ""
+    };
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(level));
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(format!("{level}{dds}")));
     tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
@@ -54,6 +72,12 @@ fn main() -> std::process::ExitCode {
         Command::Train(a) => cmd::train::run(a),
         Command::Inspect(a) => cmd::inspect::run(a),
         Command::Bench(a) => cmd::bench::run(a),
+        #[cfg(feature = "ros2")]
+        Command::Record(a) => cmd::record::record(a),
+        #[cfg(feature = "ros2")]
+        Command::SimRobot(a) => cmd::record::sim_robot(a),
+        Command::Recover(a) => cmd::record::recover(a),
+        Command::Import(a) => cmd::record::import(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -51,6 +51,9 @@ pub struct PolicyOptions {
     pub wait_when_lagging: Option<f64>,
     /// Never hold longer than this many consecutive steps.
     pub max_wait_steps: usize,
+    /// In a multi-arm [`Policy`], hold every arm while any arm lags (one shared phase clock)
+    /// rather than each arm on its own.
+    pub wait_together: bool,
     /// Stopping rule of the fusion.
     pub product: ProductOptions,
 }
@@ -58,8 +61,12 @@ pub struct PolicyOptions {
 impl Default for PolicyOptions {
     fn default() -> Self {
         Self {
-            wait_when_lagging: None,
+            // DynaBench (docs/benchmark.md): holding while more than 2 cm behind, all arms
+            // together, lifts DynaMAC from 0.66 to 0.78 average (handover perturb_arm
+            // 0.44 → 1.00, place_cup smooth 0.23 → 0.68); 4 cm is no better.
+            wait_when_lagging: Some(0.02),
             max_wait_steps: 40,
+            wait_together: true,
             product: ProductOptions::default(),
         }
     }
@@ -215,8 +222,17 @@ impl ArmPolicy {
         self.skills.len()
     }
 
-    /// One control step.
+    /// One control step: the command for the current step, then advance (holding while the
+    /// end-effector lags, if configured).
     pub fn step(&mut self, obs: &Observation) -> Result<Command, PolicyError> {
+        let (mut cmd, lagging) = self.command(obs)?;
+        cmd.finished = self.advance(lagging);
+        Ok(cmd)
+    }
+
+    /// The command for the current step and whether the end-effector lags the previous
+    /// command (by more than `wait_when_lagging`, and not yet held for `max_wait_steps`).
+    fn command(&mut self, obs: &Observation) -> Result<(Command, bool), PolicyError> {
         let st = self.state.as_mut().ok_or(PolicyError::NotReset)?;
         let ee = *obs
             .ee
@@ -267,7 +283,7 @@ impl ArmPolicy {
             arm: self.name.clone(),
             problem: e.to_string(),
         })?;
-        let mut cmd = Command {
+        let cmd = Command {
             target: fused.mean,
             gripper: skill.gripper[t],
             fused,
@@ -276,7 +292,6 @@ impl ArmPolicy {
             finished: st.finished,
         };
 
-        // Advance: hold while lagging (bounded), else next step, next skill, or finished.
         let lagging = match (self.opts.wait_when_lagging, st.last_target) {
             (Some(thr), Some(prev)) => {
                 pose::distance(&ee, &prev).0 > thr && st.waited < self.opts.max_wait_steps
@@ -284,11 +299,20 @@ impl ArmPolicy {
             _ => false,
         };
         st.last_target = Some(cmd.target);
-        if lagging {
+        Ok((cmd, lagging))
+    }
+
+    /// Holds the current step (`hold`) or moves to the next step, the next skill, or the end;
+    /// returns whether the last skill is finished.
+    fn advance(&mut self, hold: bool) -> bool {
+        let Some(st) = self.state.as_mut() else {
+            return false;
+        };
+        if hold {
             st.waited += 1;
         } else {
             st.waited = 0;
-            if t + 1 < skill.gripper.len() {
+            if st.step + 1 < self.skills[st.skill].gripper.len() {
                 st.step += 1;
             } else if st.skill + 1 < self.skills.len() {
                 st.skill += 1;
@@ -298,8 +322,7 @@ impl ArmPolicy {
                 st.finished = true;
             }
         }
-        cmd.finished = st.finished;
-        Ok(cmd)
+        st.finished
     }
 }
 
@@ -307,16 +330,24 @@ impl ArmPolicy {
 #[derive(Debug, Clone)]
 pub struct Policy {
     arms: Vec<ArmPolicy>,
+    /// Per arm, whether it lagged this step (reused buffer).
+    lagging: Vec<bool>,
+    /// Hold every arm while any lags.
+    wait_together: bool,
 }
 
 impl Policy {
     /// Builds the runtime from a (validated) model; precisions are computed once here.
     pub fn new(model: &Model, opts: PolicyOptions) -> Result<Self, ModelError> {
         model.validate("model")?;
-        let arms = (0..model.arms.len())
+        let arms: Vec<ArmPolicy> = (0..model.arms.len())
             .map(|i| ArmPolicy::from_model(model, i, opts))
             .collect::<Result<_, _>>()?;
-        Ok(Policy { arms })
+        Ok(Policy {
+            lagging: vec![false; arms.len()],
+            arms,
+            wait_together: opts.wait_together,
+        })
     }
 
     /// Arm policies.
@@ -331,21 +362,30 @@ impl Policy {
 
     /// Steps every arm with the same observation.
     pub fn step(&mut self, obs: &Observation) -> Result<BTreeMap<String, Command>, PolicyError> {
-        self.arms
-            .iter_mut()
-            .map(|a| Ok((a.name.clone(), a.step(obs)?)))
-            .collect()
+        let mut out = Vec::with_capacity(self.arms.len());
+        self.step_into(obs, &mut out)?;
+        Ok(self.arms.iter().map(|a| a.name.clone()).zip(out).collect())
     }
 
     /// Steps every arm into a reused buffer (no map allocation; for tight loops).
+    ///
+    /// With `wait_together` (the default), the arms share one phase clock: when any arm lags,
+    /// every arm holds its step, so arms that coordinate by timing (both lifting a tray) stay
+    /// in step. No arm leads; the slowest sets the pace.
     pub fn step_into(
         &mut self,
         obs: &Observation,
         out: &mut Vec<Command>,
     ) -> Result<(), PolicyError> {
         out.clear();
-        for a in &mut self.arms {
-            out.push(a.step(obs)?);
+        for (a, lag) in self.arms.iter_mut().zip(self.lagging.iter_mut()) {
+            let (cmd, lagging) = a.command(obs)?;
+            out.push(cmd);
+            *lag = lagging;
+        }
+        let any = self.lagging.iter().any(|l| *l);
+        for ((a, cmd), lag) in self.arms.iter_mut().zip(out.iter_mut()).zip(&self.lagging) {
+            cmd.finished = a.advance(if self.wait_together { any } else { *lag });
         }
         Ok(())
     }

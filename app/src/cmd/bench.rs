@@ -29,10 +29,13 @@ pub struct Args {
     /// no_selection (default: all five).
     #[arg(long, value_delimiter = ',')]
     pub methods: Vec<String>,
-    /// Hold the policy's step while the end-effector lags the command by more than this many
-    /// metres (TAPAS-style waiting); default: pure time-driven stepping.
+    /// Hold the policy's step while an end-effector lags the command by more than this many
+    /// metres (TAPAS-style waiting; all arms hold together).
+    #[arg(long, default_value_t = 0.02)]
+    pub wait_when_lagging: f64,
+    /// Step purely by time instead (no waiting).
     #[arg(long)]
-    pub wait_when_lagging: Option<f64>,
+    pub no_wait: bool,
     /// Output folder for results.csv and results.md.
     #[arg(long)]
     pub out: PathBuf,
@@ -78,7 +81,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let opts = PolicyOptions {
-        wait_when_lagging: a.wait_when_lagging,
+        wait_when_lagging: (!a.no_wait).then_some(a.wait_when_lagging),
         ..PolicyOptions::default()
     };
     let mut plan = Vec::new();
@@ -172,9 +175,11 @@ pub fn to_markdown(rows: &[Row], methods: &[Method], a: &Args) -> String {
         a.demos,
         a.episodes,
         a.seed,
-        a.wait_when_lagging.map_or(String::new(), |w| format!(
-            ", waiting while lagging > {w} m"
-        ))
+        if a.no_wait {
+            ", time-driven stepping (no waiting)".to_string()
+        } else {
+            format!(", waiting while lagging > {} m", a.wait_when_lagging)
+        }
     );
     let _ = write!(s, "| method |");
     for (t, c) in &cols {

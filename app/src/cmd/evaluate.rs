@@ -51,19 +51,35 @@ pub fn cell(s: &EvalSummary) -> String {
     format!("{:.2} [{:.2}–{:.2}]", s.rate, s.wilson95.0, s.wilson95.1)
 }
 
-/// The most common failure reasons of an evaluation, for explaining bad cells.
+/// The most common kinds of failure of an evaluation, for explaining bad cells: reasons that
+/// differ only in their numbers ("cup hit the peg (12.3 mm off its axis)") count as one kind,
+/// shown with its first example.
 pub fn failure_summary(s: &EvalSummary) -> String {
-    let mut counts: std::collections::BTreeMap<&str, usize> = Default::default();
-    for r in &s.results {
-        if let Some(f) = &r.failure {
-            *counts.entry(f.as_str()).or_default() += 1;
+    let kind = |f: &str| -> String {
+        let mut k = String::with_capacity(f.len());
+        for c in f.chars() {
+            let numeric = c.is_ascii_digit() || c == '.' || c == '-';
+            if !numeric {
+                k.push(c);
+            } else if !k.ends_with('#') {
+                k.push('#');
+            }
+        }
+        k
+    };
+    let mut groups: Vec<(String, &str, usize)> = Vec::new();
+    for f in s.results.iter().filter_map(|r| r.failure.as_deref()) {
+        let k = kind(f);
+        match groups.iter_mut().find(|g| g.0 == k) {
+            Some(g) => g.2 += 1,
+            None => groups.push((k, f, 1)),
         }
     }
-    let mut v: Vec<(&str, usize)> = counts.into_iter().collect();
-    v.sort_by_key(|x| std::cmp::Reverse(x.1));
-    v.iter()
+    groups.sort_by_key(|g| std::cmp::Reverse(g.2));
+    groups
+        .iter()
         .take(3)
-        .map(|(f, n)| format!("{n}× {f}"))
+        .map(|(_, example, n)| format!("{n}× {example}"))
         .collect::<Vec<_>>()
         .join("; ")
 }

@@ -5,4 +5,5 @@ pub mod data;
 pub mod demo;
 pub mod evaluate;
 pub mod inspect;
+pub mod record;
 pub mod train;
