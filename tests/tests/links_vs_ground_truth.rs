@@ -17,10 +17,24 @@ struct Tally {
 /// Fraction of `span` during which `arm` held what `frame` is attached to. A grasp of an
 /// articulated object holds its moving links (`microwave_door`), not its fixed base
 /// (`microwave`); the simulator reports the grasp by the object's name.
-fn held_fraction(demo: &dynamac_core::Demonstration, arm: &str, frame: &str, (a, b): (f64, f64)) -> f64 {
-    let gt = demo.ground_truth.as_ref().expect("sim demos carry ground truth");
+fn held_fraction(
+    demo: &dynamac_core::Demonstration,
+    arm: &str,
+    frame: &str,
+    (a, b): (f64, f64),
+) -> f64 {
+    let gt = demo
+        .ground_truth
+        .as_ref()
+        .expect("sim demos carry ground truth");
     let articulated = |o: &str| demo.frames.keys().any(|k| k.starts_with(&format!("{o}_")));
-    let holds = |o: &str| if articulated(o) { frame.starts_with(&format!("{o}_")) } else { frame == o };
+    let holds = |o: &str| {
+        if articulated(o) {
+            frame.starts_with(&format!("{o}_"))
+        } else {
+            frame == o
+        }
+    };
     let held: f64 = gt
         .grasps
         .iter()
@@ -31,17 +45,28 @@ fn held_fraction(demo: &dynamac_core::Demonstration, arm: &str, frame: &str, (a,
 }
 
 fn tally(cfg: &TrainConfig) -> (Tally, Vec<String>) {
-    let mut t = Tally { true_pos: 0, false_neg: vec![], false_pos: vec![], true_neg: 0 };
+    let mut t = Tally {
+        true_pos: 0,
+        false_neg: vec![],
+        false_pos: vec![],
+        true_neg: 0,
+    };
     let mut lines = Vec::new();
     for name in dynamac_sim::task_names() {
         let task = dynamac_sim::task(name).expect("task");
         let demos = dynamac_sim::demonstrations(task.as_ref(), 5, 3).expect("demos");
-        let ds = dynamac_core::Dataset { task: name.to_string(), rate_hz: 20.0, demos };
+        let ds = dynamac_core::Dataset {
+            task: name.to_string(),
+            rate_hz: 20.0,
+            demos,
+        };
         let resampled = ds.resampled().expect("resample");
         let (_, report) = train(&ds, cfg, &Overrides::default()).expect("train");
         for arm in &report.arms {
             for sk in &arm.skills {
-                for f in sk.frames.iter().filter(|f| f.evidence.is_some() && resampled.demos[0].frames.contains_key(&f.name)) {
+                for f in sk.frames.iter().filter(|f| {
+                    f.evidence.is_some() && resampled.demos[0].frames.contains_key(&f.name)
+                }) {
                     let fr: Vec<f64> = resampled
                         .demos
                         .iter()
@@ -60,9 +85,17 @@ fn tally(cfg: &TrainConfig) -> (Tally, Vec<String>) {
                         f.linked
                     ));
                     if fr.iter().all(|h| *h >= 0.8) {
-                        if f.linked { t.true_pos += 1 } else { t.false_neg.push(tag) }
+                        if f.linked {
+                            t.true_pos += 1
+                        } else {
+                            t.false_neg.push(tag)
+                        }
                     } else if fr.iter().all(|h| *h <= 0.2) {
-                        if f.linked { t.false_pos.push(tag) } else { t.true_neg += 1 }
+                        if f.linked {
+                            t.false_pos.push(tag)
+                        } else {
+                            t.true_neg += 1
+                        }
                     }
                 }
             }
@@ -75,8 +108,15 @@ fn tally(cfg: &TrainConfig) -> (Tally, Vec<String>) {
 fn default_link_analysis_matches_ground_truth_on_every_task() {
     let (t, lines) = tally(&TrainConfig::for_method(Method::Dynamac));
     eprintln!("{}", lines.join("\n"));
-    eprintln!("true links found {}, free frames kept {}, missed {:?}, false {:?}", t.true_pos, t.true_neg, t.false_neg, t.false_pos);
-    assert!(t.true_pos >= 5, "every task has held objects: {} found", t.true_pos);
+    eprintln!(
+        "true links found {}, free frames kept {}, missed {:?}, false {:?}",
+        t.true_pos, t.true_neg, t.false_neg, t.false_pos
+    );
+    assert!(
+        t.true_pos >= 5,
+        "every task has held objects: {} found",
+        t.true_pos
+    );
     assert!(t.false_neg.is_empty(), "missed links: {:?}", t.false_neg);
     assert!(t.false_pos.is_empty(), "false links: {:?}", t.false_pos);
 }
@@ -89,6 +129,12 @@ fn the_paper_threshold_alone_misses_links_of_human_like_grasps() {
     cfg.links.tau_m = 1e-3;
     cfg.links.rule = LinkRule::Precision;
     let (t, _) = tally(&cfg);
-    eprintln!("paper setting: found {}, missed {:?}", t.true_pos, t.false_neg);
-    assert!(!t.false_neg.is_empty(), "expected the 1 mm threshold to miss links with mm-level grasp noise");
+    eprintln!(
+        "paper setting: found {}, missed {:?}",
+        t.true_pos, t.false_neg
+    );
+    assert!(
+        !t.false_neg.is_empty(),
+        "expected the 1 mm threshold to miss links with mm-level grasp noise"
+    );
 }

@@ -197,7 +197,11 @@ impl Default for TrainConfig {
             rate_hz: 20.0,
             segmentation: SegmentationConfig::default(),
             links: LinkConfig::default(),
-            tau_omega: 0.05,
+            // Sweep (tests/tests/experiments.rs, 14 cells × 200 episodes): success is flat for
+            // τ_ω ∈ [0, 0.3] (0.950–0.953) — precision weighting already mutes weak streams, as
+            // the paper finds — while frames per skill drop 4.27 → 2.93 at 0.1. Higher values
+            // drop *all* of four equally precise frames (ω = 0.25 each), so 0.1.
+            tau_omega: 0.1,
             estimation: Estimation::default(),
             world_frame: true,
             min_demos: 2,

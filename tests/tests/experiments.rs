@@ -1,0 +1,84 @@
+//! Parameter sweeps behind the trainer's defaults; slow, so `#[ignore]`d. Run with
+//! `cargo test --release -p dynamac-e2e --test experiments -- --ignored --nocapture`.
+#![allow(clippy::unwrap_used)]
+use dynamac_sim::{Agent, ArmCommand, Command, Condition, Observation as SimObs};
+use dynamac_trainer::{Observation, Overrides, Policy, PolicyOptions, TrainConfig, train};
+
+/// A policy as a DynaBench agent (the app's `PolicyAgent`, which a test cannot import).
+struct A(Policy);
+impl Agent for A {
+    fn reset(&mut self, o: &SimObs) {
+        let _ = self.0.reset(&Observation {
+            ee: o.ee.clone(),
+            frames: o.frames.clone(),
+        });
+    }
+    fn act(&mut self, o: &SimObs) -> Command {
+        match self.0.step(&Observation {
+            ee: o.ee.clone(),
+            frames: o.frames.clone(),
+        }) {
+            Ok(c) => c
+                .into_iter()
+                .map(|(k, c)| {
+                    (
+                        k,
+                        ArmCommand {
+                            target: c.target,
+                            gripper: c.gripper,
+                        },
+                    )
+                })
+                .collect(),
+            Err(_) => Command::new(),
+        }
+    }
+}
+
+/// τ_ω against success on every cell of the four learnable tasks (200 episodes, seed 1) and
+/// the mean number of selected frames per skill.
+#[test]
+#[ignore]
+fn sweep_tau_omega() {
+    for tau in [0.0, 0.01, 0.05, 0.1, 0.2, 0.3] {
+        let mut line = format!("tau_omega {tau:<5}");
+        let mut sum = 0.0;
+        let mut n = 0.0;
+        let mut frames = 0usize;
+        let mut skills = 0usize;
+        for name in ["handover", "place_cup", "lift_tray", "open_microwave"] {
+            let task = dynamac_sim::task(name).unwrap();
+            let demos = dynamac_sim::demonstrations(task.as_ref(), 5, 0).unwrap();
+            let ds = dynamac_core::Dataset {
+                task: name.into(),
+                rate_hz: 20.0,
+                demos,
+            };
+            let cfg = TrainConfig {
+                tau_omega: tau,
+                ..TrainConfig::default()
+            };
+            let (m, _) = train(&ds, &cfg, &Overrides::default()).unwrap();
+            for a in &m.arms {
+                for s in &a.skills {
+                    skills += 1;
+                    frames += s.frames.iter().filter(|f| f.selected).count();
+                }
+            }
+            let p = Policy::new(&m, PolicyOptions::default()).unwrap();
+            for c in Condition::for_task(task.as_ref()) {
+                let pp = p.clone();
+                let make = move || -> Box<dyn Agent> { Box::new(A(pp.clone())) };
+                let s = dynamac_sim::evaluate(task.as_ref(), c, 200, 1, &make);
+                line.push_str(&format!(" {:.2}", s.rate));
+                sum += s.rate;
+                n += 1.0;
+            }
+        }
+        println!(
+            "{line}  avg {:.3}  frames/skill {:.2}",
+            sum / n,
+            frames as f64 / skills as f64
+        );
+    }
+}
