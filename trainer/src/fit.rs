@@ -411,35 +411,35 @@ fn fit_arm<B: BasePolicy>(
     ))
 }
 
-/// The gripper command per step: closed (0) where most demos had the gripper closed, else the
-/// demos' mean full opening.
+/// The gripper command per step: closed (0) where most demos had commanded it closed, else
+/// the demos' mean full opening.
 ///
 /// Demos record the *measured* opening, which stops at the object's width when the jaws close
-/// on it; replaying that as a command would never close the gripper. A binary command with the
-/// closed/open test of the segmentation (midpoint of each demo's own range) is what the
-/// operator actually did.
+/// on it; replaying that as a command would never close the gripper. The binary command of
+/// [`segment::commanded_closed`] is what the operator actually did.
 fn gripper_command(
     demos: &[Demonstration],
     arm: &str,
     idx: &[Vec<f64>],
     n_steps: usize,
 ) -> Vec<f64> {
-    let ranges: Vec<(f64, f64)> = demos
+    let open = demos
         .iter()
-        .map(|d| segment::opening_range(&d.arms[arm].gripper.v))
+        .map(|d| segment::opening_range(&d.arms[arm].gripper.v).1)
+        .sum::<f64>()
+        / demos.len() as f64;
+    let closed: Vec<Vec<bool>> = demos
+        .iter()
+        .map(|d| segment::commanded_closed(&d.arms[arm].gripper.v))
         .collect();
-    let open = ranges.iter().map(|r| r.1).sum::<f64>() / ranges.len() as f64;
     (0..n_steps)
         .map(|s| {
-            let closed = demos
+            let n = closed
                 .iter()
                 .zip(idx)
-                .zip(&ranges)
-                .filter(|((d, ix), (lo, hi))| {
-                    hi - lo > 1e-3 && d.arms[arm].gripper.at_index(ix[s]) < 0.5 * (lo + hi)
-                })
+                .filter(|(c, ix)| c[(ix[s].round() as usize).min(c.len() - 1)])
                 .count();
-            if 2 * closed > demos.len() { 0.0 } else { open }
+            if 2 * n > demos.len() { 0.0 } else { open }
         })
         .collect()
 }

@@ -25,6 +25,28 @@ pub fn opening_range(gripper: &[f64]) -> (f64, f64) {
         })
 }
 
+/// Per sample, whether the operator had commanded the gripper closed: the measured opening is
+/// below the midpoint of the demo's range, with every transition moved back to where the jaws
+/// *started* moving. The measured opening crosses the midpoint only half-way through a close,
+/// so a command taken from it would close late and a policy would move on before the jaws
+/// reach the object.
+pub fn commanded_closed(gripper: &[f64]) -> Vec<bool> {
+    let (lo, hi) = opening_range(gripper);
+    let mid = 0.5 * (lo + hi);
+    let mut out: Vec<bool> = gripper.iter().map(|v| hi - lo > 1e-3 && *v < mid).collect();
+    for c in 1..out.len() {
+        if out[c] != out[c - 1] {
+            let state = out[c];
+            let mut j = c;
+            while j > 0 && (gripper[j] - gripper[j - 1]).abs() > 1e-4 && out[j - 1] != state {
+                out[j - 1] = state;
+                j -= 1;
+            }
+        }
+    }
+    out
+}
+
 /// Indices where the gripper has finished closing or opening.
 ///
 /// The threshold is the midpoint of the demo's own opening range (a gripper that closes on an
