@@ -26,8 +26,8 @@ pub fn opening_range(gripper: &[f64]) -> (f64, f64) {
 }
 
 /// Per sample, whether the operator had commanded the gripper closed: the measured opening is
-/// below the midpoint of the demo's range, with every transition moved back to where the jaws
-/// *started* moving. The measured opening crosses the midpoint only half-way through a close,
+/// below the midpoint of the demo's range, with every transition moved back to the last sample
+/// before the jaws started moving. The measured opening crosses the midpoint only half-way through a close,
 /// so a command taken from it would close late and a policy would move on before the jaws
 /// reach the object.
 pub fn commanded_closed(gripper: &[f64]) -> Vec<bool> {

@@ -7,7 +7,9 @@ mod common;
 use common::*;
 use dynamac_core::{ArmTrack, PoseTrack, ScalarTrack};
 use dynamac_trainer::SegmentationConfig;
-use dynamac_trainer::segment::{boundaries_from_times, gripper_events, segment_arm};
+use dynamac_trainer::segment::{
+    boundaries_from_times, commanded_closed, gripper_events, segment_arm,
+};
 
 /// An arm that moves between three waypoints with a pause at each, gripper always open:
 /// `pause` seconds of standstill at the middle waypoint.
@@ -108,5 +110,25 @@ fn human_boundaries_override_and_are_checked() {
     assert!(
         boundaries_from_times("arm", &tracks, &[vec![99.0], vec![1.0]], 20.0).is_err(),
         "inside the demo"
+    );
+}
+
+#[test]
+fn the_gripper_command_leads_the_measured_opening() {
+    // Open for 10 samples, closing over 6 (to an object 5 cm wide), closed for 10, opening.
+    let mut v = vec![0.08; 10];
+    v.extend((1..=6).map(|i| 0.08 - 0.005 * i as f64));
+    v.extend(vec![0.05; 10]);
+    v.extend((1..=6).map(|i| 0.05 + 0.005 * i as f64));
+    v.extend(vec![0.08; 5]);
+    let c = commanded_closed(&v);
+    // The midpoint 0.065 is crossed at sample 13; the command flips at the last sample before
+    // the jaws move (9: the close was commanded by then).
+    assert_eq!(c.iter().position(|x| *x), Some(9), "{c:?}");
+    // And opens at the last closed sample before the jaws open (25), not at the crossing.
+    assert_eq!(c.iter().rposition(|x| *x), Some(24), "{c:?}");
+    assert!(
+        commanded_closed(&[0.08; 5]).iter().all(|x| !x),
+        "a gripper that never moves stays open"
     );
 }
