@@ -41,6 +41,12 @@ pub enum SimError {
         /// Why.
         reason: String,
     },
+    /// Options out of their valid range.
+    #[error("invalid options: {what}")]
+    InvalidOptions {
+        /// Description.
+        what: String,
+    },
     /// A world that was built inconsistently (unknown object or arm name).
     #[error("world: {what}")]
     World {

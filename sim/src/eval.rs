@@ -194,7 +194,9 @@ impl Agent for ExpertAgent {
     fn reset(&mut self, obs: &Observation) {
         let mut rng =
             ChaCha8Rng::seed_from_u64(crate::geometry::mix64(self.seed ^ observation_hash(obs)));
-        let mut script = self.task.expert(&mut rng);
+        let mut script = self
+            .task
+            .expert(&mut rng, &crate::record::DemoOptions::default());
         script.reset(obs);
         self.script = Some(script);
     }

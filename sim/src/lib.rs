@@ -11,6 +11,7 @@
 //! `ChaCha8Rng` seeded with a hash of the run seed and the episode index.
 
 pub mod agent;
+pub mod contact;
 pub mod dynamics;
 pub mod episode;
 pub mod error;
@@ -29,6 +30,6 @@ pub use dynamics::{Condition, DynamicsSpec, MoveKind, MoveSpec, PerturbSpec, Tri
 pub use episode::EpisodeResult;
 pub use error::SimError;
 pub use eval::{EvalSummary, ExpertAgent, evaluate, rollout, run_episode, wilson_interval};
-pub use record::{demonstrate, demonstrations};
+pub use record::{DemoOptions, demonstrate, demonstrate_with, demonstrations, demonstrations_with};
 pub use tasks::{Config, Task, task, task_names};
 pub use world::{CONTROL_DT, CONTROL_EVERY, DT, World};

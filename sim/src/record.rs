@@ -5,6 +5,7 @@ use dynamac_core::Demonstration;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 use crate::dynamics::Dynamics;
 use crate::episode::{Recorder, StopRule, run};
@@ -16,15 +17,61 @@ use crate::tasks::Task;
 /// Seconds recorded after the expert's last segment, so the final pose is at rest.
 const TAIL: f64 = 0.3;
 
+/// How the demonstrator varies between demonstrations.
+///
+/// Why an option: the benchmark's no-link-analysis study asks how much of DynaMAC's link
+/// detection survives when grasps are nearly repeatable (a robot teleoperated through a
+/// fixture rather than a human hand), so the grasp imprecision must be a knob rather than a
+/// constant. The default is the human-like setting every published result uses.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DemoOptions {
+    /// Scale of the grasp offsets: 1.0 draws today's 2–4 mm and ~0.02 rad, 0.1 draws
+    /// 0.2–0.4 mm and ~0.002 rad, 0.0 grasps exactly on the site. Must be finite and ≥ 0.
+    pub grasp_noise_scale: f64,
+}
+
+impl Default for DemoOptions {
+    fn default() -> Self {
+        Self {
+            grasp_noise_scale: 1.0,
+        }
+    }
+}
+
+impl DemoOptions {
+    /// Rejects scales that would make the draws meaningless (negative, NaN, infinite).
+    pub fn validate(&self) -> Result<(), SimError> {
+        let s = self.grasp_noise_scale;
+        if s.is_finite() && s >= 0.0 {
+            Ok(())
+        } else {
+            Err(SimError::InvalidOptions {
+                what: format!("grasp_noise_scale must be finite and >= 0, got {s}"),
+            })
+        }
+    }
+}
+
 /// One expert demonstration of `task` in a static scene drawn from `seed`.
 ///
 /// Fails with [`SimError::ExpertFailed`] if the expert does not solve the task, which is a
 /// bug in the task, never a property of the data.
 pub fn demonstrate(task: &dyn Task, seed: u64) -> Result<Demonstration, SimError> {
+    demonstrate_with(task, seed, &DemoOptions::default())
+}
+
+/// [`demonstrate`] with explicit [`DemoOptions`]; the scene drawn from `seed` is the same
+/// whatever the options, only the demonstrator's variation changes.
+pub fn demonstrate_with(
+    task: &dyn Task,
+    seed: u64,
+    opts: &DemoOptions,
+) -> Result<Demonstration, SimError> {
+    opts.validate()?;
     let mut rng = ChaCha8Rng::seed_from_u64(mix64(seed));
     let config = task.sample_config(&mut rng)?;
     let mut world = task.build_world(&config)?;
-    let mut expert = task.expert(&mut rng);
+    let mut expert = task.expert(&mut rng, opts);
     let mut recorder = Recorder::default();
     let finished = |a: &ScriptedAgent| a.is_done();
     let stop = StopRule {
@@ -57,8 +104,20 @@ pub fn demonstrations(
     n: usize,
     seed: u64,
 ) -> Result<Vec<Demonstration>, SimError> {
+    demonstrations_with(task, n, seed, &DemoOptions::default())
+}
+
+/// [`demonstrations`] with explicit [`DemoOptions`] (the default options give exactly the
+/// same demonstrations).
+pub fn demonstrations_with(
+    task: &dyn Task,
+    n: usize,
+    seed: u64,
+    opts: &DemoOptions,
+) -> Result<Vec<Demonstration>, SimError> {
+    opts.validate()?;
     (0..n)
         .into_par_iter()
-        .map(|i| demonstrate(task, episode_seed(seed, i as u64)))
+        .map(|i| demonstrate_with(task, episode_seed(seed, i as u64), opts))
         .collect()
 }

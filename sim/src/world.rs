@@ -391,11 +391,12 @@ impl Object {
 
 /// A place a released object settles into: `object` released within tolerance of
 /// `support * local` rests on `support` (and moves with it) at its actual released pose.
+/// The support is any frame: an object, or an articulated link such as a drawer.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Seat {
     /// The object that can be seated.
     pub object: String,
-    /// The supporting object.
+    /// The supporting frame (object or articulated link).
     pub support: String,
     /// The seated pose in the support frame.
     pub local: Pose,
@@ -433,6 +434,10 @@ pub struct World {
     pub seats: Vec<Seat>,
     /// Grasp history.
     pub events: Vec<GraspEvent>,
+    /// Marks on the table a held tool clears by passing over them.
+    pub wipes: Vec<crate::contact::Wipe>,
+    /// Objects a held tool pushes across the table.
+    pub pushes: Vec<crate::contact::Push>,
     /// Controller and grasp parameters.
     pub limits: Limits,
 }
@@ -453,6 +458,8 @@ impl World {
             objects: BTreeMap::new(),
             seats: Vec::new(),
             events: Vec::new(),
+            wipes: Vec::new(),
+            pushes: Vec::new(),
             limits: Limits::default(),
         }
     }
@@ -490,6 +497,7 @@ impl World {
         }
         self.update_grippers();
         self.update_held();
+        crate::contact::update(self);
         self.update_supported();
         self.steps += 1;
         self.t = self.steps as f64 * DT;
@@ -603,12 +611,12 @@ impl World {
             .iter()
             .filter(|s| s.object == obj_name)
             .find_map(|s| {
-                let support = self.objects.get(&s.support)?;
-                let goal = support.pose * s.local;
+                let support = self.frame(&s.support)?;
+                let goal = support * s.local;
                 let dp = (goal.translation.vector - pose_now.translation.vector).norm();
                 let dr = z_axis_angle(&goal.rotation, &pose_now.rotation);
                 (dp <= s.pos_tol && dr <= s.rot_tol)
-                    .then(|| (s.support.clone(), support.pose.inv_mul(&pose_now)))
+                    .then(|| (s.support.clone(), support.inv_mul(&pose_now)))
             });
         let Some(obj) = self.objects.get_mut(obj_name) else {
             return;
@@ -681,7 +689,7 @@ impl World {
                 .values()
                 .filter_map(|o| {
                     let (s, rel) = o.support.as_ref()?;
-                    let sp = self.objects.get(s)?.pose;
+                    let sp = self.frame(s)?;
                     Some((o.name.clone(), sp * rel))
                 })
                 .collect();
@@ -726,6 +734,18 @@ impl World {
             }
         }
         f
+    }
+
+    /// The pose of a named frame: an object, or an articulated link (a drawer carries
+    /// what rests in it, so supports may be links).
+    pub fn frame(&self, name: &str) -> Option<Pose> {
+        if let Some(o) = self.objects.get(name) {
+            return Some(o.pose);
+        }
+        self.objects.values().find_map(|o| {
+            let a = o.articulation.as_ref()?;
+            (a.link == name).then(|| a.link_pose(&o.pose, a.q))
+        })
     }
 
     /// What an agent sees.

@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used)]
 
 use dynamac_core::pose::distance;
-use dynamac_sim::{demonstrations, task, task_names};
+use dynamac_sim::{DemoOptions, SimError, demonstrations, demonstrations_with, task, task_names};
 
 #[test]
 fn demos_are_deterministic_and_not_copies() {
@@ -73,4 +73,78 @@ fn handover_point_is_random_and_right_arm_takes_the_cube() {
         .map(|p| (p - points[0]).norm())
         .fold(0.0, f64::max);
     assert!(spread > 0.03, "handover points barely vary: {spread}");
+}
+
+/// Position error of the gripper from the cup's rim site at the moment it grasped, per demo.
+fn place_cup_grasp_errors(opts: &DemoOptions) -> Vec<f64> {
+    let t = task("place_cup").unwrap();
+    demonstrations_with(t.as_ref(), 10, 4, opts)
+        .unwrap()
+        .iter()
+        .map(|d| {
+            let g = &d.ground_truth.as_ref().unwrap().grasps[0];
+            let ee = d.arms["arm"].ee.sample(g.start).translation.vector;
+            let cup = d.frames["cup"].sample(g.start);
+            let rim = (cup * nalgebra::Point3::new(0.0, 0.0, 0.07)).coords;
+            (ee - rim).norm()
+        })
+        .collect()
+}
+
+#[test]
+fn grasp_noise_scale_sizes_the_grasp_offsets_and_nothing_else() {
+    let t = task("place_cup").unwrap();
+    let default = demonstrations(t.as_ref(), 3, 4).unwrap();
+    assert_eq!(
+        default,
+        demonstrations_with(t.as_ref(), 3, 4, &DemoOptions::default()).unwrap(),
+        "the default options are the plain demonstrations"
+    );
+    let human = place_cup_grasp_errors(&DemoOptions::default());
+    let fixture = place_cup_grasp_errors(&DemoOptions {
+        grasp_noise_scale: 0.1,
+    });
+    // The offset plus well under a millimetre of controller lag at the moment of contact.
+    for (h, f) in human.iter().zip(&fixture) {
+        assert!((0.0015..=0.0045).contains(h), "human grasp off by {h}");
+        assert!(*f <= 0.001, "scaled grasp off by {f}");
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    assert!(
+        mean(&fixture) < 0.3 * mean(&human),
+        "{fixture:?} vs {human:?}"
+    );
+    let scaled = demonstrations_with(
+        t.as_ref(),
+        3,
+        4,
+        &DemoOptions {
+            grasp_noise_scale: 0.1,
+        },
+    )
+    .unwrap();
+    for (a, b) in default.iter().zip(&scaled) {
+        for (k, f) in &a.frames {
+            assert_eq!(f.poses[0], b.frames[k].poses[0], "same scene for {k}");
+        }
+    }
+}
+
+#[test]
+fn invalid_grasp_noise_scales_are_rejected() {
+    let t = task("handover").unwrap();
+    for s in [-0.5, f64::NAN, f64::INFINITY] {
+        let e = demonstrations_with(
+            t.as_ref(),
+            2,
+            0,
+            &DemoOptions {
+                grasp_noise_scale: s,
+            },
+        );
+        assert!(
+            matches!(e, Err(SimError::InvalidOptions { .. })),
+            "{s}: {e:?}"
+        );
+    }
 }

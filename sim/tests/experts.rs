@@ -49,3 +49,18 @@ fn open_microwave_expert_succeeds_on_100_instances() {
 fn stack_wine_expert_succeeds_on_100_instances() {
     expert_solves("stack_wine", 100);
 }
+
+#[test]
+fn wipe_desk_expert_succeeds_on_100_instances() {
+    expert_solves("wipe_desk", 100);
+}
+
+#[test]
+fn sweep_dust_expert_succeeds_on_100_instances() {
+    expert_solves("sweep_dust", 100);
+}
+
+#[test]
+fn store_bottle_expert_succeeds_on_100_instances() {
+    expert_solves("store_bottle", 100);
+}

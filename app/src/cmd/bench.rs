@@ -36,6 +36,10 @@ pub struct Args {
     /// Step purely by time instead (no waiting).
     #[arg(long)]
     pub no_wait: bool,
+    /// Scale of the demonstrator's grasp offsets: 1 is human-like (2–4 mm, 0.02 rad),
+    /// 0.1 nearly repeatable (0.2–0.4 mm), for the no-link-analysis study.
+    #[arg(long, default_value_t = 1.0)]
+    pub grasp_noise_scale: f64,
     /// Output folder for results.csv and results.md.
     #[arg(long)]
     pub out: PathBuf,
@@ -97,7 +101,10 @@ pub fn run(a: Args) -> Result<()> {
     let mut rows = Vec::new();
     for t in &tasks {
         let task = dynamac_sim::task(t)?;
-        let demos = dynamac_sim::demonstrations(task.as_ref(), a.demos, a.seed)
+        let demo_opts = dynamac_sim::DemoOptions {
+            grasp_noise_scale: a.grasp_noise_scale,
+        };
+        let demos = dynamac_sim::demonstrations_with(task.as_ref(), a.demos, a.seed, &demo_opts)
             .with_context(|| format!("simulating {t} demos"))?;
         for m in &methods {
             let (model, _) = evaluate::fit(t, &demos, *m, 20.0)?;
@@ -171,10 +178,15 @@ pub fn to_markdown(rows: &[Row], methods: &[Method], a: &Args) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "DynaBench: {} demos per task, {} episodes per cell, seed {}{}\n",
+        "DynaBench: {} demos per task, {} episodes per cell, seed {}{}{}\n",
         a.demos,
         a.episodes,
         a.seed,
+        if a.grasp_noise_scale == 1.0 {
+            String::new()
+        } else {
+            format!(", grasp noise × {}", a.grasp_noise_scale)
+        },
         if a.no_wait {
             ", time-driven stepping (no waiting)".to_string()
         } else {

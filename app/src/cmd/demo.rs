@@ -28,6 +28,10 @@ pub struct Args {
     /// Evaluation episodes per condition.
     #[arg(long, default_value_t = 50)]
     pub episodes: usize,
+    /// Scale of the demonstrator's grasp offsets: 1 is human-like (2–4 mm, 0.02 rad),
+    /// 0.1 nearly repeatable (0.2–0.4 mm).
+    #[arg(long, default_value_t = 1.0)]
+    pub grasp_noise_scale: f64,
     /// Output folder (default: a fresh `dynamac-demo-<time>` in the current folder).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -49,7 +53,10 @@ pub fn run(a: Args) -> Result<()> {
         "== 1/5 demonstrate: {} scripted demos of `{}` (seed {})",
         a.demos, a.task, a.seed
     );
-    let demos = dynamac_sim::demonstrations(task.as_ref(), a.demos, a.seed)
+    let demo_opts = dynamac_sim::DemoOptions {
+        grasp_noise_scale: a.grasp_noise_scale,
+    };
+    let demos = dynamac_sim::demonstrations_with(task.as_ref(), a.demos, a.seed, &demo_opts)
         .context("simulating demonstrations")?;
 
     println!("== 2/5 record: MCAP episodes through the recorder's episode writer");

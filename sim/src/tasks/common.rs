@@ -10,6 +10,7 @@ use rand::Rng;
 use crate::GRIPPER_OPEN;
 use crate::agent::Observation;
 use crate::geometry::{Aabb, down, random_offset, translation};
+use crate::record::DemoOptions;
 use crate::script::{Segment, Timing, hold};
 use crate::world::{Arm, World};
 
@@ -37,9 +38,12 @@ pub fn add_arms(world: &mut World, arms: &[&str]) {
     }
 }
 
-/// A human-like grasp offset: 2–4 mm in a random direction, ~0.02 rad.
-pub fn grasp_noise(rng: &mut ChaCha8Rng) -> Pose {
-    random_offset(rng, (0.002, 0.004), 0.02)
+/// A human-like grasp offset: 2–4 mm in a random direction, ~0.02 rad, times
+/// `opts.grasp_noise_scale`. The draws are the same whatever the scale (only their size
+/// changes), and at scale 1 the result is bit-identical to the unscaled offset.
+pub fn grasp_noise(rng: &mut ChaCha8Rng, opts: &DemoOptions) -> Pose {
+    let s = opts.grasp_noise_scale;
+    random_offset(rng, (0.002 * s, 0.004 * s), 0.02 * s)
 }
 
 /// `d` metres back along the gripper's approach axis (EE −z), in the EE frame.
@@ -102,4 +106,38 @@ where
         Segment::new(labels[1], Timing::Fixed(0.8), GRIPPER_OPEN, Box::new(grasp)),
         Segment::new("close", Timing::Fixed(0.5), 0.0, hold()),
     ]
+}
+
+/// Each segment with its own timing jitter (±15 %), drawn in order: how every expert varies
+/// its pace like a human demonstrator does.
+pub fn jittered(segments: Vec<Segment>, rng: &mut ChaCha8Rng) -> Vec<Segment> {
+    segments
+        .into_iter()
+        .map(|s| s.jitter(crate::script::jitter(rng)))
+        .collect()
+}
+
+/// The end-effector goal that puts the object `object`, held by `arm`, at `target`: the
+/// grasp offset is the one observed when the segment starts, so grasp imprecision carries
+/// into the placement exactly as it would for a human.
+pub fn held_at<F>(
+    arm: &'static str,
+    object: &'static str,
+    target: F,
+) -> impl Fn(&Observation, &Observation) -> Option<Pose> + Send + Clone + 'static
+where
+    F: Fn(&Observation, &Observation) -> Option<Pose> + Send + Clone + 'static,
+{
+    move |o, s| {
+        let (obj0, ee0) = (s.frames.get(object)?, s.ee.get(arm)?);
+        Some(target(o, s)? * obj0.inv_mul(ee0))
+    }
+}
+
+/// Whether `p` is within an arm's reach `bounds` with `margin` to spare horizontally (and
+/// inside it vertically): table-level points must not fail a margin meant for the sides.
+pub fn reachable(bounds: &Aabb, p: &Vector3<f64>, margin: f64) -> bool {
+    (0..2).all(|i| p[i] >= bounds.min[i] + margin && p[i] <= bounds.max[i] - margin)
+        && p.z >= bounds.min[2]
+        && p.z <= bounds.max[2]
 }

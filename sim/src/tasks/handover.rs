@@ -12,13 +12,16 @@ use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use super::common::{BIMANUAL, add_arms, grasp_noise, nearest_fold, raised, take_hold, uniform_xy};
+use super::common::{
+    BIMANUAL, add_arms, grasp_noise, jittered, nearest_fold, raised, take_hold, uniform_xy,
+};
 use super::{Config, Task, sample_feasible};
 use crate::agent::GRIPPER_OPEN;
 use crate::dynamics::{Condition, DynamicsSpec, MoveKind, PerturbSpec, Trigger};
 use crate::error::SimError;
 use crate::geometry::{Aabb, down, translation, yaw_pose};
-use crate::script::{ScriptedAgent, Segment, Timing, hold, jitter};
+use crate::record::DemoOptions;
+use crate::script::{ScriptedAgent, Segment, Timing, hold};
 use crate::world::{Object, Site, Symmetry, World};
 
 /// Half the cube's edge, metres.
@@ -118,9 +121,9 @@ impl Task for Handover {
         Ok(w)
     }
 
-    fn expert(&self, rng: &mut ChaCha8Rng) -> ScriptedAgent {
-        let top_noise = grasp_noise(rng);
-        let side_noise = grasp_noise(rng);
+    fn expert(&self, rng: &mut ChaCha8Rng, opts: &DemoOptions) -> ScriptedAgent {
+        let top_noise = grasp_noise(rng, opts);
+        let side_noise = grasp_noise(rng, opts);
         let h = Vector3::new(
             HANDOVER[0] + rng.random_range(-0.1..=0.1),
             HANDOVER[1] + rng.random_range(-0.1..=0.1),
@@ -179,13 +182,8 @@ impl Task for Handover {
             )
             .after(0, 5),
         ];
-        let j = |v: Vec<Segment>, rng: &mut ChaCha8Rng| {
-            v.into_iter()
-                .map(|s| s.jitter(jitter(rng)))
-                .collect::<Vec<_>>()
-        };
-        let left = j(left, rng);
-        let right = j(right, rng);
+        let left = jittered(left, rng);
+        let right = jittered(right, rng);
         ScriptedAgent::new(vec![("left".into(), left), ("right".into(), right)])
     }
 

@@ -18,6 +18,7 @@ use super::{Config, Task, sample_feasible};
 use crate::dynamics::{Condition, DynamicsSpec, MoveKind, PerturbSpec, Trigger};
 use crate::error::SimError;
 use crate::geometry::{Aabb, down, yaw_pose, z_axis_angle};
+use crate::record::DemoOptions;
 use crate::script::{ScriptedAgent, Segment, Timing, hold, jitter};
 use crate::world::{Object, Site, Symmetry, World};
 
@@ -106,11 +107,11 @@ impl Task for LiftTray {
         Ok(w)
     }
 
-    fn expert(&self, rng: &mut ChaCha8Rng) -> ScriptedAgent {
+    fn expert(&self, rng: &mut ChaCha8Rng, opts: &DemoOptions) -> ScriptedAgent {
         // The joint lift shares one duration: a human lifting a tray lifts both hands at once.
         let lift = jitter(rng);
         let script = |arm: &'static str, other: usize, rng: &mut ChaCha8Rng| {
-            let noise = grasp_noise(rng);
+            let noise = grasp_noise(rng, opts);
             let grasp = move |o: &crate::Observation, s: &crate::Observation| -> Option<Pose> {
                 let tray = o.frames.get("tray")?;
                 Some(nearest_fold(&(tray * site(arm)), 2, s.ee.get(arm)?) * noise)

@@ -9,6 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::dynamics::{Condition, DynamicsSpec};
 use crate::error::SimError;
 use crate::geometry::Aabb;
+use crate::record::DemoOptions;
 use crate::script::ScriptedAgent;
 use crate::world::World;
 
@@ -18,6 +19,9 @@ pub mod lift_tray;
 pub mod open_microwave;
 pub mod place_cup;
 pub mod stack_wine;
+pub mod store_bottle;
+pub mod sweep_dust;
+pub mod wipe_desk;
 
 pub use common::{BIMANUAL, UNIMANUAL};
 
@@ -59,8 +63,10 @@ pub trait Task: Send + Sync {
     fn sample_config(&self, rng: &mut ChaCha8Rng) -> Result<Config, SimError>;
     /// The world for a configuration, arms at home.
     fn build_world(&self, config: &Config) -> Result<World, SimError>;
-    /// A scripted expert; `rng` draws its human-like variation (grasp offsets, timing).
-    fn expert(&self, rng: &mut ChaCha8Rng) -> ScriptedAgent;
+    /// A scripted expert; `rng` draws its human-like variation (grasp offsets, timing),
+    /// `opts` sizes it (grasp offsets go through [`common::grasp_noise`], which applies
+    /// the scale, so every task honours the options the same way).
+    fn expert(&self, rng: &mut ChaCha8Rng, opts: &DemoOptions) -> ScriptedAgent;
     /// Whether the task is solved.
     fn success(&self, world: &World) -> bool;
     /// An unrecoverable failure (the episode stops), with its reason.
@@ -85,6 +91,9 @@ pub fn task_names() -> &'static [&'static str] {
         "lift_tray",
         "open_microwave",
         "stack_wine",
+        "wipe_desk",
+        "sweep_dust",
+        "store_bottle",
     ]
 }
 
@@ -96,6 +105,9 @@ pub fn task(name: &str) -> Result<Box<dyn Task>, SimError> {
         "lift_tray" => Ok(Box::new(lift_tray::LiftTray)),
         "open_microwave" => Ok(Box::new(open_microwave::OpenMicrowave)),
         "stack_wine" => Ok(Box::new(stack_wine::StackWine)),
+        "wipe_desk" => Ok(Box::new(wipe_desk::WipeDesk)),
+        "sweep_dust" => Ok(Box::new(sweep_dust::SweepDust)),
+        "store_bottle" => Ok(Box::new(store_bottle::StoreBottle)),
         _ => Err(SimError::UnknownTask {
             name: name.to_string(),
             known: task_names().iter().map(|s| s.to_string()).collect(),

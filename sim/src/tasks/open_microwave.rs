@@ -18,6 +18,7 @@ use crate::agent::GRIPPER_OPEN;
 use crate::dynamics::{Condition, DynamicsSpec, MoveKind};
 use crate::error::SimError;
 use crate::geometry::{Aabb, translation, yaw_pose};
+use crate::record::DemoOptions;
 use crate::script::{ScriptedAgent, Segment, Timing, hold, jitter};
 use crate::world::{Articulation, Joint, Object, Site, Symmetry, World};
 
@@ -146,8 +147,8 @@ impl Task for OpenMicrowave {
         Ok(w)
     }
 
-    fn expert(&self, rng: &mut ChaCha8Rng) -> ScriptedAgent {
-        let noise = grasp_noise(rng);
+    fn expert(&self, rng: &mut ChaCha8Rng, opts: &DemoOptions) -> ScriptedAgent {
+        let noise = grasp_noise(rng, opts);
         let grasp = move |o: &crate::Observation, _: &crate::Observation| -> Option<Pose> {
             Some(o.frames.get(LINK)? * site() * noise)
         };

@@ -10,13 +10,16 @@ use nalgebra::{Point3, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use super::common::{UNIMANUAL, add_arms, grasp_noise, raised, take_hold, uniform_xy};
+use super::common::{
+    UNIMANUAL, add_arms, grasp_noise, held_at, jittered, raised, take_hold, uniform_xy,
+};
 use super::{Config, Task, sample_feasible};
 use crate::agent::GRIPPER_OPEN;
 use crate::dynamics::{Condition, DynamicsSpec};
 use crate::error::SimError;
 use crate::geometry::{Aabb, translation, yaw_pose, z_axis_angle};
-use crate::script::{ScriptedAgent, Segment, Timing, hold, jitter};
+use crate::record::DemoOptions;
+use crate::script::{ScriptedAgent, Segment, Timing, hold};
 use crate::world::{Object, Seat, Site, Symmetry, World};
 
 const REGION: Aabb = Aabb::new([0.3, -0.35, 0.0], [0.7, 0.35, 0.2]);
@@ -112,8 +115,8 @@ impl Task for PlaceCup {
         Ok(w)
     }
 
-    fn expert(&self, rng: &mut ChaCha8Rng) -> ScriptedAgent {
-        let noise = grasp_noise(rng);
+    fn expert(&self, rng: &mut ChaCha8Rng, opts: &DemoOptions) -> ScriptedAgent {
+        let noise = grasp_noise(rng, opts);
         let grasp = move |o: &crate::Observation, s: &crate::Observation| -> Option<Pose> {
             let cup = o.frames.get("cup")?;
             let ee0 = s.ee.get("arm")?;
@@ -122,15 +125,14 @@ impl Task for PlaceCup {
         // End-effector goal that puts the held cup's base at height `h` above the peg, with
         // the grasp offset observed when the segment starts.
         let over_peg = |h: f64| {
-            move |o: &crate::Observation, s: &crate::Observation| -> Option<Pose> {
+            held_at("arm", "cup", move |o, s| {
                 let peg = o.frames.get("peg")?;
-                let (cup0, ee0) = (s.frames.get("cup")?, s.ee.get("arm")?);
-                let goal_cup = pose(
+                let cup0 = s.frames.get("cup")?;
+                Some(pose(
                     (peg * translation(0.0, 0.0, h)).translation.vector,
                     cup0.rotation,
-                );
-                Some(goal_cup * cup0.inv_mul(ee0))
-            }
+                ))
+            })
         };
         let [reach, descend, close] = take_hold(["reach", "descend"], grasp, 1.0);
         let arm = vec![
@@ -166,7 +168,7 @@ impl Task for PlaceCup {
                 Box::new(|_, s| Some(raised(s.ee.get("arm")?, 0.12))),
             ),
         ];
-        let arm = arm.into_iter().map(|s| s.jitter(jitter(rng))).collect();
+        let arm = jittered(arm, rng);
         ScriptedAgent::new(vec![("arm".into(), arm)])
     }
 

@@ -12,15 +12,16 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::common::{
-    ARM_BOUNDS, UNIMANUAL, add_arms, backoff, grasp_noise, nearest_fold, raised, take_hold,
-    uniform_xy,
+    ARM_BOUNDS, UNIMANUAL, add_arms, backoff, grasp_noise, jittered, nearest_fold, raised,
+    take_hold, uniform_xy,
 };
 use super::{Config, Task, sample_feasible};
 use crate::agent::GRIPPER_OPEN;
 use crate::dynamics::{Condition, DynamicsSpec};
 use crate::error::SimError;
 use crate::geometry::{Aabb, yaw_pose, z_axis_angle};
-use crate::script::{ScriptedAgent, Segment, Timing, hold, jitter};
+use crate::record::DemoOptions;
+use crate::script::{ScriptedAgent, Segment, Timing, hold};
 use crate::world::{Object, Seat, Site, Symmetry, World};
 
 const REGION: Aabb = Aabb::new([0.4, -0.35, 0.0], [0.7, 0.35, 0.1]);
@@ -155,8 +156,8 @@ impl Task for StackWine {
         Ok(w)
     }
 
-    fn expert(&self, rng: &mut ChaCha8Rng) -> ScriptedAgent {
-        let noise = grasp_noise(rng);
+    fn expert(&self, rng: &mut ChaCha8Rng, opts: &DemoOptions) -> ScriptedAgent {
+        let noise = grasp_noise(rng, opts);
         // Grasp from the robot's side: the site whose approach is closest to world +x.
         let grasp = move |o: &crate::Observation, s: &crate::Observation| -> Option<Pose> {
             let bottle = o.frames.get("bottle")?;
@@ -196,7 +197,7 @@ impl Task for StackWine {
                 Box::new(|_, s| Some(s.ee.get("arm")? * backoff(0.1))),
             ),
         ];
-        let arm = arm.into_iter().map(|s| s.jitter(jitter(rng))).collect();
+        let arm = jittered(arm, rng);
         ScriptedAgent::new(vec![("arm".into(), arm)])
     }
 
