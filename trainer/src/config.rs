@@ -126,7 +126,7 @@ pub struct LinkConfig {
     /// this fraction of the skill: brief pre-grasp dips do not count.
     pub min_fraction: f64,
     /// Co-motion: within a demo the end-effector→frame pose counts as constant when its
-    /// position stays within this many metres of its skill mean...
+    /// position stays within this many metres of its median over the skill...
     pub co_motion_position: f64,
     /// ...and its rotation within this many radians (full angle)...
     pub co_motion_rotation: f64,
@@ -134,6 +134,9 @@ pub struct LinkConfig {
     pub co_motion_min_travel: f64,
     /// Fraction of demos that must show co-motion for the co-motion signal to report a link.
     pub co_motion_demos: f64,
+    /// Fraction of a skill's steps at which the end-effector→frame pose must be within the
+    /// co-motion tolerances for a demo to count as co-moving.
+    pub co_motion_steps: f64,
     /// Which signals decide a link.
     pub rule: LinkRule,
 }
@@ -159,8 +162,9 @@ impl Default for LinkConfig {
             co_motion_rotation: 0.05,
             co_motion_min_travel: 0.05,
             co_motion_demos: 0.8,
-            // Evidence (tests/tests/links_vs_ground_truth.rs, every DynaBench task): co-motion
-            // finds all 6 true links with no false one; the precision signal also fires where
+            co_motion_steps: 0.9,
+            // Evidence (tests/tests/links_vs_ground_truth.rs, all 8 DynaBench tasks): co-motion
+            // finds all 12 true links with no false one; the precision signal also fires where
             // another agent moves the frame and this arm moves precisely relative to it
             // (approaching the cube the other arm carries, retreating from it).
             rule: LinkRule::CoMotion,

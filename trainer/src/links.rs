@@ -7,8 +7,8 @@
 //!   dips (the approach converges onto the grasp pose for a few steps) do not.
 //!   Depends on how repeatable grasps are across demos.
 //! * **co-motion** (within each demo, independent of the number of demos): the
-//!   end-effector→frame pose stays constant (within a few mm / a few hundredths of a radian)
-//!   while the end-effector travels. A link shows in a fraction of demos ≥ `co_motion_demos`.
+//!   end-effector→frame pose stays constant (within a few mm / a few hundredths of a radian,
+//!   for 90 % of the skill's steps) while the end-effector travels. A link shows in a fraction of demos ≥ `co_motion_demos`.
 
 use dynamac_core::pose::{self, Pose};
 use serde::{Deserialize, Serialize};
@@ -34,7 +34,10 @@ pub struct LinkEvidence {
     pub linked: bool,
 }
 
-/// Whether, in one demo, the local pose stays put while the end-effector travels.
+/// Whether, in one demo, the local pose stays put while the end-effector travels: for at least
+/// `co_motion_steps` of the skill's steps it is within the tolerances of its median position
+/// and middle orientation. Not *every* step: a skill boundary a step or two off the true grasp
+/// or release (the jaws still opening while the arm lifts away) must not hide a link.
 fn co_moves(local: &[Pose], ee_world: &[Pose], cfg: &LinkConfig) -> bool {
     if local.len() < 2 {
         return false;
@@ -46,17 +49,22 @@ fn co_moves(local: &[Pose], ee_world: &[Pose], cfg: &LinkConfig) -> bool {
     if travel < cfg.co_motion_min_travel {
         return false;
     }
-    let n = local.len() as f64;
-    let mean = local
-        .iter()
-        .map(|p| p.translation.vector)
-        .sum::<nalgebra::Vector3<f64>>()
-        / n;
+    let median = |k: usize| {
+        let mut v: Vec<f64> = local.iter().map(|p| p.translation.vector[k]).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let centre = nalgebra::Vector3::new(median(0), median(1), median(2));
     let mid = local[local.len() / 2].rotation;
-    local.iter().all(|p| {
-        (p.translation.vector - mean).norm() <= cfg.co_motion_position
-            && 2.0 * dynamac_core::quat::log_at(&mid, &p.rotation).norm() <= cfg.co_motion_rotation
-    })
+    let within = local
+        .iter()
+        .filter(|p| {
+            (p.translation.vector - centre).norm() <= cfg.co_motion_position
+                && 2.0 * dynamac_core::quat::log_at(&mid, &p.rotation).norm()
+                    <= cfg.co_motion_rotation
+        })
+        .count();
+    within as f64 >= cfg.co_motion_steps * local.len() as f64
 }
 
 /// Whether the frame itself travels at least `min_travel` in the world during the skill.
