@@ -5,7 +5,9 @@ Usage: check_written.py EPISODE.mcap EXPECTED.json
 
 EXPECTED.json (written by the Rust test) holds, per topic, the type and the messages in stamp
 order: PoseStamped -> {"stamp_ns", "p": [x, y, z], "q": [x, y, z, w]}, JointState ->
-{"stamp_ns", "name", "position"}, TFMessage -> {"stamp_ns", "child", "parent", "p", "q"}.
+{"stamp_ns", "name", "position"}, TFMessage -> {"stamp_ns", "child", "parent", "p", "q"},
+Image -> {"stamp_ns", "frame", "height", "width", "encoding", "is_bigendian", "step", "sha256"}
+(of the pixel bytes), CompressedImage -> {"stamp_ns", "frame", "format", "sha256"}.
 
 Checks, each printed as a line "ok: ..." or "FAIL: ...":
   * Foxglove's `mcap`: header profile ros2, schemas ros2msg, channels cdr with
@@ -16,6 +18,7 @@ Checks, each printed as a line "ok: ..." or "FAIL: ...":
     types and QoS, every message deserializes and equals the expected values to 1e-12.
 Exit status 0 only if every check passed.
 """
+import hashlib
 import json
 import sys
 from pathlib import Path
@@ -43,6 +46,13 @@ def records(msg, msgtype):
     if msgtype.endswith("PoseStamped"):
         p, q = msg.pose.position, msg.pose.orientation
         return [{"stamp_ns": stamp(msg.header), "p": [p.x, p.y, p.z], "q": [q.x, q.y, q.z, q.w]}]
+    if msgtype.endswith("CompressedImage"):
+        return [{"stamp_ns": stamp(msg.header), "frame": msg.header.frame_id, "format": msg.format,
+                 "sha256": hashlib.sha256(bytes(msg.data)).hexdigest()}]
+    if msgtype.endswith("Image"):
+        return [{"stamp_ns": stamp(msg.header), "frame": msg.header.frame_id, "height": msg.height,
+                 "width": msg.width, "encoding": msg.encoding, "is_bigendian": msg.is_bigendian,
+                 "step": msg.step, "sha256": hashlib.sha256(bytes(msg.data)).hexdigest()}]
     if msgtype.endswith("JointState"):
         return [{"stamp_ns": stamp(msg.header), "name": list(msg.name), "position": [float(x) for x in msg.position]}]
     out = []
@@ -56,6 +66,8 @@ def records(msg, msgtype):
 def same(got, want):
     if got["stamp_ns"] != want["stamp_ns"]:
         return False
+    if "sha256" in want:
+        return got == want
     if "position" in want:
         return got["name"] == want["name"] and close(got["position"], want["position"])
     if "child" in want and (got.get("child") != want["child"] or got.get("parent") != want["parent"]):

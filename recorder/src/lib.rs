@@ -29,7 +29,7 @@ pub use error::{RecorderError, Result};
 pub use import::import_bag;
 pub use reader::{Episode, ReadReport, read_episode, read_episode_with};
 pub use recover::{RecoveryReport, recover};
-pub use topics::{ArmTopics, ObjectSource, Preset, TopicMap};
+pub use topics::{ArmTopics, CameraKind, CameraTopic, ObjectSource, Preset, TopicMap};
 pub use writer::{EpisodeMeta, EpisodeWriter, write_demonstration};
 
 /// Version string written into every episode.

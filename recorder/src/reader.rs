@@ -15,6 +15,9 @@
 //! * **Everything else is an error** naming file and topic: malformed CDR, NaN or non-unit
 //!   quaternions, a required topic that is absent, empty or of the wrong type.
 //! * Topics the map does not use are ignored (imported bags carry cameras, diagnostics...).
+//! * **Camera payloads are never loaded.** The file is scanned record by record from disk
+//!   and image messages keep only their times: the demonstration has no pixels, and holding
+//!   a minute of raw frames (1.6 GB at 640×480×30 fps) to build it would be absurd.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -73,7 +76,7 @@ pub struct Episode {
 /// Reads an episode written by this crate, interpreting it with the topic map stored in its
 /// `dynamac_episode` metadata.
 pub fn read_episode(path: &Path) -> Result<Episode> {
-    let scan = scan::scan_file(path)?;
+    let scan = scan::scan_file(path, scan::Payloads::SkipImages)?;
     let (meta, topics, status) =
         episode_meta(path, &scan)?.ok_or_else(|| RecorderError::Metadata {
             path: path.to_path_buf(),
@@ -88,7 +91,7 @@ pub fn read_episode(path: &Path) -> Result<Episode> {
 
 /// Reads an episode (or any rosbag2 MCAP) with an explicit topic map.
 pub fn read_episode_with(path: &Path, topics: &TopicMap) -> Result<Episode> {
-    let scan = scan::scan_file(path)?;
+    let scan = scan::scan_file(path, scan::Payloads::SkipImages)?;
     let (meta, status) = match episode_meta(path, &scan) {
         Ok(Some((m, _, st))) => (Some(m), Some(st)),
         Ok(None) => (None, None),

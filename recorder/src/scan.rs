@@ -55,6 +55,8 @@ pub(crate) struct Scan {
     pub complete: bool,
     /// Where and why reading stopped early, when it did.
     pub damage: Option<String>,
+    /// What of message payloads is kept.
+    pub payloads: Payloads,
 }
 
 impl Scan {
@@ -84,13 +86,22 @@ impl Scan {
                     metadata: c.metadata,
                 });
             }
-            Record::Message { header, data } => self.messages.push(ScannedMessage {
-                channel_id: header.channel_id,
-                sequence: header.sequence,
-                log_time: header.log_time,
-                publish_time: header.publish_time,
-                data: data.into_owned(),
-            }),
+            Record::Message { header, data } => {
+                let skip = self.payloads == Payloads::SkipImages
+                    && self
+                        .channels
+                        .get(&header.channel_id)
+                        .and_then(|c| self.schemas.get(&c.schema_id))
+                        .and_then(|sc| crate::msg::MsgType::from_name(&sc.name))
+                        .is_some_and(|t| t.is_image());
+                self.messages.push(ScannedMessage {
+                    channel_id: header.channel_id,
+                    sequence: header.sequence,
+                    log_time: header.log_time,
+                    publish_time: header.publish_time,
+                    data: if skip { Vec::new() } else { data.into_owned() },
+                })
+            }
             Record::Metadata(m) => self.metadata.push(m),
             _ => {}
         }
@@ -189,26 +200,60 @@ fn chunk_records(
 /// Opcodes of header, footer, schema, channel, message, chunk and metadata records.
 const WANTED: [u8; 7] = [0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x0C];
 
-/// Reads the whole file into memory and scans it.
-pub(crate) fn scan_file(path: &Path) -> Result<Scan> {
-    let buf = std::fs::read(path).map_err(|e| RecorderError::io(path, "reading", e))?;
-    scan_bytes(path, &buf)
+/// What to keep of message payloads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(crate) enum Payloads {
+    /// Every payload (recovery rewrites them all).
+    #[default]
+    All,
+    /// Every payload except those of image channels, which are kept as empty `data` (their
+    /// times and sequence numbers stay): the demonstration reader never decodes pixels, and
+    /// a minute of 640×480 RGB at 30 fps is 1.6 GB it would otherwise hold in memory.
+    SkipImages,
 }
 
-/// Scans an in-memory MCAP file; `path` only names it in errors and reports.
-pub(crate) fn scan_bytes(path: &Path, buf: &[u8]) -> Result<Scan> {
-    if buf.len() < mcap::MAGIC.len() || &buf[..mcap::MAGIC.len()] != mcap::MAGIC {
+/// Scans a file record by record from disk: memory holds one record (at most one chunk,
+/// bounded by [`MAX_CHUNK_BYTES`] uncompressed) plus what is kept, never the whole file.
+pub(crate) fn scan_file(path: &Path, payloads: Payloads) -> Result<Scan> {
+    let file = std::fs::File::open(path).map_err(|e| RecorderError::io(path, "opening", e))?;
+    let len = file
+        .metadata()
+        .map_err(|e| RecorderError::io(path, "reading", e))?
+        .len();
+    scan_reader(path, std::io::BufReader::new(file), len, payloads)
+}
+
+fn scan_reader<R: std::io::Read + std::io::Seek>(
+    path: &Path,
+    mut r: R,
+    len: u64,
+    payloads: Payloads,
+) -> Result<Scan> {
+    use std::io::{Read, SeekFrom};
+    let io = |e| RecorderError::io(path, "reading", e);
+    let magic_len = mcap::MAGIC.len() as u64;
+    let mut magic = [0u8; 8];
+    if len < magic_len || r.read_exact(&mut magic).is_err() || magic[..] != mcap::MAGIC[..] {
         return Err(RecorderError::NotMcap {
             path: path.to_path_buf(),
         });
     }
-    let mut s = Scan::default();
-    let mut pos = mcap::MAGIC.len();
+    let mut s = Scan {
+        payloads,
+        ..Scan::default()
+    };
+    let mut pos = magic_len;
     let mut saw_footer = false;
+    let mut body = Vec::new();
     loop {
-        let rest = &buf[pos..];
+        let left = len - pos;
         if saw_footer {
-            if rest == mcap::MAGIC {
+            let mut rest = Vec::new();
+            r.by_ref()
+                .take(magic_len + 1)
+                .read_to_end(&mut rest)
+                .map_err(io)?;
+            if left == magic_len && rest == mcap::MAGIC {
                 s.complete = true;
             } else {
                 s.damage = Some(format!(
@@ -217,35 +262,55 @@ pub(crate) fn scan_bytes(path: &Path, buf: &[u8]) -> Result<Scan> {
             }
             break;
         }
-        if rest.is_empty() {
+        if left == 0 {
             s.damage = Some(format!(
                 "file ends at offset {pos} without a footer (truncated between records)"
             ));
             break;
         }
-        if rest.len() < 9 {
+        if left < 9 {
             s.damage = Some(format!("file ends inside a record header at offset {pos}"));
             break;
         }
-        let op = rest[0];
+        let mut head = [0u8; 9];
+        r.read_exact(&mut head).map_err(io)?;
+        let op = head[0];
         let mut len_bytes = [0u8; 8];
-        len_bytes.copy_from_slice(&rest[1..9]);
-        let len = u64::from_le_bytes(len_bytes);
-        let avail = (rest.len() - 9) as u64;
-        if len > avail {
+        len_bytes.copy_from_slice(&head[1..9]);
+        let rec_len = u64::from_le_bytes(len_bytes);
+        let avail = left - 9;
+        if rec_len > avail {
             s.damage = Some(format!(
-                "record at offset {pos} (opcode 0x{op:02x}) needs {len} bytes but the file ends after {avail}: truncated"
+                "record at offset {pos} (opcode 0x{op:02x}) needs {rec_len} bytes but the file ends after {avail}: truncated"
             ));
             break;
         }
-        let body = &rest[9..9 + len as usize];
         // Only the records we use are parsed: indexes, statistics and attachments are
         // rebuilt or not needed, and skipping them keeps damage there from stopping the scan.
         if !WANTED.contains(&op) {
-            pos += 9 + len as usize;
+            let skip = i64::try_from(rec_len).map_err(|_| {
+                io(std::io::Error::new(
+                    std::io::ErrorKind::InvalidData,
+                    "record length overflows",
+                ))
+            })?;
+            r.seek(SeekFrom::Current(skip)).map_err(io)?;
+            pos += 9 + rec_len;
             continue;
         }
-        let rec = match mcap::parse_record(op, body) {
+        body.clear();
+        // `rec_len <= avail` (the file's size), so this cannot over-allocate.
+        r.by_ref()
+            .take(rec_len)
+            .read_to_end(&mut body)
+            .map_err(io)?;
+        if body.len() as u64 != rec_len {
+            s.damage = Some(format!(
+                "record at offset {pos} (opcode 0x{op:02x}) could not be read whole"
+            ));
+            break;
+        }
+        let rec = match mcap::parse_record(op, &body) {
             Ok(r) => r,
             Err(e) => {
                 s.damage = Some(format!(
@@ -270,7 +335,7 @@ pub(crate) fn scan_bytes(path: &Path, buf: &[u8]) -> Result<Scan> {
             Record::Footer(_) => saw_footer = true,
             other => s.apply(other),
         }
-        pos += 9 + len as usize;
+        pos += 9 + rec_len;
     }
     if let Some(d) = &s.damage {
         tracing::debug!(path = %path.display(), damage = %d, "MCAP scan stopped early");

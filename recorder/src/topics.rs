@@ -74,6 +74,39 @@ impl ObjectSource {
     }
 }
 
+/// Which image message a camera topic carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CameraKind {
+    /// `sensor_msgs/msg/Image` (raw pixels).
+    #[default]
+    Raw,
+    /// `sensor_msgs/msg/CompressedImage` (JPEG/PNG, e.g. `.../image_raw/compressed`).
+    Compressed,
+}
+
+/// A camera topic: recorded into episodes for review (Foxglove shows it next to the poses),
+/// optional while recording and not part of the [`dynamac_core::Demonstration`].
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraTopic {
+    /// The topic, e.g. `/camera/color/image_raw`.
+    pub topic: String,
+    /// Raw or compressed (default raw).
+    #[serde(default)]
+    pub kind: CameraKind,
+}
+
+impl CameraTopic {
+    /// The message type of the topic.
+    pub fn msg_type(&self) -> MsgType {
+        match self.kind {
+            CameraKind::Raw => MsgType::Image,
+            CameraKind::Compressed => MsgType::CompressedImage,
+        }
+    }
+}
+
 /// The wiring of one recording setup.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -84,9 +117,14 @@ pub struct TopicMap {
     pub world_frame: String,
     /// Per arm (`left`, `right`, or `arm`) its topics.
     pub arms: BTreeMap<String, ArmTopics>,
-    /// Per object (frame name) its source.
+    /// Per object (frame) name its source.
     #[serde(default)]
     pub objects: BTreeMap<String, ObjectSource>,
+    /// Per camera name its topic. Optional: absent from the TOML (and from files written
+    /// before cameras existed) means none, and an empty map is not written, so setups
+    /// without cameras serialise exactly as before.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub cameras: BTreeMap<String, CameraTopic>,
 }
 
 /// The role a topic plays, for error messages and type checks.
@@ -97,6 +135,9 @@ pub(crate) struct Role {
     /// Whether two roles may share the topic (TF topics carry many objects; a JointState
     /// topic may carry the fingers and the arm joints).
     pub shareable: bool,
+    /// Whether an episode without this topic is unusable for training (poses, grippers,
+    /// objects); arm joint states and cameras are recorded when present.
+    pub required: bool,
 }
 
 impl TopicMap {
@@ -127,6 +168,11 @@ impl TopicMap {
         self.arms.keys().cloned().collect()
     }
 
+    /// Camera names, sorted.
+    pub fn camera_names(&self) -> Vec<String> {
+        self.cameras.keys().cloned().collect()
+    }
+
     /// Object (frame) names, sorted.
     pub fn frame_names(&self) -> Vec<String> {
         self.objects.keys().cloned().collect()
@@ -141,6 +187,7 @@ impl TopicMap {
                     what: format!("arm {arm} end-effector pose"),
                     msg_type: MsgType::PoseStamped,
                     shareable: false,
+                    required: true,
                 },
             ));
             out.push((
@@ -149,6 +196,7 @@ impl TopicMap {
                     what: format!("arm {arm} gripper"),
                     msg_type: MsgType::JointState,
                     shareable: true,
+                    required: true,
                 },
             ));
             if let Some(j) = &t.joint_states {
@@ -158,6 +206,7 @@ impl TopicMap {
                         what: format!("arm {arm} joint states"),
                         msg_type: MsgType::JointState,
                         shareable: true,
+                        required: false,
                     },
                 ));
             }
@@ -169,6 +218,18 @@ impl TopicMap {
                     what: format!("object {name}"),
                     msg_type: src.msg_type(),
                     shareable: matches!(src, ObjectSource::Tf { .. }),
+                    required: true,
+                },
+            ));
+        }
+        for (name, cam) in &self.cameras {
+            out.push((
+                cam.topic.clone(),
+                Role {
+                    what: format!("camera {name}"),
+                    msg_type: cam.msg_type(),
+                    shareable: false,
+                    required: false,
                 },
             ));
         }
@@ -219,6 +280,11 @@ impl TopicMap {
                 && child_frame.is_empty()
             {
                 return bad(format!("object {name}: empty child_frame"));
+            }
+        }
+        for name in self.cameras.keys() {
+            if name.trim().is_empty() {
+                return bad("a camera has an empty name".into());
             }
         }
         let mut seen: BTreeMap<String, Role> = BTreeMap::new();
@@ -280,6 +346,17 @@ impl TopicMap {
                 }
                 (Some(_), None) => out.push(format!("object {o} missing in the new setup")),
                 (None, Some(_)) => out.push(format!("object {o} not in the dataset")),
+                _ => {}
+            }
+        }
+        let cams: BTreeSet<&String> = self.cameras.keys().chain(other.cameras.keys()).collect();
+        for c in cams {
+            match (self.cameras.get(c), other.cameras.get(c)) {
+                (Some(a), Some(b)) if a != b => {
+                    out.push(format!("camera {c} topic {a:?} vs {b:?}"))
+                }
+                (Some(_), None) => out.push(format!("camera {c} missing in the new setup")),
+                (None, Some(_)) => out.push(format!("camera {c} not in the dataset")),
                 _ => {}
             }
         }
@@ -383,6 +460,7 @@ impl Preset {
             world_frame: self.world_frame.clone(),
             arms: BTreeMap::new(),
             objects: BTreeMap::new(),
+            cameras: BTreeMap::new(),
         };
         for arm in &arm_names {
             let t = &self.arm;
@@ -489,6 +567,35 @@ mod tests {
         );
         let e = TopicMap::from_toml_str(&clash, Path::new("m.toml")).expect_err("clash");
         assert!(e.to_string().contains("sensor_msgs/msg/JointState"), "{e}");
+    }
+
+    #[test]
+    fn cameras_are_optional_topics_of_image_types() {
+        let mut m = TopicMap::from_preset("franka-single", &[], &["cup"]).expect("preset");
+        let plain = m.to_toml_string().expect("toml");
+        assert!(!plain.contains("cameras"), "{plain}");
+        let text = format!(
+            "{plain}\n[cameras.wrist]\ntopic = \"/wrist/image_raw\"\n\n[cameras.scene]\ntopic = \"/scene/image_raw/compressed\"\nkind = \"compressed\"\n"
+        );
+        let with = TopicMap::from_toml_str(&text, Path::new("m.toml")).expect("cameras parse");
+        assert_eq!(with.camera_names(), vec!["scene", "wrist"]);
+        assert_eq!(with.topic_type("/wrist/image_raw"), Some(MsgType::Image));
+        assert_eq!(
+            with.topic_type("/scene/image_raw/compressed"),
+            Some(MsgType::CompressedImage)
+        );
+        assert_eq!(with.channels().len(), m.channels().len() + 2);
+        assert!(!with.differences(&m).is_empty());
+        // A camera cannot reuse a pose topic.
+        m.cameras.insert(
+            "bad".into(),
+            CameraTopic {
+                topic: m.arms["arm"].ee_pose.clone(),
+                kind: CameraKind::Raw,
+            },
+        );
+        let e = m.validate().expect_err("clash");
+        assert!(e.to_string().contains("camera bad"), "{e}");
     }
 
     #[test]

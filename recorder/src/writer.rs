@@ -234,10 +234,22 @@ impl EpisodeWriter {
             .create_new(true)
             .open(&partial)
             .map_err(|e| RecorderError::io(&partial, "creating episode", e))?;
+        // zstd squeezes poses to a third; raw camera frames it barely shrinks (sensor noise)
+        // at a quarter of disk speed (docs/perf.md), so episodes with raw cameras use lz4,
+        // several times faster at a similar ratio on pixels.
+        let compression = if topics
+            .cameras
+            .values()
+            .any(|c| c.msg_type() == MsgType::Image)
+        {
+            mcap::Compression::Lz4
+        } else {
+            mcap::Compression::Zstd
+        };
         let opts = mcap::WriteOptions::new()
             .profile("ros2")
             .library(crate::RECORDER_VERSION)
-            .compression(Some(mcap::Compression::Zstd))
+            .compression(Some(compression))
             .compression_threads(0)
             .chunk_size(Some(CHUNK_SIZE_BYTES));
         let m = |e| RecorderError::mcap(&partial, "writing header", e);

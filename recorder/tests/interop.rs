@@ -218,3 +218,180 @@ fn bags_written_by_rosbags_are_imported() {
     }
     assert_eq!(demo.frames.len(), 2, "the distractor frame is not imported");
 }
+
+/// Our schema texts are exactly what `rosbags` generates from its bundled Humble message
+/// definitions (the texts are hand-assembled in `msg::defs`; this keeps them honest), and
+/// our RIHS01 hashes are the ones it computes.
+#[test]
+fn schema_texts_and_hashes_match_rosbags() {
+    use dynamac_recorder::msg::MsgType;
+    let Some(py) = python() else { return };
+    let code = r#"
+import json, sys
+from rosbags.typesys import Stores, get_typestore
+ts = get_typestore(Stores.ROS2_HUMBLE)
+out = {t: [ts.generate_msgdef(t, ros_version=2)[0], ts.hash_rihs01(t)] for t in sys.argv[1:]}
+print(json.dumps(out))
+"#;
+    let types = [
+        MsgType::PoseStamped,
+        MsgType::JointState,
+        MsgType::TfMessage,
+        MsgType::Image,
+        MsgType::CompressedImage,
+    ];
+    let out = Command::new(&py)
+        .arg("-c")
+        .arg(code)
+        .args(types.iter().map(|t| t.name()))
+        .output()
+        .expect("run python");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).expect("json");
+    for t in types {
+        assert_eq!(
+            v[t.name()][0].as_str(),
+            Some(t.definition()),
+            "{}: schema text",
+            t.name()
+        );
+        assert_eq!(
+            v[t.name()][1].as_str(),
+            Some(t.type_hash()),
+            "{}: type hash",
+            t.name()
+        );
+    }
+}
+
+fn sha256_hex(py: &Path, data: &[u8], dir: &Path, name: &str) -> String {
+    let f = dir.join(name);
+    std::fs::write(&f, data).expect("write bytes");
+    let out = Command::new(py)
+        .args([
+            "-c",
+            "import hashlib,sys;print(hashlib.sha256(open(sys.argv[1],'rb').read()).hexdigest())",
+        ])
+        .arg(&f)
+        .output()
+        .expect("python sha256");
+    String::from_utf8_lossy(&out.stdout).trim().to_string()
+}
+
+/// Camera topics (raw and compressed) in an episode decode in Foxglove's and rosbags'
+/// readers byte for byte, and our reader builds the demonstration without touching them.
+#[test]
+fn third_party_readers_decode_our_images() {
+    use dynamac_recorder::msg::{CompressedImage, Header, Image};
+    use dynamac_recorder::{CameraKind, CameraTopic, EpisodeWriter, read_episode};
+    let Some(py) = python() else { return };
+    let dir = tempfile::tempdir().expect("tmp");
+    let mut topics = TopicMap::from_preset("franka-single", &[], &[]).expect("preset");
+    topics.cameras.insert(
+        "scene".into(),
+        CameraTopic {
+            topic: "/scene/image_raw".into(),
+            kind: CameraKind::Raw,
+        },
+    );
+    topics.cameras.insert(
+        "wrist".into(),
+        CameraTopic {
+            topic: "/wrist/image_raw/compressed".into(),
+            kind: CameraKind::Compressed,
+        },
+    );
+    let mut meta = common::meta(&topics);
+    meta.time_origin_ns = Some(meta.start_wall_time_ns);
+    let path = dir.path().join("0000.mcap");
+    let mut w = EpisodeWriter::create(&path, &meta, &topics).expect("create");
+    let a = &topics.arms["arm"];
+    let origin = meta.start_wall_time_ns;
+    let (mut ee, mut g, mut raw, mut comp) = (vec![], vec![], vec![], vec![]);
+    for i in 0..60i64 {
+        let stamp = origin + i * 10_000_000;
+        let p = dynamac_core::Pose::translation(0.4, 0.01 * i as f64, 0.3);
+        w.write_pose(&a.ee_pose, stamp as u64, stamp, &p)
+            .expect("pose");
+        ee.push(pose_json(stamp, &p));
+        w.write_joint_state(
+            &a.gripper,
+            stamp as u64,
+            stamp,
+            &a.gripper_joints,
+            &[0.02, 0.02],
+        )
+        .expect("gripper");
+        g.push(json!({"stamp_ns": stamp, "name": a.gripper_joints, "position": [0.02, 0.02]}));
+        if i % 6 == 0 {
+            // 640×480 rgb8 with content that varies per frame and per pixel.
+            let (wd, ht) = (640u32, 480u32);
+            let data: Vec<u8> = (0..(wd * ht * 3) as usize)
+                .map(|k| ((k * 7 + (k / 1920) * 3) as i64 + i * 11) as u8)
+                .collect();
+            let img = Image {
+                header: Header::new(stamp, "scene_optical"),
+                height: ht,
+                width: wd,
+                encoding: "rgb8".into(),
+                is_bigendian: 0,
+                step: wd * 3,
+                data,
+            };
+            let sha = sha256_hex(&py, &img.data, dir.path(), "raw.bin");
+            w.write_message("/scene/image_raw", stamp as u64, stamp as u64, &img)
+                .expect("image");
+            raw.push(
+                json!({"stamp_ns": stamp, "frame": "scene_optical", "height": ht, "width": wd,
+                "encoding": "rgb8", "is_bigendian": 0, "step": wd * 3, "sha256": sha}),
+            );
+            let c = CompressedImage {
+                header: Header::new(stamp, "wrist_optical"),
+                format: "jpeg".into(),
+                data: (0..5000 + i as usize).map(|k| (k % 251) as u8).collect(),
+            };
+            let sha = sha256_hex(&py, &c.data, dir.path(), "c.bin");
+            w.write_message(
+                "/wrist/image_raw/compressed",
+                stamp as u64,
+                stamp as u64,
+                &c,
+            )
+            .expect("compressed");
+            comp.push(json!({"stamp_ns": stamp, "frame": "wrist_optical", "format": "jpeg", "sha256": sha}));
+        }
+    }
+    w.finish().expect("finish");
+    let total = ee.len() + g.len() + raw.len() + comp.len();
+    let mut out = serde_json::Map::new();
+    for (topic, ty, msgs) in [
+        (a.ee_pose.as_str(), "geometry_msgs/msg/PoseStamped", ee),
+        (a.gripper.as_str(), "sensor_msgs/msg/JointState", g),
+        ("/scene/image_raw", "sensor_msgs/msg/Image", raw),
+        (
+            "/wrist/image_raw/compressed",
+            "sensor_msgs/msg/CompressedImage",
+            comp,
+        ),
+    ] {
+        out.insert(
+            topic.to_string(),
+            json!({"type": ty, "count": msgs.len(), "messages": msgs}),
+        );
+    }
+    let expected = json!({"task": meta.task, "arms": ["arm"], "total": total, "topics": out});
+    let exp_path = dir.path().join("expected.json");
+    std::fs::write(&exp_path, serde_json::to_string(&expected).expect("json")).expect("write json");
+    let stdout = run(&py, &[&script("check_written.py"), &path, &exp_path]);
+    assert!(stdout.contains("all interop checks passed"));
+
+    let ep = read_episode(&path).expect("read");
+    assert_eq!(ep.demo.arms["arm"].ee.poses.len(), 60);
+    assert_eq!(ep.report.messages_total, total);
+    assert!(ep.report.ignored_topics.is_empty());
+    assert_eq!(ep.topics.camera_names(), vec!["scene", "wrist"]);
+}

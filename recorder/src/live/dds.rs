@@ -15,7 +15,7 @@ use ros2_client::{
 };
 
 use crate::error::{RecorderError, Result};
-use crate::msg::{JointState, MsgType, PoseStamped, TfMessage};
+use crate::msg::{CompressedImage, Image, JointState, MsgType, PoseStamped, TfMessage};
 
 /// Where the DDS participant talks; the default is domain 0 on every interface.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -97,6 +97,8 @@ fn type_name(t: MsgType) -> MessageTypeName {
         MsgType::PoseStamped => MessageTypeName::new("geometry_msgs", "PoseStamped"),
         MsgType::JointState => MessageTypeName::new("sensor_msgs", "JointState"),
         MsgType::TfMessage => MessageTypeName::new("tf2_msgs", "TFMessage"),
+        MsgType::Image => MessageTypeName::new("sensor_msgs", "Image"),
+        MsgType::CompressedImage => MessageTypeName::new("sensor_msgs", "CompressedImage"),
     }
 }
 
@@ -120,6 +122,10 @@ pub enum Payload {
     Joints(JointState),
     /// `tf2_msgs/msg/TFMessage`.
     Tf(TfMessage),
+    /// `sensor_msgs/msg/Image`.
+    Image(Image),
+    /// `sensor_msgs/msg/CompressedImage`.
+    CompressedImage(CompressedImage),
 }
 
 impl Payload {
@@ -132,6 +138,8 @@ impl Payload {
                 .transforms
                 .first()
                 .map_or(0, |t| t.header.stamp.as_nanos()),
+            Payload::Image(m) => m.header.stamp.as_nanos(),
+            Payload::CompressedImage(m) => m.header.stamp.as_nanos(),
         }
     }
 }
@@ -141,6 +149,8 @@ pub(crate) enum TypedSubscription {
     Pose(Subscription<PoseStamped>),
     Joints(Subscription<JointState>),
     Tf(Subscription<TfMessage>),
+    Image(Subscription<Image>),
+    CompressedImage(Subscription<CompressedImage>),
 }
 
 impl TypedSubscription {
@@ -156,6 +166,10 @@ impl TypedSubscription {
                 Self::Joints(node.create_subscription(&tp, Some(qos)).map_err(e)?)
             }
             MsgType::TfMessage => Self::Tf(node.create_subscription(&tp, Some(qos)).map_err(e)?),
+            MsgType::Image => Self::Image(node.create_subscription(&tp, Some(qos)).map_err(e)?),
+            MsgType::CompressedImage => {
+                Self::CompressedImage(node.create_subscription(&tp, Some(qos)).map_err(e)?)
+            }
         })
     }
 
@@ -166,6 +180,10 @@ impl TypedSubscription {
             Self::Pose(s) => s.take().map(|o| o.map(|(m, _)| Payload::Pose(m))),
             Self::Joints(s) => s.take().map(|o| o.map(|(m, _)| Payload::Joints(m))),
             Self::Tf(s) => s.take().map(|o| o.map(|(m, _)| Payload::Tf(m))),
+            Self::Image(s) => s.take().map(|o| o.map(|(m, _)| Payload::Image(m))),
+            Self::CompressedImage(s) => s
+                .take()
+                .map(|o| o.map(|(m, _)| Payload::CompressedImage(m))),
         };
         r.map_err(|e| e.to_string())
     }
@@ -180,6 +198,8 @@ impl TypedSubscription {
             Self::Pose(s) => s.register(registry, token, Interest::READABLE),
             Self::Joints(s) => s.register(registry, token, Interest::READABLE),
             Self::Tf(s) => s.register(registry, token, Interest::READABLE),
+            Self::Image(s) => s.register(registry, token, Interest::READABLE),
+            Self::CompressedImage(s) => s.register(registry, token, Interest::READABLE),
         }
     }
 }
@@ -188,6 +208,8 @@ enum TypedPublisher {
     Pose(Publisher<PoseStamped>),
     Joints(Publisher<JointState>),
     Tf(Publisher<TfMessage>),
+    Image(Publisher<Image>),
+    CompressedImage(Publisher<CompressedImage>),
 }
 
 /// Publishes the topics of a topic map: what a simulated robot (`dynamac sim-robot`), the
@@ -236,6 +258,12 @@ impl TopicPublisher {
                 MsgType::TfMessage => {
                     TypedPublisher::Tf(node.create_publisher(&tp, Some(qos)).map_err(e)?)
                 }
+                MsgType::Image => {
+                    TypedPublisher::Image(node.create_publisher(&tp, Some(qos)).map_err(e)?)
+                }
+                MsgType::CompressedImage => TypedPublisher::CompressedImage(
+                    node.create_publisher(&tp, Some(qos)).map_err(e)?,
+                ),
             };
             publishers.insert(name.clone(), p);
         }
@@ -261,6 +289,12 @@ impl TopicPublisher {
                 p.publish(m).map_err(|x| e(x.to_string()))
             }
             (TypedPublisher::Tf(p), Payload::Tf(m)) => p.publish(m).map_err(|x| e(x.to_string())),
+            (TypedPublisher::Image(p), Payload::Image(m)) => {
+                p.publish(m).map_err(|x| e(x.to_string()))
+            }
+            (TypedPublisher::CompressedImage(p), Payload::CompressedImage(m)) => {
+                p.publish(m).map_err(|x| e(x.to_string()))
+            }
             _ => Err(e("message type does not match the topic's".into())),
         }
     }

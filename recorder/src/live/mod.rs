@@ -265,7 +265,7 @@ impl std::fmt::Debug for LiveRecorder {
 fn topic_table(topics: &TopicMap) -> Vec<(String, MsgType, Vec<String>, bool)> {
     let mut out: Vec<(String, MsgType, Vec<String>, bool)> = Vec::new();
     for (topic, role) in topics.roles() {
-        let required = !role.what.ends_with("joint states");
+        let required = role.required;
         match out.iter_mut().find(|(t, ..)| *t == topic) {
             Some(e) => {
                 e.2.push(role.what);
@@ -659,6 +659,8 @@ fn write_sample(w: &mut EpisodeWriter, names: &[String], s: &Sample) -> Result<(
         Payload::Pose(m) => w.write_message(topic, s.log_ns, publish, m),
         Payload::Joints(m) => w.write_message(topic, s.log_ns, publish, m),
         Payload::Tf(m) => w.write_tf(topic, s.log_ns, m),
+        Payload::Image(m) => w.write_message(topic, s.log_ns, publish, m),
+        Payload::CompressedImage(m) => w.write_message(topic, s.log_ns, publish, m),
     }
 }
 

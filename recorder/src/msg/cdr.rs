@@ -56,6 +56,23 @@ impl CdrWriter {
         self.buf.resize(self.buf.len() + pad, 0);
     }
 
+    /// A `uint8` (no alignment).
+    pub fn u8(&mut self, v: u8) {
+        self.buf.push(v);
+    }
+
+    /// A `uint8[]`: count, then the bytes as they are (one copy, no per-element work: camera
+    /// frames are megabytes).
+    pub fn bytes(&mut self, v: &[u8]) {
+        self.seq_len(v.len());
+        self.buf.extend_from_slice(v);
+    }
+
+    /// Reserves room for `n` more bytes (one allocation for a camera frame).
+    pub fn reserve(&mut self, n: usize) {
+        self.buf.reserve(n);
+    }
+
     /// A `uint32`.
     pub fn u32(&mut self, v: u32) {
         self.align(4);
@@ -181,6 +198,19 @@ impl<'a> CdrReader<'a> {
     /// Bytes not read yet.
     pub fn remaining(&self) -> usize {
         self.data.len().saturating_sub(self.pos)
+    }
+
+    /// A `uint8`.
+    pub fn u8(&mut self, what: &str) -> Result<u8, CdrError> {
+        Ok(self.take::<1>(what)?[0])
+    }
+
+    /// A `uint8[]`, copied out in one piece.
+    pub fn bytes(&mut self, what: &str) -> Result<Vec<u8>, CdrError> {
+        let n = self.seq_len(what, 1)?;
+        let v = self.data[self.pos..self.pos + n].to_vec();
+        self.pos += n;
+        Ok(v)
     }
 
     /// A `uint32`.

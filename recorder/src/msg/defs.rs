@@ -86,3 +86,29 @@ pub const TF_MESSAGE: &str = concat!(
 /// RIHS01 type hash of `tf2_msgs/msg/TFMessage` (Iron and later).
 pub const TF_MESSAGE_HASH: &str =
     "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087";
+
+/// Schema text of `sensor_msgs/msg/Image` (as `rosbags` generates it for Humble).
+pub const IMAGE: &str = concat!(
+    "std_msgs/Header header\n",
+    "uint32 height\n",
+    "uint32 width\n",
+    "string encoding\n",
+    "uint8 is_bigendian\n",
+    "uint32 step\n",
+    "uint8[] data\n",
+    header_and_time!()
+);
+/// RIHS01 type hash of `sensor_msgs/msg/Image` (Iron and later; `rosbags` `hash_rihs01`).
+pub const IMAGE_HASH: &str =
+    "RIHS01_d31d41a9a4c4bc8eae9be757b0beed306564f7526c88ea6a4588fb9582527d47";
+
+/// Schema text of `sensor_msgs/msg/CompressedImage`.
+pub const COMPRESSED_IMAGE: &str = concat!(
+    "std_msgs/Header header\n",
+    "string format\n",
+    "uint8[] data\n",
+    header_and_time!()
+);
+/// RIHS01 type hash of `sensor_msgs/msg/CompressedImage` (Iron and later).
+pub const COMPRESSED_IMAGE_HASH: &str =
+    "RIHS01_15640771531571185e2efc8a100baf923961a4d15d5569652e6cb6691e8e371a";

@@ -10,8 +10,8 @@ mod types;
 
 pub use cdr::{CDR_LE_HEADER, CdrError, CdrReader, CdrWriter};
 pub use types::{
-    Header, JointState, PoseStamped, Quat, RosMessage, RosPose, TfMessage, Time, TransformStamped,
-    Vector3,
+    CompressedImage, Header, Image, JointState, PoseStamped, Quat, RosMessage, RosPose, TfMessage,
+    Time, TransformStamped, Vector3,
 };
 
 /// Message encoding of every channel we write (rosbag2's name for plain CDR).
@@ -30,6 +30,10 @@ pub enum MsgType {
     JointState,
     /// `tf2_msgs/msg/TFMessage`.
     TfMessage,
+    /// `sensor_msgs/msg/Image`.
+    Image,
+    /// `sensor_msgs/msg/CompressedImage`.
+    CompressedImage,
 }
 
 impl MsgType {
@@ -39,7 +43,15 @@ impl MsgType {
             MsgType::PoseStamped => PoseStamped::TYPE,
             MsgType::JointState => JointState::TYPE,
             MsgType::TfMessage => TfMessage::TYPE,
+            MsgType::Image => Image::TYPE,
+            MsgType::CompressedImage => CompressedImage::TYPE,
         }
+    }
+
+    /// Whether this is a camera type: optional, recorded for review, payloads skipped by
+    /// the demonstration reader.
+    pub fn is_image(self) -> bool {
+        matches!(self, MsgType::Image | MsgType::CompressedImage)
     }
 
     /// Schema text.
@@ -48,6 +60,8 @@ impl MsgType {
             MsgType::PoseStamped => PoseStamped::DEFINITION,
             MsgType::JointState => JointState::DEFINITION,
             MsgType::TfMessage => TfMessage::DEFINITION,
+            MsgType::Image => Image::DEFINITION,
+            MsgType::CompressedImage => CompressedImage::DEFINITION,
         }
     }
 
@@ -57,6 +71,8 @@ impl MsgType {
             MsgType::PoseStamped => PoseStamped::TYPE_HASH,
             MsgType::JointState => JointState::TYPE_HASH,
             MsgType::TfMessage => TfMessage::TYPE_HASH,
+            MsgType::Image => Image::TYPE_HASH,
+            MsgType::CompressedImage => CompressedImage::TYPE_HASH,
         }
     }
 
@@ -69,6 +85,10 @@ impl MsgType {
             }
             "sensor_msgs/msg/JointState" | "sensor_msgs/JointState" => Some(MsgType::JointState),
             "tf2_msgs/msg/TFMessage" | "tf2_msgs/TFMessage" => Some(MsgType::TfMessage),
+            "sensor_msgs/msg/Image" | "sensor_msgs/Image" => Some(MsgType::Image),
+            "sensor_msgs/msg/CompressedImage" | "sensor_msgs/CompressedImage" => {
+                Some(MsgType::CompressedImage)
+            }
             _ => None,
         }
     }
@@ -84,6 +104,8 @@ mod tests {
             MsgType::PoseStamped,
             MsgType::JointState,
             MsgType::TfMessage,
+            MsgType::Image,
+            MsgType::CompressedImage,
         ] {
             let d = t.definition();
             assert!(d.contains("MSG: std_msgs/Header"), "{}", t.name());

@@ -362,6 +362,87 @@ impl RosMessage for TfMessage {
     }
 }
 
+/// `sensor_msgs/msg/Image`: an uncompressed camera frame. Recorded for review and for
+/// policies that want pixels; the trainer's [`dynamac_core::Demonstration`] does not use it.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Image {
+    /// Stamp (exposure time) and camera optical frame.
+    pub header: Header,
+    /// Rows.
+    pub height: u32,
+    /// Columns.
+    pub width: u32,
+    /// Pixel encoding (`rgb8`, `bgr8`, `mono8`, `16UC1`, ...).
+    pub encoding: String,
+    /// Whether multi-byte pixels are big-endian.
+    pub is_bigendian: u8,
+    /// Bytes per row.
+    pub step: u32,
+    /// `step * height` bytes.
+    pub data: Vec<u8>,
+}
+
+impl RosMessage for Image {
+    const TYPE: &'static str = "sensor_msgs/msg/Image";
+    const DEFINITION: &'static str = defs::IMAGE;
+    const TYPE_HASH: &'static str = defs::IMAGE_HASH;
+
+    fn write_fields(&self, w: &mut CdrWriter) {
+        w.reserve(64 + self.encoding.len() + self.header.frame_id.len() + self.data.len());
+        self.header.write(w);
+        w.u32(self.height);
+        w.u32(self.width);
+        w.string(&self.encoding);
+        w.u8(self.is_bigendian);
+        w.u32(self.step);
+        w.bytes(&self.data);
+    }
+
+    fn read_fields(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
+        Ok(Self {
+            header: Header::read(r)?,
+            height: r.u32("height")?,
+            width: r.u32("width")?,
+            encoding: r.string("encoding")?,
+            is_bigendian: r.u8("is_bigendian")?,
+            step: r.u32("step")?,
+            data: r.bytes("data")?,
+        })
+    }
+}
+
+/// `sensor_msgs/msg/CompressedImage`: a JPEG or PNG camera frame.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct CompressedImage {
+    /// Stamp (exposure time) and camera optical frame.
+    pub header: Header,
+    /// `jpeg`, `png` (image_transport may add `rgb8; jpeg compressed bgr8`).
+    pub format: String,
+    /// The compressed bytes.
+    pub data: Vec<u8>,
+}
+
+impl RosMessage for CompressedImage {
+    const TYPE: &'static str = "sensor_msgs/msg/CompressedImage";
+    const DEFINITION: &'static str = defs::COMPRESSED_IMAGE;
+    const TYPE_HASH: &'static str = defs::COMPRESSED_IMAGE_HASH;
+
+    fn write_fields(&self, w: &mut CdrWriter) {
+        w.reserve(32 + self.format.len() + self.header.frame_id.len() + self.data.len());
+        self.header.write(w);
+        w.string(&self.format);
+        w.bytes(&self.data);
+    }
+
+    fn read_fields(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
+        Ok(Self {
+            header: Header::read(r)?,
+            format: r.string("format")?,
+            data: r.bytes("data")?,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -477,6 +558,61 @@ mod tests {
         let b = tf.to_cdr();
         let back: TfMessage = serde_decode(&b);
         assert_eq!(back, tf);
+    }
+
+    #[test]
+    fn images_round_trip_and_have_the_ros2_layout() {
+        let img = Image {
+            header: Header::new(3, "cam"),
+            height: 2,
+            width: 3,
+            encoding: "rgb8".into(),
+            is_bigendian: 0,
+            step: 9,
+            data: (0..18).collect(),
+        };
+        let b = img.to_cdr();
+        // hdr 4 | stamp 8 | "cam\0" 4+4 | h 4 | w 4 | "rgb8\0" 4+5 | bigendian 1 | pad 2 |
+        // step 4 | count 4 | 18 bytes
+        assert_eq!(b.len(), 4 + 8 + 8 + 4 + 4 + 9 + 1 + 2 + 4 + 4 + 18);
+        assert_eq!(Image::from_cdr(&b).expect("decode"), img);
+        for n in 0..b.len() {
+            assert!(
+                Image::from_cdr(&b[..n]).is_err(),
+                "prefix of {n} bytes decoded"
+            );
+        }
+        let c = CompressedImage {
+            header: Header::new(4, "cam"),
+            format: "jpeg".into(),
+            data: vec![0xff, 0xd8, 0xff],
+        };
+        let b = c.to_cdr();
+        assert_eq!(CompressedImage::from_cdr(&b).expect("decode"), c);
+        for n in 0..b.len() {
+            assert!(CompressedImage::from_cdr(&b[..n]).is_err());
+        }
+    }
+
+    #[cfg(feature = "ros2")]
+    #[test]
+    fn serde_cdr_decodes_our_images() {
+        let img = Image {
+            header: Header::new(3, "cam"),
+            height: 1,
+            width: 2,
+            encoding: "mono8".into(),
+            is_bigendian: 0,
+            step: 2,
+            data: vec![7, 9],
+        };
+        assert_eq!(serde_decode::<Image>(&img.to_cdr()), img);
+        let c = CompressedImage {
+            header: Header::new(4, "cam"),
+            format: "png".into(),
+            data: vec![1, 2, 3, 4, 5],
+        };
+        assert_eq!(serde_decode::<CompressedImage>(&c.to_cdr()), c);
     }
 
     #[test]
