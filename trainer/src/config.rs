@@ -192,6 +192,10 @@ pub struct TrainConfig {
     pub world_frame: bool,
     /// Minimum number of demonstrations.
     pub min_demos: usize,
+    /// Object frames that look the same after an n-fold turn about their z axis
+    /// (`bottle = 8`): see [`crate::symmetry`]. Absent frames are not symmetric.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub symmetries: std::collections::BTreeMap<String, u32>,
 }
 
 impl Default for TrainConfig {
@@ -209,6 +213,7 @@ impl Default for TrainConfig {
             estimation: Estimation::default(),
             world_frame: true,
             min_demos: 2,
+            symmetries: Default::default(),
         }
     }
 }

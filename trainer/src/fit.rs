@@ -264,7 +264,7 @@ fn fit_arm<B: BasePolicy>(
         }
         let mut fitted = Vec::with_capacity(candidates.len());
         for c in &candidates {
-            let frame_world: Vec<Vec<Pose>> = demos
+            let mut frame_world: Vec<Vec<Pose>> = demos
                 .iter()
                 .enumerate()
                 .map(|(n, d)| {
@@ -274,6 +274,13 @@ fn fit_arm<B: BasePolicy>(
                         .collect()
                 })
                 .collect();
+            let symmetry = (c.kind == FrameKind::Object)
+                .then(|| cfg.symmetries.get(&c.name).copied())
+                .flatten()
+                .filter(|n| *n > 1);
+            if let Some(n) = symmetry {
+                crate::symmetry::align(&mut frame_world, &ee_world, n);
+            }
             let local: Vec<Vec<Pose>> = frame_world
                 .iter()
                 .zip(&ee_world)
@@ -376,6 +383,10 @@ fn fit_arm<B: BasePolicy>(
                 omega: omega[i],
                 linked: f.linked,
                 selected: selected[i],
+                symmetry: (c.kind == FrameKind::Object)
+                    .then(|| cfg.symmetries.get(&c.name).copied())
+                    .flatten()
+                    .filter(|n| *n > 1),
                 steps,
             });
         }

@@ -22,6 +22,7 @@ pub mod report;
 pub mod segment;
 pub mod select;
 pub mod stream;
+pub mod symmetry;
 
 pub use config::{LinkConfig, LinkRule, Method, SegmentationConfig, TrainConfig};
 pub use error::{ModelError, PolicyError, TrainError};

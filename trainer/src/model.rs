@@ -87,6 +87,10 @@ pub struct FrameModel {
     pub linked: bool,
     /// Used by the policy in this skill.
     pub selected: bool,
+    /// n-fold symmetry about the frame's z axis (object frames only): the policy picks the
+    /// turn at each skill start (see `symmetry`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub symmetry: Option<u32>,
     /// Per-step local Gaussians (selected frames only; empty otherwise).
     #[serde(default)]
     pub steps: Vec<StepGaussian>,
@@ -236,6 +240,17 @@ impl Model {
                         return Err(bad(
                             format!("{fp}.omega"),
                             format!("must be in [0, 1], is {}", frame.omega),
+                        ));
+                    }
+                    if let Some(n) = frame.symmetry
+                        && (n < 2 || frame.kind != FrameKind::Object)
+                    {
+                        return Err(bad(
+                            format!("{fp}.symmetry"),
+                            format!(
+                                "must be at least 2 and on an object frame, is {n} on a {:?} frame",
+                                frame.kind
+                            ),
                         ));
                     }
                     match frame.kind {

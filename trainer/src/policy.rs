@@ -84,6 +84,8 @@ enum Source {
 struct RtFrame {
     source: Source,
     experts: Vec<Expert>,
+    /// n-fold symmetry about the frame's z axis (1: none).
+    symmetry: u32,
 }
 
 #[derive(Debug, Clone)]
@@ -102,6 +104,10 @@ struct State {
     waited: usize,
     last_target: Option<Pose>,
     finished: bool,
+    /// Per frame of the current skill, the turn of a symmetric frame (chosen at skill start).
+    variants: Vec<u32>,
+    /// The current skill has just started: choose the variants of symmetric frames.
+    choose_variants: bool,
 }
 
 /// The policy of one arm.
@@ -167,7 +173,11 @@ impl ArmPolicy {
                         })
                     })
                     .collect::<Result<Vec<_>, _>>()?;
-                frames.push(RtFrame { source, experts });
+                frames.push(RtFrame {
+                    source,
+                    experts,
+                    symmetry: fr.symmetry.unwrap_or(1),
+                });
             }
             skills.push(RtSkill {
                 gripper: sk.gripper.clone(),
@@ -208,6 +218,8 @@ impl ArmPolicy {
             waited: 0,
             last_target: None,
             finished: false,
+            variants: Vec::new(),
+            choose_variants: true,
         });
         Ok(())
     }
@@ -247,7 +259,11 @@ impl ArmPolicy {
         let skill = &self.skills[st.skill];
         let t = st.step;
         self.buf.clear();
-        for f in &skill.frames {
+        if st.choose_variants {
+            st.variants.clear();
+            st.variants.resize(skill.frames.len(), 0);
+        }
+        for (i, f) in skill.frames.iter().enumerate() {
             let frame = match &f.source {
                 Source::World => Pose::identity(),
                 Source::Object(n) => {
@@ -277,8 +293,19 @@ impl ArmPolicy {
                 })?,
             };
             check(&self.name, &frame)?;
+            let frame = if f.symmetry > 1 {
+                if st.choose_variants
+                    && let Some(last) = f.experts.last()
+                {
+                    st.variants[i] = crate::symmetry::choose(&frame, f.symmetry, &last.mean, &ee);
+                }
+                frame * crate::symmetry::variant(f.symmetry, st.variants[i])
+            } else {
+                frame
+            };
             self.buf.push(expert_to_world(&f.experts[t], &frame));
         }
+        st.choose_variants = false;
         let fused = fuse(&self.buf, &self.opts.product).map_err(|e| PolicyError::Fusion {
             arm: self.name.clone(),
             problem: e.to_string(),
@@ -318,6 +345,7 @@ impl ArmPolicy {
                 st.skill += 1;
                 st.step = 0;
                 st.pending_virtual = true;
+                st.choose_variants = true;
             } else {
                 st.finished = true;
             }

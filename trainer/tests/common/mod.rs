@@ -103,9 +103,21 @@ pub fn pick_place_in(
     goal: Pose,
     grasp_noise: f64,
 ) -> Demonstration {
+    pick_place_yaw(rng, cube, goal, grasp_noise, 0.0)
+}
+
+/// As [`pick_place_in`], grasping the cube turned by `grasp_yaw` about its vertical axis (a
+/// person grasping a symmetric object at whichever side is convenient).
+pub fn pick_place_yaw(
+    rng: &mut ChaCha8Rng,
+    cube: Pose,
+    goal: Pose,
+    grasp_noise: f64,
+    grasp_yaw: f64,
+) -> Demonstration {
     let start = p(0.35 + gauss(rng, 0.01), gauss(rng, 0.01), 0.45, down(0.0));
     // Grasp: top-down in the cube's frame, with a small human-like offset.
-    let rel = p(0.0, 0.0, 0.0, down(0.0)) * jitter(rng, grasp_noise, grasp_noise * 5.0);
+    let rel = p(0.0, 0.0, 0.0, down(grasp_yaw)) * jitter(rng, grasp_noise, grasp_noise * 5.0);
     let grasp = cube * rel;
     let above =
         |x: &Pose, h: f64| pose::pose(x.translation.vector + Vector3::new(0.0, 0.0, h), x.rotation);

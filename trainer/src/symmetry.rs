@@ -1,0 +1,79 @@
+//! Symmetric objects: a frame that looks the same after an n-fold turn about its z axis.
+//!
+//! A tracker reports *some* pose of a symmetric object (a bottle, a sponge) and a person grasps
+//! it at whichever symmetric side is convenient, so across demos the end-effector's pose in the
+//! object frame falls into n clusters; one Gaussian per step averages them into a pose that
+//! grasps nothing. Training therefore turns each demo's frame, per skill, by the variant that
+//! aligns it best with demo 0; at run time the policy picks, when a skill starts, the variant
+//! that reaches the skill's final pose with the least wrist rotation — what the person did.
+
+use dynamac_core::pose::{self, Pose};
+use nalgebra::{Translation3, UnitQuaternion, Vector3};
+
+/// The turn of variant `v` of an `n`-fold symmetry about the frame's z axis.
+pub fn variant(n: u32, v: u32) -> Pose {
+    let angle = std::f64::consts::TAU * f64::from(v) / f64::from(n.max(1));
+    Pose::from_parts(
+        Translation3::identity(),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), angle),
+    )
+}
+
+/// Mismatch of two local pose sequences: position in units of 5 cm plus rotation angle, summed.
+fn mismatch(a: &[Pose], b: &[Pose]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| {
+            let (dp, dr) = pose::distance(x, y);
+            dp / 0.05 + dr
+        })
+        .sum()
+}
+
+/// Turns every demo's frame poses (`frame_world[demo][step]`) by the variant of an `n`-fold
+/// symmetry that makes the end-effector's local poses agree best with demo 0's; returns the
+/// chosen variants.
+pub fn align(frame_world: &mut [Vec<Pose>], ee_world: &[Vec<Pose>], n: u32) -> Vec<u32> {
+    let local = |f: &[Pose], e: &[Pose], v: u32| -> Vec<Pose> {
+        let turn = variant(n, v);
+        f.iter()
+            .zip(e)
+            .map(|(f, e)| pose::to_local(&(f * turn), e))
+            .collect()
+    };
+    let Some(first) = frame_world.first() else {
+        return Vec::new();
+    };
+    let reference = local(first, &ee_world[0], 0);
+    let mut chosen = vec![0];
+    for (f, e) in frame_world.iter_mut().zip(ee_world).skip(1) {
+        let best = (0..n.max(1))
+            .min_by(|a, b| {
+                mismatch(&local(f, e, *a), &reference)
+                    .total_cmp(&mismatch(&local(f, e, *b), &reference))
+            })
+            .unwrap_or(0);
+        let turn = variant(n, best);
+        for p in f.iter_mut() {
+            *p *= turn;
+        }
+        chosen.push(best);
+    }
+    chosen
+}
+
+/// The variant a policy uses for a skill: the one whose world pose of the skill's final local
+/// target needs the least rotation from the end-effector's current orientation.
+pub fn choose(frame: &Pose, n: u32, final_local: &Pose, ee: &Pose) -> u32 {
+    (0..n.max(1))
+        .min_by(|a, b| {
+            let ra = (frame * variant(n, *a) * final_local)
+                .rotation
+                .angle_to(&ee.rotation);
+            let rb = (frame * variant(n, *b) * final_local)
+                .rotation
+                .angle_to(&ee.rotation);
+            ra.total_cmp(&rb)
+        })
+        .unwrap_or(0)
+}
