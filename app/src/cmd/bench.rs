@@ -107,7 +107,7 @@ pub fn run(a: Args) -> Result<()> {
         let demos = dynamac_sim::demonstrations_with(task.as_ref(), a.demos, a.seed, &demo_opts)
             .with_context(|| format!("simulating {t} demos"))?;
         for m in &methods {
-            let (model, _) = evaluate::fit(t, &demos, *m, 20.0)?;
+            let (model, _) = evaluate::fit(task.as_ref(), &demos, *m, 20.0)?;
             for c in Condition::for_task(task.as_ref()) {
                 pb.set_message(format!("{t}/{}", c.as_str()));
                 let s = evaluate::eval(

@@ -77,6 +77,7 @@ pub fn run(a: Args) -> Result<()> {
     let loaded = data::load(&ds_dir)?;
     let cfg = TrainConfig {
         rate_hz: loaded.dataset.rate_hz,
+        symmetries: task.symmetries(),
         ..TrainConfig::default()
     };
     let (model, report) = dynamac_trainer::train(&loaded.dataset, &cfg, &loaded.overrides)?;
@@ -109,7 +110,7 @@ pub fn run(a: Args) -> Result<()> {
         a.episodes
     );
     let (static_model, _) = evaluate::fit(
-        &a.task,
+        task.as_ref(),
         &loaded.dataset.demos,
         Method::StaticFrames,
         cfg.rate_hz,

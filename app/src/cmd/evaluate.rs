@@ -12,22 +12,23 @@ use crate::agent::PolicyAgent;
 
 /// Trains `method` on `demos` of `task`.
 pub fn fit(
-    task: &str,
+    task: &dyn Task,
     demos: &[Demonstration],
     method: Method,
     rate_hz: f64,
 ) -> Result<(Model, TrainReport)> {
     let ds = Dataset {
-        task: task.into(),
+        task: task.name().into(),
         rate_hz,
         demos: demos.to_vec(),
     };
     let cfg = TrainConfig {
         rate_hz,
+        symmetries: task.symmetries(),
         ..TrainConfig::for_method(method)
     };
     train(&ds, &cfg, &Overrides::default())
-        .with_context(|| format!("training {} on {task}", method.as_str()))
+        .with_context(|| format!("training {} on {}", method.as_str(), task.name()))
 }
 
 /// Evaluates a model on `episodes` episodes of one condition.

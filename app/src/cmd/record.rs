@@ -172,12 +172,15 @@ mod live {
         /// Object (frame) names, comma-separated.
         #[arg(long, value_delimiter = ',')]
         pub objects: Option<Vec<String>>,
-        /// Episodes to record.
-        #[arg(long, default_value_t = 1)]
-        pub episodes: usize,
-        /// Length of each episode, seconds.
+        /// Episodes to record (default 1). With neither --episodes nor --duration and a
+        /// terminal on stdin, `record` is interactive: space starts an episode, → saves it,
+        /// ← re-records (discards the current or last episode and starts again), Esc saves
+        /// the episode in progress and quits.
         #[arg(long)]
-        pub duration: f64,
+        pub episodes: Option<usize>,
+        /// Length of each episode, seconds (required unless interactive).
+        #[arg(long)]
+        pub duration: Option<f64>,
         /// Seconds to wait for every required topic before each episode.
         #[arg(long, default_value_t = 30.0)]
         pub wait: f64,
@@ -221,11 +224,22 @@ mod live {
         Ok(DatasetConfig::new(&task, rate, topics))
     }
 
-    /// Runs `record`: N episodes of a fixed length, no keyboard.
+    /// Runs `record`: interactive (keys) when stdin is a terminal and neither --episodes
+    /// nor --duration is given, else N episodes of a fixed length.
     pub fn record(a: RecordArgs) -> Result<()> {
-        if !(a.duration.is_finite() && a.duration > 0.0) {
-            bail!("--duration must be positive, got {}", a.duration);
+        use std::io::IsTerminal;
+        if a.episodes.is_none() && a.duration.is_none() && std::io::stdin().is_terminal() {
+            return keys::record_interactive(&a);
         }
+        let Some(duration) = a.duration else {
+            bail!(
+                "--duration is required unless recording interactively (a terminal on stdin, no --episodes)"
+            );
+        };
+        if !(duration.is_finite() && duration > 0.0) {
+            bail!("--duration must be positive, got {duration}");
+        }
+        let episodes = a.episodes.unwrap_or(1);
         let setup = setup_for(&a)?;
         let ds = super::open_or_create(&a.dataset, &setup)?;
         let stop = stop_flag()?;
@@ -240,7 +254,7 @@ mod live {
         meta.operator = a.operator.clone();
         let mut saved = 0usize;
         let mut silent_all: Vec<String> = Vec::new();
-        'episodes: for ep in 0..a.episodes {
+        'episodes: for ep in 0..episodes {
             // Wait until every required topic is alive: an episode without them is useless.
             let t0 = Instant::now();
             let mut last_line = Instant::now();
@@ -264,22 +278,22 @@ mod live {
                     eprintln!(
                         "[{}/{}] waiting for: {}",
                         ep + 1,
-                        a.episodes,
+                        episodes,
                         h.silent_required.join(", ")
                     );
                 }
                 std::thread::sleep(Duration::from_millis(50));
             }
             let path = rec.start_episode(&meta)?;
-            eprintln!("[{}/{}] recording {}", ep + 1, a.episodes, path.display());
+            eprintln!("[{}/{}] recording {}", ep + 1, episodes, path.display());
             let started = Instant::now();
             let mut last_line = Instant::now();
-            let length = Duration::from_secs_f64(a.duration);
+            let length = Duration::from_secs_f64(duration);
             while started.elapsed() < length && !stop.load(Ordering::SeqCst) {
                 std::thread::sleep(Duration::from_millis(20));
                 if last_line.elapsed() >= Duration::from_secs(1) {
                     last_line = Instant::now();
-                    eprintln!("[{}/{}] {}", ep + 1, a.episodes, rec.health().status_line());
+                    eprintln!("[{}/{}] {}", ep + 1, episodes, rec.health().status_line());
                 }
             }
             match rec.stop_and_save() {
@@ -316,11 +330,273 @@ mod live {
             bail!("required topics were silent: {}", silent_all.join(", "));
         }
         if interrupted {
-            println!("interrupted: {saved} of {} episodes saved", a.episodes);
+            println!("interrupted: {saved} of {} episodes saved", episodes);
         } else {
             println!("{saved} episodes saved to {}", a.dataset.display());
         }
         Ok(())
+    }
+
+    /// Interactive `record`: LeRobot-style keys in raw mode.
+    pub(super) mod keys {
+        use std::io::Write;
+        use std::sync::atomic::Ordering;
+        use std::time::{Duration, Instant};
+
+        use anyhow::{Context, Result};
+        use crossterm::event::{self, Event, KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
+        use dynamac_recorder::live::{LiveConfig, LiveRecorder};
+        use dynamac_recorder::{EpisodeMeta, RecorderError};
+
+        use super::RecordArgs;
+
+        /// The keys `record` listens to.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+        pub enum Key {
+            /// Space.
+            Space,
+            /// →.
+            Right,
+            /// ←.
+            Left,
+            /// Esc, `q`, or Ctrl-C (raw mode turns Ctrl-C into a key, not a signal).
+            Quit,
+            /// Anything else.
+            Other,
+        }
+
+        impl From<KeyEvent> for Key {
+            fn from(k: KeyEvent) -> Self {
+                match k.code {
+                    KeyCode::Char(' ') => Key::Space,
+                    KeyCode::Right => Key::Right,
+                    KeyCode::Left => Key::Left,
+                    KeyCode::Esc | KeyCode::Char('q') => Key::Quit,
+                    KeyCode::Char('c') if k.modifiers.contains(KeyModifiers::CONTROL) => Key::Quit,
+                    _ => Key::Other,
+                }
+            }
+        }
+
+        /// What a key does.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+        pub enum Action {
+            /// Start an episode.
+            Start,
+            /// Stop the episode and add it to the dataset.
+            Save,
+            /// Discard the episode being recorded (or, when idle, the last one saved) and
+            /// start a new one.
+            Rerecord,
+            /// Save the episode in progress, if any, and quit.
+            Quit,
+            /// Nothing (a key that means nothing in this state).
+            Ignore,
+        }
+
+        /// The key map, LeRobot's plus space to start: a pure function so it is tested
+        /// without a terminal. Space while recording and → while idle are ignored rather
+        /// than guessed at: a double press must not end or start an episode by surprise.
+        pub fn action(key: Key, recording: bool) -> Action {
+            match (key, recording) {
+                (Key::Space, false) => Action::Start,
+                (Key::Right, true) => Action::Save,
+                (Key::Left, _) => Action::Rerecord,
+                (Key::Quit, _) => Action::Quit,
+                _ => Action::Ignore,
+            }
+        }
+
+        /// Leaves raw mode however the loop ends (error, panic unwinding, quit).
+        struct RawMode;
+
+        impl RawMode {
+            fn enable() -> Result<Self> {
+                crossterm::terminal::enable_raw_mode()
+                    .context("switching the terminal to raw mode")?;
+                Ok(Self)
+            }
+        }
+
+        impl Drop for RawMode {
+            fn drop(&mut self) {
+                let _ = crossterm::terminal::disable_raw_mode();
+            }
+        }
+
+        /// A line above the status line (raw mode needs the carriage return).
+        fn say(msg: &str) {
+            let mut e = std::io::stderr();
+            let _ = write!(e, "\r\x1b[2K{msg}\r\n");
+            let _ = e.flush();
+        }
+
+        /// The status line, cut to the terminal's width: a wrapped line cannot be redrawn
+        /// in place (the carriage return only goes back to the start of the last row).
+        fn status(msg: &str) {
+            let width = crossterm::terminal::size().map_or(80, |(w, _)| usize::from(w));
+            let line: String = msg.chars().take(width.saturating_sub(1)).collect();
+            let mut e = std::io::stderr();
+            let _ = write!(e, "\r\x1b[2K{line}");
+            let _ = e.flush();
+        }
+
+        fn report_save(rec: &mut LiveRecorder) -> Result<bool> {
+            match rec.stop_and_save() {
+                Ok(s) => {
+                    say(&format!(
+                        "saved {} ({:.1} s, {} messages, {} dropped)",
+                        s.path.display(),
+                        s.entry.duration_s,
+                        s.entry.messages,
+                        s.health.episode_drops()
+                    ));
+                    Ok(true)
+                }
+                Err(RecorderError::SilentTopics { path, topics }) => {
+                    say(&format!(
+                        "episode discarded to {}: silent topics {}",
+                        path.display(),
+                        topics.join(", ")
+                    ));
+                    Ok(false)
+                }
+                Err(e) => Err(e.into()),
+            }
+        }
+
+        /// Runs the interactive loop until Esc (or SIGTERM).
+        pub fn record_interactive(a: &RecordArgs) -> Result<()> {
+            let setup = super::setup_for(a)?;
+            let ds = super::super::open_or_create(&a.dataset, &setup)?;
+            let stop = super::stop_flag()?;
+            let mut rec = LiveRecorder::start(
+                ds,
+                LiveConfig {
+                    dds: a.dds.options(),
+                    ..LiveConfig::default()
+                },
+            )?;
+            let mut meta = EpisodeMeta::new(&setup.task, &setup.topics);
+            meta.operator = a.operator.clone();
+            let raw = RawMode::enable()?;
+            say(&format!(
+                "recording into {} — space: start   →: save   ←: re-record   Esc: save and quit",
+                a.dataset.display()
+            ));
+            let mut saved = 0usize;
+            let mut last_status = Instant::now() - Duration::from_secs(1);
+            let result = loop {
+                if stop.load(Ordering::SeqCst) {
+                    break Ok(Action::Quit);
+                }
+                if last_status.elapsed() >= Duration::from_millis(500) {
+                    last_status = Instant::now();
+                    let h = rec.health();
+                    let line = if h.recording || h.silent_required.is_empty() {
+                        h.status_line()
+                    } else {
+                        format!("idle | waiting for: {}", h.silent_required.join(", "))
+                    };
+                    status(&format!("[{saved} saved] {line}"));
+                }
+                match event::poll(Duration::from_millis(50)) {
+                    Ok(true) => {}
+                    Ok(false) => continue,
+                    Err(e) => break Err(anyhow::Error::new(e).context("reading the keyboard")),
+                }
+                let key = match event::read() {
+                    Ok(Event::Key(k)) if k.kind != KeyEventKind::Release => Key::from(k),
+                    Ok(_) => continue,
+                    Err(e) => break Err(anyhow::Error::new(e).context("reading the keyboard")),
+                };
+                let step = (|| -> Result<Option<Action>> {
+                    match action(key, rec.is_recording()) {
+                        Action::Start => {
+                            let silent = rec.health().silent_required;
+                            if silent.is_empty() {
+                                let p = rec.start_episode(&meta)?;
+                                say(&format!("recording {}", p.display()));
+                            } else {
+                                say(&format!(
+                                    "not starting: silent topics {}",
+                                    silent.join(", ")
+                                ));
+                            }
+                        }
+                        Action::Save => {
+                            if report_save(&mut rec)? {
+                                saved += 1;
+                            }
+                        }
+                        Action::Rerecord => {
+                            let was_recording = rec.is_recording();
+                            let gone = rec.discard()?;
+                            if !was_recording && gone.is_some() {
+                                saved = saved.saturating_sub(1);
+                            }
+                            match gone {
+                                Some(f) => say(&format!("discarded {f} (moved to discarded/)")),
+                                None => say("nothing to discard"),
+                            }
+                            let p = rec.start_episode(&meta)?;
+                            say(&format!("re-recording {}", p.display()));
+                        }
+                        Action::Quit => return Ok(Some(Action::Quit)),
+                        Action::Ignore => {}
+                    }
+                    Ok(None)
+                })();
+                match step {
+                    Ok(Some(q)) => break Ok(q),
+                    Ok(None) => {}
+                    Err(e) => break Err(e),
+                }
+            };
+            if rec.is_recording() && report_save(&mut rec)? {
+                saved += 1;
+            }
+            drop(raw);
+            rec.close();
+            eprintln!();
+            result?;
+            println!("{saved} episodes saved to {}", a.dataset.display());
+            Ok(())
+        }
+
+        #[cfg(test)]
+        mod tests {
+            use super::*;
+
+            #[test]
+            fn lerobot_keys_map_to_actions() {
+                assert_eq!(action(Key::Space, false), Action::Start);
+                assert_eq!(action(Key::Space, true), Action::Ignore);
+                assert_eq!(action(Key::Right, true), Action::Save);
+                assert_eq!(action(Key::Right, false), Action::Ignore);
+                assert_eq!(action(Key::Left, true), Action::Rerecord);
+                assert_eq!(action(Key::Left, false), Action::Rerecord);
+                assert_eq!(action(Key::Quit, true), Action::Quit);
+                assert_eq!(action(Key::Quit, false), Action::Quit);
+                assert_eq!(action(Key::Other, true), Action::Ignore);
+            }
+
+            #[test]
+            fn terminal_events_become_keys() {
+                let k = |c| KeyEvent::new(c, KeyModifiers::NONE);
+                assert_eq!(Key::from(k(KeyCode::Char(' '))), Key::Space);
+                assert_eq!(Key::from(k(KeyCode::Right)), Key::Right);
+                assert_eq!(Key::from(k(KeyCode::Left)), Key::Left);
+                assert_eq!(Key::from(k(KeyCode::Esc)), Key::Quit);
+                assert_eq!(Key::from(k(KeyCode::Char('q'))), Key::Quit);
+                assert_eq!(Key::from(k(KeyCode::Char('c'))), Key::Other);
+                assert_eq!(
+                    Key::from(KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL)),
+                    Key::Quit
+                );
+                assert_eq!(Key::from(k(KeyCode::Enter)), Key::Other);
+            }
+        }
     }
 
     /// Arguments of `sim-robot`.

@@ -81,6 +81,12 @@ pub trait Task: Send + Sync {
     fn time_limit(&self) -> f64;
     /// The default dynamics of a condition (none for `Static`).
     fn dynamics(&self, condition: Condition) -> DynamicsSpec;
+    /// Frames of symmetric objects and their n-fold symmetry about the frame's z axis, as a
+    /// person setting up training would declare them (the sponge looks the same turned by
+    /// half a turn); a policy may use it, the world never does.
+    fn symmetries(&self) -> std::collections::BTreeMap<String, u32> {
+        std::collections::BTreeMap::new()
+    }
 }
 
 /// Names of the tasks whose experts are verified to work.

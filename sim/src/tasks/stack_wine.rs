@@ -234,6 +234,11 @@ impl Task for StackWine {
         15.0
     }
 
+    fn symmetries(&self) -> std::collections::BTreeMap<String, u32> {
+        // A bottle is round: the expert grasps at whichever of its 8 side sites faces the robot.
+        [("bottle".to_string(), 8)].into()
+    }
+
     fn dynamics(&self, condition: Condition) -> DynamicsSpec {
         DynamicsSpec::reach_then_carry(condition)
     }

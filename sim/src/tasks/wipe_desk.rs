@@ -311,6 +311,11 @@ impl Task for WipeDesk {
         15.0
     }
 
+    fn symmetries(&self) -> std::collections::BTreeMap<String, u32> {
+        // The sponge's grasp site is 2-fold: the expert takes whichever side is nearer.
+        [("sponge".to_string(), 2)].into()
+    }
+
     fn dynamics(&self, condition: Condition) -> DynamicsSpec {
         // The sponge and spots move during the reach, then the spots move again while the
         // sponge is carried to them and the wipe begins.
