@@ -35,18 +35,20 @@ impl Agent for A {
     }
 }
 
-/// τ_ω against success on every cell of the four learnable tasks (200 episodes, seed 1) and
-/// the mean number of selected frames per skill.
+/// τ_ω against success on every cell of every task but stack_wine (which the unimodal base
+/// policy cannot learn; 200 episodes, seed 1) and the mean number of selected frames per
+/// skill. `TAUS=0.1,0.3` picks the values.
 #[test]
 #[ignore]
 fn sweep_tau_omega() {
-    for tau in [0.0, 0.01, 0.05, 0.1, 0.2, 0.3] {
+    let taus: Vec<f64> = std::env::var("TAUS").map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect()).unwrap_or_else(|_| vec![0.0, 0.01, 0.05, 0.1, 0.2, 0.3]);
+    for tau in taus {
         let mut line = format!("tau_omega {tau:<5}");
         let mut sum = 0.0;
         let mut n = 0.0;
         let mut frames = 0usize;
         let mut skills = 0usize;
-        for name in ["handover", "place_cup", "lift_tray", "open_microwave"] {
+        for name in dynamac_sim::task_names().iter().copied().filter(|n| *n != "stack_wine") {
             let task = dynamac_sim::task(name).unwrap();
             let demos = dynamac_sim::demonstrations(task.as_ref(), 5, 0).unwrap();
             let ds = dynamac_core::Dataset {
