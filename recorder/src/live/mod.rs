@@ -378,15 +378,20 @@ impl LiveRecorder {
             .map_err(|_| RecorderError::Live("the writer thread does not take commands".into()))
     }
 
-    /// Starts the next episode of the dataset (`episodes/NNNN.mcap.partial`); returns the
-    /// partial file's path.
+    /// Starts the next episode of the dataset (`episodes/NNNN.mcap.partial`), with the wall
+    /// clock now as its start time; returns the partial file's path.
     pub fn start_episode(&mut self, meta: &EpisodeMeta) -> Result<PathBuf> {
         if self.current.is_some() {
             return Err(RecorderError::Live(
                 "an episode is already being recorded".into(),
             ));
         }
-        let w = self.dataset.start_episode(&self.setup, meta)?;
+        // A live episode starts now, whenever `meta` was made: callers reuse one meta for a
+        // whole session, and every episode stamped with the session's start was the result.
+        let mut meta = meta.clone();
+        meta.start_wall_time_ns = wall_now_ns();
+        meta.stop_wall_time_ns = None;
+        let w = self.dataset.start_episode(&self.setup, &meta)?;
         let partial = w.partial_path().to_path_buf();
         {
             let mut stats = lock(&self.shared.stats);
