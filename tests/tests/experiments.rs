@@ -41,14 +41,20 @@ impl Agent for A {
 #[test]
 #[ignore]
 fn sweep_tau_omega() {
-    let taus: Vec<f64> = std::env::var("TAUS").map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect()).unwrap_or_else(|_| vec![0.0, 0.01, 0.05, 0.1, 0.2, 0.3]);
+    let taus: Vec<f64> = std::env::var("TAUS")
+        .map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect())
+        .unwrap_or_else(|_| vec![0.0, 0.01, 0.05, 0.1, 0.2, 0.3]);
     for tau in taus {
         let mut line = format!("tau_omega {tau:<5}");
         let mut sum = 0.0;
         let mut n = 0.0;
         let mut frames = 0usize;
         let mut skills = 0usize;
-        for name in dynamac_sim::task_names().iter().copied().filter(|n| *n != "stack_wine") {
+        for name in dynamac_sim::task_names()
+            .iter()
+            .copied()
+            .filter(|n| *n != "stack_wine")
+        {
             let task = dynamac_sim::task(name).unwrap();
             let demos = dynamac_sim::demonstrations(task.as_ref(), 5, 0).unwrap();
             let ds = dynamac_core::Dataset {

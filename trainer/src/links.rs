@@ -8,7 +8,8 @@
 //!   Depends on how repeatable grasps are across demos.
 //! * **co-motion** (within each demo, independent of the number of demos): the
 //!   end-effector→frame pose stays constant (within a few mm / a few hundredths of a radian,
-//!   for 90 % of the skill's steps) while the end-effector travels. A link shows in a fraction of demos ≥ `co_motion_demos`.
+//!   for 90 % of the skill's steps) while the end-effector travels. A link shows in a
+//!   fraction of demos ≥ `co_motion_demos`.
 
 use dynamac_core::pose::{self, Pose};
 use serde::{Deserialize, Serialize};
