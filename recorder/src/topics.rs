@@ -327,39 +327,9 @@ impl TopicMap {
                 self.world_frame, other.world_frame
             ));
         }
-        let arms: BTreeSet<&String> = self.arms.keys().chain(other.arms.keys()).collect();
-        for arm in arms {
-            match (self.arms.get(arm), other.arms.get(arm)) {
-                (Some(a), Some(b)) if a != b => {
-                    out.push(format!("arm {arm} topics {a:?} vs {b:?}"))
-                }
-                (Some(_), None) => out.push(format!("arm {arm} missing in the new setup")),
-                (None, Some(_)) => out.push(format!("arm {arm} not in the dataset")),
-                _ => {}
-            }
-        }
-        let objs: BTreeSet<&String> = self.objects.keys().chain(other.objects.keys()).collect();
-        for o in objs {
-            match (self.objects.get(o), other.objects.get(o)) {
-                (Some(a), Some(b)) if a != b => {
-                    out.push(format!("object {o} source {a:?} vs {b:?}"))
-                }
-                (Some(_), None) => out.push(format!("object {o} missing in the new setup")),
-                (None, Some(_)) => out.push(format!("object {o} not in the dataset")),
-                _ => {}
-            }
-        }
-        let cams: BTreeSet<&String> = self.cameras.keys().chain(other.cameras.keys()).collect();
-        for c in cams {
-            match (self.cameras.get(c), other.cameras.get(c)) {
-                (Some(a), Some(b)) if a != b => {
-                    out.push(format!("camera {c} topic {a:?} vs {b:?}"))
-                }
-                (Some(_), None) => out.push(format!("camera {c} missing in the new setup")),
-                (None, Some(_)) => out.push(format!("camera {c} not in the dataset")),
-                _ => {}
-            }
-        }
+        diff_entries("arm", "topics", &self.arms, &other.arms, &mut out);
+        diff_entries("object", "source", &self.objects, &other.objects, &mut out);
+        diff_entries("camera", "topic", &self.cameras, &other.cameras, &mut out);
         out
     }
 
@@ -498,9 +468,57 @@ impl Preset {
     }
 }
 
+/// Appends to `out` how two maps of named entries differ (`arm left topics … vs …`, `object cup
+/// missing in the new setup`): one wording for arms, objects and cameras alike.
+fn diff_entries<V: PartialEq + std::fmt::Debug>(
+    kind: &str,
+    field: &str,
+    dataset: &BTreeMap<String, V>,
+    new: &BTreeMap<String, V>,
+    out: &mut Vec<String>,
+) {
+    let names: BTreeSet<&String> = dataset.keys().chain(new.keys()).collect();
+    for name in names {
+        match (dataset.get(name), new.get(name)) {
+            (Some(a), Some(b)) if a != b => {
+                out.push(format!("{kind} {name} {field} {a:?} vs {b:?}"))
+            }
+            (Some(_), None) => out.push(format!("{kind} {name} missing in the new setup")),
+            (None, Some(_)) => out.push(format!("{kind} {name} not in the dataset")),
+            _ => {}
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn differences_name_every_changed_missing_and_new_entry() {
+        let a = TopicMap::from_preset("franka-bimanual", &[], &["cup", "bowl"]).expect("preset");
+        assert!(a.differences(&a).is_empty());
+        let mut b =
+            TopicMap::from_preset("franka-bimanual", &[], &["cup", "tray"]).expect("preset");
+        if let Some(l) = b.arms.get_mut("left") {
+            l.gripper = "/elsewhere".into();
+        }
+        let d = a.differences(&b);
+        assert!(
+            d.iter()
+                .any(|x| x.starts_with("arm left topics ") && x.contains("/elsewhere")),
+            "{d:?}"
+        );
+        assert!(
+            d.contains(&"object bowl missing in the new setup".to_string()),
+            "{d:?}"
+        );
+        assert!(
+            d.contains(&"object tray not in the dataset".to_string()),
+            "{d:?}"
+        );
+        assert_eq!(d.len(), 3, "{d:?}");
+    }
 
     #[test]
     fn bimanual_preset_namespaces_each_arm() {
