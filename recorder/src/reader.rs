@@ -12,6 +12,8 @@
 //!   non-monotonic and refusing the whole episode for it would throw away a good
 //!   demonstration. The count per topic is in [`ReadReport::dropped_out_of_order`].
 //! * **A zero stamp falls back to the log time** (publishers that never set the header).
+//! * **Forward jumps of the stamps** (over 0.5 s and 20 median periods) are kept with a
+//!   warning: training interpolates across them.
 //! * **Everything else is an error** naming file and topic: malformed CDR, NaN or non-unit
 //!   quaternions, a required topic that is absent, empty or of the wrong type.
 //! * Topics the map does not use are ignored (imported bags carry cameras, diagnostics...).
@@ -265,8 +267,37 @@ impl Ctx<'_> {
                 raw.samples.len()
             ));
         }
+        self.warn_gaps(raw, &t);
         self.report.messages_used += t.len();
         (t, v)
+    }
+
+    /// Warns about forward jumps of the stamps (a driver that stalled, a clock that stepped):
+    /// gaps longer than 0.5 s and 20 times the topic's median period. They are kept — a slow
+    /// tracker is not an error — but training interpolates across them, which a reviewer
+    /// should know.
+    fn warn_gaps(&mut self, raw_topic: &Raw<impl Clone>, t: &[f64]) {
+        if t.len() < 3 {
+            return;
+        }
+        let mut dts: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+        let gaps: Vec<(f64, f64)> = t
+            .windows(2)
+            .map(|w| (w[0], w[1] - w[0]))
+            .filter(|(_, dt)| *dt > 0.5)
+            .collect();
+        dts.sort_by(f64::total_cmp);
+        let median = dts[dts.len() / 2];
+        let gaps: Vec<&(f64, f64)> = gaps.iter().filter(|(_, dt)| *dt > 20.0 * median).collect();
+        if let Some((at, dt)) = gaps.iter().max_by(|a, b| a.1.total_cmp(&b.1)) {
+            self.warn(format!(
+                "{}: topic {}: header stamps jump forward {} time(s), the longest by {dt:.3} s after t = {at:.3} s (median period {:.4} s)",
+                raw_topic.what,
+                raw_topic.topic,
+                gaps.len(),
+                median
+            ));
+        }
     }
 
     fn pose_track(&mut self, raw: &Raw<RosPose>, origin: i64) -> Result<PoseTrack> {

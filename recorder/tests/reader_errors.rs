@@ -234,3 +234,30 @@ fn zero_stamps_fall_back_to_log_time() {
         ep.report.warnings
     );
 }
+
+#[test]
+fn forward_clock_jumps_are_kept_with_a_warning() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let p = dir.path().join("0000.mcap");
+    let q = [1.0, 0.0, 0.0, 0.0];
+    // 100 Hz for 0.5 s, then the stamps jump 3 s ahead, then 100 Hz again.
+    let ms = 1_000_000;
+    let stamps: Vec<i64> = (0..50)
+        .map(|i| i * 10 * ms)
+        .chain((0..50).map(|i| 3_490 * ms + i * 10 * ms))
+        .collect();
+    bag_with_gripper(
+        &p,
+        &stamps.iter().map(|s| pose_msg(*s, q)).collect::<Vec<_>>(),
+    );
+    let ep = read_episode(&p).expect("read");
+    assert_eq!(ep.demo.arms["arm"].ee.t.len(), 100, "nothing is dropped");
+    let w: Vec<&String> = ep
+        .report
+        .warnings
+        .iter()
+        .filter(|w| w.contains("jump forward"))
+        .collect();
+    assert_eq!(w.len(), 1, "{:?}", ep.report.warnings);
+    assert!(w[0].contains("/ee") && w[0].contains("3.000 s"), "{}", w[0]);
+}
