@@ -200,6 +200,27 @@ impl Gaussian {
         }
     }
 
+    /// The distribution of `x · offset` for `x` drawn from this Gaussian: the same randomness
+    /// seen from another point rigidly attached to the pose (a held object, a turned gripper).
+    ///
+    /// Linearised at the mean: with `x = μ · Exp(u)` (body rotation tangent `u`, half-angle
+    /// units as in [`crate::quat`]) and `offset = (t, q_t)`, the new rotation tangent is
+    /// `R_tᵀ u` (exact) and the new position moves by `δp − 2 R_μ [t]× u` (first order).
+    pub fn right_mul(&self, offset: &Pose) -> Gaussian {
+        let r_mu = self.mean.rotation.to_rotation_matrix().into_inner();
+        let r_t = offset.rotation.to_rotation_matrix().into_inner();
+        let t = offset.translation.vector;
+        let mut j = Matrix6::identity();
+        j.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(-2.0 * r_mu * t.cross_matrix()));
+        j.fixed_view_mut::<3, 3>(3, 3).copy_from(&r_t.transpose());
+        let cov = j * self.cov * j.transpose();
+        Gaussian {
+            mean: self.mean * offset,
+            cov: 0.5 * (cov + cov.transpose()),
+        }
+    }
+
     /// Karcher mean and covariance of samples with optional weights (normalised here).
     ///
     /// The mean iterates `μ ← Exp_μ(Σ wᵢ Log_μ(xᵢ))` from the first sample until the update is
@@ -304,6 +325,20 @@ pub fn expert_to_world(e: &Expert, frame: &Pose) -> Expert {
             &frame.rotation.to_rotation_matrix().into_inner(),
         ),
     }
+}
+
+/// How much experts disagree about a pose: `Σᵢ Log_{μᵢ}(x)ᵀ Λᵢ Log_{μᵢ}(x)`, the squared
+/// Mahalanobis distances of `x` from every expert. At a product's mean it is the residual the
+/// product could not reconcile; comparing it across alternatives (which side of a symmetric
+/// object) picks the one under which the streams agree.
+pub fn disagreement(experts: &[Expert], x: &Pose) -> f64 {
+    experts
+        .iter()
+        .map(|e| {
+            let u = crate::pose::log_at(&e.mean, x);
+            (u.transpose() * e.precision * u)[(0, 0)]
+        })
+        .sum()
 }
 
 /// Adds one expert's precision, transported by `T = blockdiag(I, r)`, to `lambda_sum` and its

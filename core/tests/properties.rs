@@ -113,3 +113,26 @@ proptest! {
         prop_assert!(dp < 1e-9 && dr < 1e-8, "dp {dp} dr {dr}");
     }
 }
+
+proptest! {
+    /// `right_mul`'s Jacobian matches finite differences of the exact map `x ↦ x · offset`,
+    /// and it moves the mean exactly.
+    #[test]
+    fn right_mul_is_the_push_forward(mu in arb_pose(), offset in arb_pose()) {
+        let eps = 1e-6;
+        let g = Gaussian::new(mu, Matrix6::identity()).unwrap();
+        let moved = g.right_mul(&offset);
+        let (dp, dr) = pose::distance(&moved.mean, &(mu * offset));
+        prop_assert!(dp < 1e-12 && dr < 1e-9);
+        // With Σ = I, the pushed covariance is J Jᵀ; compare J column by column.
+        let mut j = Matrix6::zeros();
+        for i in 0..6 {
+            let mut u = Vector6::zeros();
+            u[i] = eps;
+            let x = pose::exp_at(&mu, &u) * offset;
+            j.set_column(i, &(pose::log_at(&moved.mean, &x) / eps));
+        }
+        let err = (j * j.transpose() - moved.cov).amax();
+        prop_assert!(err < 1e-4, "J Jᵀ vs right_mul: {err}");
+    }
+}

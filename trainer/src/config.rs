@@ -196,6 +196,15 @@ pub struct TrainConfig {
     /// (`bottle = 8`): see [`crate::symmetry`]. Absent frames are not symmetric.
     #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
     pub symmetries: std::collections::BTreeMap<String, u32>,
+    /// The gripper's open jaws look the same after an n-fold turn about the approach axis
+    /// (2 for parallel jaws; 1: not symmetric, e.g. when joint limits forbid the other roll).
+    /// Skills that start with the gripper open are aligned and executed modulo that turn
+    /// (see [`crate::hand`]).
+    pub jaw_symmetry: u32,
+    /// A skill in which an object frame is linked models the *carried object's* pose rather
+    /// than the end-effector's, so how it was grasped does not spread the streams
+    /// (see [`crate::hand`]). `false` (default) models the end-effector, as the paper does.
+    pub carried_object: bool,
 }
 
 impl Default for TrainConfig {
@@ -214,6 +223,12 @@ impl Default for TrainConfig {
             world_frame: true,
             min_demos: 2,
             symmetries: Default::default(),
+            // A robot's gripper need not be symmetric (cables, joint limits); the user says so.
+            jaw_symmetry: 1,
+            // DynaBench (docs/benchmark.md): modelling the carried object lifts place_cup
+            // smooth 0.66 → 0.81 but costs sweep_dust (0.89/0.64/0.71/0.81 →
+            // 0.65/0.60/0.54/0.41); the paper's end-effector streams stay the default.
+            carried_object: false,
         }
     }
 }

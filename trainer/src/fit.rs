@@ -11,6 +11,7 @@ use dynamac_core::{ArmTrack, Dataset, Demonstration};
 
 use crate::config::TrainConfig;
 use crate::error::TrainError;
+use crate::hand::{self, Hand};
 use crate::links::{self, LinkEvidence};
 use crate::model::{
     ArmModel, FORMAT, FrameKind, FrameModel, Model, SkillModel, StepGaussian, VERSION,
@@ -30,6 +31,29 @@ struct Candidate {
     source: String,
     /// Virtual frames: the skill whose start pose they are.
     skill: Option<usize>,
+}
+
+/// Poses per demo and step.
+type PerDemo = Vec<Vec<Pose>>;
+
+/// Per arm: its skill boundaries per demo and, per skill and demo, the turn of its jaws.
+type Hands = BTreeMap<String, (Boundaries, Vec<Vec<Pose>>)>;
+
+/// The jaw turn of `arm` in demo `n` at fractional sample `x` (identity when unknown).
+fn jaw_at(jaws: &Hands, arm: &str, n: usize, x: f64) -> Pose {
+    let Some((bounds, offsets)) = jaws.get(arm) else {
+        return Pose::identity();
+    };
+    let b = &bounds[n];
+    let skill = b
+        .windows(2)
+        .position(|w| x < w[1] as f64)
+        .unwrap_or(b.len().saturating_sub(2));
+    offsets
+        .get(skill)
+        .and_then(|o| o.get(n))
+        .copied()
+        .unwrap_or_else(Pose::identity)
 }
 
 /// Progress of a training run: `(done, total)` units of work (skills over all arms).
@@ -100,49 +124,76 @@ pub fn train_with<B: BasePolicy>(
     let total: usize = per_arm.iter().map(|(_, b)| b[0].len() - 1).sum();
     let mut done = 0;
 
-    let mut arms = Vec::new();
-    let mut reports = Vec::new();
-    for (arm, bounds) in per_arm {
-        let mut candidates = Vec::new();
-        if config.world_frame {
-            candidates.push(Candidate {
-                name: "world".into(),
-                kind: FrameKind::World,
-                source: String::new(),
-                skill: None,
-            });
+    // Another arm's frame is that arm's end-effector turned by its jaw variant (see `hand`): a
+    // gripper that turned its open jaws the other way must not turn the frame this arm
+    // follows. (Not its full hand: a carrying arm's hand is the carried object, which is a
+    // frame of its own; counting it twice would double its weight in the product.) Jaw turns
+    // are known only after fitting, so fit again with them until they no longer change (one
+    // extra pass when any arm turns its jaws).
+    let mut jaws: Hands = BTreeMap::new();
+    let mut passes = 0;
+    let (arms, reports) = loop {
+        passes += 1;
+        let mut arms = Vec::new();
+        let mut reports = Vec::new();
+        let mut fitted_hands: Hands = BTreeMap::new();
+        for (arm, bounds) in &per_arm {
+            let mut candidates = Vec::new();
+            if config.world_frame {
+                candidates.push(Candidate {
+                    name: "world".into(),
+                    kind: FrameKind::World,
+                    source: String::new(),
+                    skill: None,
+                });
+            }
+            for name in demos[0].frames.keys() {
+                candidates.push(Candidate {
+                    name: name.clone(),
+                    kind: FrameKind::Object,
+                    source: name.clone(),
+                    skill: None,
+                });
+            }
+            for other in arm_names.iter().filter(|o| *o != arm) {
+                candidates.push(Candidate {
+                    name: format!("{other}_ee"),
+                    kind: FrameKind::OtherArm,
+                    source: other.clone(),
+                    skill: None,
+                });
+            }
+            let (model, report, offsets) = fit_arm(
+                base,
+                arm,
+                demos,
+                bounds,
+                candidates,
+                config,
+                overrides,
+                &jaws,
+                &mut || {
+                    if passes == 1 {
+                        done += 1;
+                        progress(done, total);
+                    }
+                },
+            )?;
+            fitted_hands.insert(arm.clone(), (bounds.clone(), offsets));
+            arms.push(model);
+            reports.push(report);
         }
-        for name in demos[0].frames.keys() {
-            candidates.push(Candidate {
-                name: name.clone(),
-                kind: FrameKind::Object,
-                source: name.clone(),
-                skill: None,
-            });
+        let bare = fitted_hands
+            .values()
+            .all(|(_, o)| o.iter().flatten().all(|p| *p == Pose::identity()));
+        if (passes == 1 && bare) || fitted_hands == jaws || passes == 3 {
+            break (arms, reports);
         }
-        for other in arm_names.iter().filter(|o| **o != arm) {
-            candidates.push(Candidate {
-                name: format!("{other}_ee"),
-                kind: FrameKind::OtherArm,
-                source: other.clone(),
-                skill: None,
-            });
-        }
-        let (model, report) = fit_arm(
-            base,
-            &arm,
-            demos,
-            &bounds,
-            candidates,
-            config,
-            overrides,
-            &mut || {
-                done += 1;
-                progress(done, total);
-            },
-        )?;
-        arms.push(model);
-        reports.push(report);
+        jaws = fitted_hands;
+    };
+    let (mut arms, mut reports) = (arms, reports);
+    if config.method.selection() && config.method.virtual_frames() {
+        crate::stale::deselect(&mut arms, &mut reports);
     }
     for o in &overrides.links {
         check_override_target(&reports, &o.arm, o.skill, &o.frame)?;
@@ -196,6 +247,10 @@ fn check_override_target(
 }
 
 /// Pose of a candidate frame in demo `n` at fractional sample `x`.
+///
+/// A virtual frame is the pose skill `j` models (its hand, `hand_offset`) at that skill's start.
+/// Another arm's frame is that arm's end-effector turned by its jaws, `other_hand(arm, x)`.
+#[allow(clippy::too_many_arguments)]
 fn frame_pose(
     c: &Candidate,
     demo: &Demonstration,
@@ -203,20 +258,27 @@ fn frame_pose(
     bounds: &[usize],
     x: f64,
     dynamic: bool,
+    hand_offset: impl Fn(usize) -> Pose,
+    other_hand: impl Fn(&str, f64) -> Pose,
 ) -> Pose {
-    let track = match c.kind {
-        FrameKind::World => return Pose::identity(),
+    let x = if dynamic { x } else { 0.0 };
+    let sample = |track: &dynamac_core::PoseTrack| {
+        if dynamic {
+            track.at_index(x)
+        } else {
+            track.poses[0]
+        }
+    };
+    match c.kind {
+        FrameKind::World => Pose::identity(),
         FrameKind::Virtual => {
             let j = c.skill.unwrap_or(0);
-            return demo.arms[arm].ee.poses[bounds[j]];
+            demo.arms[arm].ee.poses[bounds[j]] * hand_offset(j)
         }
-        FrameKind::Object => &demo.frames[&c.source],
-        FrameKind::OtherArm => &demo.arms[&c.source].ee,
-    };
-    if dynamic {
-        track.at_index(x)
-    } else {
-        track.poses[0]
+        FrameKind::Object => sample(&demo.frames[&c.source]),
+        // Frozen frames are frozen unturned: the jaws' turn is chosen after the snapshot.
+        FrameKind::OtherArm if !dynamic => sample(&demo.arms[&c.source].ee),
+        FrameKind::OtherArm => sample(&demo.arms[&c.source].ee) * other_hand(&c.source, x),
     }
 }
 
@@ -229,12 +291,18 @@ fn fit_arm<B: BasePolicy>(
     mut candidates: Vec<Candidate>,
     cfg: &TrainConfig,
     ov: &Overrides,
+    jaws: &Hands,
     tick: &mut dyn FnMut(),
-) -> Result<(ArmModel, ArmReport), TrainError> {
+) -> Result<(ArmModel, ArmReport, Vec<Vec<Pose>>), TrainError> {
     let method = cfg.method;
     let n_skills = bounds[0].len() - 1;
     let mut skills = Vec::with_capacity(n_skills);
     let mut skill_reports = Vec::with_capacity(n_skills);
+    // Per skill, per demo: the offset from the end-effector to the pose the skill models.
+    let mut hand_offsets: Vec<Vec<Pose>> = Vec::with_capacity(n_skills);
+    // Per skill, per demo: the turn of the jaws in effect (chosen by the last open-jaw skill;
+    // what another arm's frame of this arm is turned by).
+    let mut jaw_offsets: Vec<Vec<Pose>> = Vec::with_capacity(n_skills);
     for k in 0..n_skills {
         if method.virtual_frames() {
             // V ← V ∪ {EE_{t_k}}: the end-effector pose at this skill's start, kept for later skills.
@@ -261,29 +329,41 @@ fn fit_arm<B: BasePolicy>(
             evidence: Option<LinkEvidence>,
             linked: bool,
             overridden: bool,
+            /// World poses per demo and step (turned for symmetric frames).
+            frame_world: Vec<Vec<Pose>>,
         }
-        let mut fitted = Vec::with_capacity(candidates.len());
-        for c in &candidates {
+        // Streams of candidate `c` seen by the modelled poses `hand_world[demo][step]`.
+        let fit_candidate = |c: &Candidate,
+                             hand_world: &[Vec<Pose>],
+                             offsets: &[Vec<Pose>]|
+         -> Result<(PerDemo, PerDemo, B::Stream), TrainError> {
             let mut frame_world: Vec<Vec<Pose>> = demos
                 .iter()
                 .enumerate()
                 .map(|(n, d)| {
                     idx[n]
                         .iter()
-                        .map(|x| frame_pose(c, d, arm, &bounds[n], *x, method.dynamic_frames()))
+                        .map(|x| {
+                            frame_pose(
+                                c,
+                                d,
+                                arm,
+                                &bounds[n],
+                                *x,
+                                method.dynamic_frames(),
+                                |j| offsets.get(j).map_or_else(Pose::identity, |o| o[n]),
+                                |other, x| jaw_at(jaws, other, n, x),
+                            )
+                        })
                         .collect()
                 })
                 .collect();
-            let symmetry = (c.kind == FrameKind::Object)
-                .then(|| cfg.symmetries.get(&c.name).copied())
-                .flatten()
-                .filter(|n| *n > 1);
-            if let Some(n) = symmetry {
-                crate::symmetry::align(&mut frame_world, &ee_world, n);
+            if let Some(n) = object_symmetry(cfg, c) {
+                crate::symmetry::align(&mut frame_world, hand_world, n);
             }
             let local: Vec<Vec<Pose>> = frame_world
                 .iter()
-                .zip(&ee_world)
+                .zip(hand_world)
                 .map(|(fw, ew)| {
                     fw.iter()
                         .zip(ew)
@@ -292,6 +372,13 @@ fn fit_arm<B: BasePolicy>(
                 })
                 .collect();
             let stream = base.fit_stream(&local)?;
+            Ok((frame_world, local, stream))
+        };
+        // Link analysis sees the end-effector itself (this skill's virtual frame unturned).
+        hand_offsets.push(vec![Pose::identity(); demos.len()]);
+        let mut fitted = Vec::with_capacity(candidates.len());
+        for c in &candidates {
+            let (frame_world, local, stream) = fit_candidate(c, &ee_world, &hand_offsets)?;
             let m_curve = stream.gmsd_curve();
             let evidence = matches!(c.kind, FrameKind::Object | FrameKind::OtherArm)
                 .then(|| links::analyse(&m_curve, &local, &ee_world, &frame_world, &cfg.links));
@@ -303,7 +390,104 @@ fn fit_arm<B: BasePolicy>(
                 evidence,
                 linked: forced.unwrap_or(analysed),
                 overridden: forced.is_some(),
+                frame_world,
             });
+        }
+
+        // What this skill models: the carried object, open jaws, or the end-effector.
+        let carried = cfg
+            .carried_object
+            .then(|| {
+                candidates
+                    .iter()
+                    .zip(&fitted)
+                    .position(|(c, f)| c.kind == FrameKind::Object && f.linked)
+            })
+            .flatten();
+        let hand = match carried {
+            Some(i) => Hand::Carried {
+                frame: candidates[i].name.clone(),
+                symmetry: object_symmetry(cfg, &candidates[i]).unwrap_or(1),
+            },
+            None if cfg.jaw_symmetry > 1 && gripper.first().is_some_and(|g| *g > 0.0) => {
+                Hand::Jaws {
+                    fold: cfg.jaw_symmetry,
+                }
+            }
+            None if cfg.jaw_symmetry > 1 && k > 0 => Hand::Kept,
+            None => Hand::EndEffector,
+        };
+        if hand == Hand::Kept {
+            let previous = hand_offsets[k - 1].clone();
+            hand_offsets[k] = previous;
+        }
+        if hand == Hand::Kept && hand_offsets[k].iter().any(|c| *c != Pose::identity()) {
+            let hand_world: Vec<Vec<Pose>> = ee_world
+                .iter()
+                .zip(&hand_offsets[k])
+                .map(|(e, c)| e.iter().map(|p| p * c).collect())
+                .collect();
+            for (c, f) in candidates.iter().zip(fitted.iter_mut()) {
+                if !f.linked {
+                    let (frame_world, _, stream) = fit_candidate(c, &hand_world, &hand_offsets)?;
+                    f.m_curve = stream.gmsd_curve();
+                    f.stream = stream;
+                    f.frame_world = frame_world;
+                }
+            }
+        }
+        jaw_offsets.push(match k {
+            0 => vec![Pose::identity(); demos.len()],
+            _ => jaw_offsets[k - 1].clone(),
+        });
+        if matches!(hand, Hand::Jaws { .. } | Hand::Carried { .. }) {
+            let per_demo: Vec<Vec<Pose>> = (0..demos.len())
+                .map(|n| {
+                    let object = carried.map(|i| {
+                        frame_pose(
+                            &candidates[i],
+                            &demos[n],
+                            arm,
+                            &bounds[n],
+                            idx[n][0],
+                            true,
+                            |_| Pose::identity(),
+                            |_, _| Pose::identity(),
+                        )
+                    });
+                    hand.offsets(object.as_ref(), &ee_world[n][0])
+                })
+                .collect();
+            let references: Vec<hand::Reference<'_>> = candidates
+                .iter()
+                .zip(&fitted)
+                .filter(|(c, f)| c.kind != FrameKind::Virtual && !f.linked)
+                .map(|(c, f)| hand::Reference {
+                    poses: &f.frame_world,
+                    symmetry: object_symmetry(cfg, c).unwrap_or(1),
+                })
+                .collect();
+            let chosen = hand::align(&ee_world, &per_demo, &references);
+            let hand_world: Vec<Vec<Pose>> = ee_world
+                .iter()
+                .zip(&chosen)
+                .map(|(e, c)| e.iter().map(|p| p * c).collect())
+                .collect();
+            if matches!(hand, Hand::Jaws { .. }) {
+                jaw_offsets[k] = chosen.clone();
+            }
+            if let Some(last) = hand_offsets.last_mut() {
+                *last = chosen;
+            }
+            // Unlinked streams see the modelled pose; linked ones keep what link analysis saw.
+            for (c, f) in candidates.iter().zip(fitted.iter_mut()) {
+                if !f.linked {
+                    let (frame_world, _, stream) = fit_candidate(c, &hand_world, &hand_offsets)?;
+                    f.m_curve = stream.gmsd_curve();
+                    f.stream = stream;
+                    f.frame_world = frame_world;
+                }
+            }
         }
 
         // Selection over the unlinked candidates and the virtual frames.
@@ -374,6 +558,7 @@ fn fit_arm<B: BasePolicy>(
                 omega: omega[i],
                 selected: selected[i],
                 overridden: f.overridden || sel_overridden[i],
+                stale: false,
             });
             frames.push(FrameModel {
                 name: c.name.clone(),
@@ -383,10 +568,7 @@ fn fit_arm<B: BasePolicy>(
                 omega: omega[i],
                 linked: f.linked,
                 selected: selected[i],
-                symmetry: (c.kind == FrameKind::Object)
-                    .then(|| cfg.symmetries.get(&c.name).copied())
-                    .flatten()
-                    .filter(|n| *n > 1),
+                symmetry: object_symmetry(cfg, c),
                 steps,
             });
         }
@@ -399,12 +581,14 @@ fn fit_arm<B: BasePolicy>(
             n_steps,
             gripper,
             frames,
+            hand: hand.clone(),
         });
         skill_reports.push(SkillReport {
             index: k,
             n_steps,
             spans,
             frames: frame_reports,
+            hand,
         });
         tick();
     }
@@ -419,7 +603,16 @@ fn fit_arm<B: BasePolicy>(
             skills,
         },
         report,
+        jaw_offsets,
     ))
+}
+
+/// The declared n-fold symmetry of an object frame (`None` for other kinds and n ≤ 1).
+fn object_symmetry(cfg: &TrainConfig, c: &Candidate) -> Option<u32> {
+    (c.kind == FrameKind::Object)
+        .then(|| cfg.symmetries.get(&c.name).copied())
+        .flatten()
+        .filter(|n| *n > 1)
 }
 
 /// The gripper command per step: closed (0) where most demos had commanded it closed, else

@@ -105,6 +105,9 @@ pub struct SkillModel {
     pub gripper: Vec<f64>,
     /// Candidate frames.
     pub frames: Vec<FrameModel>,
+    /// What the streams model; absent: the end-effector (see `hand`).
+    #[serde(default, skip_serializing_if = "crate::hand::Hand::is_end_effector")]
+    pub hand: crate::hand::Hand,
 }
 
 /// The policy of one arm.

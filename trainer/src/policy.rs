@@ -9,11 +9,14 @@
 
 use std::collections::BTreeMap;
 
-use dynamac_core::gaussian::{Expert, Gaussian, ProductOptions, expert_to_world, fuse};
+use dynamac_core::gaussian::{
+    Expert, Gaussian, ProductOptions, disagreement, expert_to_world, fuse,
+};
 use dynamac_core::pose::{self, Pose};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ModelError, PolicyError};
+use crate::hand::Hand;
 use crate::model::{FrameKind, Model};
 
 /// What the policy sees each step: the current pose of every tracked frame and of every arm's
@@ -92,6 +95,7 @@ struct RtFrame {
 struct RtSkill {
     gripper: Vec<f64>,
     frames: Vec<RtFrame>,
+    hand: Hand,
 }
 
 #[derive(Debug, Clone)]
@@ -99,14 +103,21 @@ struct State {
     skill: usize,
     step: usize,
     virtuals: Vec<Option<Pose>>,
-    pending_virtual: bool,
+    /// Offset from the end-effector to the pose the current skill models (chosen at skill
+    /// start), and its inverse unless it is the identity.
+    hand: Pose,
+    hand_inv: Option<Pose>,
+    /// The turn of the jaws in effect (chosen by the last open-jaw skill): what other arms
+    /// turn this arm's end-effector frame by.
+    jaw: Pose,
     snapshot: Option<Observation>,
     waited: usize,
     last_target: Option<Pose>,
     finished: bool,
     /// Per frame of the current skill, the turn of a symmetric frame (chosen at skill start).
     variants: Vec<u32>,
-    /// The current skill has just started: choose the variants of symmetric frames.
+    /// The current skill has just started: take its virtual frame, choose the hand's variant
+    /// and the turns of symmetric frames.
     choose_variants: bool,
 }
 
@@ -133,6 +144,42 @@ fn check(name: &str, p: &Pose) -> Result<(), PolicyError> {
         Ok(())
     } else {
         Err(PolicyError::BadPose(name.to_string()))
+    }
+}
+
+/// The current jaw turns of the other arms of a [`Policy`] (empty for an arm alone).
+#[derive(Debug, Clone, Copy, Default)]
+struct OtherHands<'a> {
+    names: &'a [String],
+    hands: &'a [Pose],
+}
+
+impl OtherHands<'_> {
+    fn hand(&self, arm: &str) -> Pose {
+        self.names
+            .iter()
+            .position(|n| n == arm)
+            .and_then(|i| self.hands.get(i))
+            .copied()
+            .unwrap_or_else(Pose::identity)
+    }
+}
+
+/// The experts of a skill's last step, with the frames' current poses (`None`: this skill's
+/// own virtual frame, taken as `own_virtual`) and symmetric frames turned by `variants`.
+fn end_experts(
+    skill: &RtSkill,
+    poses: &[Option<Pose>],
+    variants: &[u32],
+    own_virtual: &Pose,
+    buf: &mut Vec<Expert>,
+) {
+    buf.clear();
+    for ((f, p), v) in skill.frames.iter().zip(poses).zip(variants) {
+        if let Some(last) = f.experts.last() {
+            let frame = p.unwrap_or(*own_virtual) * crate::symmetry::variant(f.symmetry, *v);
+            buf.push(expert_to_world(last, &frame));
+        }
     }
 }
 
@@ -182,6 +229,7 @@ impl ArmPolicy {
             skills.push(RtSkill {
                 gripper: sk.gripper.clone(),
                 frames,
+                hand: sk.hand.clone(),
             });
         }
         Ok(ArmPolicy {
@@ -207,13 +255,13 @@ impl ArmPolicy {
             .get(&self.name)
             .ok_or_else(|| PolicyError::MissingArm(self.name.clone()))?;
         check(&self.name, &ee)?;
-        let mut virtuals = vec![None; self.skills.len()];
-        virtuals[0] = Some(ee);
         self.state = Some(State {
             skill: 0,
             step: 0,
-            virtuals,
-            pending_virtual: false,
+            virtuals: vec![None; self.skills.len()],
+            hand: Pose::identity(),
+            hand_inv: None,
+            jaw: Pose::identity(),
             snapshot: (!self.dynamic).then(|| obs.clone()),
             waited: 0,
             last_target: None,
@@ -236,80 +284,160 @@ impl ArmPolicy {
 
     /// One control step: the command for the current step, then advance (holding while the
     /// end-effector lags, if configured).
+    ///
+    /// Alone, an arm sees other arms' end-effectors as they are; in a [`Policy`] it sees them
+    /// turned by their jaw variants, as in training.
     pub fn step(&mut self, obs: &Observation) -> Result<Command, PolicyError> {
-        let (mut cmd, lagging) = self.command(obs)?;
+        let (mut cmd, lagging) = self.command(obs, OtherHands::default())?;
         cmd.finished = self.advance(lagging);
         Ok(cmd)
     }
 
     /// The command for the current step and whether the end-effector lags the previous
     /// command (by more than `wait_when_lagging`, and not yet held for `max_wait_steps`).
-    fn command(&mut self, obs: &Observation) -> Result<(Command, bool), PolicyError> {
+    fn command(
+        &mut self,
+        obs: &Observation,
+        others: OtherHands<'_>,
+    ) -> Result<(Command, bool), PolicyError> {
         let st = self.state.as_mut().ok_or(PolicyError::NotReset)?;
         let ee = *obs
             .ee
             .get(&self.name)
             .ok_or_else(|| PolicyError::MissingArm(self.name.clone()))?;
         check(&self.name, &ee)?;
-        if st.pending_virtual {
-            st.virtuals[st.skill] = Some(ee);
-            st.pending_virtual = false;
-        }
         let frames_obs = st.snapshot.as_ref().unwrap_or(obs);
         let skill = &self.skills[st.skill];
         let t = st.step;
-        self.buf.clear();
-        if st.choose_variants {
-            st.variants.clear();
-            st.variants.resize(skill.frames.len(), 0);
-        }
-        for (i, f) in skill.frames.iter().enumerate() {
-            let frame = match &f.source {
-                Source::World => Pose::identity(),
-                Source::Object(n) => {
-                    *frames_obs
-                        .frames
-                        .get(n)
-                        .ok_or_else(|| PolicyError::MissingFrame {
+        // The current frame poses (symmetric frames unturned); this skill's own virtual frame
+        // is filled in below once its hand variant is known.
+        let mut poses = Vec::with_capacity(skill.frames.len());
+        for f in &skill.frames {
+            let frame =
+                match &f.source {
+                    Source::World => Some(Pose::identity()),
+                    Source::Object(n) => Some(*frames_obs.frames.get(n).ok_or_else(|| {
+                        PolicyError::MissingFrame {
                             arm: self.name.clone(),
                             frame: n.clone(),
                             skill: st.skill,
-                        })?
-                }
-                Source::OtherArm(a) => {
-                    *frames_obs
-                        .ee
-                        .get(a)
-                        .ok_or_else(|| PolicyError::MissingFrame {
+                        }
+                    })?),
+                    Source::OtherArm(a) => Some(
+                        *frames_obs
+                            .ee
+                            .get(a)
+                            .ok_or_else(|| PolicyError::MissingFrame {
+                                arm: self.name.clone(),
+                                frame: format!("{a}_ee"),
+                                skill: st.skill,
+                            })?
+                            * if st.snapshot.is_some() {
+                                Pose::identity()
+                            } else {
+                                others.hand(a)
+                            },
+                    ),
+                    Source::Virtual(j) if *j == st.skill && st.choose_variants => None,
+                    Source::Virtual(j) => {
+                        Some(st.virtuals[*j].ok_or_else(|| PolicyError::MissingFrame {
                             arm: self.name.clone(),
-                            frame: format!("{a}_ee"),
+                            frame: format!("{}_ee@skill{j}", self.name),
                             skill: st.skill,
-                        })?
+                        })?)
+                    }
+                };
+            if let Some(p) = &frame {
+                check(&self.name, p)?;
+            }
+            poses.push(frame);
+        }
+        if st.choose_variants {
+            let offsets = match &skill.hand {
+                // Closed jaws keep the previous skill's offset.
+                Hand::Kept => vec![st.hand],
+                Hand::Carried { frame, .. } => {
+                    // The grasp the arm actually has: the object as observed now, not frozen.
+                    let object =
+                        obs.frames
+                            .get(frame)
+                            .ok_or_else(|| PolicyError::MissingFrame {
+                                arm: self.name.clone(),
+                                frame: frame.clone(),
+                                skill: st.skill,
+                            })?;
+                    check(&self.name, object)?;
+                    skill.hand.offsets(Some(object), &ee)
                 }
-                Source::Virtual(j) => st.virtuals[*j].ok_or_else(|| PolicyError::MissingFrame {
-                    arm: self.name.clone(),
-                    frame: format!("{}_ee@skill{j}", self.name),
-                    skill: st.skill,
-                })?,
+                hand => hand.offsets(None, &ee),
             };
-            check(&self.name, &frame)?;
-            let frame = if f.symmetry > 1 {
-                if st.choose_variants
-                    && let Some(last) = f.experts.last()
-                {
-                    st.variants[i] = crate::symmetry::choose(&frame, f.symmetry, &last.mean, &ee);
+            let first = offsets.first().copied().unwrap_or_else(Pose::identity);
+            st.variants.clear();
+            st.variants.resize(skill.frames.len(), 0);
+            // Turns of symmetric frames: the one under which the skill's streams agree best
+            // where it ends (see `symmetry`).
+            for i in 0..skill.frames.len() {
+                let n = skill.frames[i].symmetry;
+                if n <= 1 || poses[i].is_none() {
+                    continue;
                 }
-                frame * crate::symmetry::variant(f.symmetry, st.variants[i])
+                let mut best = (f64::INFINITY, 0);
+                for v in 0..n {
+                    st.variants[i] = v;
+                    end_experts(skill, &poses, &st.variants, &(ee * first), &mut self.buf);
+                    if let Ok(end) = fuse(&self.buf, &self.opts.product) {
+                        let d = disagreement(&self.buf, &end.mean);
+                        if d < best.0 {
+                            best = (d, v);
+                        }
+                    }
+                }
+                st.variants[i] = best.1;
+            }
+            // The hand's variant: the one that ends the skill with the least wrist rotation.
+            let mut best = (f64::INFINITY, first);
+            if offsets.len() > 1 {
+                for c in &offsets {
+                    end_experts(skill, &poses, &st.variants, &(ee * c), &mut self.buf);
+                    if let Ok(end) = fuse(&self.buf, &self.opts.product) {
+                        let turn = (end.mean * c.inverse()).rotation.angle_to(&ee.rotation);
+                        if turn < best.0 {
+                            best = (turn, *c);
+                        }
+                    }
+                }
+            }
+            let c = best.1;
+            st.virtuals[st.skill] = Some(ee * c);
+            st.hand = c;
+            if matches!(skill.hand, Hand::Jaws { .. }) {
+                st.jaw = c;
+            }
+            st.hand_inv = (c != Pose::identity()).then(|| c.inverse());
+            for p in poses.iter_mut().filter(|p| p.is_none()) {
+                *p = Some(ee * c);
+            }
+            st.choose_variants = false;
+        }
+        self.buf.clear();
+        for ((f, p), v) in skill.frames.iter().zip(&poses).zip(&st.variants) {
+            let frame = p.unwrap_or(ee);
+            let frame = if f.symmetry > 1 {
+                frame * crate::symmetry::variant(f.symmetry, *v)
             } else {
                 frame
             };
             self.buf.push(expert_to_world(&f.experts[t], &frame));
         }
-        st.choose_variants = false;
-        let fused = fuse(&self.buf, &self.opts.product).map_err(|e| PolicyError::Fusion {
+        let mut fused = fuse(&self.buf, &self.opts.product).map_err(|e| PolicyError::Fusion {
             arm: self.name.clone(),
             problem: e.to_string(),
         })?;
+        if let Some(inv) = &st.hand_inv {
+            // The streams fused the modelled pose; the arm is commanded where its
+            // end-effector must be for that pose.
+            fused = fused.right_mul(inv);
+        }
         let cmd = Command {
             target: fused.mean,
             gripper: skill.gripper[t],
@@ -344,7 +472,6 @@ impl ArmPolicy {
             } else if st.skill + 1 < self.skills.len() {
                 st.skill += 1;
                 st.step = 0;
-                st.pending_virtual = true;
                 st.choose_variants = true;
             } else {
                 st.finished = true;
@@ -358,6 +485,9 @@ impl ArmPolicy {
 #[derive(Debug, Clone)]
 pub struct Policy {
     arms: Vec<ArmPolicy>,
+    /// Arm names and their current jaw turns, index-aligned with `arms`.
+    names: Vec<String>,
+    hands: Vec<Pose>,
     /// Per arm, whether it lagged this step (reused buffer).
     lagging: Vec<bool>,
     /// Hold every arm while any lags.
@@ -373,6 +503,8 @@ impl Policy {
             .collect::<Result<_, _>>()?;
         Ok(Policy {
             lagging: vec![false; arms.len()],
+            names: arms.iter().map(|a| a.name.clone()).collect(),
+            hands: vec![Pose::identity(); arms.len()],
             arms,
             wait_together: opts.wait_together,
         })
@@ -406,8 +538,15 @@ impl Policy {
         out: &mut Vec<Command>,
     ) -> Result<(), PolicyError> {
         out.clear();
+        for (h, a) in self.hands.iter_mut().zip(&self.arms) {
+            *h = a.state.as_ref().map_or_else(Pose::identity, |s| s.jaw);
+        }
+        let others = OtherHands {
+            names: &self.names,
+            hands: &self.hands,
+        };
         for (a, lag) in self.arms.iter_mut().zip(self.lagging.iter_mut()) {
-            let (cmd, lagging) = a.command(obs)?;
+            let (cmd, lagging) = a.command(obs, others)?;
             out.push(cmd);
             *lag = lagging;
         }

@@ -28,6 +28,10 @@ pub struct FrameReport {
     pub selected: bool,
     /// A human override decided `linked` or `selected`.
     pub overridden: bool,
+    /// Another arm's frame deselected because that arm follows only its own virtual frames
+    /// where this skill ends (see `stale`).
+    #[serde(default)]
+    pub stale: bool,
 }
 
 /// One skill of one arm.
@@ -41,6 +45,9 @@ pub struct SkillReport {
     pub spans: Vec<(f64, f64)>,
     /// Candidates.
     pub frames: Vec<FrameReport>,
+    /// What the streams model (the end-effector, jaw variants, the carried object).
+    #[serde(default)]
+    pub hand: crate::hand::Hand,
 }
 
 impl SkillReport {
@@ -152,6 +159,13 @@ impl TrainReport {
                     .map(|f| format!("{} (ω {:.2})", f.name, f.omega))
                     .collect();
                 let _ = writeln!(s, "    selected {}", sel.join(", "));
+                for f in sk.frames.iter().filter(|f| f.stale) {
+                    let _ = writeln!(
+                        s,
+                        "    stale    {:<18} (ω {:.2}) that arm follows only its own virtual frames here",
+                        f.name, f.omega
+                    );
+                }
             }
         }
         s

@@ -4,8 +4,10 @@
 //! it at whichever symmetric side is convenient, so across demos the end-effector's pose in the
 //! object frame falls into n clusters; one Gaussian per step averages them into a pose that
 //! grasps nothing. Training therefore turns each demo's frame, per skill, by the variant that
-//! aligns it best with demo 0; at run time the policy picks, when a skill starts, the variant
-//! that reaches the skill's final pose with the least wrist rotation — what the person did.
+//! aligns it best with demo 0 where the skill ends (its goal; the way there may differ); at
+//! run time the policy picks, when a skill starts, the variant under which the skill's streams
+//! agree best at its end: the person's habits (grasping a round bottle from the robot's side)
+//! live in the other streams, and the chosen side reproduces them.
 
 use dynamac_core::pose::{self, Pose};
 use nalgebra::{Translation3, UnitQuaternion, Vector3};
@@ -19,10 +21,17 @@ pub fn variant(n: u32, v: u32) -> Pose {
     )
 }
 
-/// Mismatch of two local pose sequences: position in units of 5 cm plus rotation angle, summed.
+/// Share of a skill's last steps that decide a demo's variant.
+pub(crate) const GOAL_SHARE: f64 = 0.1;
+
+/// Mismatch of two local pose sequences over their last [`GOAL_SHARE`] of steps: position in
+/// units of 5 cm plus rotation angle, summed.
 fn mismatch(a: &[Pose], b: &[Pose]) -> f64 {
+    let n = a.len().min(b.len());
+    let skip = n - ((n as f64 * GOAL_SHARE).ceil() as usize).clamp(1, n.max(1));
     a.iter()
         .zip(b)
+        .skip(skip)
         .map(|(x, y)| {
             let (dp, dr) = pose::distance(x, y);
             dp / 0.05 + dr
@@ -60,20 +69,4 @@ pub fn align(frame_world: &mut [Vec<Pose>], ee_world: &[Vec<Pose>], n: u32) -> V
         chosen.push(best);
     }
     chosen
-}
-
-/// The variant a policy uses for a skill: the one whose world pose of the skill's final local
-/// target needs the least rotation from the end-effector's current orientation.
-pub fn choose(frame: &Pose, n: u32, final_local: &Pose, ee: &Pose) -> u32 {
-    (0..n.max(1))
-        .min_by(|a, b| {
-            let ra = (frame * variant(n, *a) * final_local)
-                .rotation
-                .angle_to(&ee.rotation);
-            let rb = (frame * variant(n, *b) * final_local)
-                .rotation
-                .angle_to(&ee.rotation);
-            ra.total_cmp(&rb)
-        })
-        .unwrap_or(0)
 }

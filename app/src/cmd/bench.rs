@@ -40,6 +40,14 @@ pub struct Args {
     /// 0.1 nearly repeatable (0.2–0.4 mm), for the no-link-analysis study.
     #[arg(long, default_value_t = 1.0)]
     pub grasp_noise_scale: f64,
+    /// Declare this n-fold jaw symmetry instead of the task's (1: the gripper may not be
+    /// turned; see the trainer's `hand` module).
+    #[arg(long)]
+    pub jaw_symmetry: Option<u32>,
+    /// Model the carried object in carrying skills instead of the end-effector (the paper's
+    /// representation, the default).
+    #[arg(long)]
+    pub carried_object: bool,
     /// Output folder for results.csv and results.md.
     #[arg(long)]
     pub out: PathBuf,
@@ -107,7 +115,16 @@ pub fn run(a: Args) -> Result<()> {
         let demos = dynamac_sim::demonstrations_with(task.as_ref(), a.demos, a.seed, &demo_opts)
             .with_context(|| format!("simulating {t} demos"))?;
         for m in &methods {
-            let (model, _) = evaluate::fit(task.as_ref(), &demos, *m, 20.0)?;
+            let (model, _) = evaluate::fit(
+                task.as_ref(),
+                &demos,
+                *m,
+                20.0,
+                evaluate::Study {
+                    jaw_symmetry: a.jaw_symmetry,
+                    carried_object: a.carried_object,
+                },
+            )?;
             for c in Condition::for_task(task.as_ref()) {
                 pb.set_message(format!("{t}/{}", c.as_str()));
                 let s = evaluate::eval(

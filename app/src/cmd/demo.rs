@@ -78,6 +78,7 @@ pub fn run(a: Args) -> Result<()> {
     let cfg = TrainConfig {
         rate_hz: loaded.dataset.rate_hz,
         symmetries: task.symmetries(),
+        jaw_symmetry: task.jaw_symmetry(),
         ..TrainConfig::default()
     };
     let (model, report) = dynamac_trainer::train(&loaded.dataset, &cfg, &loaded.overrides)?;
@@ -114,6 +115,7 @@ pub fn run(a: Args) -> Result<()> {
         &loaded.dataset.demos,
         Method::StaticFrames,
         cfg.rate_hz,
+        evaluate::Study::default(),
     )?;
     let conditions = Condition::for_task(task.as_ref());
     println!(

@@ -10,12 +10,22 @@ use dynamac_trainer::{
 
 use crate::agent::PolicyAgent;
 
-/// Trains `method` on `demos` of `task`.
+/// How the bench departs from a task's declared training setup (for studies).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Study {
+    /// Jaw symmetry to declare instead of the task's.
+    pub jaw_symmetry: Option<u32>,
+    /// Model the carried object in carrying skills instead of the end-effector.
+    pub carried_object: bool,
+}
+
+/// Trains `method` on a task's demos with the task's declared symmetries.
 pub fn fit(
     task: &dyn Task,
     demos: &[Demonstration],
     method: Method,
     rate_hz: f64,
+    study: Study,
 ) -> Result<(Model, TrainReport)> {
     let ds = Dataset {
         task: task.name().into(),
@@ -25,6 +35,8 @@ pub fn fit(
     let cfg = TrainConfig {
         rate_hz,
         symmetries: task.symmetries(),
+        jaw_symmetry: study.jaw_symmetry.unwrap_or_else(|| task.jaw_symmetry()),
+        carried_object: study.carried_object,
         ..TrainConfig::for_method(method)
     };
     train(&ds, &cfg, &Overrides::default())

@@ -87,6 +87,12 @@ pub trait Task: Send + Sync {
     fn symmetries(&self) -> std::collections::BTreeMap<String, u32> {
         std::collections::BTreeMap::new()
     }
+    /// The n-fold symmetry of the open jaws about the approach axis that this task's grasps
+    /// allow, as a person setting up training would declare it: every grasp site of the sim
+    /// is at least 2-fold (parallel jaws grasp the same after a half turn).
+    fn jaw_symmetry(&self) -> u32 {
+        2
+    }
 }
 
 /// Names of the tasks whose experts are verified to work.

@@ -1,0 +1,128 @@
+//! What a skill models (the trainer's `hand` module) and stale other-arm frames (`stale`),
+//! checked on the sim's tasks by rolling out trained policies.
+//!
+//! Each test compares the feature with the configuration that lacks it, so both directions
+//! can fail: the feature must make the difference the benchmark reports.
+
+use dynamac_sim::{Agent, ArmCommand, Command, Condition, Observation as SimObs, Task};
+use dynamac_trainer::hand::Hand;
+use dynamac_trainer::{
+    Method, Model, Observation, Overrides, Policy, PolicyOptions, TrainConfig, TrainReport, train,
+};
+
+struct PolicyAgent(Policy);
+
+fn observation(o: &SimObs) -> Observation {
+    Observation {
+        ee: o.ee.clone(),
+        frames: o.frames.clone(),
+    }
+}
+
+impl Agent for PolicyAgent {
+    fn reset(&mut self, o: &SimObs) {
+        self.0.reset(&observation(o)).expect("reset");
+    }
+    fn act(&mut self, o: &SimObs) -> Command {
+        self.0
+            .step(&observation(o))
+            .expect("step")
+            .into_iter()
+            .map(|(arm, c)| {
+                (
+                    arm,
+                    ArmCommand {
+                        target: c.target,
+                        gripper: c.gripper,
+                    },
+                )
+            })
+            .collect()
+    }
+}
+
+fn fit(task: &dyn Task, jaw_symmetry: u32, method: Method) -> (Model, TrainReport) {
+    let demos = dynamac_sim::demonstrations(task, 5, 0).expect("demos");
+    let ds = dynamac_core::Dataset {
+        task: task.name().into(),
+        rate_hz: 20.0,
+        demos,
+    };
+    let cfg = TrainConfig {
+        symmetries: task.symmetries(),
+        jaw_symmetry,
+        ..TrainConfig::for_method(method)
+    };
+    train(&ds, &cfg, &Overrides::default()).expect("train")
+}
+
+fn successes(task: &dyn Task, model: &Model, condition: Condition, episodes: usize) -> usize {
+    let policy = Policy::new(model, PolicyOptions::default()).expect("policy");
+    let make = move || -> Box<dyn Agent> { Box::new(PolicyAgent(policy.clone())) };
+    dynamac_sim::evaluate(task, condition, episodes, 1, &make).successes
+}
+
+#[test]
+fn stack_wine_grasps_only_modulo_the_jaws() {
+    // The expert rolls its wrist whichever way is shorter, so the demos' grasps are a half
+    // turn apart in the bottle frame; averaged, they grasp nothing.
+    let task = dynamac_sim::task("stack_wine").expect("task");
+    let (with, report) = fit(task.as_ref(), 2, Method::Dynamac);
+    let hands: Vec<&Hand> = report.arms[0].skills.iter().map(|s| &s.hand).collect();
+    assert_eq!(hands[0], &Hand::Jaws { fold: 2 }, "the reach starts open");
+    assert_eq!(hands[1], &Hand::Kept, "closed jaws keep their turn");
+    let (without, _) = fit(task.as_ref(), 1, Method::Dynamac);
+    let n = 20;
+    let (a, b) = (
+        successes(task.as_ref(), &with, Condition::Static, n),
+        successes(task.as_ref(), &without, Condition::Static, n),
+    );
+    assert!(a >= 18, "with jaw symmetry {a}/{n}");
+    assert!(b <= 4, "without jaw symmetry {b}/{n}");
+    // The hand survives the model file.
+    let back =
+        Model::from_json("test", &serde_json::to_string(&with).expect("json")).expect("reload");
+    assert_eq!(back, with);
+}
+
+#[test]
+fn handover_sees_the_other_arm_through_its_jaw_turn() {
+    // The receiving arm turns its open jaws either way (a tie); the giving arm's stream in the
+    // receiver's frame must turn with it, or it hands over to a mirrored point.
+    let task = dynamac_sim::task("handover").expect("task");
+    let (model, _) = fit(task.as_ref(), 2, Method::Dynamac);
+    let n = 20;
+    let ok = successes(task.as_ref(), &model, Condition::Static, n);
+    assert!(ok >= 19, "handover with jaw turns {ok}/{n}");
+}
+
+#[test]
+fn store_bottle_drops_the_retreating_arm_as_a_frame() {
+    let task = dynamac_sim::task("store_bottle").expect("task");
+    let (model, report) = fit(task.as_ref(), 2, Method::Dynamac);
+    let right = report.arm("right").expect("right arm");
+    let stale: Vec<(usize, &str)> = right
+        .skills
+        .iter()
+        .flat_map(|s| {
+            s.frames
+                .iter()
+                .filter(|f| f.stale)
+                .map(move |f| (s.index, f.name.as_str()))
+        })
+        .collect();
+    assert!(
+        stale.iter().any(|(_, f)| *f == "left_ee"),
+        "left_ee is stale somewhere: {stale:?}"
+    );
+    // No selection keeps every frame, the stale one included: the cabinet moving after the
+    // drawer is let go separates the two.
+    let (keep_all, _) = fit(task.as_ref(), 2, Method::NoSelection);
+    let n = 20;
+    let (a, b) = (
+        successes(task.as_ref(), &model, Condition::Smooth, n),
+        successes(task.as_ref(), &keep_all, Condition::Smooth, n),
+    );
+    assert!(a >= 18, "stale frame dropped: {a}/{n}");
+    assert!(b <= 10, "stale frame kept: {b}/{n}");
+}

@@ -1,0 +1,95 @@
+//! Stale arms: another arm's end-effector is a live frame only while that arm follows the
+//! scene.
+//!
+//! An arm whose skill is driven by nothing but its own virtual frames (retreating from a
+//! drawer it let go of) moves relative to where *it* was when the skill started: its
+//! end-effector is a snapshot of the scene at that moment, a static frame in disguise. In
+//! static demos it looks as precise as the object it copied (the drawer), so the other arm
+//! selects both; once the drawer moves, the two disagree and the product lands between them
+//! (store_bottle in docs/benchmark.md: 0.21 with the stale frame). So after selection, an
+//! other-arm frame is deselected from a skill when, where that skill ends (its goal), the
+//! other arm follows only its virtual frames in most demos, and the skill keeps another frame
+//! that is not a virtual frame of its own (the live source of the same information). When
+//! the other arm is the only scene information left (a handover to a point tied to nothing
+//! else), it stays.
+
+use crate::model::{ArmModel, FrameKind};
+use crate::report::ArmReport;
+use crate::symmetry::GOAL_SHARE;
+
+/// Whether `arm`'s skill at sample `x` of demo `n` selects only its own virtual frames.
+fn follows_itself(model: &ArmModel, report: &ArmReport, n: usize, x: usize) -> bool {
+    let b = &report.boundaries[n];
+    let skill = b
+        .windows(2)
+        .position(|w| x < w[1])
+        .unwrap_or(b.len().saturating_sub(2));
+    model.skills.get(skill).is_some_and(|s| {
+        s.frames
+            .iter()
+            .filter(|f| f.selected)
+            .all(|f| f.kind == FrameKind::Virtual)
+    })
+}
+
+/// Deselects stale other-arm frames in every arm's skills (see the module docs); returns how
+/// many were deselected. `models` and `reports` are index-aligned.
+pub fn deselect(models: &mut [ArmModel], reports: &mut [ArmReport]) -> usize {
+    // Decide on the selection as fitted, then apply, so the order of arms does not matter.
+    let mut drops = Vec::new();
+    for (a, (model, report)) in models.iter().zip(reports.iter()).enumerate() {
+        for (k, skill) in model.skills.iter().enumerate() {
+            let has_live_source = skill
+                .frames
+                .iter()
+                .any(|f| f.selected && !matches!(f.kind, FrameKind::Virtual | FrameKind::OtherArm));
+            if !has_live_source {
+                continue;
+            }
+            for (j, frame) in skill.frames.iter().enumerate() {
+                let pinned = report
+                    .skills
+                    .get(k)
+                    .and_then(|s| s.frames.get(j))
+                    .is_some_and(|r| r.overridden);
+                if !(frame.selected && frame.kind == FrameKind::OtherArm) || pinned {
+                    continue;
+                }
+                let Some(b) = frame.arm.as_deref().and_then(|name| {
+                    models
+                        .iter()
+                        .zip(reports.iter())
+                        .find(|(m, _)| m.name == name)
+                }) else {
+                    continue;
+                };
+                let demos = report.boundaries.len();
+                let stale = (0..demos)
+                    .filter(|n| {
+                        let (s, e) = (report.boundaries[*n][k], report.boundaries[*n][k + 1]);
+                        let goal = e - (((e - s) as f64 * GOAL_SHARE).ceil() as usize).min(e - s);
+                        (goal..e.max(goal + 1))
+                            .all(|x| b.1.boundaries.len() > *n && follows_itself(b.0, b.1, *n, x))
+                    })
+                    .count();
+                if 2 * stale > demos {
+                    drops.push((a, k, j));
+                }
+            }
+        }
+    }
+    for (a, k, j) in &drops {
+        let f = &mut models[*a].skills[*k].frames[*j];
+        f.selected = false;
+        f.steps.clear();
+        if let Some(r) = reports[*a]
+            .skills
+            .get_mut(*k)
+            .and_then(|s| s.frames.get_mut(*j))
+        {
+            r.selected = false;
+            r.stale = true;
+        }
+    }
+    drops.len()
+}
