@@ -48,10 +48,15 @@ pub struct Command {
 
 /// Run-time options.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct PolicyOptions {
     /// Hold the step while the end-effector is further than this (metres) from the previous
     /// command; `None` steps purely by time.
     pub wait_when_lagging: Option<f64>,
+    /// Hold the step before the gripper command changes while the end-effector is further
+    /// than this (metres) from the command: grasp and release where the demos did, not where
+    /// a lagging arm happens to be. `None`: the gripper follows the clock.
+    pub settle_before_gripper: Option<f64>,
     /// Never hold longer than this many consecutive steps.
     pub max_wait_steps: usize,
     /// In a multi-arm [`Policy`], hold every arm while any arm lags (one shared phase clock)
@@ -68,12 +73,16 @@ impl Default for PolicyOptions {
             // together, lifts DynaMAC from 0.66 to 0.78 average (handover perturb_arm
             // 0.44 → 1.00, place_cup smooth 0.23 → 0.68); 4 cm is no better.
             wait_when_lagging: Some(0.02),
+            settle_before_gripper: Some(SETTLE),
             max_wait_steps: 40,
             wait_together: true,
             product: ProductOptions::default(),
         }
     }
 }
+
+/// Default of [`PolicyOptions::settle_before_gripper`], metres.
+const SETTLE: f64 = 0.005;
 
 #[derive(Debug, Clone)]
 enum Source {
@@ -453,6 +462,20 @@ impl ArmPolicy {
             }
             _ => false,
         };
+        // The gripper acts only once the end-effector has arrived: hold the step before a
+        // change of the gripper command while the arm is further than `settle` from it.
+        let next_gripper = skill.gripper.get(t + 1).or_else(|| {
+            self.skills
+                .get(st.skill + 1)
+                .and_then(|s| s.gripper.first())
+        });
+        let settling = match (self.opts.settle_before_gripper, next_gripper) {
+            (Some(tol), Some(g)) if *g != skill.gripper[t] => {
+                pose::distance(&ee, &cmd.target).0 > tol && st.waited < self.opts.max_wait_steps
+            }
+            _ => false,
+        };
+        let lagging = lagging || settling;
         st.last_target = Some(cmd.target);
         Ok((cmd, lagging))
     }

@@ -33,9 +33,16 @@ pub struct Args {
     /// metres (TAPAS-style waiting; all arms hold together).
     #[arg(long, default_value_t = 0.02)]
     pub wait_when_lagging: f64,
-    /// Step purely by time instead (no waiting).
+    /// Step purely by time instead (no waiting, the gripper acts on the clock).
     #[arg(long)]
     pub no_wait: bool,
+    /// Hold before a gripper event while the end-effector is further than this many metres
+    /// from the command.
+    #[arg(long, default_value_t = 0.005)]
+    pub settle: f64,
+    /// Let the gripper act on the clock even while waiting is on.
+    #[arg(long)]
+    pub no_settle: bool,
     /// Scale of the demonstrator's grasp offsets: 1 is human-like (2–4 mm, 0.02 rad),
     /// 0.1 nearly repeatable (0.2–0.4 mm), for the no-link-analysis study.
     #[arg(long, default_value_t = 1.0)]
@@ -94,6 +101,7 @@ pub fn run(a: Args) -> Result<()> {
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let opts = PolicyOptions {
         wait_when_lagging: (!a.no_wait).then_some(a.wait_when_lagging),
+        settle_before_gripper: (!a.no_wait && !a.no_settle).then_some(a.settle),
         ..PolicyOptions::default()
     };
     let mut plan = Vec::new();
@@ -195,7 +203,7 @@ pub fn to_markdown(rows: &[Row], methods: &[Method], a: &Args) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "DynaBench: {} demos per task, {} episodes per cell, seed {}{}{}\n",
+        "DynaBench: {} demos per task, {} episodes per cell, seed {}{}{}{}{}\n",
         a.demos,
         a.episodes,
         a.seed,
@@ -206,8 +214,22 @@ pub fn to_markdown(rows: &[Row], methods: &[Method], a: &Args) -> String {
         },
         if a.no_wait {
             ", time-driven stepping (no waiting)".to_string()
-        } else {
+        } else if a.no_settle {
             format!(", waiting while lagging > {} m", a.wait_when_lagging)
+        } else {
+            format!(
+                ", waiting while lagging > {} m and before gripper events until within {} m",
+                a.wait_when_lagging, a.settle
+            )
+        },
+        match a.jaw_symmetry {
+            Some(n) => format!(", jaw symmetry {n}"),
+            None => String::new(),
+        },
+        if a.carried_object {
+            ", carried-object streams"
+        } else {
+            ""
         }
     );
     let _ = write!(s, "| method |");
