@@ -87,8 +87,8 @@ pub struct FrameModel {
     pub linked: bool,
     /// Used by the policy in this skill.
     pub selected: bool,
-    /// n-fold symmetry about the frame's z axis (object frames only): the policy picks the
-    /// turn at each skill start (see `symmetry`).
+    /// n-fold symmetry about the frame's z axis (object frames only): the policy picks, at
+    /// each skill start, the turn under which the streams agree best (see `symmetry`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub symmetry: Option<u32>,
     /// Per-step local Gaussians (selected frames only; empty otherwise).
@@ -236,6 +236,39 @@ impl Model {
                 }
                 if !skill.frames.iter().any(|f| f.selected) {
                     return Err(bad(format!("{sp}.frames"), "no frame is selected".into()));
+                }
+                match &skill.hand {
+                    crate::hand::Hand::Jaws { fold } if *fold < 2 => {
+                        return Err(bad(
+                            format!("{sp}.hand.fold"),
+                            format!("must be at least 2, is {fold}"),
+                        ));
+                    }
+                    crate::hand::Hand::Carried { frame, symmetry } => {
+                        if !skill
+                            .frames
+                            .iter()
+                            .any(|f| f.kind == FrameKind::Object && &f.name == frame)
+                        {
+                            return Err(bad(
+                                format!("{sp}.hand.frame"),
+                                format!("`{frame}` is not an object frame of this skill"),
+                            ));
+                        }
+                        if *symmetry < 1 {
+                            return Err(bad(
+                                format!("{sp}.hand.symmetry"),
+                                "must be at least 1".into(),
+                            ));
+                        }
+                    }
+                    crate::hand::Hand::Kept if s == 0 => {
+                        return Err(bad(
+                            format!("{sp}.hand"),
+                            "the first skill has no previous skill to keep a hand from".into(),
+                        ));
+                    }
+                    _ => {}
                 }
                 for (f, frame) in skill.frames.iter().enumerate() {
                     let fp = format!("{sp}.frames[{f}]");
