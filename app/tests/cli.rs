@@ -52,6 +52,14 @@ fn demo_runs_end_to_end_and_its_model_inspects() {
         .expect("train");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(m2.exists());
+    // ...the same model: the task's declarations (symmetric jaws) travel in annotations.toml.
+    let a = dynamac_trainer::Model::load(&model).expect("demo model");
+    let b = dynamac_trainer::Model::load(&m2).expect("retrained model");
+    assert_eq!(b.config.jaw_symmetry, 2);
+    assert_eq!(
+        a.arms, b.arms,
+        "retraining from the folder changed the model"
+    );
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! Trainer hot paths (issue 3 targets, one core):
 //! * full bimanual fit, 5 demos × ~400 steps × 6 candidate frames per arm: median < 100 ms;
-//! * `Policy::step` for both arms with 6 frames each: median < 10 µs, p99 < 50 µs.
+//! * `Policy::step` for both arms with 6 frames each: median < 10 µs, p99 < 50 µs
+//!   (with symmetric jaws declared, as the sim does).
 #![allow(clippy::unwrap_used)]
 
 #[path = "../tests/common/mod.rs"]
@@ -48,10 +49,21 @@ fn bench(c: &mut Criterion) {
     c.bench_function("bimanual fit (5 demos, ~400 steps, 6 frames/arm)", |b| {
         b.iter(|| train(black_box(&ds), &cfg, &Overrides::default()).unwrap())
     });
+    // Declaring symmetric jaws aligns each open-jaw skill and fits a second pass with the
+    // other arm's jaw turns (see `hand`, `fit`).
+    let jaws = TrainConfig {
+        jaw_symmetry: 2,
+        ..cfg.clone()
+    };
+    c.bench_function("bimanual fit, jaw symmetry 2", |b| {
+        b.iter(|| train(black_box(&ds), &jaws, &Overrides::default()).unwrap())
+    });
 
-    // Step with every unlinked candidate kept (no selection) so each arm fuses ≥ 6 streams.
+    // Step with every unlinked candidate kept (no selection) so each arm fuses ≥ 6 streams;
+    // symmetric jaws, so each skill start also chooses the jaw turn.
     let cfg = TrainConfig {
         rate_hz: 40.0,
+        jaw_symmetry: 2,
         ..TrainConfig::for_method(Method::NoSelection)
     };
     let (model, _) = train(&ds, &cfg, &Overrides::default()).unwrap();

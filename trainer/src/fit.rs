@@ -85,6 +85,8 @@ pub fn train_with<B: BasePolicy>(
     progress: Progress<'_>,
 ) -> Result<(Model, TrainReport), TrainError> {
     let start = Instant::now();
+    let declared = overrides.declared(config);
+    let config = &declared;
     if dataset.demos.len() < config.min_demos.max(2) {
         return Err(TrainError::TooFewDemos {
             needed: config.min_demos.max(2),

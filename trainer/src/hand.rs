@@ -75,12 +75,13 @@ impl Hand {
         }
     }
 
-    /// A short description for reports (`end-effector`, `jaws (2-fold)`, `carried bottle`).
+    /// A short description for reports (`end-effector`, `open jaws (2-fold)`,
+    /// `carried bottle`).
     pub fn describe(&self) -> String {
         match self {
             Hand::EndEffector => "end-effector".into(),
-            Hand::Jaws { fold } => format!("jaws ({fold}-fold)"),
-            Hand::Kept => "kept from the previous skill".into(),
+            Hand::Jaws { fold } => format!("open jaws ({fold}-fold)"),
+            Hand::Kept => "closed jaws (turn kept)".into(),
             Hand::Carried { frame, symmetry } if *symmetry > 1 => {
                 format!("carried {frame} ({symmetry}-fold)")
             }

@@ -1,6 +1,7 @@
 //! Human overrides from `annotations.toml`: skill boundaries, forced or suppressed links,
-//! pinned or excluded frames. The annotator writes them; training applies them after its
-//! own analysis, and the report marks what a human decided.
+//! pinned or excluded frames, and declarations the demos cannot show (symmetric objects,
+//! symmetric jaws). The annotator writes them; training applies them after its own analysis,
+//! and the report marks what a human decided.
 
 use std::collections::BTreeMap;
 
@@ -42,9 +43,28 @@ pub struct Overrides {
     pub links: Vec<LinkOverride>,
     /// Frame selections.
     pub frames: Vec<FrameOverride>,
+    /// Declared n-fold symmetries of object frames (`bottle = 8`), added to the training
+    /// config's (see `TrainConfig::symmetries`).
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub symmetries: BTreeMap<String, u32>,
+    /// Declared jaw symmetry, replacing the training config's (see
+    /// `TrainConfig::jaw_symmetry`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub jaw_symmetry: Option<u32>,
 }
 
 impl Overrides {
+    /// The training config with this file's declarations applied.
+    pub fn declared(&self, config: &crate::TrainConfig) -> crate::TrainConfig {
+        let mut c = config.clone();
+        c.symmetries
+            .extend(self.symmetries.iter().map(|(k, v)| (k.clone(), *v)));
+        if let Some(n) = self.jaw_symmetry {
+            c.jaw_symmetry = n;
+        }
+        c
+    }
+
     /// The link override for a frame, if any.
     pub fn link(&self, arm: &str, skill: usize, frame: &str) -> Option<bool> {
         self.links

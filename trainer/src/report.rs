@@ -132,11 +132,12 @@ impl TrainReport {
                 let n = sk.spans.len().max(1) as f64;
                 let _ = writeln!(
                     s,
-                    "  skill {} ({:.2}–{:.2} s on average, {} steps)",
+                    "  skill {} ({:.2}–{:.2} s on average, {} steps, models the {})",
                     sk.index,
                     a / n,
                     b / n,
-                    sk.n_steps
+                    sk.n_steps,
+                    sk.hand.describe()
                 );
                 for f in &sk.frames {
                     if f.linked {

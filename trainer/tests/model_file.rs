@@ -141,7 +141,10 @@ fn corrupted_files_give_named_errors() {
         v["arms"][0]["skills"][0]["hand"] =
             serde_json::json!({"kind": "carried", "frame": "nothing", "symmetry": 1});
     });
-    assert!(e.to_string().contains("hand.frame") && e.to_string().contains("nothing"), "{e}");
+    assert!(
+        e.to_string().contains("hand.frame") && e.to_string().contains("nothing"),
+        "{e}"
+    );
     let e = corrupt(|v| {
         v["arms"][0]["skills"][0]["hand"] = serde_json::json!({"kind": "kept"});
     });
@@ -149,7 +152,10 @@ fn corrupted_files_give_named_errors() {
     let e = corrupt(|v| {
         v["arms"][0]["skills"][0]["hand"] = serde_json::json!({"kind": "elbow"});
     });
-    assert!(e.to_string().contains("elbow") || e.to_string().contains("hand"), "{e}");
+    assert!(
+        e.to_string().contains("elbow") || e.to_string().contains("hand"),
+        "{e}"
+    );
     let e = Model::load(std::path::Path::new("/nonexistent/m.json")).unwrap_err();
     assert!(matches!(e, ModelError::Io { .. }), "{e}");
 }

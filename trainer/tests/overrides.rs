@@ -122,3 +122,32 @@ fn overrides_read_from_annotations_toml() {
     assert_eq!(ov.frame("arm", 0, "world"), Some(false));
     assert_eq!(ov.boundaries["arm"][1], vec![2.1, 6.2]);
 }
+
+#[test]
+fn declarations_in_annotations_reach_the_model_config() {
+    let ov: Overrides = toml::from_str(
+        r#"
+        jaw_symmetry = 2
+        [symmetries]
+        cube = 4
+        "#,
+    )
+    .unwrap();
+    let base = TrainConfig {
+        symmetries: [("cup".to_string(), 2)].into(),
+        ..TrainConfig::default()
+    };
+    let cfg = ov.declared(&base);
+    assert_eq!(cfg.jaw_symmetry, 2);
+    assert_eq!(cfg.symmetries.get("cube"), Some(&4));
+    assert_eq!(
+        cfg.symmetries.get("cup"),
+        Some(&2),
+        "the config's own declarations stay"
+    );
+    // Training records what was declared.
+    let ds = dataset("pick_place", 5, 3, |r| pick_place(r, 0.003));
+    let (model, _) = train(&ds, &TrainConfig::default(), &ov).unwrap();
+    assert_eq!(model.config.jaw_symmetry, 2);
+    assert_eq!(model.config.symmetries.get("cube"), Some(&4));
+}

@@ -62,6 +62,7 @@ pub fn run(a: Args) -> Result<()> {
     println!("== 2/5 record: MCAP episodes through the recorder's episode writer");
     let ds_dir = out.join("dataset");
     let dir = write_dataset(&ds_dir, &a.task, &demos)?;
+    declare_symmetries(&dir, task.as_ref())?;
     for e in dir.episodes() {
         println!(
             "   {} · {:.1} s · {} messages",
@@ -75,10 +76,9 @@ pub fn run(a: Args) -> Result<()> {
         "== 3/5 review: segmentation, kinematic links and selected frames (read back from the MCAP files)"
     );
     let loaded = data::load(&ds_dir)?;
+    // The task's symmetries come from the dataset's annotations.toml, as for `dynamac train`.
     let cfg = TrainConfig {
         rate_hz: loaded.dataset.rate_hz,
-        symmetries: task.symmetries(),
-        jaw_symmetry: task.jaw_symmetry(),
         ..TrainConfig::default()
     };
     let (model, report) = dynamac_trainer::train(&loaded.dataset, &cfg, &loaded.overrides)?;
@@ -159,6 +159,20 @@ fn indent(s: &str) -> String {
 }
 
 /// Writes demonstrations as a dataset folder of MCAP episodes.
+/// Writes the task's declarations (symmetric objects and jaws), as the person setting up the
+/// recording would, into the dataset's `annotations.toml`, so that `dynamac train DATASET`
+/// trains the same model as the demo.
+fn declare_symmetries(dir: &DatasetDir, task: &dyn dynamac_sim::Task) -> Result<()> {
+    let declared = dynamac_trainer::Overrides {
+        symmetries: task.symmetries(),
+        jaw_symmetry: Some(task.jaw_symmetry()),
+        ..Default::default()
+    };
+    let path = dir.annotations_path();
+    let text = toml::to_string(&declared).context("writing the task's declarations")?;
+    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))
+}
+
 pub fn write_dataset(
     dir: &Path,
     task: &str,

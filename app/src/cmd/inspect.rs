@@ -43,9 +43,10 @@ pub fn describe(m: &Model) -> String {
                 .collect();
             let _ = writeln!(
                 s,
-                "  skill {k}: {} steps ({:.2} s) · selected {} · linked [{}]",
+                "  skill {k}: {} steps ({:.2} s) · models {} · selected {} · linked [{}]",
                 sk.n_steps,
                 sk.n_steps as f64 / m.config.rate_hz,
+                sk.hand.describe(),
                 sel.join(", "),
                 linked.join(", ")
             );
