@@ -102,6 +102,11 @@ pub struct SegmentationConfig {
     /// Boundaries closer than this (seconds) to the ends of the demo or to another boundary are
     /// dropped.
     pub min_skill_duration: f64,
+    /// A final rest of the end-effector lasting at least this many seconds in every demo (speed
+    /// below `speed_threshold × peak` to the end) becomes a skill of its own: holding. Its
+    /// virtual frame is where the arm came to rest, so the arm holds there instead of following
+    /// frames that others move meanwhile (the pan arm while the other sweeps). `None`: never.
+    pub terminal_hold: Option<f64>,
 }
 
 impl Default for SegmentationConfig {
@@ -112,6 +117,7 @@ impl Default for SegmentationConfig {
             speed_threshold: 0.05,
             min_pause: 0.25,
             min_skill_duration: 0.5,
+            terminal_hold: Some(1.0),
         }
     }
 }

@@ -300,6 +300,8 @@ fn fit_arm<B: BasePolicy>(
     let n_skills = bounds[0].len() - 1;
     let mut skills = Vec::with_capacity(n_skills);
     let mut skill_reports = Vec::with_capacity(n_skills);
+    // Frames linked in the previous skill (a link may persist through a hold).
+    let mut previously_linked: Vec<String> = Vec::new();
     // Per skill, per demo: the offset from the end-effector to the pose the skill models.
     let mut hand_offsets: Vec<Vec<Pose>> = Vec::with_capacity(n_skills);
     // Per skill, per demo: the turn of the jaws in effect (chosen by the last open-jaw skill;
@@ -378,12 +380,22 @@ fn fit_arm<B: BasePolicy>(
         };
         // Link analysis sees the end-effector itself (this skill's virtual frame unturned).
         hand_offsets.push(vec![Pose::identity(); demos.len()]);
+        let jaws_stay_closed = k > 0 && gripper.first().is_some_and(|g| *g == 0.0);
         let mut fitted = Vec::with_capacity(candidates.len());
         for c in &candidates {
             let (frame_world, local, stream) = fit_candidate(c, &ee_world, &hand_offsets)?;
             let m_curve = stream.gmsd_curve();
-            let evidence = matches!(c.kind, FrameKind::Object | FrameKind::OtherArm)
+            let mut evidence = matches!(c.kind, FrameKind::Object | FrameKind::OtherArm)
                 .then(|| links::analyse(&m_curve, &local, &ee_world, &frame_world, &cfg.links));
+            if let Some(e) = evidence.as_mut()
+                && !e.linked
+                && jaws_stay_closed
+                && previously_linked.contains(&c.name)
+                && links::persists(&local, &cfg.links)
+            {
+                e.linked = true;
+                e.persisted = true;
+            }
             let analysed = method.link_analysis() && evidence.as_ref().is_some_and(|e| e.linked);
             let forced = ov.link(arm, k, &c.name);
             fitted.push(Fitted {
@@ -578,6 +590,12 @@ fn fit_arm<B: BasePolicy>(
             .iter()
             .zip(bounds)
             .map(|(d, b)| (d.arms[arm].ee.t[b[k]], d.arms[arm].ee.t[b[k + 1]]))
+            .collect();
+        previously_linked = candidates
+            .iter()
+            .zip(&frames)
+            .filter(|(_, f)| f.linked)
+            .map(|(c, _)| c.name.clone())
             .collect();
         skills.push(SkillModel {
             n_steps,

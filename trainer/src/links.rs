@@ -33,6 +33,10 @@ pub struct LinkEvidence {
     pub co_motion_link: bool,
     /// Decision under the configured rule (before human overrides).
     pub linked: bool,
+    /// Linked because the previous skill's link persists: the jaws stayed closed and the local
+    /// pose stays constant, though nothing travels (see [`persists`]).
+    #[serde(default)]
+    pub persisted: bool,
 }
 
 /// Whether, in one demo, the local pose stays put while the end-effector travels: for at least
@@ -40,14 +44,17 @@ pub struct LinkEvidence {
 /// and middle orientation. Not *every* step: a skill boundary a step or two off the true grasp
 /// or release (the jaws still opening while the arm lifts away) must not hide a link.
 fn co_moves(local: &[Pose], ee_world: &[Pose], cfg: &LinkConfig) -> bool {
-    if local.len() < 2 {
-        return false;
-    }
     let travel: f64 = ee_world
         .windows(2)
         .map(|w| pose::distance(&w[0], &w[1]).0)
         .sum();
-    if travel < cfg.co_motion_min_travel {
+    travel >= cfg.co_motion_min_travel && rigid(local, cfg)
+}
+
+/// Whether the local pose stays within the co-motion tolerances of its median for
+/// `co_motion_steps` of the steps.
+fn rigid(local: &[Pose], cfg: &LinkConfig) -> bool {
+    if local.len() < 2 {
         return false;
     }
     let median = |k: usize| {
@@ -66,6 +73,15 @@ fn co_moves(local: &[Pose], ee_world: &[Pose], cfg: &LinkConfig) -> bool {
         })
         .count();
     within as f64 >= cfg.co_motion_steps * local.len() as f64
+}
+
+/// Whether a link of the previous skill persists into this one, in which nothing need travel
+/// (an arm holding the pan still): the local pose stays constant in `co_motion_demos` of the
+/// demos. The caller checks that the jaws stayed closed.
+pub fn persists(local: &[Vec<Pose>], cfg: &LinkConfig) -> bool {
+    let demos = local.len().max(1);
+    let rigid = local.iter().filter(|l| rigid(l, cfg)).count();
+    rigid as f64 / demos as f64 >= cfg.co_motion_demos
 }
 
 /// Whether the frame itself travels at least `min_travel` in the world during the skill.
@@ -128,5 +144,6 @@ pub fn analyse(
         co_motion_fraction,
         co_motion_link,
         linked,
+        persisted: false,
     }
 }

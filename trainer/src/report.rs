@@ -144,11 +144,16 @@ impl TrainReport {
                         let ev = f.evidence.as_ref();
                         let _ = writeln!(
                             s,
-                            "    linked   {:<18} min M {:.4}, sustained {:.0}%, co-motion in {:.0}% of demos{}",
+                            "    linked   {:<18} min M {:.4}, sustained {:.0}%, co-motion in {:.0}% of demos{}{}",
                             f.name,
                             ev.map_or(f64::NAN, |e| e.min_m),
                             ev.map_or(0.0, |e| 100.0 * e.sustained_fraction),
                             ev.map_or(0.0, |e| 100.0 * e.co_motion_fraction),
+                            if ev.is_some_and(|e| e.persisted) {
+                                ", held still: kept from the previous skill"
+                            } else {
+                                ""
+                            },
                             if f.overridden { " (override)" } else { "" }
                         );
                     }

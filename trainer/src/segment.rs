@@ -190,7 +190,58 @@ pub fn segment_arm(
         }
         out = refined;
     }
+    if let Some(hold) = cfg.terminal_hold {
+        let starts: Vec<Option<usize>> = tracks
+            .iter()
+            .zip(&out)
+            .map(|(t, b)| {
+                let (lo, hi) = (b[b.len() - 2], b[b.len() - 1]);
+                terminal_rest(
+                    &t.ee.poses,
+                    rate_hz,
+                    lo,
+                    hi,
+                    cfg.speed_threshold,
+                    hold,
+                    min_gap,
+                )
+            })
+            .collect();
+        if starts.iter().all(Option::is_some) {
+            for (b, s) in out.iter_mut().zip(starts.into_iter().flatten()) {
+                let last = b.len() - 1;
+                b.insert(last, s);
+            }
+        }
+    }
     Ok(out)
+}
+
+/// Where a rest that lasts to `hi` begins inside `lo..hi` (speed below `threshold` × the
+/// demo's peak speed), if it lasts at least `hold` seconds and starts `min_gap` samples after
+/// `lo`.
+fn terminal_rest(
+    poses: &[Pose],
+    rate_hz: f64,
+    lo: usize,
+    hi: usize,
+    threshold: f64,
+    hold: f64,
+    min_gap: usize,
+) -> Option<usize> {
+    let speed = |i: usize| pose::distance(&poses[i], &poses[i + 1]).0 * rate_hz;
+    let peak = (0..poses.len().saturating_sub(1))
+        .map(speed)
+        .fold(0.0, f64::max);
+    if peak <= 0.0 || hi <= lo + 1 {
+        return None;
+    }
+    let mut start = hi;
+    while start > lo && speed(start - 1) < threshold * peak {
+        start -= 1;
+    }
+    let long = (hi - start) as f64 / rate_hz >= hold;
+    (long && start >= lo + min_gap && start < hi).then_some(start)
 }
 
 /// Checks human-edited boundaries (times in seconds, interior only) and turns them into

@@ -132,3 +132,57 @@ fn the_gripper_command_leads_the_measured_opening() {
         "a gripper that never moves stays open"
     );
 }
+
+/// An arm that moves for `move_s` seconds and then holds still for `hold` seconds.
+fn holding_arm(move_s: f64, hold: f64) -> ArmTrack {
+    let keys = Keys(vec![
+        (0.0, p(0.3, 0.0, 0.3, down(0.0)), OPEN),
+        (move_s, p(0.5, 0.1, 0.2, down(0.0)), OPEN),
+        (move_s + hold, p(0.5, 0.1, 0.2, down(0.0)), OPEN),
+    ]);
+    let rate = 20.0;
+    let n = (keys.end() * rate) as usize + 1;
+    let t: Vec<f64> = (0..n).map(|i| i as f64 / rate).collect();
+    let poses = t.iter().map(|x| keys.at(*x).0).collect();
+    ArmTrack {
+        ee: PoseTrack::new("ee", t.clone(), poses).unwrap(),
+        gripper: ScalarTrack {
+            t,
+            v: vec![OPEN; n],
+        },
+    }
+}
+
+#[test]
+fn a_final_hold_becomes_its_own_skill_when_every_demo_holds() {
+    let arms: Vec<ArmTrack> = [(2.0, 2.0), (2.3, 1.6), (1.8, 2.5)]
+        .iter()
+        .map(|(m, h)| holding_arm(*m, *h))
+        .collect();
+    let tracks: Vec<&ArmTrack> = arms.iter().collect();
+    let b = segment_arm("arm", &tracks, 20.0, &SegmentationConfig::default()).unwrap();
+    for ((b, arm), m) in b.iter().zip(&arms).zip([2.0, 2.3, 1.8]) {
+        assert_eq!(b.len(), 3, "move, then hold: {b:?}");
+        let t = arm.ee.t[b[1]];
+        assert!(
+            (t - m).abs() < 0.4,
+            "hold starts at {t} s, the arm stops at {m} s"
+        );
+    }
+    // One demo that does not hold long enough: no hold skill anywhere.
+    let short: Vec<ArmTrack> = [(2.0, 2.0), (2.3, 0.5)]
+        .iter()
+        .map(|(m, h)| holding_arm(*m, *h))
+        .collect();
+    let tracks: Vec<&ArmTrack> = short.iter().collect();
+    let b = segment_arm("arm", &tracks, 20.0, &SegmentationConfig::default()).unwrap();
+    assert!(b.iter().all(|b| b.len() == 2), "{b:?}");
+    // Switched off.
+    let cfg = SegmentationConfig {
+        terminal_hold: None,
+        ..SegmentationConfig::default()
+    };
+    let tracks: Vec<&ArmTrack> = arms.iter().collect();
+    let b = segment_arm("arm", &tracks, 20.0, &cfg).unwrap();
+    assert!(b.iter().all(|b| b.len() == 2), "{b:?}");
+}

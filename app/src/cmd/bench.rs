@@ -55,6 +55,9 @@ pub struct Args {
     /// representation, the default).
     #[arg(long)]
     pub carried_object: bool,
+    /// Also split skills where the end-effector pauses (when every demo pauses alike).
+    #[arg(long)]
+    pub split_at_pauses: bool,
     /// Output folder for results.csv and results.md.
     #[arg(long)]
     pub out: PathBuf,
@@ -131,6 +134,7 @@ pub fn run(a: Args) -> Result<()> {
                 evaluate::Study {
                     jaw_symmetry: a.jaw_symmetry,
                     carried_object: a.carried_object,
+                    split_at_pauses: a.split_at_pauses,
                 },
             )?;
             for c in Condition::for_task(task.as_ref()) {
@@ -226,10 +230,11 @@ pub fn to_markdown(rows: &[Row], methods: &[Method], a: &Args) -> String {
             Some(n) => format!(", jaw symmetry {n}"),
             None => String::new(),
         },
-        if a.carried_object {
-            ", carried-object streams"
-        } else {
-            ""
+        match (a.carried_object, a.split_at_pauses) {
+            (true, true) => ", carried-object streams, skills split at pauses",
+            (true, false) => ", carried-object streams",
+            (false, true) => ", skills split at pauses",
+            (false, false) => "",
         }
     );
     let _ = write!(s, "| method |");

@@ -17,6 +17,8 @@ pub struct Study {
     pub jaw_symmetry: Option<u32>,
     /// Model the carried object in carrying skills instead of the end-effector.
     pub carried_object: bool,
+    /// Also split skills at pauses of the end-effector.
+    pub split_at_pauses: bool,
 }
 
 /// Trains `method` on a task's demos with the task's declared symmetries.
@@ -39,6 +41,8 @@ pub fn fit(
         carried_object: study.carried_object,
         ..TrainConfig::for_method(method)
     };
+    let mut cfg = cfg;
+    cfg.segmentation.speed_minima |= study.split_at_pauses;
     train(&ds, &cfg, &Overrides::default())
         .with_context(|| format!("training {} on {}", method.as_str(), task.name()))
 }
