@@ -1,6 +1,5 @@
 //! `dynamac`: the DynaMAC Studio command line.
 
-mod agent;
 mod cmd;
 mod progress;
 

@@ -1,39 +1,9 @@
 //! Parameter sweeps behind the trainer's defaults; slow, so `#[ignore]`d. Run with
 //! `cargo test --release -p dynamac-e2e --test experiments -- --ignored --nocapture`.
 #![allow(clippy::unwrap_used)]
-use dynamac_sim::{Agent, ArmCommand, Command, Condition, Observation as SimObs};
-use dynamac_trainer::{Observation, Overrides, Policy, PolicyOptions, TrainConfig, train};
-
-/// A policy as a DynaBench agent (the app's `PolicyAgent`, which a test cannot import).
-struct A(Policy);
-impl Agent for A {
-    fn reset(&mut self, o: &SimObs) {
-        let _ = self.0.reset(&Observation {
-            ee: o.ee.clone(),
-            frames: o.frames.clone(),
-        });
-    }
-    fn act(&mut self, o: &SimObs) -> Command {
-        match self.0.step(&Observation {
-            ee: o.ee.clone(),
-            frames: o.frames.clone(),
-        }) {
-            Ok(c) => c
-                .into_iter()
-                .map(|(k, c)| {
-                    (
-                        k,
-                        ArmCommand {
-                            target: c.target,
-                            gripper: c.gripper,
-                        },
-                    )
-                })
-                .collect(),
-            Err(_) => Command::new(),
-        }
-    }
-}
+use dynamac::agent::PolicyAgent;
+use dynamac_sim::{Agent, Condition};
+use dynamac_trainer::{Overrides, Policy, PolicyOptions, TrainConfig, train};
 
 /// τ_ω against success on every cell of every task but stack_wine (which the unimodal base
 /// policy cannot learn; 200 episodes, seed 1) and the mean number of selected frames per
@@ -76,7 +46,7 @@ fn sweep_tau_omega() {
             let p = Policy::new(&m, PolicyOptions::default()).unwrap();
             for c in Condition::for_task(task.as_ref()) {
                 let pp = p.clone();
-                let make = move || -> Box<dyn Agent> { Box::new(A(pp.clone())) };
+                let make = move || -> Box<dyn Agent> { Box::new(PolicyAgent::new(pp.clone())) };
                 let s = dynamac_sim::evaluate(task.as_ref(), c, 200, 1, &make);
                 line.push_str(&format!(" {:.2}", s.rate));
                 sum += s.rate;

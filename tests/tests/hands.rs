@@ -4,42 +4,12 @@
 //! Each test compares the feature with the configuration that lacks it, so both directions
 //! can fail: the feature must make the difference the benchmark reports.
 
-use dynamac_sim::{Agent, ArmCommand, Command, Condition, Observation as SimObs, Task};
+use dynamac::agent::PolicyAgent;
+use dynamac_sim::{Agent, Condition, Task};
 use dynamac_trainer::hand::Hand;
 use dynamac_trainer::{
-    Method, Model, Observation, Overrides, Policy, PolicyOptions, TrainConfig, TrainReport, train,
+    Method, Model, Overrides, Policy, PolicyOptions, TrainConfig, TrainReport, train,
 };
-
-struct PolicyAgent(Policy);
-
-fn observation(o: &SimObs) -> Observation {
-    Observation {
-        ee: o.ee.clone(),
-        frames: o.frames.clone(),
-    }
-}
-
-impl Agent for PolicyAgent {
-    fn reset(&mut self, o: &SimObs) {
-        self.0.reset(&observation(o)).expect("reset");
-    }
-    fn act(&mut self, o: &SimObs) -> Command {
-        self.0
-            .step(&observation(o))
-            .expect("step")
-            .into_iter()
-            .map(|(arm, c)| {
-                (
-                    arm,
-                    ArmCommand {
-                        target: c.target,
-                        gripper: c.gripper,
-                    },
-                )
-            })
-            .collect()
-    }
-}
 
 fn fit(task: &dyn Task, jaw_symmetry: u32, method: Method) -> (Model, TrainReport) {
     let demos = dynamac_sim::demonstrations(task, 5, 0).expect("demos");
@@ -58,7 +28,7 @@ fn fit(task: &dyn Task, jaw_symmetry: u32, method: Method) -> (Model, TrainRepor
 
 fn successes(task: &dyn Task, model: &Model, condition: Condition, episodes: usize) -> usize {
     let policy = Policy::new(model, PolicyOptions::default()).expect("policy");
-    let make = move || -> Box<dyn Agent> { Box::new(PolicyAgent(policy.clone())) };
+    let make = move || -> Box<dyn Agent> { Box::new(PolicyAgent::new(policy.clone())) };
     dynamac_sim::evaluate(task, condition, episodes, 1, &make).successes
 }
 

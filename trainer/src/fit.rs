@@ -431,69 +431,54 @@ fn fit_arm<B: BasePolicy>(
             None if cfg.jaw_symmetry > 1 && k > 0 => Hand::Kept,
             None => Hand::EndEffector,
         };
-        if hand == Hand::Kept {
-            let previous = hand_offsets[k - 1].clone();
-            hand_offsets[k] = previous;
+        jaw_offsets.push(match k {
+            0 => vec![Pose::identity(); demos.len()],
+            _ => jaw_offsets[k - 1].clone(),
+        });
+        match &hand {
+            Hand::Kept => hand_offsets[k] = hand_offsets[k - 1].clone(),
+            Hand::Jaws { .. } | Hand::Carried { .. } => {
+                let per_demo: Vec<Vec<Pose>> = (0..demos.len())
+                    .map(|n| {
+                        let object = carried.map(|i| {
+                            frame_pose(
+                                &candidates[i],
+                                &demos[n],
+                                arm,
+                                &bounds[n],
+                                idx[n][0],
+                                true,
+                                |_| Pose::identity(),
+                                |_, _| Pose::identity(),
+                            )
+                        });
+                        hand.offsets(object.as_ref(), &ee_world[n][0])
+                    })
+                    .collect();
+                let references: Vec<hand::Reference<'_>> = candidates
+                    .iter()
+                    .zip(&fitted)
+                    .filter(|(c, f)| c.kind != FrameKind::Virtual && !f.linked)
+                    .map(|(c, f)| hand::Reference {
+                        poses: &f.frame_world,
+                        symmetry: object_symmetry(cfg, c).unwrap_or(1),
+                    })
+                    .collect();
+                let chosen = hand::align(&ee_world, &per_demo, &references);
+                if matches!(hand, Hand::Jaws { .. }) {
+                    jaw_offsets[k] = chosen.clone();
+                }
+                hand_offsets[k] = chosen;
+            }
+            Hand::EndEffector => {}
         }
-        if hand == Hand::Kept && hand_offsets[k].iter().any(|c| *c != Pose::identity()) {
+        if hand_offsets[k].iter().any(|c| *c != Pose::identity()) {
+            // Unlinked streams see the modelled pose; linked ones keep what link analysis saw.
             let hand_world: Vec<Vec<Pose>> = ee_world
                 .iter()
                 .zip(&hand_offsets[k])
                 .map(|(e, c)| e.iter().map(|p| p * c).collect())
                 .collect();
-            for (c, f) in candidates.iter().zip(fitted.iter_mut()) {
-                if !f.linked {
-                    let (frame_world, _, stream) = fit_candidate(c, &hand_world, &hand_offsets)?;
-                    f.m_curve = stream.gmsd_curve();
-                    f.stream = stream;
-                    f.frame_world = frame_world;
-                }
-            }
-        }
-        jaw_offsets.push(match k {
-            0 => vec![Pose::identity(); demos.len()],
-            _ => jaw_offsets[k - 1].clone(),
-        });
-        if matches!(hand, Hand::Jaws { .. } | Hand::Carried { .. }) {
-            let per_demo: Vec<Vec<Pose>> = (0..demos.len())
-                .map(|n| {
-                    let object = carried.map(|i| {
-                        frame_pose(
-                            &candidates[i],
-                            &demos[n],
-                            arm,
-                            &bounds[n],
-                            idx[n][0],
-                            true,
-                            |_| Pose::identity(),
-                            |_, _| Pose::identity(),
-                        )
-                    });
-                    hand.offsets(object.as_ref(), &ee_world[n][0])
-                })
-                .collect();
-            let references: Vec<hand::Reference<'_>> = candidates
-                .iter()
-                .zip(&fitted)
-                .filter(|(c, f)| c.kind != FrameKind::Virtual && !f.linked)
-                .map(|(c, f)| hand::Reference {
-                    poses: &f.frame_world,
-                    symmetry: object_symmetry(cfg, c).unwrap_or(1),
-                })
-                .collect();
-            let chosen = hand::align(&ee_world, &per_demo, &references);
-            let hand_world: Vec<Vec<Pose>> = ee_world
-                .iter()
-                .zip(&chosen)
-                .map(|(e, c)| e.iter().map(|p| p * c).collect())
-                .collect();
-            if matches!(hand, Hand::Jaws { .. }) {
-                jaw_offsets[k] = chosen.clone();
-            }
-            if let Some(last) = hand_offsets.last_mut() {
-                *last = chosen;
-            }
-            // Unlinked streams see the modelled pose; linked ones keep what link analysis saw.
             for (c, f) in candidates.iter().zip(fitted.iter_mut()) {
                 if !f.linked {
                     let (frame_world, _, stream) = fit_candidate(c, &hand_world, &hand_offsets)?;

@@ -11,6 +11,21 @@ use dynamac_trainer::segment::{
     boundaries_from_times, commanded_closed, gripper_events, segment_arm,
 };
 
+/// The arm of `keys` sampled at 20 Hz, gripper always open.
+fn open_arm(keys: &Keys) -> ArmTrack {
+    let rate = 20.0;
+    let n = (keys.end() * rate) as usize + 1;
+    let t: Vec<f64> = (0..n).map(|i| i as f64 / rate).collect();
+    let poses = t.iter().map(|x| keys.at(*x).0).collect();
+    ArmTrack {
+        ee: PoseTrack::new("ee", t.clone(), poses).unwrap(),
+        gripper: ScalarTrack {
+            t,
+            v: vec![OPEN; n],
+        },
+    }
+}
+
 /// An arm that moves between three waypoints with a pause at each, gripper always open:
 /// `pause` seconds of standstill at the middle waypoint.
 fn pausing_arm(pause: f64, stretch: f64) -> ArmTrack {
@@ -23,17 +38,7 @@ fn pausing_arm(pause: f64, stretch: f64) -> ArmTrack {
         (1.5 * stretch + pause, b, OPEN),
         (3.0 * stretch + pause, c, OPEN),
     ]);
-    let rate = 20.0;
-    let n = (keys.end() * rate) as usize + 1;
-    let t: Vec<f64> = (0..n).map(|i| i as f64 / rate).collect();
-    let poses = t.iter().map(|x| keys.at(*x).0).collect();
-    ArmTrack {
-        ee: PoseTrack::new("ee", t.clone(), poses).unwrap(),
-        gripper: ScalarTrack {
-            t,
-            v: vec![OPEN; n],
-        },
-    }
+    open_arm(&keys)
 }
 
 #[test]
@@ -140,17 +145,7 @@ fn holding_arm(move_s: f64, hold: f64) -> ArmTrack {
         (move_s, p(0.5, 0.1, 0.2, down(0.0)), OPEN),
         (move_s + hold, p(0.5, 0.1, 0.2, down(0.0)), OPEN),
     ]);
-    let rate = 20.0;
-    let n = (keys.end() * rate) as usize + 1;
-    let t: Vec<f64> = (0..n).map(|i| i as f64 / rate).collect();
-    let poses = t.iter().map(|x| keys.at(*x).0).collect();
-    ArmTrack {
-        ee: PoseTrack::new("ee", t.clone(), poses).unwrap(),
-        gripper: ScalarTrack {
-            t,
-            v: vec![OPEN; n],
-        },
-    }
+    open_arm(&keys)
 }
 
 #[test]

@@ -8,7 +8,7 @@ use dynamac_trainer::{
     Method, Model, Overrides, Policy, PolicyOptions, TrainConfig, TrainReport, train,
 };
 
-use crate::agent::PolicyAgent;
+use dynamac::agent::PolicyAgent;
 
 /// How the bench departs from a task's declared training setup (for studies).
 #[derive(Debug, Clone, Copy, Default)]
