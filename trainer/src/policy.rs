@@ -139,6 +139,8 @@ pub struct ArmPolicy {
     opts: PolicyOptions,
     state: Option<State>,
     buf: Vec<Expert>,
+    /// The current skill's frame poses (reused buffer).
+    poses: Vec<Option<Pose>>,
 }
 
 fn check(name: &str, p: &Pose) -> Result<(), PolicyError> {
@@ -248,6 +250,7 @@ impl ArmPolicy {
             opts,
             state: None,
             buf: Vec::new(),
+            poses: Vec::new(),
         })
     }
 
@@ -309,6 +312,8 @@ impl ArmPolicy {
         obs: &Observation,
         others: OtherHands<'_>,
     ) -> Result<(Command, bool), PolicyError> {
+        let mut poses = std::mem::take(&mut self.poses);
+        poses.clear();
         let st = self.state.as_mut().ok_or(PolicyError::NotReset)?;
         let ee = *obs
             .ee
@@ -320,7 +325,6 @@ impl ArmPolicy {
         let t = st.step;
         // The current frame poses (symmetric frames unturned); this skill's own virtual frame
         // is filled in below once its hand variant is known.
-        let mut poses = Vec::with_capacity(skill.frames.len());
         for f in &skill.frames {
             let frame =
                 match &f.source {
@@ -477,6 +481,7 @@ impl ArmPolicy {
         };
         let lagging = lagging || settling;
         st.last_target = Some(cmd.target);
+        self.poses = poses;
         Ok((cmd, lagging))
     }
 
