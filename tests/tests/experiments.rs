@@ -5,28 +5,28 @@ use dynamac::agent::PolicyAgent;
 use dynamac_sim::{Agent, Condition};
 use dynamac_trainer::{Overrides, Policy, PolicyOptions, TrainConfig, train};
 
-/// τ_ω against success on every cell of every task but stack_wine (which the unimodal base
-/// policy cannot learn; 200 episodes, seed 1) and the mean number of selected frames per
-/// skill. `TAUS=0.1,0.3` picks the values.
+/// τ_ω against success on every cell of every task (the tasks' declared symmetries; demos
+/// from seed `SEED` (default 0), 200 episodes from `SEED + 1`) and the mean number of
+/// selected frames per skill. `TAUS=0.1,0.3` picks the values.
 #[test]
 #[ignore]
 fn sweep_tau_omega() {
     let taus: Vec<f64> = std::env::var("TAUS")
         .map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect())
         .unwrap_or_else(|_| vec![0.0, 0.01, 0.05, 0.1, 0.2, 0.3]);
+    let seed: u64 = std::env::var("SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0);
     for tau in taus {
         let mut line = format!("tau_omega {tau:<5}");
         let mut sum = 0.0;
         let mut n = 0.0;
         let mut frames = 0usize;
         let mut skills = 0usize;
-        for name in dynamac_sim::task_names()
-            .iter()
-            .copied()
-            .filter(|n| *n != "stack_wine")
-        {
+        for name in dynamac_sim::task_names().iter().copied() {
             let task = dynamac_sim::task(name).unwrap();
-            let demos = dynamac_sim::demonstrations(task.as_ref(), 5, 0).unwrap();
+            let demos = dynamac_sim::demonstrations(task.as_ref(), 5, seed).unwrap();
             let ds = dynamac_core::Dataset {
                 task: name.into(),
                 rate_hz: 20.0,
@@ -34,6 +34,8 @@ fn sweep_tau_omega() {
             };
             let cfg = TrainConfig {
                 tau_omega: tau,
+                symmetries: task.symmetries(),
+                jaw_symmetry: task.jaw_symmetry(),
                 ..TrainConfig::default()
             };
             let (m, _) = train(&ds, &cfg, &Overrides::default()).unwrap();
@@ -47,7 +49,7 @@ fn sweep_tau_omega() {
             for c in Condition::for_task(task.as_ref()) {
                 let pp = p.clone();
                 let make = move || -> Box<dyn Agent> { Box::new(PolicyAgent::new(pp.clone())) };
-                let s = dynamac_sim::evaluate(task.as_ref(), c, 200, 1, &make);
+                let s = dynamac_sim::evaluate(task.as_ref(), c, 200, seed + 1, &make);
                 line.push_str(&format!(" {:.2}", s.rate));
                 sum += s.rate;
                 n += 1.0;

@@ -220,10 +220,13 @@ impl Default for TrainConfig {
             rate_hz: 20.0,
             segmentation: SegmentationConfig::default(),
             links: LinkConfig::default(),
-            // Sweep (tests/tests/experiments.rs, 14 cells × 200 episodes): success is flat for
-            // τ_ω ∈ [0, 0.3] (0.950–0.953) — precision weighting already mutes weak streams, as
-            // the paper finds — while frames per skill drop 4.27 → 2.93 at 0.1. Higher values
-            // drop *all* of four equally precise frames (ω = 0.25 each), so 0.1.
+            // Sweep (tests/tests/experiments.rs, all 28 DynaBench cells × 200 episodes): with
+            // demo seeds 7 and 21, 0.1 / 0.2 / 0.3 give 0.979 / 0.977 / 0.976 and 0.921 / 0.922
+            // / 0.920 — flat, precision weighting already mutes weak streams, as the paper
+            // finds; with seed 0, 0.2–0.3 give 0.985 against 0.974 (sweep_dust only). τ_ω = 0
+            // keeps stale frames (store_bottle 0.22 / 0.50, average 0.925). Frames per skill drop
+            // 5.39 → 3.24 at 0.1. Higher values drop *all* of four equally precise frames
+            // (ω = 0.25 each), so 0.1.
             tau_omega: 0.1,
             estimation: Estimation::default(),
             world_frame: true,
