@@ -223,8 +223,8 @@ impl Default for TrainConfig {
             // Sweep (tests/tests/experiments.rs, all 28 DynaBench cells × 200 episodes): with
             // demo seeds 7 and 21, 0.1 / 0.2 / 0.3 give 0.979 / 0.977 / 0.976 and 0.921 / 0.922
             // / 0.920 — flat, precision weighting already mutes weak streams, as the paper
-            // finds; with seed 0, 0.2–0.3 give 0.985 against 0.974 (sweep_dust only). τ_ω = 0
-            // keeps stale frames (store_bottle 0.22 / 0.50, average 0.925). Frames per skill drop
+            // finds; with seed 0, 0.2–0.3 give 0.985 against 0.974 (sweep_dust only). τ_ω = 0,
+            // every frame kept, fails store_bottle under motion (0.22 / 0.50; average 0.925). Frames per skill drop
             // 5.39 → 3.24 at 0.1. Higher values drop *all* of four equally precise frames
             // (ω = 0.25 each), so 0.1.
             tau_omega: 0.1,
