@@ -38,10 +38,13 @@ pub struct FrameOverride {
 #[serde(default)]
 pub struct Overrides {
     /// Per arm, per demo: interior skill boundaries in seconds (from the demo's start).
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub boundaries: BTreeMap<String, Vec<Vec<f64>>>,
     /// Link decisions.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
     pub links: Vec<LinkOverride>,
     /// Frame selections.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
     pub frames: Vec<FrameOverride>,
     /// Declared n-fold symmetries of object frames (`bottle = 8`), added to the training
     /// config's (see `TrainConfig::symmetries`).

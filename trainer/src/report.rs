@@ -168,7 +168,7 @@ impl TrainReport {
                 for f in sk.frames.iter().filter(|f| f.stale) {
                     let _ = writeln!(
                         s,
-                        "    stale    {:<18} (ω {:.2}) that arm follows only its own virtual frames here",
+                        "    stale    {:<18} (ω {:.2}): that arm follows only its own virtual frames here",
                         f.name, f.omega
                     );
                 }
