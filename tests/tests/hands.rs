@@ -12,6 +12,16 @@ use dynamac_trainer::{
 };
 
 fn fit(task: &dyn Task, jaw_symmetry: u32, method: Method) -> (Model, TrainReport) {
+    fit_with(
+        task,
+        TrainConfig {
+            jaw_symmetry,
+            ..TrainConfig::for_method(method)
+        },
+    )
+}
+
+fn fit_with(task: &dyn Task, cfg: TrainConfig) -> (Model, TrainReport) {
     let demos = dynamac_sim::demonstrations(task, 5, 0).expect("demos");
     let ds = dynamac_core::Dataset {
         task: task.name().into(),
@@ -20,8 +30,7 @@ fn fit(task: &dyn Task, jaw_symmetry: u32, method: Method) -> (Model, TrainRepor
     };
     let cfg = TrainConfig {
         symmetries: task.symmetries(),
-        jaw_symmetry,
-        ..TrainConfig::for_method(method)
+        ..cfg
     };
     train(&ds, &cfg, &Overrides::default()).expect("train")
 }
@@ -40,14 +49,36 @@ fn stack_wine_grasps_only_modulo_the_jaws() {
     let (with, report) = fit(task.as_ref(), 2, Method::Dynamac);
     let hands: Vec<&Hand> = report.arms[0].skills.iter().map(|s| &s.hand).collect();
     assert_eq!(hands[0], &Hand::Jaws { fold: 2 }, "the reach starts open");
-    assert_eq!(hands[1], &Hand::Kept, "closed jaws keep their turn");
+    assert_eq!(
+        hands[1],
+        &Hand::Carried {
+            frame: "bottle".into(),
+            symmetry: 8
+        },
+        "the carry models the round bottle"
+    );
+    // With the paper's end-effector streams, closed jaws keep the turn the grasp chose.
+    let (ee_streams, ee_report) = fit_with(
+        task.as_ref(),
+        TrainConfig {
+            jaw_symmetry: 2,
+            carried_object: false,
+            ..TrainConfig::default()
+        },
+    );
+    assert_eq!(ee_report.arms[0].skills[1].hand, Hand::Kept);
     let (without, _) = fit(task.as_ref(), 1, Method::Dynamac);
     let n = 20;
     let (a, b) = (
         successes(task.as_ref(), &with, Condition::Static, n),
         successes(task.as_ref(), &without, Condition::Static, n),
     );
+    let kept = successes(task.as_ref(), &ee_streams, Condition::Static, n);
     assert!(a >= 18, "with jaw symmetry {a}/{n}");
+    assert!(
+        kept >= 18,
+        "with jaw symmetry and end-effector streams {kept}/{n}"
+    );
     assert!(b <= 4, "without jaw symmetry {b}/{n}");
     // The hand survives the model file.
     let back =

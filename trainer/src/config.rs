@@ -209,7 +209,7 @@ pub struct TrainConfig {
     pub jaw_symmetry: u32,
     /// A skill in which an object frame is linked models the *carried object's* pose rather
     /// than the end-effector's, so how it was grasped does not spread the streams
-    /// (see [`crate::hand`]). `false` (default) models the end-effector, as the paper does.
+    /// (see [`crate::hand`]). `false` models the end-effector, as the paper does.
     pub carried_object: bool,
 }
 
@@ -234,10 +234,11 @@ impl Default for TrainConfig {
             symmetries: Default::default(),
             // A robot's gripper need not be symmetric (cables, joint limits); the user says so.
             jaw_symmetry: 1,
-            // DynaBench (docs/benchmark.md): modelling the carried object lifts place_cup
-            // smooth 0.66 → 0.81 but costs sweep_dust (0.89/0.64/0.71/0.81 →
-            // 0.65/0.60/0.54/0.41); the paper's end-effector streams stay the default.
-            carried_object: false,
+            // DynaBench (docs/benchmark.md), dynamic / static averages with carried-object
+            // streams against end-effector streams, on three demo sets: seed 0 0.979 / 1.000
+            // vs 0.967 / 0.992, seed 7 0.977 / 1.000 vs 0.971 / 1.000, seed 21 0.948 / 0.973
+            // vs 0.912 / 0.943 (mostly sweep_dust; store_bottle smooth loses 0.00–0.08).
+            carried_object: true,
         }
     }
 }

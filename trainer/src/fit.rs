@@ -418,19 +418,17 @@ fn fit_arm<B: BasePolicy>(
                     .position(|(c, f)| c.kind == FrameKind::Object && f.linked)
             })
             .flatten();
-        let hand = match carried {
-            Some(i) => Hand::Carried {
-                frame: candidates[i].name.clone(),
-                symmetry: object_symmetry(cfg, &candidates[i]).unwrap_or(1),
-            },
-            None if cfg.jaw_symmetry > 1 && gripper.first().is_some_and(|g| *g > 0.0) => {
-                Hand::Jaws {
-                    fold: cfg.jaw_symmetry,
-                }
-            }
-            None if cfg.jaw_symmetry > 1 && k > 0 => Hand::Kept,
-            None => Hand::EndEffector,
-        };
+        let hand = Hand::for_skill(
+            carried.map(|i| {
+                (
+                    candidates[i].name.as_str(),
+                    object_symmetry(cfg, &candidates[i]).unwrap_or(1),
+                )
+            }),
+            cfg.jaw_symmetry,
+            gripper.first().is_some_and(|g| *g > 0.0),
+            k == 0,
+        );
         jaw_offsets.push(match k {
             0 => vec![Pose::identity(); demos.len()],
             _ => jaw_offsets[k - 1].clone(),

@@ -53,6 +53,27 @@ pub enum Hand {
 }
 
 impl Hand {
+    /// What a skill models: the carried object (its frame and symmetry) when one is linked and
+    /// carried-object streams are on; else, with symmetric jaws declared, open jaws if the
+    /// skill starts open and the previous skill's turn kept if it starts closed; else the bare
+    /// end-effector.
+    pub fn for_skill(
+        carried: Option<(&str, u32)>,
+        jaw_symmetry: u32,
+        starts_open: bool,
+        first_skill: bool,
+    ) -> Hand {
+        match carried {
+            Some((frame, symmetry)) => Hand::Carried {
+                frame: frame.to_string(),
+                symmetry,
+            },
+            None if jaw_symmetry > 1 && starts_open => Hand::Jaws { fold: jaw_symmetry },
+            None if jaw_symmetry > 1 && !first_skill => Hand::Kept,
+            None => Hand::EndEffector,
+        }
+    }
+
     /// Whether the skill models the end-effector unchanged.
     pub fn is_end_effector(&self) -> bool {
         matches!(self, Hand::EndEffector)

@@ -176,6 +176,54 @@ impl OtherHands<'_> {
     }
 }
 
+/// At a skill's start: the turns of its symmetric frames — the ones under which the skill's
+/// streams agree best where it ends (see `symmetry`) — and, among the hand's `offsets`, the one
+/// that ends the skill with the least wrist rotation (see `hand`).
+fn choose_at_skill_start(
+    skill: &RtSkill,
+    poses: &[Option<Pose>],
+    offsets: &[Pose],
+    ee: &Pose,
+    product: &ProductOptions,
+    variants: &mut Vec<u32>,
+    buf: &mut Vec<Expert>,
+) -> Pose {
+    let first = offsets.first().copied().unwrap_or_else(Pose::identity);
+    variants.clear();
+    variants.resize(skill.frames.len(), 0);
+    for i in 0..skill.frames.len() {
+        let n = skill.frames[i].symmetry;
+        if n <= 1 || poses[i].is_none() {
+            continue;
+        }
+        let mut best = (f64::INFINITY, 0);
+        for v in 0..n {
+            variants[i] = v;
+            end_experts(skill, poses, variants, &(ee * first), buf);
+            if let Ok(end) = fuse(buf, product) {
+                let d = disagreement(buf, &end.mean);
+                if d < best.0 {
+                    best = (d, v);
+                }
+            }
+        }
+        variants[i] = best.1;
+    }
+    let mut best = (f64::INFINITY, first);
+    if offsets.len() > 1 {
+        for c in offsets {
+            end_experts(skill, poses, variants, &(ee * c), buf);
+            if let Ok(end) = fuse(buf, product) {
+                let turn = (end.mean * c.inverse()).rotation.angle_to(&ee.rotation);
+                if turn < best.0 {
+                    best = (turn, *c);
+                }
+            }
+        }
+    }
+    best.1
+}
+
 /// The experts of a skill's last step, with the frames' current poses (`None`: this skill's
 /// own virtual frame, taken as `own_virtual`) and symmetric frames turned by `variants`.
 fn end_experts(
@@ -384,43 +432,15 @@ impl ArmPolicy {
                 }
                 hand => hand.offsets(None, &ee),
             };
-            let first = offsets.first().copied().unwrap_or_else(Pose::identity);
-            st.variants.clear();
-            st.variants.resize(skill.frames.len(), 0);
-            // Turns of symmetric frames: the one under which the skill's streams agree best
-            // where it ends (see `symmetry`).
-            for i in 0..skill.frames.len() {
-                let n = skill.frames[i].symmetry;
-                if n <= 1 || poses[i].is_none() {
-                    continue;
-                }
-                let mut best = (f64::INFINITY, 0);
-                for v in 0..n {
-                    st.variants[i] = v;
-                    end_experts(skill, &poses, &st.variants, &(ee * first), &mut self.buf);
-                    if let Ok(end) = fuse(&self.buf, &self.opts.product) {
-                        let d = disagreement(&self.buf, &end.mean);
-                        if d < best.0 {
-                            best = (d, v);
-                        }
-                    }
-                }
-                st.variants[i] = best.1;
-            }
-            // The hand's variant: the one that ends the skill with the least wrist rotation.
-            let mut best = (f64::INFINITY, first);
-            if offsets.len() > 1 {
-                for c in &offsets {
-                    end_experts(skill, &poses, &st.variants, &(ee * c), &mut self.buf);
-                    if let Ok(end) = fuse(&self.buf, &self.opts.product) {
-                        let turn = (end.mean * c.inverse()).rotation.angle_to(&ee.rotation);
-                        if turn < best.0 {
-                            best = (turn, *c);
-                        }
-                    }
-                }
-            }
-            let c = best.1;
+            let c = choose_at_skill_start(
+                skill,
+                &poses,
+                &offsets,
+                &ee,
+                &self.opts.product,
+                &mut st.variants,
+                &mut self.buf,
+            );
             st.virtuals[st.skill] = Some(ee * c);
             st.hand = c;
             if matches!(skill.hand, Hand::Jaws { .. }) {

@@ -51,10 +51,10 @@ pub struct Args {
     /// turned; see the trainer's `hand` module).
     #[arg(long)]
     pub jaw_symmetry: Option<u32>,
-    /// Model the carried object in carrying skills instead of the end-effector (the paper's
-    /// representation, the default).
+    /// Model the end-effector in carrying skills, as the paper does, instead of the carried
+    /// object (the default).
     #[arg(long)]
-    pub carried_object: bool,
+    pub end_effector_streams: bool,
     /// Also split skills where the end-effector pauses (when every demo pauses alike).
     #[arg(long)]
     pub split_at_pauses: bool,
@@ -133,7 +133,7 @@ pub fn run(a: Args) -> Result<()> {
                 20.0,
                 evaluate::Study {
                     jaw_symmetry: a.jaw_symmetry,
-                    carried_object: a.carried_object,
+                    end_effector_streams: a.end_effector_streams,
                     split_at_pauses: a.split_at_pauses,
                 },
             )?;
@@ -230,9 +230,9 @@ pub fn to_markdown(rows: &[Row], methods: &[Method], a: &Args) -> String {
             Some(n) => format!(", jaw symmetry {n}"),
             None => String::new(),
         },
-        match (a.carried_object, a.split_at_pauses) {
-            (true, true) => ", carried-object streams, skills split at pauses",
-            (true, false) => ", carried-object streams",
+        match (a.end_effector_streams, a.split_at_pauses) {
+            (true, true) => ", end-effector streams, skills split at pauses",
+            (true, false) => ", end-effector streams",
             (false, true) => ", skills split at pauses",
             (false, false) => "",
         }

@@ -15,8 +15,9 @@ use dynamac::agent::PolicyAgent;
 pub struct Study {
     /// Jaw symmetry to declare instead of the task's.
     pub jaw_symmetry: Option<u32>,
-    /// Model the carried object in carrying skills instead of the end-effector.
-    pub carried_object: bool,
+    /// Model the end-effector in carrying skills, as the paper does, instead of the carried
+    /// object.
+    pub end_effector_streams: bool,
     /// Also split skills at pauses of the end-effector.
     pub split_at_pauses: bool,
 }
@@ -38,7 +39,7 @@ pub fn fit(
         rate_hz,
         symmetries: task.symmetries(),
         jaw_symmetry: study.jaw_symmetry.unwrap_or_else(|| task.jaw_symmetry()),
-        carried_object: study.carried_object,
+        carried_object: !study.end_effector_streams,
         ..TrainConfig::for_method(method)
     };
     let mut cfg = cfg;
