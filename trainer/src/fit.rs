@@ -436,23 +436,6 @@ fn fit_arm<B: BasePolicy>(
         match &hand {
             Hand::Kept => hand_offsets[k] = hand_offsets[k - 1].clone(),
             Hand::Jaws { .. } | Hand::Carried { .. } => {
-                let per_demo: Vec<Vec<Pose>> = (0..demos.len())
-                    .map(|n| {
-                        let object = carried.map(|i| {
-                            frame_pose(
-                                &candidates[i],
-                                &demos[n],
-                                arm,
-                                &bounds[n],
-                                idx[n][0],
-                                true,
-                                |_| Pose::identity(),
-                                |_, _| Pose::identity(),
-                            )
-                        });
-                        hand.offsets(object.as_ref(), &ee_world[n][0])
-                    })
-                    .collect();
                 let references: Vec<hand::Reference<'_>> = candidates
                     .iter()
                     .zip(&fitted)
@@ -462,7 +445,8 @@ fn fit_arm<B: BasePolicy>(
                         symmetry: object_symmetry(cfg, c).unwrap_or(1),
                     })
                     .collect();
-                let chosen = hand::align(&ee_world, &per_demo, &references);
+                let carried_frame = carried.map(|i| candidates[i].source.as_str());
+                let chosen = align_hand(&hand, carried_frame, demos, &idx, &ee_world, &references);
                 if matches!(hand, Hand::Jaws { .. }) {
                     jaw_offsets[k] = chosen.clone();
                 }
@@ -608,6 +592,31 @@ fn fit_arm<B: BasePolicy>(
         report,
         jaw_offsets,
     ))
+}
+
+/// Per demo, the offset from the end-effector to the pose a skill models (see `hand`): among
+/// the hand's variants (for a carried object, taken through the grasp at the skill's start, the
+/// object as tracked then), the one that agrees best with demo 0 where the skill ends.
+fn align_hand(
+    hand: &Hand,
+    carried: Option<&str>,
+    demos: &[Demonstration],
+    idx: &[Vec<f64>],
+    ee_world: &[Vec<Pose>],
+    references: &[hand::Reference<'_>],
+) -> Vec<Pose> {
+    let variants: Vec<Vec<Pose>> = demos
+        .iter()
+        .zip(idx)
+        .zip(ee_world)
+        .map(|((d, ix), ee)| {
+            let object = carried
+                .and_then(|f| d.frames.get(f))
+                .map(|track| track.at_index(ix[0]));
+            hand.offsets(object.as_ref(), &ee[0])
+        })
+        .collect();
+    hand::align(ee_world, &variants, references)
 }
 
 /// The declared n-fold symmetry of an object frame (`None` for other kinds and n ≤ 1).
