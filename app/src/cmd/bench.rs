@@ -265,6 +265,25 @@ pub fn to_markdown(rows: &[Row], methods: &[Method], a: &Args) -> String {
         }
         let _ = writeln!(s, " {:.2} |", if n > 0.0 { sum / n } else { 0.0 });
     }
+    // The paper's question, static scenes against moving ones, as one number each.
+    let _ = writeln!(s, "\n| method | dynamic (smooth, teleport, perturb_arm) | static |");
+    let _ = writeln!(s, "|---|---|---|");
+    for m in methods {
+        let mean = |dynamic: bool| {
+            let v: Vec<f64> = rows
+                .iter()
+                .filter(|r| r.method == *m && r.episodes > 0)
+                .filter(|r| (r.condition != Condition::Static) == dynamic)
+                .map(|r| r.successes as f64 / r.episodes as f64)
+                .collect();
+            if v.is_empty() {
+                "–".to_string()
+            } else {
+                format!("{:.3} ({} cells)", v.iter().sum::<f64>() / v.len() as f64, v.len())
+            }
+        };
+        let _ = writeln!(s, "| {} | {} | {} |", m.as_str(), mean(true), mean(false));
+    }
     let _ = writeln!(s, "\nFailure reasons per cell (most common first):\n");
     for r in rows.iter().filter(|r| r.successes < r.episodes) {
         let _ = writeln!(
