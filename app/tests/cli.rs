@@ -94,3 +94,55 @@ fn train_refuses_a_folder_that_is_not_a_dataset() {
     assert_eq!(o.status.code(), Some(1));
     assert!(!String::from_utf8_lossy(&o.stderr).is_empty());
 }
+
+#[test]
+fn bench_writes_the_interface_scripts_rely_on() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("bench");
+    let o = dynamac()
+        .args([
+            "bench",
+            "--tasks",
+            "handover",
+            "--episodes",
+            "4",
+            "--methods",
+            "dynamac,static_frames",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .expect("run bench");
+    assert!(
+        o.status.success(),
+        "bench failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let csv = std::fs::read_to_string(out.join("results.csv")).expect("results.csv");
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some("method,task,condition,episodes,successes,rate")
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 8, "2 methods × 4 conditions: {csv}");
+    for r in &rows {
+        assert!(["dynamac", "static_frames"].contains(&r[0]), "{r:?}");
+        assert_eq!(r[1], "handover");
+        assert!(
+            ["static", "smooth", "teleport", "perturb_arm"].contains(&r[2]),
+            "{r:?}"
+        );
+        assert_eq!(r[3], "4");
+        let (k, rate): (usize, f64) = (r[4].parse().expect("k"), r[5].parse().expect("rate"));
+        assert!((rate - k as f64 / 4.0).abs() < 1e-9, "{r:?}");
+    }
+    let md = std::fs::read_to_string(out.join("results.md")).expect("results.md");
+    for needle in [
+        "| method |",
+        "handover perturb_arm",
+        "dynamic (smooth, teleport, perturb_arm)",
+    ] {
+        assert!(md.contains(needle), "results.md lacks `{needle}`:\n{md}");
+    }
+}

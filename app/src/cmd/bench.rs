@@ -266,7 +266,10 @@ pub fn to_markdown(rows: &[Row], methods: &[Method], a: &Args) -> String {
         let _ = writeln!(s, " {:.2} |", if n > 0.0 { sum / n } else { 0.0 });
     }
     // The paper's question, static scenes against moving ones, as one number each.
-    let _ = writeln!(s, "\n| method | dynamic (smooth, teleport, perturb_arm) | static |");
+    let _ = writeln!(
+        s,
+        "\n| method | dynamic (smooth, teleport, perturb_arm) | static |"
+    );
     let _ = writeln!(s, "|---|---|---|");
     for m in methods {
         let mean = |dynamic: bool| {
@@ -279,7 +282,11 @@ pub fn to_markdown(rows: &[Row], methods: &[Method], a: &Args) -> String {
             if v.is_empty() {
                 "–".to_string()
             } else {
-                format!("{:.3} ({} cells)", v.iter().sum::<f64>() / v.len() as f64, v.len())
+                format!(
+                    "{:.3} ({} cells)",
+                    v.iter().sum::<f64>() / v.len() as f64,
+                    v.len()
+                )
             }
         };
         let _ = writeln!(s, "| {} | {} | {} |", m.as_str(), mean(true), mean(false));
