@@ -119,6 +119,8 @@ struct State {
     /// The turn of the jaws in effect (chosen by the last open-jaw skill): what other arms
     /// turn this arm's end-effector frame by.
     jaw: Pose,
+    /// The gripper command last sent.
+    gripper_sent: Option<f64>,
     snapshot: Option<Observation>,
     waited: usize,
     last_target: Option<Pose>,
@@ -322,6 +324,7 @@ impl ArmPolicy {
             hand: Pose::identity(),
             hand_inv: None,
             jaw: Pose::identity(),
+            gripper_sent: None,
             snapshot: (!self.dynamic).then(|| obs.clone()),
             waited: 0,
             last_target: None,
@@ -499,7 +502,21 @@ impl ArmPolicy {
             }
             _ => false,
         };
-        let lagging = lagging || settling;
+        // ...and the change itself is sent only while the arm is there: should the target move
+        // away at the last moment (the cup jumps as the jaws are about to close), the gripper
+        // keeps its state and the step holds until the arm has caught up.
+        let mut cmd = cmd;
+        let arriving = match (self.opts.settle_before_gripper, st.gripper_sent) {
+            (Some(tol), Some(sent)) if cmd.gripper != sent => {
+                pose::distance(&ee, &cmd.target).0 > tol && st.waited < self.opts.max_wait_steps
+            }
+            _ => false,
+        };
+        if arriving {
+            cmd.gripper = st.gripper_sent.unwrap_or(cmd.gripper);
+        }
+        st.gripper_sent = Some(cmd.gripper);
+        let lagging = lagging || settling || arriving;
         st.last_target = Some(cmd.target);
         self.poses = poses;
         Ok((cmd, lagging))
