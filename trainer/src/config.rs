@@ -235,9 +235,9 @@ impl Default for TrainConfig {
             // A robot's gripper need not be symmetric (cables, joint limits); the user says so.
             jaw_symmetry: 1,
             // DynaBench (docs/benchmark.md), dynamic / static averages with carried-object
-            // streams against end-effector streams, on three demo sets: seed 0 0.979 / 1.000
-            // vs 0.967 / 0.992, seed 7 0.977 / 1.000 vs 0.971 / 1.000, seed 21 0.948 / 0.973
-            // vs 0.912 / 0.943 (mostly sweep_dust; store_bottle smooth loses 0.00–0.08).
+            // streams against end-effector streams, on three demo sets: seed 0 0.980 / 1.000
+            // vs 0.969 / 0.992, seed 7 0.979 / 1.000 vs 0.973 / 1.000, seed 21 0.951 / 0.973
+            // vs 0.914 / 0.943 (mostly sweep_dust; store_bottle under motion loses 0.02–0.08).
             carried_object: true,
         }
     }
