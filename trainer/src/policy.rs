@@ -81,7 +81,8 @@ impl Default for PolicyOptions {
     }
 }
 
-/// Default of [`PolicyOptions::settle_before_gripper`], metres.
+/// Default of [`PolicyOptions::settle_before_gripper`], metres. DynaBench dynamic average
+/// (docs/benchmark.md): none 0.950, 2.5 mm 0.978, 5 mm 0.980, 1 cm 0.975, 2 cm 0.960.
 const SETTLE: f64 = 0.005;
 
 #[derive(Debug, Clone)]
