@@ -44,13 +44,8 @@ fn jaw_at(jaws: &Hands, arm: &str, n: usize, x: f64) -> Pose {
     let Some((bounds, offsets)) = jaws.get(arm) else {
         return Pose::identity();
     };
-    let b = &bounds[n];
-    let skill = b
-        .windows(2)
-        .position(|w| x < w[1] as f64)
-        .unwrap_or(b.len().saturating_sub(2));
     offsets
-        .get(skill)
+        .get(segment::skill_at(&bounds[n], x))
         .and_then(|o| o.get(n))
         .copied()
         .unwrap_or_else(Pose::identity)

@@ -25,7 +25,7 @@
 use dynamac_core::pose::{self, Pose};
 use serde::{Deserialize, Serialize};
 
-use crate::symmetry::{GOAL_SHARE, variant};
+use crate::symmetry::{goal_start, variant};
 
 /// What a skill's streams model.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -138,7 +138,7 @@ pub fn align(
     let Some(n_steps) = ee_world.first().map(Vec::len) else {
         return Vec::new();
     };
-    let first = n_steps - ((n_steps as f64 * GOAL_SHARE).ceil() as usize).clamp(1, n_steps);
+    let first = goal_start(n_steps);
     let local = |r: &Reference<'_>, demo: usize, step: usize, c: &Pose, turn: u32| {
         pose::to_local(
             &(r.poses[demo][step] * variant(r.symmetry, turn)),

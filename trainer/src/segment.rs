@@ -283,6 +283,15 @@ pub fn boundaries_from_times(
     Ok(out)
 }
 
+/// The skill of a demo (its boundaries `bounds`) that sample `x` falls in; the last skill
+/// from its start on.
+pub fn skill_at(bounds: &[usize], x: f64) -> usize {
+    bounds
+        .windows(2)
+        .position(|w| x < w[1] as f64)
+        .unwrap_or(bounds.len().saturating_sub(2))
+}
+
 /// Fractional sample indices of each demo's skill `k`, resampled to the mean length over demos.
 pub fn normalised_indices(bounds: &Boundaries, k: usize) -> Vec<Vec<f64>> {
     let lens: Vec<usize> = bounds.iter().map(|b| b[k + 1] - b[k] + 1).collect();

@@ -15,15 +15,12 @@
 
 use crate::model::{ArmModel, FrameKind};
 use crate::report::ArmReport;
-use crate::symmetry::GOAL_SHARE;
+use crate::segment::skill_at;
+use crate::symmetry::goal_start;
 
 /// Whether `arm`'s skill at sample `x` of demo `n` selects only its own virtual frames.
 fn follows_itself(model: &ArmModel, report: &ArmReport, n: usize, x: usize) -> bool {
-    let b = &report.boundaries[n];
-    let skill = b
-        .windows(2)
-        .position(|w| x < w[1])
-        .unwrap_or(b.len().saturating_sub(2));
+    let skill = skill_at(&report.boundaries[n], x as f64);
     model.skills.get(skill).is_some_and(|s| {
         s.frames
             .iter()
@@ -67,7 +64,7 @@ pub fn deselect(models: &mut [ArmModel], reports: &mut [ArmReport]) -> usize {
                 let stale = (0..demos)
                     .filter(|n| {
                         let (s, e) = (report.boundaries[*n][k], report.boundaries[*n][k + 1]);
-                        let goal = e - (((e - s) as f64 * GOAL_SHARE).ceil() as usize).min(e - s);
+                        let goal = s + goal_start(e - s);
                         (goal..e.max(goal + 1))
                             .all(|x| b.1.boundaries.len() > *n && follows_itself(b.0, b.1, *n, x))
                     })

@@ -22,16 +22,22 @@ pub fn variant(n: u32, v: u32) -> Pose {
 }
 
 /// Share of a skill's last steps that decide a demo's variant.
-pub(crate) const GOAL_SHARE: f64 = 0.1;
+const GOAL_SHARE: f64 = 0.1;
+
+/// First step of the goal of a skill `n` steps long: its last [`GOAL_SHARE`], at least one
+/// step (none for an empty skill). Where a skill ends is what it is about; symmetric frames,
+/// hand variants and stale arms are all judged there.
+pub(crate) fn goal_start(n: usize) -> usize {
+    n - ((n as f64 * GOAL_SHARE).ceil() as usize).clamp(1.min(n), n)
+}
 
 /// Mismatch of two local pose sequences over their last [`GOAL_SHARE`] of steps: position in
 /// units of 5 cm plus rotation angle, summed.
 fn mismatch(a: &[Pose], b: &[Pose]) -> f64 {
     let n = a.len().min(b.len());
-    let skip = n - ((n as f64 * GOAL_SHARE).ceil() as usize).clamp(1, n.max(1));
     a.iter()
         .zip(b)
-        .skip(skip)
+        .skip(goal_start(n))
         .map(|(x, y)| {
             let (dp, dr) = pose::distance(x, y);
             dp / 0.05 + dr

@@ -35,14 +35,13 @@ pub fn fit(
         rate_hz,
         demos: demos.to_vec(),
     };
-    let cfg = TrainConfig {
+    let mut cfg = TrainConfig {
         rate_hz,
         symmetries: task.symmetries(),
         jaw_symmetry: study.jaw_symmetry.unwrap_or_else(|| task.jaw_symmetry()),
         carried_object: !study.end_effector_streams,
         ..TrainConfig::for_method(method)
     };
-    let mut cfg = cfg;
     cfg.segmentation.speed_minima |= study.split_at_pauses;
     train(&ds, &cfg, &Overrides::default())
         .with_context(|| format!("training {} on {}", method.as_str(), task.name()))

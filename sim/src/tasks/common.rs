@@ -7,8 +7,10 @@ use rand_chacha::ChaCha8Rng;
 
 use rand::Rng;
 
+use super::Config;
 use crate::GRIPPER_OPEN;
 use crate::agent::Observation;
+use crate::error::SimError;
 use crate::geometry::{Aabb, down, random_offset, translation};
 use crate::record::DemoOptions;
 use crate::script::{Segment, Timing, hold};
@@ -140,4 +142,23 @@ pub fn reachable(bounds: &Aabb, p: &Vector3<f64>, margin: f64) -> bool {
     (0..2).all(|i| p[i] >= bounds.min[i] + margin && p[i] <= bounds.max[i] - margin)
         && p.z >= bounds.min[2]
         && p.z <= bounds.max[2]
+}
+
+/// The placement of `name` in a task's sampled configuration, or an error naming the task and
+/// the missing object (a configuration built by hand, or for another task).
+pub fn placed(config: &Config, task: &str, name: &str) -> Result<Pose, SimError> {
+    config.get(name).copied().ok_or_else(|| SimError::World {
+        what: format!("{task} config lacks `{name}`"),
+    })
+}
+
+/// `lift`: straight up by `dz` from where the arm was when the segment started, for `seconds`,
+/// jaws closed (what every expert does right after a grasp).
+pub fn lift(arm: &'static str, seconds: f64, dz: f64) -> Segment {
+    Segment::new(
+        "lift",
+        Timing::Fixed(seconds),
+        0.0,
+        Box::new(move |_, s| Some(raised(s.ee.get(arm)?, dz))),
+    )
 }

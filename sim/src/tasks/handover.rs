@@ -13,7 +13,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::common::{
-    BIMANUAL, add_arms, grasp_noise, jittered, nearest_fold, raised, take_hold, uniform_xy,
+    BIMANUAL, add_arms, grasp_noise, jittered, lift, nearest_fold, placed, take_hold, uniform_xy,
 };
 use super::{Config, Task, sample_feasible};
 use crate::agent::GRIPPER_OPEN;
@@ -106,9 +106,7 @@ impl Task for Handover {
     }
 
     fn build_world(&self, config: &Config) -> Result<World, SimError> {
-        let cube = *config.get("cube").ok_or_else(|| SimError::World {
-            what: "handover config lacks `cube`".into(),
-        })?;
+        let cube = placed(config, self.name(), "cube")?;
         let mut w = World::new();
         add_arms(&mut w, BIMANUAL);
         let mut sites = vec![Site::new(top_site(), Symmetry::Fold(4))];
@@ -146,12 +144,7 @@ impl Task for Handover {
             reach,
             descend,
             close,
-            Segment::new(
-                "lift",
-                Timing::Fixed(0.8),
-                0.0,
-                Box::new(|_, s| Some(raised(s.ee.get("left")?, 0.1))),
-            ),
+            lift("left", 0.8, 0.1),
             Segment::new(
                 "carry",
                 Timing::Speed {

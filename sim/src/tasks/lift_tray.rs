@@ -11,8 +11,8 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::common::{
-    BIMANUAL, LEFT_BOUNDS, RIGHT_BOUNDS, add_arms, grasp_noise, nearest_fold, raised, take_hold,
-    uniform_xy,
+    BIMANUAL, LEFT_BOUNDS, RIGHT_BOUNDS, add_arms, grasp_noise, lift, nearest_fold, placed,
+    take_hold, uniform_xy,
 };
 use super::{Config, Task, sample_feasible};
 use crate::dynamics::{Condition, DynamicsSpec, MoveKind, PerturbSpec, Trigger};
@@ -94,9 +94,7 @@ impl Task for LiftTray {
     }
 
     fn build_world(&self, config: &Config) -> Result<World, SimError> {
-        let tray = *config.get("tray").ok_or_else(|| SimError::World {
-            what: "lift_tray config lacks `tray`".into(),
-        })?;
+        let tray = placed(config, self.name(), "tray")?;
         let mut w = World::new();
         add_arms(&mut w, BIMANUAL);
         let sites = vec![
@@ -109,7 +107,7 @@ impl Task for LiftTray {
 
     fn expert(&self, rng: &mut ChaCha8Rng, opts: &DemoOptions) -> ScriptedAgent {
         // The joint lift shares one duration: a human lifting a tray lifts both hands at once.
-        let lift = jitter(rng);
+        let lift_jitter = jitter(rng);
         let script = |arm: &'static str, other: usize, rng: &mut ChaCha8Rng| {
             let noise = grasp_noise(rng, opts);
             let grasp = move |o: &crate::Observation, s: &crate::Observation| -> Option<Pose> {
@@ -121,14 +119,7 @@ impl Task for LiftTray {
                 reach.jitter(jitter(rng)),
                 descend.jitter(jitter(rng)),
                 close.jitter(jitter(rng)),
-                Segment::new(
-                    "lift",
-                    Timing::Fixed(1.5),
-                    0.0,
-                    Box::new(move |_, s| Some(raised(s.ee.get(arm)?, 0.15))),
-                )
-                .after(other, 2)
-                .jitter(lift),
+                lift(arm, 1.5, 0.15).after(other, 2).jitter(lift_jitter),
                 Segment::new("hold", Timing::Fixed(0.5), 0.0, hold()).jitter(jitter(rng)),
             ]
         };

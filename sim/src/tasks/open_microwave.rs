@@ -12,7 +12,9 @@ use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use super::common::{ARM_BOUNDS, UNIMANUAL, add_arms, backoff, grasp_noise, take_hold, uniform_xy};
+use super::common::{
+    ARM_BOUNDS, UNIMANUAL, add_arms, backoff, grasp_noise, placed, take_hold, uniform_xy,
+};
 use super::{Config, Task, sample_feasible};
 use crate::agent::GRIPPER_OPEN;
 use crate::dynamics::{Condition, DynamicsSpec, MoveKind};
@@ -127,9 +129,7 @@ impl Task for OpenMicrowave {
     }
 
     fn build_world(&self, config: &Config) -> Result<World, SimError> {
-        let base = *config.get("microwave").ok_or_else(|| SimError::World {
-            what: "open_microwave config lacks `microwave`".into(),
-        })?;
+        let base = placed(config, self.name(), "microwave")?;
         let mut w = World::new();
         add_arms(&mut w, UNIMANUAL);
         let site = Site {

@@ -11,7 +11,8 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::common::{
-    UNIMANUAL, add_arms, grasp_noise, held_at, jittered, raised, take_hold, uniform_xy,
+    UNIMANUAL, add_arms, grasp_noise, held_at, jittered, lift, placed, raised, take_hold,
+    uniform_xy,
 };
 use super::{Config, Task, sample_feasible};
 use crate::agent::GRIPPER_OPEN;
@@ -92,11 +93,7 @@ impl Task for PlaceCup {
     }
 
     fn build_world(&self, config: &Config) -> Result<World, SimError> {
-        let get = |n: &str| {
-            config.get(n).copied().ok_or_else(|| SimError::World {
-                what: format!("place_cup config lacks `{n}`"),
-            })
-        };
+        let get = |n: &str| placed(config, self.name(), n);
         let mut w = World::new();
         add_arms(&mut w, UNIMANUAL);
         let site = Site::new(
@@ -139,12 +136,7 @@ impl Task for PlaceCup {
             reach,
             descend,
             close,
-            Segment::new(
-                "lift",
-                Timing::Fixed(0.8),
-                0.0,
-                Box::new(|_, s| Some(raised(s.ee.get("arm")?, 0.16))),
-            ),
+            lift("arm", 0.8, 0.16),
             Segment::new(
                 "carry",
                 Timing::Speed {

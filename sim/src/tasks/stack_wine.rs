@@ -12,7 +12,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::common::{
-    ARM_BOUNDS, UNIMANUAL, add_arms, backoff, grasp_noise, jittered, nearest_fold, raised,
+    ARM_BOUNDS, UNIMANUAL, add_arms, backoff, grasp_noise, jittered, lift, nearest_fold, placed,
     take_hold, uniform_xy,
 };
 use super::{Config, Task, sample_feasible};
@@ -134,11 +134,7 @@ impl Task for StackWine {
     }
 
     fn build_world(&self, config: &Config) -> Result<World, SimError> {
-        let get = |n: &str| {
-            config.get(n).copied().ok_or_else(|| SimError::World {
-                what: format!("stack_wine config lacks `{n}`"),
-            })
-        };
+        let get = |n: &str| placed(config, self.name(), n);
         let mut w = World::new();
         add_arms(&mut w, UNIMANUAL);
         let sites = (0..SITES)
@@ -173,12 +169,7 @@ impl Task for StackWine {
             reach,
             descend,
             close,
-            Segment::new(
-                "lift",
-                Timing::Fixed(1.0),
-                0.0,
-                Box::new(|_, s| Some(raised(s.ee.get("arm")?, 0.15))),
-            ),
+            lift("arm", 1.0, 0.15),
             Segment::new(
                 "turn",
                 Timing::Speed {

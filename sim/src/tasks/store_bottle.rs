@@ -17,8 +17,8 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::common::{
-    BIMANUAL, LEFT_BOUNDS, RIGHT_BOUNDS, add_arms, backoff, grasp_noise, held_at, jittered, raised,
-    take_hold, uniform_xy,
+    BIMANUAL, LEFT_BOUNDS, RIGHT_BOUNDS, add_arms, backoff, grasp_noise, held_at, jittered, placed,
+    raised, take_hold, uniform_xy,
 };
 use super::{Config, Task, sample_feasible};
 use crate::agent::GRIPPER_OPEN;
@@ -191,11 +191,7 @@ impl Task for StoreBottle {
     }
 
     fn build_world(&self, config: &Config) -> Result<World, SimError> {
-        let get = |n: &str| {
-            config.get(n).copied().ok_or_else(|| SimError::World {
-                what: format!("store_bottle config lacks `{n}`"),
-            })
-        };
+        let get = |n: &str| placed(config, self.name(), n);
         let mut w = World::new();
         add_arms(&mut w, BIMANUAL);
         let site = Site {

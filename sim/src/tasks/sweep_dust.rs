@@ -18,8 +18,8 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::common::{
-    BIMANUAL, LEFT_BOUNDS, RIGHT_BOUNDS, add_arms, grasp_noise, held_at, jittered, nearest_fold,
-    raised, reachable, take_hold, uniform_xy,
+    BIMANUAL, LEFT_BOUNDS, RIGHT_BOUNDS, add_arms, grasp_noise, held_at, jittered, lift,
+    nearest_fold, placed, raised, reachable, take_hold, uniform_xy,
 };
 use super::{Config, Task, sample_feasible};
 use crate::contact::{Push, Receptacle};
@@ -177,11 +177,7 @@ impl Task for SweepDust {
     }
 
     fn build_world(&self, config: &Config) -> Result<World, SimError> {
-        let get = |n: &str| {
-            config.get(n).copied().ok_or_else(|| SimError::World {
-                what: format!("sweep_dust config lacks `{n}`"),
-            })
-        };
+        let get = |n: &str| placed(config, self.name(), n);
         let mut w = World::new();
         add_arms(&mut w, BIMANUAL);
         w.add_object(Object::rigid(
@@ -245,12 +241,7 @@ impl Task for SweepDust {
             reach,
             descend,
             close,
-            Segment::new(
-                "lift",
-                Timing::Fixed(0.6),
-                0.0,
-                Box::new(|_, s| Some(raised(s.ee.get("left")?, 0.08))),
-            ),
+            lift("left", 0.6, 0.08),
             Segment::new(
                 "carry",
                 Timing::Speed {
@@ -287,12 +278,7 @@ impl Task for SweepDust {
             reach,
             descend,
             close,
-            Segment::new(
-                "lift",
-                Timing::Fixed(0.6),
-                0.0,
-                Box::new(|_, s| Some(raised(s.ee.get("right")?, 0.08))),
-            ),
+            lift("right", 0.6, 0.08),
             Segment::new(
                 "behind",
                 Timing::Speed {

@@ -19,8 +19,8 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::common::{
-    ARM_BOUNDS, UNIMANUAL, add_arms, grasp_noise, held_at, jittered, nearest_fold, raised,
-    reachable, take_hold, uniform_xy,
+    ARM_BOUNDS, UNIMANUAL, add_arms, grasp_noise, held_at, jittered, lift, nearest_fold, placed,
+    raised, reachable, take_hold, uniform_xy,
 };
 use super::{Config, Task, sample_feasible};
 use crate::agent::GRIPPER_OPEN;
@@ -156,11 +156,7 @@ impl Task for WipeDesk {
     }
 
     fn build_world(&self, config: &Config) -> Result<World, SimError> {
-        let get = |n: &str| {
-            config.get(n).copied().ok_or_else(|| SimError::World {
-                what: format!("wipe_desk config lacks `{n}`"),
-            })
-        };
+        let get = |n: &str| placed(config, self.name(), n);
         let mut w = World::new();
         add_arms(&mut w, UNIMANUAL);
         w.add_object(Object::rigid(
@@ -195,12 +191,7 @@ impl Task for WipeDesk {
             reach,
             descend,
             close,
-            Segment::new(
-                "lift",
-                Timing::Fixed(0.6),
-                0.0,
-                Box::new(|_, s| Some(raised(s.ee.get("arm")?, 0.06))),
-            ),
+            lift("arm", 0.6, 0.06),
             Segment::new(
                 "to_spot",
                 Timing::Speed {
