@@ -36,11 +36,11 @@ enum Command {
     /// Record N episodes of fixed length from live ROS 2 topics into a dataset (no keyboard);
     /// exit 1 naming any required topic that stayed silent.
     #[cfg(feature = "ros2")]
-    Record(cmd::record::RecordArgs),
+    Record(cmd::live::RecordArgs),
     /// Publish dynamac-sim scripted demonstrations on a preset's ROS 2 topics at robot rates
     /// (arms 1 kHz, objects 100 Hz): a robot to record from without a robot.
     #[cfg(feature = "ros2")]
-    SimRobot(cmd::record::SimRobotArgs),
+    SimRobot(cmd::live::SimRobotArgs),
     /// Rewrite a crashed `.mcap.partial` (or truncated `.mcap`) into a valid episode.
     Recover(cmd::record::RecoverArgs),
     /// Import rosbag2 MCAP bags into a dataset, interpreted with a topic map.
@@ -72,9 +72,9 @@ fn main() -> std::process::ExitCode {
         Command::Inspect(a) => cmd::inspect::run(a),
         Command::Bench(a) => cmd::bench::run(a),
         #[cfg(feature = "ros2")]
-        Command::Record(a) => cmd::record::record(a),
+        Command::Record(a) => cmd::live::record(a),
         #[cfg(feature = "ros2")]
-        Command::SimRobot(a) => cmd::record::sim_robot(a),
+        Command::SimRobot(a) => cmd::live::sim_robot(a),
         Command::Recover(a) => cmd::record::recover(a),
         Command::Import(a) => cmd::record::import(a),
     };

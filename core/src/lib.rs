@@ -7,16 +7,19 @@
 //!   transform of the paper's eq. 1/4 and sign continuity.
 //! * [`gaussian`] — Riemannian Gaussians on R3×S3: Karcher-mean estimation, moving a local
 //!   Gaussian into the world (eq. 2) and the Gauss–Newton product of experts (eq. 3).
+//! * [`control`] — progress reports and cancellation for long calls.
 //! * [`demo`] — demonstrations and datasets, validated and resampled to the control rate.
 //!
 //! The crate does no I/O beyond serde derives, so a robot can link it alone.
 
+pub mod control;
 pub mod demo;
 pub mod error;
 pub mod gaussian;
 pub mod pose;
 pub mod quat;
 
+pub use control::{Cancel, Control};
 pub use demo::{
     ArmTrack, Dataset, Demonstration, GraspInterval, GroundTruth, PoseTrack, ScalarTrack,
 };

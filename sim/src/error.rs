@@ -2,7 +2,8 @@
 //!
 //! Evaluation itself never fails (a broken episode is a failed episode with a reason), so
 //! these only surface where a caller asked for something that cannot be done: an unknown
-//! task, a scene that cannot be sampled, or an expert that did not finish its own task.
+//! task, a scene that cannot be sampled, an expert that did not finish its own task, or a
+//! cancelled evaluation.
 
 use thiserror::Error;
 
@@ -53,6 +54,9 @@ pub enum SimError {
         /// Description.
         what: String,
     },
+    /// The caller cancelled an evaluation.
+    #[error("evaluation cancelled")]
+    Cancelled,
     /// The recorded demonstration failed core's validation.
     #[error("recorded demonstration is invalid: {0}")]
     Demonstration(#[from] dynamac_core::GeometryError),

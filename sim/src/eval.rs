@@ -1,7 +1,9 @@
 //! The DynaBench evaluation harness: episodes of a task under a condition, in parallel,
 //! reproducible from one seed, with success rates and Wilson 95 % intervals.
 
-use dynamac_core::Demonstration;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use dynamac_core::{Control, Demonstration};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -126,18 +128,63 @@ pub fn evaluate(
     seed: u64,
     make_agent: &(dyn Fn() -> Box<dyn Agent> + Sync),
 ) -> EvalSummary {
-    let results: Vec<EpisodeResult> = (0..episodes)
+    let results = run_episodes(task, condition, episodes, seed, make_agent, Control::none());
+    summarise(task, condition, results.into_iter().flatten().collect())
+}
+
+/// [`evaluate`], reporting `(episodes done, episodes)` to `control` and stopping when it is
+/// cancelled: episodes not yet started are skipped and the call returns
+/// [`SimError::Cancelled`].
+pub fn evaluate_with(
+    task: &dyn Task,
+    condition: Condition,
+    episodes: usize,
+    seed: u64,
+    make_agent: &(dyn Fn() -> Box<dyn Agent> + Sync),
+    control: Control<'_>,
+) -> Result<EvalSummary, SimError> {
+    let results = run_episodes(task, condition, episodes, seed, make_agent, control);
+    if control.is_cancelled() {
+        return Err(SimError::Cancelled);
+    }
+    Ok(summarise(
+        task,
+        condition,
+        results.into_iter().flatten().collect(),
+    ))
+}
+
+/// Runs the episodes in parallel; `None` for an episode skipped after a cancel.
+fn run_episodes(
+    task: &dyn Task,
+    condition: Condition,
+    episodes: usize,
+    seed: u64,
+    make_agent: &(dyn Fn() -> Box<dyn Agent> + Sync),
+    control: Control<'_>,
+) -> Vec<Option<EpisodeResult>> {
+    let done = AtomicUsize::new(0);
+    (0..episodes)
         .into_par_iter()
         .map(|i| {
+            if control.is_cancelled() {
+                return None;
+            }
             let mut agent = make_agent();
-            run_episode(
+            let r = run_episode(
                 task,
                 condition,
                 episode_seed(seed, i as u64),
                 agent.as_mut(),
-            )
+            );
+            control.report(done.fetch_add(1, Ordering::Relaxed) + 1, episodes);
+            Some(r)
         })
-        .collect();
+        .collect()
+}
+
+fn summarise(task: &dyn Task, condition: Condition, results: Vec<EpisodeResult>) -> EvalSummary {
+    let episodes = results.len();
     let successes = results.iter().filter(|r| r.success).count();
     EvalSummary {
         task: task.name().to_string(),

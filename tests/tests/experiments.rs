@@ -1,9 +1,10 @@
 //! Parameter sweeps behind the trainer's defaults; slow, so `#[ignore]`d. Run with
 //! `cargo test --release -p dynamac-e2e --test experiments -- --ignored --nocapture`.
 #![allow(clippy::unwrap_used)]
-use dynamac::agent::PolicyAgent;
-use dynamac_sim::{Agent, Condition};
-use dynamac_trainer::{Overrides, Policy, PolicyOptions, TrainConfig, train};
+use dynamac_core::Control;
+use dynamac_sim::Condition;
+use dynamac_trainer::{Method, Overrides, PolicyOptions, TrainConfig, train};
+use dynamac_workflows::evaluate::{self, Study};
 
 /// τ_ω against success on every cell of every task (the tasks' declared symmetries; demos
 /// from seed `SEED` (default 0), 200 episodes from `SEED + 1`) and the mean number of
@@ -34,9 +35,7 @@ fn sweep_tau_omega() {
             };
             let cfg = TrainConfig {
                 tau_omega: tau,
-                symmetries: task.symmetries(),
-                jaw_symmetry: task.jaw_symmetry(),
-                ..TrainConfig::default()
+                ..evaluate::sim_config(task.as_ref(), Method::Dynamac, 20.0, Study::default())
             };
             let (m, _) = train(&ds, &cfg, &Overrides::default()).unwrap();
             for a in &m.arms {
@@ -45,11 +44,17 @@ fn sweep_tau_omega() {
                     frames += s.frames.iter().filter(|f| f.selected).count();
                 }
             }
-            let p = Policy::new(&m, PolicyOptions::default()).unwrap();
             for c in Condition::for_task(task.as_ref()) {
-                let pp = p.clone();
-                let make = move || -> Box<dyn Agent> { Box::new(PolicyAgent::new(pp.clone())) };
-                let s = dynamac_sim::evaluate(task.as_ref(), c, 200, seed + 1, &make);
+                let s = evaluate::evaluate(
+                    task.as_ref(),
+                    &m,
+                    c,
+                    200,
+                    seed + 1,
+                    PolicyOptions::default(),
+                    Control::none(),
+                )
+                .unwrap();
                 line.push_str(&format!(" {:.2}", s.rate));
                 sum += s.rate;
                 n += 1.0;

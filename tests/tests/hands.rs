@@ -4,41 +4,40 @@
 //! Each test compares the feature with the configuration that lacks it, so both directions
 //! can fail: the feature must make the difference the benchmark reports.
 
-use dynamac::agent::PolicyAgent;
-use dynamac_sim::{Agent, Condition, Task};
+use dynamac_core::Control;
+use dynamac_sim::{Condition, Task};
 use dynamac_trainer::hand::Hand;
-use dynamac_trainer::{
-    Method, Model, Overrides, Policy, PolicyOptions, TrainConfig, TrainReport, train,
-};
+use dynamac_trainer::{Method, Model, PolicyOptions, TrainReport};
+use dynamac_workflows::evaluate::{self, Study};
 
 fn fit(task: &dyn Task, jaw_symmetry: u32, method: Method) -> (Model, TrainReport) {
     fit_with(
         task,
-        TrainConfig {
-            jaw_symmetry,
-            ..TrainConfig::for_method(method)
+        method,
+        Study {
+            jaw_symmetry: Some(jaw_symmetry),
+            ..Study::default()
         },
     )
 }
 
-fn fit_with(task: &dyn Task, cfg: TrainConfig) -> (Model, TrainReport) {
+fn fit_with(task: &dyn Task, method: Method, study: Study) -> (Model, TrainReport) {
     let demos = dynamac_sim::demonstrations(task, 5, 0).expect("demos");
-    let ds = dynamac_core::Dataset {
-        task: task.name().into(),
-        rate_hz: 20.0,
-        demos,
-    };
-    let cfg = TrainConfig {
-        symmetries: task.symmetries(),
-        ..cfg
-    };
-    train(&ds, &cfg, &Overrides::default()).expect("train")
+    evaluate::fit(task, &demos, method, 20.0, study).expect("train")
 }
 
 fn successes(task: &dyn Task, model: &Model, condition: Condition, episodes: usize) -> usize {
-    let policy = Policy::new(model, PolicyOptions::default()).expect("policy");
-    let make = move || -> Box<dyn Agent> { Box::new(PolicyAgent::new(policy.clone())) };
-    dynamac_sim::evaluate(task, condition, episodes, 1, &make).successes
+    evaluate::evaluate(
+        task,
+        model,
+        condition,
+        episodes,
+        1,
+        PolicyOptions::default(),
+        Control::none(),
+    )
+    .expect("evaluate")
+    .successes
 }
 
 #[test]
@@ -60,10 +59,11 @@ fn stack_wine_grasps_only_modulo_the_jaws() {
     // With the paper's end-effector streams, closed jaws keep the turn the grasp chose.
     let (ee_streams, ee_report) = fit_with(
         task.as_ref(),
-        TrainConfig {
-            jaw_symmetry: 2,
-            carried_object: false,
-            ..TrainConfig::default()
+        Method::Dynamac,
+        Study {
+            jaw_symmetry: Some(2),
+            end_effector_streams: true,
+            ..Study::default()
         },
     );
     assert_eq!(ee_report.arms[0].skills[1].hand, Hand::Kept);

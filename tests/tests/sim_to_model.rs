@@ -2,32 +2,16 @@
 //! trained from the files equals, in structure, the one trained from memory, and the poses
 //! survive the files to 1e-12.
 
-use dynamac_recorder::{DatasetConfig, DatasetDir, EpisodeMeta, TopicMap};
 use dynamac_trainer::{Overrides, TrainConfig, train};
+use dynamac_workflows::{dataset, sim_data};
 
 #[test]
 fn training_from_mcap_matches_training_from_memory() {
     let task = dynamac_sim::task("handover").expect("task");
     let demos = dynamac_sim::demonstrations(task.as_ref(), 5, 11).expect("demos");
     let dir = tempfile::tempdir().expect("tmp");
-    let arms: Vec<&str> = demos[0].arms.keys().map(String::as_str).collect();
-    let objects: Vec<&str> = demos[0].frames.keys().map(String::as_str).collect();
-    let topics = TopicMap::from_preset("franka-bimanual", &arms, &objects).expect("preset");
-    let mut ds = DatasetDir::create(
-        dir.path(),
-        &DatasetConfig::new("handover", 20.0, topics.clone()),
-    )
-    .expect("dataset");
-    let meta = EpisodeMeta::new("handover", &topics);
-    for d in &demos {
-        ds.add_demonstration(d, &meta).expect("write and add");
-    }
-    let back: Vec<_> = ds
-        .load_demonstrations()
-        .expect("read")
-        .into_iter()
-        .map(|(_, d)| d)
-        .collect();
+    sim_data::write_dataset(dir.path(), "handover", &demos).expect("write dataset");
+    let back = dataset::open(dir.path()).expect("read").dataset.demos;
     for (a, b) in demos.iter().zip(&back) {
         for (arm, t) in &a.arms {
             let u = &b.arms[arm];

@@ -5,33 +5,94 @@
 use dynamac_core::gaussian::Estimation;
 use serde::{Deserialize, Serialize};
 
-/// Which variant of the method to train: DynaMAC or one of the ablations of the paper's
-/// tables.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, Hash, PartialOrd, Ord,
-)]
-#[serde(rename_all = "snake_case")]
-pub enum Method {
+/// Declares [`Method`] from one list, so [`Method::ALL`], the names and the CLI help cannot
+/// drift apart. The first method is the default.
+macro_rules! methods {
+    (
+        $(#[doc = $first_doc:literal])+ $first:ident => $first_name:literal,
+        $( $(#[doc = $doc:literal])+ $variant:ident => $name:literal, )+
+    ) => {
+        methods!(@emit [$(#[doc = $first_doc])+ #[default] $first => $first_name,]
+            $( $(#[doc = $doc])+ $variant => $name, )+);
+    };
+    (@emit [$(#[doc = $first_doc:literal])+ #[default] $first:ident => $first_name:literal,]
+        $( $(#[doc = $doc:literal])+ $variant:ident => $name:literal, )+
+    ) => {
+        /// Which variant of the method to train: DynaMAC or one of the ablations of the
+        /// paper's tables.
+        #[derive(
+            Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Hash, PartialOrd, Ord,
+            Default,
+        )]
+        #[serde(rename_all = "snake_case")]
+        pub enum Method {
+            $(#[doc = $first_doc])+
+            #[default]
+            $first,
+            $( $(#[doc = $doc])+ $variant, )+
+        }
+
+        impl Method {
+            /// Every method, DynaMAC first.
+            pub const ALL: &'static [Method] = &[Method::$first, $(Method::$variant),+];
+
+            /// The name used in CLI flags and result files.
+            pub fn as_str(&self) -> &'static str {
+                match self {
+                    Method::$first => $first_name,
+                    $(Method::$variant => $name,)+
+                }
+            }
+
+            /// What the method is, in a sentence (its documentation).
+            pub fn summary(&self) -> &'static str {
+                match self {
+                    Method::$first => concat!($($first_doc),+).trim_ascii(),
+                    $(Method::$variant => concat!($($doc),+).trim_ascii(),)+
+                }
+            }
+        }
+    };
+}
+
+methods! {
     /// Full DynaMAC: dynamic frames, link analysis, virtual frames, selection.
-    #[default]
-    Dynamac,
-    /// Vanilla MiDiGaP/TAPAS: every frame is taken at t = 0 (of the demo, and at the episode's
-    /// reset at run time); no link analysis, no virtual frames.
-    StaticFrames,
+    Dynamac => "dynamac",
+    /// Vanilla MiDiGaP/TAPAS: every frame taken at t = 0 (of the demo, and of the episode at
+    /// run time); no link analysis, no virtual frames.
+    StaticFrames => "static_frames",
     /// Dynamic frames without link analysis (held objects' streams stay in).
-    NoLinkAnalysis,
-    /// Plain multi-stream learning with moving frames: no link analysis and no virtual frames
+    NoLinkAnalysis => "no_link_analysis",
+    /// Plain multi-stream learning with moving frames: no link analysis, no virtual frames
     /// (the collapse of the paper's section "Manipulation in Dynamic Environments").
-    VanillaDynamic,
+    VanillaDynamic => "vanilla_dynamic",
     /// Dynamic frames with link analysis but no virtual frames.
-    NoVirtualFrames,
+    NoVirtualFrames => "no_virtual_frames",
     /// Dynamic frames, links and virtual frames, but every unlinked candidate kept.
-    NoSelection,
+    NoSelection => "no_selection",
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+#[cfg(feature = "clap")]
+impl clap::ValueEnum for Method {
+    fn value_variants<'a>() -> &'a [Self] {
+        Method::ALL
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.as_str()).help(self.summary()))
+    }
 }
 
 impl Method {
-    /// All methods, DynaMAC first.
-    pub const ALL: [Method; 5] = [
+    /// The columns of the paper's tables: DynaMAC, the static-frame baseline and the three
+    /// ablations (what `dynamac bench` runs unless told otherwise).
+    pub const BENCHMARK: [Method; 5] = [
         Method::Dynamac,
         Method::StaticFrames,
         Method::NoLinkAnalysis,
@@ -39,24 +100,9 @@ impl Method {
         Method::NoSelection,
     ];
 
-    /// The name used in CLI flags and result files.
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            Method::Dynamac => "dynamac",
-            Method::StaticFrames => "static_frames",
-            Method::NoLinkAnalysis => "no_link_analysis",
-            Method::NoVirtualFrames => "no_virtual_frames",
-            Method::NoSelection => "no_selection",
-            Method::VanillaDynamic => "vanilla_dynamic",
-        }
-    }
-
-    /// Parses [`Method::as_str`] names (the benchmark's five and `vanilla_dynamic`).
+    /// Parses [`Method::as_str`] names.
     pub fn parse(s: &str) -> Option<Method> {
-        Method::ALL
-            .into_iter()
-            .chain([Method::VanillaDynamic])
-            .find(|m| m.as_str() == s)
+        Method::ALL.iter().copied().find(|m| m.as_str() == s)
     }
 
     /// Frames move at run time (everything but the static-frame ablation).
@@ -220,13 +266,11 @@ impl Default for TrainConfig {
             rate_hz: 20.0,
             segmentation: SegmentationConfig::default(),
             links: LinkConfig::default(),
-            // Sweep (tests/tests/experiments.rs, all 28 DynaBench cells × 200 episodes): with
-            // demo seeds 7 and 21, 0.1 / 0.2 / 0.3 give 0.979 / 0.977 / 0.976 and 0.921 / 0.922
-            // / 0.920 — flat, precision weighting already mutes weak streams, as the paper
-            // finds; with seed 0, 0.2–0.3 give 0.985 against 0.974 (sweep_dust only). τ_ω = 0,
-            // every frame kept, fails store_bottle under motion (0.22 / 0.50; average 0.925). Frames per skill drop
-            // 5.39 → 3.24 at 0.1. Higher values drop *all* of four equally precise frames
-            // (ω = 0.25 each), so 0.1.
+            // Precision weighting already mutes weak streams (as the paper finds), so success
+            // hardly moves between 0.1 and 0.3; τ_ω = 0 keeps every frame and fails
+            // store_bottle under motion. Higher values drop *all* of four equally precise
+            // frames (ω = 0.25 each), so 0.1 (docs/benchmark.md, section "Why the defaults
+            // are what they are": τ_ω).
             tau_omega: 0.1,
             estimation: Estimation::default(),
             world_frame: true,
@@ -234,10 +278,11 @@ impl Default for TrainConfig {
             symmetries: Default::default(),
             // A robot's gripper need not be symmetric (cables, joint limits); the user says so.
             jaw_symmetry: 1,
-            // DynaBench (docs/benchmark.md), dynamic / static averages with carried-object
-            // streams against end-effector streams, on three demo sets: seed 0 0.980 / 1.000
-            // vs 0.969 / 0.992, seed 7 0.979 / 1.000 vs 0.973 / 1.000, seed 21 0.951 / 0.973
-            // vs 0.914 / 0.943 (mostly sweep_dust; store_bottle under motion loses 0.02–0.08).
+            // A carrying skill is about the object, and how it was grasped (which side, a few
+            // millimetres off) spreads the end-effector's streams but not the object's; on
+            // DynaBench this beats the paper's end-effector streams on every demo set tried,
+            // at a small cost on store_bottle under motion (docs/benchmark.md, section "Why
+            // the defaults are what they are": carried-object streams).
             carried_object: true,
         }
     }

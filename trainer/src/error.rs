@@ -3,24 +3,125 @@
 use dynamac_core::GeometryError;
 use thiserror::Error;
 
-/// What went wrong while training or running a policy.
+/// What went wrong while training.
+///
+/// Each variant names the arm, skill or frame it is about, so a front end can point at the
+/// place in the data (or in `annotations.toml`) to fix.
 #[derive(Debug, Error)]
 pub enum TrainError {
-    /// The demonstrations themselves are unusable.
-    #[error("demonstrations: {0}")]
-    Data(String),
     /// Too few demonstrations to estimate a covariance.
     #[error("need at least {needed} demonstrations, got {got}")]
-    TooFewDemos { needed: usize, got: usize },
+    TooFewDemos {
+        /// The configured minimum (at least 2).
+        needed: usize,
+        /// Demonstrations in the dataset.
+        got: usize,
+    },
+    /// The demonstrations could not be resampled to the control rate.
+    #[error("resampling the demonstrations to {rate_hz} Hz: {source}")]
+    Resample {
+        /// The control rate asked for.
+        rate_hz: f64,
+        /// Why resampling failed.
+        #[source]
+        source: GeometryError,
+    },
     /// Demos disagree on their skill structure.
-    #[error("segmentation: {0}")]
-    Segmentation(String),
+    #[error("segmentation of arm `{arm}`: {problem}")]
+    Segmentation {
+        /// The arm being segmented.
+        arm: String,
+        /// What disagrees, and what to do about it.
+        problem: String,
+    },
     /// Numeric failure in geometry.
     #[error("geometry: {0}")]
     Geometry(#[from] GeometryError),
-    /// An override names an arm, skill or frame the data does not have.
+    /// A stream of one frame could not be fitted.
+    #[error("arm `{arm}` skill {skill}: fitting the stream of frame `{frame}`: {source}")]
+    Stream {
+        /// The arm.
+        arm: String,
+        /// The skill.
+        skill: usize,
+        /// The candidate frame.
+        frame: String,
+        /// What the base policy reported.
+        #[source]
+        source: Box<TrainError>,
+    },
+    /// Every candidate frame of a skill is linked to the end-effector.
+    #[error(
+        "arm `{arm}` skill {skill}: every candidate frame is linked; nothing to drive the skill"
+    )]
+    NothingToFollow {
+        /// The arm.
+        arm: String,
+        /// The skill.
+        skill: usize,
+    },
+    /// A human override the data contradicts.
     #[error("annotation override: {0}")]
-    Override(String),
+    Override(#[from] OverrideError),
+    /// The caller cancelled training.
+    #[error("training cancelled")]
+    Cancelled,
+}
+
+/// An override (`annotations.toml`) that names something the data does not have, or asks
+/// for something impossible.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum OverrideError {
+    /// The dataset has no arm of that name.
+    #[error("names arm `{arm}`, the dataset has {known:?}")]
+    UnknownArm {
+        /// The name in the override.
+        arm: String,
+        /// The dataset's arms.
+        known: Vec<String>,
+    },
+    /// The arm has fewer skills.
+    #[error("arm `{arm}` has {skills} skills, the override names skill {skill}")]
+    UnknownSkill {
+        /// The arm.
+        arm: String,
+        /// The skill index in the override.
+        skill: usize,
+        /// How many skills the arm has.
+        skills: usize,
+    },
+    /// The skill has no candidate frame of that name.
+    #[error("arm `{arm}` skill {skill} has no frame `{frame}` (has {known:?})")]
+    UnknownFrame {
+        /// The arm.
+        arm: String,
+        /// The skill.
+        skill: usize,
+        /// The name in the override.
+        frame: String,
+        /// The skill's candidate frames.
+        known: Vec<String>,
+    },
+    /// A frame is pinned (selected) while it is linked.
+    #[error(
+        "arm `{arm}` skill {skill}: frame `{frame}` is pinned but linked; suppress the link too"
+    )]
+    PinnedButLinked {
+        /// The arm.
+        arm: String,
+        /// The skill.
+        skill: usize,
+        /// The frame.
+        frame: String,
+    },
+    /// Human boundaries that cannot be skill boundaries.
+    #[error("arm `{arm}`: {problem}")]
+    Boundaries {
+        /// The arm.
+        arm: String,
+        /// What is wrong with them.
+        problem: String,
+    },
 }
 
 /// What is wrong with a model file; the message names the field.
@@ -29,30 +130,45 @@ pub enum ModelError {
     /// Reading or writing the file failed.
     #[error("{path}: {source}")]
     Io {
+        /// The file.
         path: String,
+        /// The I/O error.
         source: std::io::Error,
     },
     /// Not JSON, or not of the expected shape.
     #[error("{path}: not a DynaMAC model file: {source}")]
     Parse {
+        /// The file.
         path: String,
+        /// What serde reported.
         source: serde_json::Error,
     },
     /// Wrong `format` tag.
     #[error("{path}: field `format` is {found:?}, expected \"dynamac-model\"")]
-    Format { path: String, found: String },
+    Format {
+        /// The file.
+        path: String,
+        /// The tag found.
+        found: String,
+    },
     /// A version this build cannot read.
     #[error("{path}: field `version` is {found}, this build reads version {supported}")]
     Version {
+        /// The file.
         path: String,
+        /// The version in the file.
         found: u32,
+        /// The version this build reads.
         supported: u32,
     },
     /// A field with an invalid value.
     #[error("{path}: field `{field}`: {problem}")]
     Invalid {
+        /// The file.
         path: String,
+        /// The field, as a JSON path.
         field: String,
+        /// What is wrong with its value.
         problem: String,
     },
 }
@@ -63,8 +179,11 @@ pub enum PolicyError {
     /// The observation lacks a frame the policy needs.
     #[error("observation has no pose for frame `{frame}` (needed by arm `{arm}`, skill {skill})")]
     MissingFrame {
+        /// The arm whose skill needs it.
         arm: String,
+        /// The frame.
         frame: String,
+        /// The skill.
         skill: usize,
     },
     /// The observation lacks an end-effector pose.
@@ -78,5 +197,10 @@ pub enum PolicyError {
     NotReset,
     /// Fusion failed numerically.
     #[error("fusion failed for arm `{arm}`: {problem}")]
-    Fusion { arm: String, problem: String },
+    Fusion {
+        /// The arm.
+        arm: String,
+        /// What failed.
+        problem: String,
+    },
 }

@@ -28,23 +28,9 @@ pub mod stream;
 pub mod symmetry;
 
 pub use config::{LinkConfig, LinkRule, Method, SegmentationConfig, TrainConfig};
-pub use error::{ModelError, PolicyError, TrainError};
-pub use fit::{train, train_with};
+pub use error::{ModelError, OverrideError, PolicyError, TrainError};
+pub use fit::{candidate_names, train, train_with};
 pub use model::{FrameKind, Model};
 pub use overrides::Overrides;
 pub use policy::{Command, Observation, Policy, PolicyOptions};
 pub use report::TrainReport;
-
-/// The base policy a configuration asks for (MiDiGaP with its estimation settings).
-pub trait MiDiGaPExt {
-    /// The MiDiGaP base policy for this configuration.
-    fn midigap(&self) -> stream::MiDiGaP;
-}
-
-impl MiDiGaPExt for TrainConfig {
-    fn midigap(&self) -> stream::MiDiGaP {
-        stream::MiDiGaP {
-            estimation: self.estimation,
-        }
-    }
-}

@@ -69,9 +69,11 @@ pub struct PolicyOptions {
 impl Default for PolicyOptions {
     fn default() -> Self {
         Self {
-            // DynaBench (docs/benchmark.md): holding while more than 2 cm behind, all arms
-            // together, lifts DynaMAC from 0.66 to 0.78 average (handover perturb_arm
-            // 0.44 → 1.00, place_cup smooth 0.23 → 0.68); 4 cm is no better.
+            // Stepping purely by time, an arm that falls behind a moving target releases,
+            // grasps or places where the target was; holding the step while it is more than
+            // 2 cm behind lets it catch up (4 cm is no better), and all arms hold together so
+            // arms that coordinate by timing stay in step (docs/benchmark.md, section "Why
+            // the defaults are what they are": waiting).
             wait_when_lagging: Some(0.02),
             settle_before_gripper: Some(SETTLE),
             max_wait_steps: 40,
@@ -81,8 +83,10 @@ impl Default for PolicyOptions {
     }
 }
 
-/// Default of [`PolicyOptions::settle_before_gripper`], metres. DynaBench dynamic average
-/// (docs/benchmark.md): none 0.950, 2.5 mm 0.978, 5 mm 0.980, 1 cm 0.975, 2 cm 0.960.
+/// Default of [`PolicyOptions::settle_before_gripper`], metres. An arm trails a moving target
+/// by about a centimetre, so jaws acting on the clock close or open off target; 5 mm is the
+/// best tolerance of a sweep (docs/benchmark.md, section "Why the defaults are what they
+/// are": settling).
 const SETTLE: f64 = 0.005;
 
 #[derive(Debug, Clone)]

@@ -10,7 +10,7 @@ use dynamac_core::ArmTrack;
 use dynamac_core::pose::{self, Pose};
 
 use crate::config::SegmentationConfig;
-use crate::error::TrainError;
+use crate::error::{OverrideError, TrainError};
 
 /// Per demo: `[0, b_1, …, b_{K-1}, last]`, the same length for every demo.
 pub type Boundaries = Vec<Vec<usize>>;
@@ -146,10 +146,13 @@ pub fn segment_arm(
         .collect();
     let counts: Vec<usize> = events.iter().map(Vec::len).collect();
     if counts.windows(2).any(|w| w[0] != w[1]) {
-        return Err(TrainError::Segmentation(format!(
-            "arm `{arm}`: demos have different numbers of gripper open/close events {counts:?}; \
-             re-record the odd ones or set boundaries in annotations.toml"
-        )));
+        return Err(TrainError::Segmentation {
+            arm: arm.into(),
+            problem: format!(
+                "demos have different numbers of gripper open/close events {counts:?}; \
+                 re-record the odd ones or set boundaries in annotations.toml"
+            ),
+        });
     }
     let min_gap = (cfg.min_skill_duration * rate_hz).ceil() as usize;
     let mut out = Vec::with_capacity(tracks.len());
@@ -167,9 +170,12 @@ pub fn segment_arm(
     }
     let lens: Vec<usize> = out.iter().map(Vec::len).collect();
     if lens.windows(2).any(|w| w[0] != w[1]) {
-        return Err(TrainError::Segmentation(format!(
-            "arm `{arm}`: a gripper event falls too close to the start or end in some demos ({lens:?} boundaries)"
-        )));
+        return Err(TrainError::Segmentation {
+            arm: arm.into(),
+            problem: format!(
+                "a gripper event falls too close to the start or end in some demos ({lens:?} boundaries)"
+            ),
+        });
     }
     if cfg.speed_minima {
         let k = out[0].len() - 1;
@@ -253,11 +259,14 @@ pub fn boundaries_from_times(
     rate_hz: f64,
 ) -> Result<Boundaries, TrainError> {
     if times.len() != tracks.len() {
-        return Err(TrainError::Override(format!(
-            "arm `{arm}`: boundaries given for {} demos, dataset has {}",
-            times.len(),
-            tracks.len()
-        )));
+        return Err(boundary_error(
+            arm,
+            format!(
+                "boundaries given for {} demos, dataset has {}",
+                times.len(),
+                tracks.len()
+            ),
+        ));
     }
     let mut out = Vec::new();
     for (n, (t, ts)) in tracks.iter().zip(times).enumerate() {
@@ -266,9 +275,10 @@ pub fn boundaries_from_times(
         for x in ts {
             let i = (x * rate_hz).round();
             if !(i > 0.0 && (i as usize) < last) || (i as usize) <= *b.last().unwrap_or(&0) {
-                return Err(TrainError::Override(format!(
-                    "arm `{arm}`, demo {n}: boundary at {x} s is outside the demo or not increasing"
-                )));
+                return Err(boundary_error(
+                    arm,
+                    format!("demo {n}: boundary at {x} s is outside the demo or not increasing"),
+                ));
             }
             b.push(i as usize);
         }
@@ -276,11 +286,19 @@ pub fn boundaries_from_times(
         out.push(b);
     }
     if out.windows(2).any(|w| w[0].len() != w[1].len()) {
-        return Err(TrainError::Override(format!(
-            "arm `{arm}`: every demo needs the same number of boundaries"
-        )));
+        return Err(boundary_error(
+            arm,
+            "every demo needs the same number of boundaries".into(),
+        ));
     }
     Ok(out)
+}
+
+fn boundary_error(arm: &str, problem: String) -> TrainError {
+    TrainError::Override(OverrideError::Boundaries {
+        arm: arm.into(),
+        problem,
+    })
 }
 
 /// The skill of a demo (its boundaries `bounds`) that sample `x` falls in; the last skill

@@ -77,6 +77,15 @@ pub struct MiDiGaP {
     pub estimation: Estimation,
 }
 
+impl From<&crate::config::TrainConfig> for MiDiGaP {
+    /// The MiDiGaP base policy a training configuration asks for.
+    fn from(config: &crate::config::TrainConfig) -> Self {
+        Self {
+            estimation: config.estimation,
+        }
+    }
+}
+
 impl BasePolicy for MiDiGaP {
     type Stream = StepGaussians;
 

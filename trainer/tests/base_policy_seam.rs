@@ -59,7 +59,7 @@ fn links_and_selection_work_on_another_base_policy() {
         &ds,
         &cfg,
         &Overrides::default(),
-        &mut |_, _| {},
+        dynamac_core::Control::none(),
     )
     .unwrap();
     let arm = report.arm("arm").unwrap();

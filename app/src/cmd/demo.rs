@@ -1,17 +1,17 @@
-//! `dynamac demo`: the first thing a newcomer runs. Everything is real except the robot:
-//! the sim's scripted expert demonstrates, the recorder writes rosbag2-compatible MCAP
-//! episodes, training reads them back from disk, the model file is exported and re-validated,
-//! and DynaBench evaluates it in static and dynamic scenes.
+//! `dynamac demo`: the first thing a newcomer runs. Everything is real except the robot: the
+//! sim's scripted expert demonstrates, the recorder writes rosbag2-compatible MCAP episodes,
+//! training reads them back from disk, the model file is exported and re-validated, and
+//! DynaBench evaluates it in static and dynamic scenes.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
-use dynamac_recorder::{DatasetConfig, DatasetDir, EpisodeMeta, TopicMap};
-use dynamac_sim::Condition;
-use dynamac_trainer::{Method, Model, PolicyOptions, TrainConfig};
-
-use crate::cmd::{data, evaluate, inspect};
+use anyhow::Result;
+use dynamac_core::Control;
+use dynamac_sim::{Condition, DemoOptions};
+use dynamac_trainer::{Method, Model, PolicyOptions};
+use dynamac_workflows::evaluate::{self, Study};
+use dynamac_workflows::{dataset, describe, sim_data, training};
 
 /// Arguments of `demo`.
 #[derive(Debug, clap::Args)]
@@ -53,16 +53,12 @@ pub fn run(a: Args) -> Result<()> {
         "== 1/5 demonstrate: {} scripted demos of `{}` (seed {})",
         a.demos, a.task, a.seed
     );
-    let demo_opts = dynamac_sim::DemoOptions {
-        grasp_noise_scale: a.grasp_noise_scale,
-    };
-    let demos = dynamac_sim::demonstrations_with(task.as_ref(), a.demos, a.seed, &demo_opts)
-        .context("simulating demonstrations")?;
-
     println!("== 2/5 record: MCAP episodes through the recorder's episode writer");
     let ds_dir = out.join("dataset");
-    let dir = write_dataset(&ds_dir, &a.task, &demos)?;
-    declare_symmetries(&dir, task.as_ref())?;
+    let options = DemoOptions {
+        grasp_noise_scale: a.grasp_noise_scale,
+    };
+    let (dir, _) = sim_data::simulate_dataset(&ds_dir, task.as_ref(), a.demos, a.seed, &options)?;
     for e in dir.episodes() {
         println!(
             "   {} · {:.1} s · {} messages",
@@ -75,13 +71,10 @@ pub fn run(a: Args) -> Result<()> {
     println!(
         "== 3/5 review: segmentation, kinematic links and selected frames (read back from the MCAP files)"
     );
-    let loaded = data::load(&ds_dir)?;
     // The task's symmetries come from the dataset's annotations.toml, as for `dynamac train`.
-    let cfg = TrainConfig {
-        rate_hz: loaded.dataset.rate_hz,
-        ..TrainConfig::default()
-    };
-    let (model, report) = dynamac_trainer::train(&loaded.dataset, &cfg, &loaded.overrides)?;
+    let loaded = dataset::open(&ds_dir)?;
+    let (model, report) =
+        training::train(&loaded, &training::TrainOptions::default(), Control::none())?;
     print!("{}", indent(&report.summary()));
     if let Some(gt) = loaded
         .dataset
@@ -98,13 +91,12 @@ pub fn run(a: Args) -> Result<()> {
     }
 
     println!("== 4/5 export: model file");
-    let model_path = dir.models_dir().join(format!("{}.dynamac.json", a.task));
-    std::fs::create_dir_all(dir.models_dir())?;
-    model.save(&model_path)?;
+    let model_path = dataset::model_path(&dir, &a.task);
+    training::save_model(&model, &model_path)?;
     let reloaded = Model::load(&model_path)?;
-    print!("{}", indent(&inspect::describe(&reloaded)));
-    let report_path = dir.models_dir().join(format!("{}.report.json", a.task));
-    std::fs::write(&report_path, serde_json::to_string_pretty(&report)?)?;
+    print!("{}", indent(&describe::describe(&reloaded).to_string()));
+    let report_path = dataset::report_path(&dir, &a.task);
+    training::save_report(&report, &report_path)?;
 
     println!(
         "== 5/5 evaluate: DynaMAC vs. static frames, {} episodes per condition",
@@ -114,8 +106,8 @@ pub fn run(a: Args) -> Result<()> {
         task.as_ref(),
         &loaded.dataset.demos,
         Method::StaticFrames,
-        cfg.rate_hz,
-        evaluate::Study::default(),
+        loaded.dataset.rate_hz,
+        Study::default(),
     )?;
     let conditions = Condition::for_task(task.as_ref());
     println!(
@@ -129,13 +121,14 @@ pub fn run(a: Args) -> Result<()> {
     for (name, m) in [("dynamac", &reloaded), ("static_frames", &static_model)] {
         let mut line = format!("   {name:<14} ");
         for c in &conditions {
-            let s = evaluate::eval(
+            let s = evaluate::evaluate(
                 task.as_ref(),
                 m,
                 *c,
                 a.episodes,
                 a.seed.wrapping_add(1),
                 PolicyOptions::default(),
+                Control::none(),
             )?;
             line.push_str(&format!("{:<20}", evaluate::cell(&s)));
         }
@@ -156,44 +149,4 @@ pub fn run(a: Args) -> Result<()> {
 
 fn indent(s: &str) -> String {
     s.lines().map(|l| format!("   {l}\n")).collect()
-}
-
-/// Writes demonstrations as a dataset folder of MCAP episodes.
-/// Writes the task's declarations (symmetric objects and jaws), as the person setting up the
-/// recording would, into the dataset's `annotations.toml`, so that `dynamac train DATASET`
-/// trains the same model as the demo.
-fn declare_symmetries(dir: &DatasetDir, task: &dyn dynamac_sim::Task) -> Result<()> {
-    let declared = dynamac_trainer::Overrides {
-        symmetries: task.symmetries(),
-        jaw_symmetry: Some(task.jaw_symmetry()),
-        ..Default::default()
-    };
-    let path = dir.annotations_path();
-    let text = toml::to_string(&declared).context("writing the task's declarations")?;
-    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))
-}
-
-pub fn write_dataset(
-    dir: &Path,
-    task: &str,
-    demos: &[dynamac_core::Demonstration],
-) -> Result<DatasetDir> {
-    let first = demos.first().context("no demonstrations")?;
-    let arms: Vec<&str> = first.arms.keys().map(String::as_str).collect();
-    let objects: Vec<&str> = first.frames.keys().map(String::as_str).collect();
-    let preset = if arms.len() > 1 {
-        "franka-bimanual"
-    } else {
-        "franka-single"
-    };
-    let topics = TopicMap::from_preset(preset, &arms, &objects)?;
-    let config = DatasetConfig::new(task, 20.0, topics.clone());
-    let mut ds = DatasetDir::create(dir, &config)
-        .with_context(|| format!("creating dataset {}", dir.display()))?;
-    let mut meta = EpisodeMeta::new(task, &topics);
-    meta.operator = "dynamac-sim expert".into();
-    for d in demos {
-        ds.add_demonstration(d, &meta)?;
-    }
-    Ok(ds)
 }

@@ -1,9 +1,11 @@
-//! One module per CLI verb, plus what they share.
+//! One module per CLI verb: flags → a `dynamac-workflows` call → print.
 
 pub mod bench;
-pub mod data;
 pub mod demo;
-pub mod evaluate;
 pub mod inspect;
+#[cfg(feature = "ros2")]
+pub mod keys;
+#[cfg(feature = "ros2")]
+pub mod live;
 pub mod record;
 pub mod train;

@@ -2,10 +2,11 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
-use dynamac_trainer::{Method, MiDiGaPExt as _, TrainConfig};
+use anyhow::Result;
+use dynamac_core::Control;
+use dynamac_trainer::Method;
+use dynamac_workflows::{dataset, training};
 
-use crate::cmd::data;
 use crate::progress;
 
 /// Arguments of `train`.
@@ -19,10 +20,9 @@ pub struct Args {
     /// Training configuration (TOML with the fields of the model file's `config`).
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Method or ablation: dynamac, static_frames, no_link_analysis, no_virtual_frames,
-    /// no_selection, vanilla_dynamic.
-    #[arg(long)]
-    pub method: Option<String>,
+    /// Method or ablation (default: the configuration's, dynamac).
+    #[arg(long, value_enum)]
+    pub method: Option<Method>,
     /// Also write the full training report (M curves, ω, links) as JSON here.
     #[arg(long)]
     pub report: Option<PathBuf>,
@@ -30,49 +30,30 @@ pub struct Args {
 
 /// Runs `train`.
 pub fn run(a: Args) -> Result<()> {
-    let loaded = data::load(&a.dataset)?;
-    let mut cfg = match &a.config {
-        Some(p) => toml::from_str(
-            &std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
-        )
-        .with_context(|| format!("{}: not a training config", p.display()))?,
-        None => TrainConfig {
-            rate_hz: loaded.dataset.rate_hz,
-            ..TrainConfig::default()
-        },
+    let loaded = dataset::open(&a.dataset)?;
+    let options = training::TrainOptions {
+        config: a.config.as_deref().map(training::load_config).transpose()?,
+        method: a.method,
     };
-    if let Some(m) = &a.method {
-        cfg.method = Method::parse(m).with_context(|| format!("unknown method `{m}`"))?;
-    }
     // The number of skills is known only after segmentation; the callback sets the length.
     let pb = progress::bar(0, "training");
-    let (model, report) = dynamac_trainer::train_with(
-        &cfg.midigap(),
-        &loaded.dataset,
-        &cfg,
-        &loaded.overrides,
-        &mut |done, total| {
+    let (model, report) = training::train(
+        &loaded,
+        &options,
+        Control::none().with_progress(&|done, total| {
             pb.set_length(total as u64);
             pb.set_position(done as u64);
-        },
+        }),
     )?;
     pb.finish_and_clear();
     print!("{}", report.summary());
-    let out = a.output.unwrap_or_else(|| {
-        loaded
-            .dir
-            .models_dir()
-            .join(format!("{}.dynamac.json", loaded.dataset.task))
-    });
-    if let Some(parent) = out.parent() {
-        std::fs::create_dir_all(parent)
-            .with_context(|| format!("creating {}", parent.display()))?;
-    }
-    model.save(&out)?;
+    let out = a
+        .output
+        .unwrap_or_else(|| dataset::model_path(&loaded.dir, &loaded.dataset.task));
+    training::save_model(&model, &out)?;
     println!("model: {}", out.display());
     if let Some(r) = a.report {
-        std::fs::write(&r, serde_json::to_string_pretty(&report)?)
-            .with_context(|| format!("writing {}", r.display()))?;
+        training::save_report(&report, &r)?;
         println!("report: {}", r.display());
     }
     Ok(())

@@ -461,7 +461,8 @@ impl LiveRecorder {
         let silent = health.required_unheard_in_episode();
         if !silent.is_empty() {
             let moved = self.move_to_discarded(&path)?;
-            tracing::warn!(path = %moved.display(), silent = ?silent, "episode discarded: required topics silent");
+            // Returned, not logged: the caller reports it once, to the person recording.
+            tracing::debug!(path = %moved.display(), silent = ?silent, "episode discarded: required topics silent");
             return Err(RecorderError::SilentTopics {
                 path: moved,
                 topics: silent,

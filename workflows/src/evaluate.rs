@@ -1,17 +1,16 @@
-//! Shared by `demo` and `bench`: train a method on demos, evaluate it under DynaBench
-//! conditions.
+//! A method trained on a task's demos, and a model evaluated on DynaBench, one condition at a
+//! time.
 
-use anyhow::{Context, Result};
-use dynamac_core::{Dataset, Demonstration};
+use dynamac_core::{Control, Dataset, Demonstration};
 use dynamac_sim::{Agent, Condition, EvalSummary, Task};
-use dynamac_trainer::{
-    Method, Model, Overrides, Policy, PolicyOptions, TrainConfig, TrainReport, train,
-};
+use dynamac_trainer::{Method, Model, Overrides, Policy, PolicyOptions, TrainConfig, TrainReport};
 
-use dynamac::agent::PolicyAgent;
+use crate::Result;
+use crate::agent::PolicyAgent;
+use crate::training::train_error;
 
-/// How the bench departs from a task's declared training setup (for studies).
-#[derive(Debug, Clone, Copy, Default)]
+/// How a study departs from a task's declared training setup.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Study {
     /// Jaw symmetry to declare instead of the task's.
     pub jaw_symmetry: Option<u32>,
@@ -20,6 +19,20 @@ pub struct Study {
     pub end_effector_streams: bool,
     /// Also split skills at pauses of the end-effector.
     pub split_at_pauses: bool,
+}
+
+/// The training configuration of `method` on a sim task: the task's declared symmetries,
+/// changed as `study` says.
+pub fn sim_config(task: &dyn Task, method: Method, rate_hz: f64, study: Study) -> TrainConfig {
+    let mut cfg = TrainConfig {
+        rate_hz,
+        symmetries: task.symmetries(),
+        jaw_symmetry: study.jaw_symmetry.unwrap_or_else(|| task.jaw_symmetry()),
+        carried_object: !study.end_effector_streams,
+        ..TrainConfig::for_method(method)
+    };
+    cfg.segmentation.speed_minima |= study.split_at_pauses;
+    cfg
 }
 
 /// Trains `method` on a task's demos with the task's declared symmetries.
@@ -35,35 +48,30 @@ pub fn fit(
         rate_hz,
         demos: demos.to_vec(),
     };
-    let mut cfg = TrainConfig {
-        rate_hz,
-        symmetries: task.symmetries(),
-        jaw_symmetry: study.jaw_symmetry.unwrap_or_else(|| task.jaw_symmetry()),
-        carried_object: !study.end_effector_streams,
-        ..TrainConfig::for_method(method)
-    };
-    cfg.segmentation.speed_minima |= study.split_at_pauses;
-    train(&ds, &cfg, &Overrides::default())
-        .with_context(|| format!("training {} on {}", method.as_str(), task.name()))
+    let cfg = sim_config(task, method, rate_hz, study);
+    dynamac_trainer::train(&ds, &cfg, &Overrides::default())
+        .map_err(|e| train_error(&format!("{} ({})", task.name(), method.as_str()), e))
 }
 
-/// Evaluates a model on `episodes` episodes of one condition.
-pub fn eval(
+/// Evaluates a model on `episodes` episodes of one condition; `control` receives
+/// `(episodes done, episodes)`.
+pub fn evaluate(
     task: &dyn Task,
     model: &Model,
     condition: Condition,
     episodes: usize,
     seed: u64,
-    opts: PolicyOptions,
+    options: PolicyOptions,
+    control: Control<'_>,
 ) -> Result<EvalSummary> {
-    let policy = Policy::new(model, opts).context("building the policy runtime")?;
+    let policy = Policy::new(model, options)?;
     let make = move || -> Box<dyn Agent> { Box::new(PolicyAgent::new(policy.clone())) };
-    Ok(dynamac_sim::evaluate(
-        task, condition, episodes, seed, &make,
-    ))
+    Ok(dynamac_sim::evaluate_with(
+        task, condition, episodes, seed, &make, control,
+    )?)
 }
 
-/// `successes/episodes (rate, Wilson 95 % low–high)`.
+/// `rate [Wilson 95 % low–high]`.
 pub fn cell(s: &EvalSummary) -> String {
     format!("{:.2} [{:.2}–{:.2}]", s.rate, s.wilson95.0, s.wilson95.1)
 }

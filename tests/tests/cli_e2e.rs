@@ -2,9 +2,10 @@
 //! `dynamac record` records in another process, `dynamac train` trains on the result; and a
 //! recording killed with SIGKILL comes back through `dynamac recover`.
 //!
-//! Needs the `dynamac` binary built with feature `ros2` (as `cargo test --workspace
-//! --all-features` does, building it before any test runs); found next to this test's
-//! executable or at `$DYNAMAC_BIN`. Without it the tests say so and pass.
+//! Needs the `dynamac` binary built with feature `ros2`, as `cargo test --workspace
+//! --all-features` builds it before any test runs; found next to this test's executable or at
+//! `$DYNAMAC_BIN`. Without it the tests fail, saying how to build it: a test that cannot find
+//! what it tests must not pass.
 #![cfg(feature = "ros2")]
 
 use std::io::{BufRead, BufReader};
@@ -17,12 +18,13 @@ use dynamac_recorder::read_episode;
 /// The tests each run a 1 kHz publisher and a recorder; on two cores they run one at a time.
 static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
-fn dynamac_bin() -> Option<PathBuf> {
+fn dynamac_bin() -> PathBuf {
     let p = match std::env::var_os("DYNAMAC_BIN") {
         Some(p) => PathBuf::from(p),
         None => {
-            let exe = std::env::current_exe().ok()?;
-            exe.parent()?.parent()?.join("dynamac")
+            let exe = std::env::current_exe().expect("the test's own path");
+            let deps = exe.parent().expect("target/<profile>/deps");
+            deps.parent().expect("target/<profile>").join("dynamac")
         }
     };
     let ok = Command::new(&p)
@@ -31,15 +33,13 @@ fn dynamac_bin() -> Option<PathBuf> {
         .stderr(Stdio::null())
         .status()
         .is_ok_and(|s| s.success());
-    if ok {
-        Some(p)
-    } else {
-        eprintln!(
-            "SKIPPED: no dynamac binary with feature ros2 at {} (build it with `cargo build -p dynamac --features ros2` or set DYNAMAC_BIN)",
-            p.display()
-        );
-        None
-    }
+    assert!(
+        ok,
+        "no dynamac binary with feature ros2 at {}: build it with `cargo build -p dynamac --features ros2` \
+         (or run `cargo test --workspace --all-features`), or point DYNAMAC_BIN at one",
+        p.display()
+    );
+    p
 }
 
 /// Kills the child when dropped, so a failing assertion leaves no process behind.
@@ -115,7 +115,7 @@ fn record(bin: &Path, dataset: &Path, domain: u16, duration: f64, wait: f64) -> 
 #[test]
 fn sim_robot_to_record_to_train_across_processes() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let Some(bin) = dynamac_bin() else { return };
+    let bin = dynamac_bin();
     let dir = tempfile::tempdir().expect("tmp");
     let ds = dir.path().join("ds");
     // Two rounds (the trainer needs two demonstrations); the second appends to the dataset.
@@ -174,7 +174,7 @@ fn sim_robot_to_record_to_train_across_processes() {
 #[test]
 fn record_fails_naming_silent_topics_when_nothing_publishes() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let Some(bin) = dynamac_bin() else { return };
+    let bin = dynamac_bin();
     let dir = tempfile::tempdir().expect("tmp");
     let out = record(&bin, &dir.path().join("ds"), 82, 1.0, 2.0)
         .output()
@@ -190,7 +190,7 @@ fn record_fails_naming_silent_topics_when_nothing_publishes() {
 #[test]
 fn a_recording_killed_with_sigkill_is_recovered_to_its_last_chunk() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let Some(bin) = dynamac_bin() else { return };
+    let bin = dynamac_bin();
     let dir = tempfile::tempdir().expect("tmp");
     let ds = dir.path().join("ds");
     let (_sim, _len) = sim_robot(&bin, 83, 0, 2.0);

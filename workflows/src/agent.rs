@@ -1,4 +1,4 @@
-//! Glue: a trained [`Policy`] as a DynaBench [`Agent`].
+//! A trained [`Policy`] as a DynaBench [`Agent`], so DynaBench scores the runtime a robot runs.
 //!
 //! The policy sees exactly what the sim's observation carries (frame poses, both
 //! end-effectors); nothing else crosses this seam.

@@ -1,0 +1,175 @@
+//! Interactive `record` (feature `ros2`): LeRobot's keys in a raw-mode terminal, on the
+//! workflows' recording session and key map.
+
+use std::io::Write;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use crossterm::event::{self, Event, KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
+use dynamac_workflows::record::{Action, Key, Saved, Session, action};
+
+use super::live::{RecordArgs, stop_flag};
+
+/// A terminal key as a recording key (raw mode turns Ctrl-C into a key, not a signal).
+fn key(k: KeyEvent) -> Key {
+    match k.code {
+        KeyCode::Char(' ') => Key::Space,
+        KeyCode::Right => Key::Right,
+        KeyCode::Left => Key::Left,
+        KeyCode::Esc | KeyCode::Char('q') => Key::Quit,
+        KeyCode::Char('c') if k.modifiers.contains(KeyModifiers::CONTROL) => Key::Quit,
+        _ => Key::Other,
+    }
+}
+
+/// Leaves raw mode however the loop ends (error, panic unwinding, quit).
+struct RawMode;
+
+impl RawMode {
+    fn enable() -> Result<Self> {
+        crossterm::terminal::enable_raw_mode().context("switching the terminal to raw mode")?;
+        Ok(Self)
+    }
+}
+
+impl Drop for RawMode {
+    fn drop(&mut self) {
+        let _ = crossterm::terminal::disable_raw_mode();
+    }
+}
+
+/// A line above the status line (raw mode needs the carriage return).
+fn say(msg: &str) {
+    let mut e = std::io::stderr();
+    let _ = write!(e, "\r\x1b[2K{msg}\r\n");
+    let _ = e.flush();
+}
+
+/// The status line, cut to the terminal's width: a wrapped line cannot be redrawn in place
+/// (the carriage return only goes back to the start of the last row).
+fn status(msg: &str) {
+    let width = crossterm::terminal::size().map_or(80, |(w, _)| usize::from(w));
+    let line: String = msg.chars().take(width.saturating_sub(1)).collect();
+    let mut e = std::io::stderr();
+    let _ = write!(e, "\r\x1b[2K{line}");
+    let _ = e.flush();
+}
+
+fn report(saved: &Saved) {
+    match saved {
+        Saved::Episode(s) => say(&format!(
+            "saved {} ({:.1} s, {} messages, {} dropped)",
+            s.path.display(),
+            s.entry.duration_s,
+            s.entry.messages,
+            s.health.episode_drops()
+        )),
+        Saved::Discarded { path, silent } => say(&format!(
+            "episode discarded to {}: required topics silent: {}",
+            path.display(),
+            silent.join(", ")
+        )),
+    }
+}
+
+/// What one key does to the session; `true` to quit.
+fn apply(session: &mut Session, a: Action) -> Result<bool> {
+    match a {
+        Action::Start => match session.start_episode() {
+            Ok(p) => say(&format!("recording {}", p.display())),
+            Err(dynamac_workflows::Error::SilentTopics { topics, .. }) => {
+                say(&format!(
+                    "not starting: silent topics {}",
+                    topics.join(", ")
+                ));
+            }
+            Err(e) => return Err(e.into()),
+        },
+        Action::Save => report(&session.save()?),
+        Action::Rerecord => {
+            match session.discard()? {
+                Some(f) => say(&format!("discarded {f} (moved to discarded/)")),
+                None => say("nothing to discard"),
+            }
+            return apply(session, Action::Start);
+        }
+        Action::Quit => return Ok(true),
+        Action::Ignore => {}
+    }
+    Ok(false)
+}
+
+/// Runs the interactive loop until Esc (or SIGTERM).
+pub fn record_interactive(a: &RecordArgs) -> Result<()> {
+    let mut session = Session::open(&a.setup(), a.dds.options(), &a.operator)?;
+    let stop = stop_flag()?;
+    let raw = RawMode::enable()?;
+    say(&format!(
+        "recording into {} — space: start   →: save   ←: re-record   Esc: save and quit",
+        a.dataset.display()
+    ));
+    let mut last_status = Instant::now() - Duration::from_secs(1);
+    let result = loop {
+        if stop.is_cancelled() {
+            break Ok(());
+        }
+        if last_status.elapsed() >= Duration::from_millis(500) {
+            last_status = Instant::now();
+            let h = session.health();
+            let line = if h.recording || h.silent_required.is_empty() {
+                h.status_line()
+            } else {
+                format!("idle | waiting for: {}", h.silent_required.join(", "))
+            };
+            status(&format!("[{} saved] {line}", session.saved()));
+        }
+        match event::poll(Duration::from_millis(50)) {
+            Ok(true) => {}
+            Ok(false) => continue,
+            Err(e) => break Err(anyhow::Error::new(e).context("reading the keyboard")),
+        }
+        let k = match event::read() {
+            Ok(Event::Key(k)) if k.kind != KeyEventKind::Release => key(k),
+            Ok(_) => continue,
+            Err(e) => break Err(anyhow::Error::new(e).context("reading the keyboard")),
+        };
+        let act = action(k, session.is_recording());
+        match apply(&mut session, act) {
+            Ok(true) => break Ok(()),
+            Ok(false) => {}
+            Err(e) => break Err(e),
+        }
+    };
+    let saved_before = session.saved();
+    let last = session.finish()?;
+    if let Some(s) = &last {
+        report(s);
+    }
+    drop(raw);
+    eprintln!();
+    result?;
+    let saved = saved_before + usize::from(matches!(last, Some(Saved::Episode(_))));
+    println!("{saved} episodes saved to {}", a.dataset.display());
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn terminal_events_become_keys() {
+        let k = |c| KeyEvent::new(c, KeyModifiers::NONE);
+        assert_eq!(key(k(KeyCode::Char(' '))), Key::Space);
+        assert_eq!(key(k(KeyCode::Right)), Key::Right);
+        assert_eq!(key(k(KeyCode::Left)), Key::Left);
+        assert_eq!(key(k(KeyCode::Esc)), Key::Quit);
+        assert_eq!(key(k(KeyCode::Char('q'))), Key::Quit);
+        assert_eq!(key(k(KeyCode::Char('c'))), Key::Other);
+        assert_eq!(
+            key(KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL)),
+            Key::Quit
+        );
+        assert_eq!(key(k(KeyCode::Enter)), Key::Other);
+    }
+}

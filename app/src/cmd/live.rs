@@ -1,0 +1,217 @@
+//! Live ROS 2 verbs (feature `ros2`): `record` for a fixed number of episodes, and
+//! `sim-robot`. Interactive recording is in [`super::keys`].
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Context, Result, bail};
+use dynamac_core::{Cancel, Control};
+use dynamac_recorder::live::DdsOptions;
+use dynamac_workflows::record::{RecordSetup, Saved, Session};
+use dynamac_workflows::sim_robot::{self, SimRobotSpec};
+
+/// Where DDS talks, shared by `record` and `sim-robot`.
+#[derive(Debug, clap::Args)]
+pub struct DdsArgs {
+    /// ROS 2 domain id (default: $ROS_DOMAIN_ID, else 0).
+    #[arg(long)]
+    pub domain_id: Option<u16>,
+    /// Use only the loopback interface (a simulated robot on this machine).
+    #[arg(long)]
+    pub loopback: bool,
+}
+
+impl DdsArgs {
+    pub fn options(&self) -> DdsOptions {
+        let env = std::env::var("ROS_DOMAIN_ID")
+            .ok()
+            .and_then(|v| v.parse().ok());
+        DdsOptions {
+            domain_id: self.domain_id.or(env).unwrap_or(0),
+            loopback_only: self.loopback,
+        }
+    }
+}
+
+/// A flag set on SIGINT/SIGTERM, so loops can finish the current file properly.
+pub fn stop_flag() -> Result<Cancel> {
+    let stop = Cancel::new();
+    let s = stop.clone();
+    ctrlc::set_handler(move || s.cancel()).context("installing the SIGINT/SIGTERM handler")?;
+    Ok(stop)
+}
+
+/// Arguments of `record`.
+#[derive(Debug, clap::Args)]
+pub struct RecordArgs {
+    /// Dataset folder (created if absent; an existing one must have the same setup).
+    pub dataset: PathBuf,
+    /// Topic-map preset (`franka-bimanual`, `franka-single`).
+    #[arg(long, default_value = "franka-bimanual")]
+    pub preset: String,
+    /// Task name (default: the existing dataset's). For a dynamac-sim task its objects
+    /// are the frames unless --objects is given.
+    #[arg(long)]
+    pub task: Option<String>,
+    /// Object (frame) names, comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    pub objects: Option<Vec<String>>,
+    /// Episodes to record (default 1). With neither --episodes nor --duration and a
+    /// terminal on stdin, `record` is interactive: space starts an episode, → saves it,
+    /// ← re-records (discards the current or last episode and starts again), Esc saves
+    /// the episode in progress and quits.
+    #[arg(long)]
+    pub episodes: Option<usize>,
+    /// Length of each episode, seconds (required unless interactive).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Seconds to wait for every required topic before each episode.
+    #[arg(long, default_value_t = 30.0)]
+    pub wait: f64,
+    /// Control rate of a new dataset, Hz.
+    #[arg(long, default_value_t = 20.0)]
+    pub rate_hz: f64,
+    /// Who demonstrates.
+    #[arg(long, default_value = "")]
+    pub operator: String,
+    #[command(flatten)]
+    pub dds: DdsArgs,
+}
+
+impl RecordArgs {
+    pub fn setup(&self) -> RecordSetup {
+        RecordSetup {
+            dataset: self.dataset.clone(),
+            preset: self.preset.clone(),
+            task: self.task.clone(),
+            objects: self.objects.clone(),
+            rate_hz: self.rate_hz,
+        }
+    }
+}
+
+/// Runs `record`: interactive (keys) when stdin is a terminal and neither --episodes nor
+/// --duration is given, else N episodes of a fixed length.
+pub fn record(a: RecordArgs) -> Result<()> {
+    use std::io::IsTerminal;
+    if a.episodes.is_none() && a.duration.is_none() && std::io::stdin().is_terminal() {
+        return super::keys::record_interactive(&a);
+    }
+    let Some(duration) = a.duration else {
+        bail!(
+            "--duration is required unless recording interactively (a terminal on stdin, no --episodes)"
+        );
+    };
+    if !(duration.is_finite() && duration > 0.0) {
+        bail!("--duration must be positive, got {duration}");
+    }
+    let episodes = a.episodes.unwrap_or(1);
+    let mut session = Session::open(&a.setup(), a.dds.options(), &a.operator)?;
+    let stop = stop_flag()?;
+    let control = Control::none().with_cancel(&stop);
+    let mut discarded = 0usize;
+    for ep in 1..=episodes {
+        let waited =
+            session.wait_for_topics(Duration::from_secs_f64(a.wait), control, &mut |silent| {
+                eprintln!("[{ep}/{episodes}] waiting for: {}", silent.join(", "))
+            });
+        match waited {
+            Err(dynamac_workflows::Error::Cancelled) => break,
+            other => other?,
+        }
+        eprintln!("[{ep}/{episodes}] recording");
+        let saved = session.record_for(Duration::from_secs_f64(duration), control, &mut |h| {
+            eprintln!("[{ep}/{episodes}] {}", h.status_line());
+        })?;
+        match saved {
+            Saved::Episode(s) => println!(
+                "saved {} ({:.1} s, {} messages, {} dropped)",
+                s.path.display(),
+                s.entry.duration_s,
+                s.entry.messages,
+                s.health.episode_drops()
+            ),
+            Saved::Discarded { path, silent } => {
+                discarded += 1;
+                eprintln!(
+                    "episode {ep} discarded to {}: required topics silent: {}",
+                    path.display(),
+                    silent.join(", ")
+                );
+            }
+        }
+        if stop.is_cancelled() {
+            break;
+        }
+    }
+    let saved = session.saved();
+    session.finish()?;
+    if discarded > 0 {
+        bail!("{discarded} of {episodes} episodes discarded (see above)");
+    }
+    if stop.is_cancelled() {
+        println!("interrupted: {saved} of {episodes} episodes saved");
+    } else {
+        println!("{saved} episodes saved to {}", a.dataset.display());
+    }
+    Ok(())
+}
+
+/// Arguments of `sim-robot`.
+#[derive(Debug, clap::Args)]
+pub struct SimRobotArgs {
+    /// dynamac-sim task whose scripted demonstrations are played.
+    #[arg(long, default_value = "handover")]
+    pub task: String,
+    /// Topic-map preset naming the topics.
+    #[arg(long, default_value = "franka-bimanual")]
+    pub preset: String,
+    /// Demonstrations to play, one after the other.
+    #[arg(long, default_value_t = 1)]
+    pub episodes: usize,
+    /// Seed of the demonstrations.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Multiplies every publishing rate (1 = arms 1 kHz, objects 100 Hz).
+    #[arg(long, default_value_t = 1.0)]
+    pub rate_scale: f64,
+    /// Seconds of holding the first pose before each demonstration and the last after.
+    #[arg(long, default_value_t = 1.0)]
+    pub hold: f64,
+    #[command(flatten)]
+    pub dds: DdsArgs,
+}
+
+/// Runs `sim-robot`.
+pub fn sim_robot(a: SimRobotArgs) -> Result<()> {
+    let spec = SimRobotSpec {
+        task: a.task,
+        preset: a.preset,
+        episodes: a.episodes,
+        seed: a.seed,
+        rate_scale: a.rate_scale,
+        hold_s: a.hold,
+    };
+    let stop = stop_flag()?;
+    let published = sim_robot::run(
+        &spec,
+        &a.dds.options(),
+        Control::none().with_cancel(&stop),
+        &mut |p| {
+            eprintln!(
+                "sim-robot: demonstration {}/{} ({:.1} s + {:.1} s hold) on {} topics",
+                p.index + 1,
+                p.of,
+                p.length_s,
+                p.hold_s,
+                p.topics
+            );
+        },
+    )?;
+    eprintln!(
+        "sim-robot: published {} messages in {:.1} s",
+        published.total(),
+        published.elapsed_s
+    );
+    Ok(())
+}

@@ -1,0 +1,240 @@
+//! Algorithm 1 of the paper, for every arm of a dataset.
+//!
+//! ```text
+//! {t_k} ← segment the task into skills                  segment::segment_arm
+//! V ← ∅
+//! for k = 1..K                                           skill::fit_arm
+//!     V ← V ∪ {EE_{t_k}}                                 candidates::virtual_frame
+//!     streams of every candidate                         skill::frame_streams
+//!     C ← frames not linked (M_t ≥ τ_M, co-motion)       skill::analyse_links
+//!     what the skill models (jaws, carried object)       skill::fit_hand
+//!     S ← {c ∈ C ∪ V | ω(c) > τ_ω}                       skill::select_frames
+//!     fit the multi-stream skill policy on S             skill::assemble_skill
+//! sequence the skill policies                            (the model's skill order)
+//! ```
+//!
+//! Bimanual: each arm's candidates include the other arm's end-effector; no leader anywhere.
+//! Generic over the base policy through [`BasePolicy`]; [`train`] uses MiDiGaP-style streams.
+
+mod candidates;
+mod skill;
+
+pub use candidates::candidate_names;
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use dynamac_core::pose::Pose;
+use dynamac_core::{ArmTrack, Control, Dataset};
+
+use crate::config::TrainConfig;
+use crate::error::{OverrideError, TrainError};
+use crate::model::{FORMAT, Model, VERSION};
+use crate::overrides::Overrides;
+use crate::report::{ArmReport, TrainReport};
+use crate::segment::{self, Boundaries};
+use crate::stream::{BasePolicy, MiDiGaP};
+
+/// Per arm: its skill boundaries per demo and, per skill and demo, the turn of its jaws.
+type Hands = BTreeMap<String, (Boundaries, Vec<Vec<Pose>>)>;
+
+/// Trains DynaMAC (or the configured ablation) with MiDiGaP-style streams.
+pub fn train(
+    dataset: &Dataset,
+    config: &TrainConfig,
+    overrides: &Overrides,
+) -> Result<(Model, TrainReport), TrainError> {
+    train_with(
+        &MiDiGaP::from(config),
+        dataset,
+        config,
+        overrides,
+        Control::none(),
+    )
+}
+
+/// Trains with any base policy. `control` receives `(skills done, skills in all arms)` and
+/// can cancel between skills ([`TrainError::Cancelled`]).
+pub fn train_with<B: BasePolicy>(
+    base: &B,
+    dataset: &Dataset,
+    config: &TrainConfig,
+    overrides: &Overrides,
+    control: Control<'_>,
+) -> Result<(Model, TrainReport), TrainError> {
+    let start = Instant::now();
+    let declared = overrides.declared(config);
+    let config = &declared;
+    if dataset.demos.len() < config.min_demos.max(2) {
+        return Err(TrainError::TooFewDemos {
+            needed: config.min_demos.max(2),
+            got: dataset.demos.len(),
+        });
+    }
+    let resampled = Dataset {
+        rate_hz: config.rate_hz,
+        ..dataset.clone()
+    }
+    .resampled()
+    .map_err(|source| TrainError::Resample {
+        rate_hz: config.rate_hz,
+        source,
+    })?;
+    let demos = &resampled.demos;
+    let arm_names: Vec<String> = demos[0].arms.keys().cloned().collect();
+    check_override_arms(overrides, &arm_names)?;
+
+    let per_arm = segment_arms(demos, &arm_names, config, overrides)?;
+    let total: usize = per_arm.iter().map(|(_, b)| b[0].len() - 1).sum();
+    let mut done = 0;
+    let arm_refs: Vec<&String> = arm_names.iter().collect();
+    let objects: Vec<&String> = demos[0].frames.keys().collect();
+
+    // Another arm's frame is that arm's end-effector turned by its jaw variant (see `hand`): a
+    // gripper that turned its open jaws the other way must not turn the frame this arm
+    // follows. (Not its full hand: a carrying arm's hand is the carried object, which is a
+    // frame of its own; counting it twice would double its weight in the product.) Jaw turns
+    // are known only after fitting, so fit again with them until they no longer change (one
+    // extra pass when any arm turns its jaws).
+    let mut jaws: Hands = BTreeMap::new();
+    let mut passes = 0;
+    let (mut arms, mut reports) = loop {
+        passes += 1;
+        let mut arms = Vec::new();
+        let mut reports = Vec::new();
+        let mut fitted_hands: Hands = BTreeMap::new();
+        for (arm, bounds) in &per_arm {
+            let ctx = skill::ArmContext {
+                base,
+                arm,
+                demos,
+                bounds,
+                cfg: config,
+                overrides,
+                jaws: &jaws,
+            };
+            let candidates = candidates::candidate_frames(arm, &arm_refs, &objects, config);
+            let fitted = skill::fit_arm(&ctx, candidates, &mut || {
+                if control.is_cancelled() {
+                    return Err(TrainError::Cancelled);
+                }
+                if passes == 1 {
+                    done += 1;
+                    control.report(done, total);
+                }
+                Ok(())
+            })?;
+            fitted_hands.insert(arm.clone(), (bounds.clone(), fitted.jaw_offsets));
+            arms.push(fitted.model);
+            reports.push(fitted.report);
+        }
+        let bare = fitted_hands
+            .values()
+            .all(|(_, o)| o.iter().flatten().all(|p| *p == Pose::identity()));
+        if (passes == 1 && bare) || fitted_hands == jaws || passes == 3 {
+            break (arms, reports);
+        }
+        jaws = fitted_hands;
+    };
+    if config.method.selection() && config.method.virtual_frames() {
+        crate::stale::deselect(&mut arms, &mut reports);
+    }
+    for o in &overrides.links {
+        check_override_target(&reports, &o.arm, o.skill, &o.frame)?;
+    }
+    for o in &overrides.frames {
+        check_override_target(&reports, &o.arm, o.skill, &o.frame)?;
+    }
+
+    let model = Model {
+        format: FORMAT.into(),
+        version: VERSION,
+        created_by: format!("dynamac-trainer {}", env!("CARGO_PKG_VERSION")),
+        task: dataset.task.clone(),
+        config: config.clone(),
+        arms,
+    };
+    let report = TrainReport {
+        task: dataset.task.clone(),
+        method: config.method,
+        n_demos: demos.len(),
+        rate_hz: config.rate_hz,
+        arms: reports,
+        fit_ms: start.elapsed().as_secs_f64() * 1e3,
+    };
+    Ok((model, report))
+}
+
+/// `{t_k}` per arm: the human's boundaries where `annotations.toml` gives them, else
+/// segmentation by gripper events (and speed minima when configured).
+fn segment_arms(
+    demos: &[dynamac_core::Demonstration],
+    arm_names: &[String],
+    config: &TrainConfig,
+    overrides: &Overrides,
+) -> Result<Vec<(String, Boundaries)>, TrainError> {
+    arm_names
+        .iter()
+        .map(|arm| {
+            let tracks: Vec<&ArmTrack> = demos.iter().map(|d| &d.arms[arm]).collect();
+            let bounds = match overrides.boundaries.get(arm) {
+                Some(times) => segment::boundaries_from_times(arm, &tracks, times, config.rate_hz)?,
+                None => segment::segment_arm(arm, &tracks, config.rate_hz, &config.segmentation)?,
+            };
+            Ok((arm.clone(), bounds))
+        })
+        .collect()
+}
+
+/// Every arm an override names exists.
+fn check_override_arms(overrides: &Overrides, arm_names: &[String]) -> Result<(), TrainError> {
+    for o in overrides
+        .boundaries
+        .keys()
+        .chain(overrides.links.iter().map(|l| &l.arm))
+        .chain(overrides.frames.iter().map(|f| &f.arm))
+    {
+        if !arm_names.contains(o) {
+            return Err(OverrideError::UnknownArm {
+                arm: o.clone(),
+                known: arm_names.to_vec(),
+            }
+            .into());
+        }
+    }
+    Ok(())
+}
+
+/// The skill and frame an override names exist.
+fn check_override_target(
+    reports: &[ArmReport],
+    arm: &str,
+    skill: usize,
+    frame: &str,
+) -> Result<(), TrainError> {
+    let a = reports
+        .iter()
+        .find(|r| r.arm == arm)
+        .ok_or_else(|| OverrideError::UnknownArm {
+            arm: arm.into(),
+            known: reports.iter().map(|r| r.arm.clone()).collect(),
+        })?;
+    let s = a
+        .skills
+        .get(skill)
+        .ok_or_else(|| OverrideError::UnknownSkill {
+            arm: arm.into(),
+            skill,
+            skills: a.skills.len(),
+        })?;
+    if s.frame(frame).is_none() {
+        return Err(OverrideError::UnknownFrame {
+            arm: arm.into(),
+            skill,
+            frame: frame.into(),
+            known: s.frames.iter().map(|f| f.name.clone()).collect(),
+        }
+        .into());
+    }
+    Ok(())
+}

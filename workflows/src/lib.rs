@@ -1,0 +1,47 @@
+//! `dynamac-workflows`: what DynaMAC Studio does, as library calls.
+//!
+//! Every front end — the `dynamac` CLI, the desktop studio, the deploy node, a user's script —
+//! calls these functions and shows their typed results; none of them prints. Long calls take a
+//! [`Control`](dynamac_core::Control) so a front end can show progress and cancel.
+//!
+//! * [`dataset`] — opening a dataset with its human overrides, creating one, where models and
+//!   reports go;
+//! * [`sim_data`] — simulated demonstrations written as a dataset, with the task's
+//!   declarations;
+//! * [`training`] — training a dataset (config file, method) and saving the results;
+//! * [`describe`] — what a model file holds, for people;
+//! * [`evaluate`] — a model on DynaBench, one condition at a time;
+//! * [`bench`] — the benchmark grid (a plain [`bench::BenchSpec`]) and its tables;
+//! * [`import`] — rosbag2 bags from elsewhere as dataset episodes;
+//! * [`agent`] — a trained policy as a DynaBench agent;
+//! * `record`, `sim_robot` (feature `ros2`) — a live recording session and the simulated
+//!   robot publishing on ROS 2.
+//!
+//! ```no_run
+//! # fn main() -> Result<(), dynamac_workflows::Error> {
+//! use dynamac_core::Control;
+//! use dynamac_workflows::{dataset, training};
+//!
+//! let loaded = dataset::open("my-dataset".as_ref())?;
+//! let (model, report) = training::train(&loaded, &training::TrainOptions::default(), Control::none())?;
+//! print!("{}", report.summary());
+//! let path = dataset::model_path(&loaded.dir, &loaded.dataset.task);
+//! training::save_model(&model, &path)?;
+//! # Ok(()) }
+//! ```
+
+pub mod agent;
+pub mod bench;
+pub mod dataset;
+pub mod describe;
+mod error;
+pub mod evaluate;
+pub mod import;
+#[cfg(feature = "ros2")]
+pub mod record;
+pub mod sim_data;
+#[cfg(feature = "ros2")]
+pub mod sim_robot;
+pub mod training;
+
+pub use error::{Error, Result};

@@ -1,0 +1,249 @@
+//! The simulated robot on ROS 2: dynamac-sim's scripted demonstrations published on a
+//! preset's topics at robot rates (arms 1 kHz, objects 100 Hz), so there is a robot to record
+//! from without a robot.
+
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+use dynamac_core::{Control, Demonstration};
+use dynamac_recorder::live::{DdsOptions, Payload, TopicPublisher};
+use dynamac_recorder::msg::{
+    Header, JointState, MsgType, PoseStamped, RosPose, TfMessage, TransformStamped,
+};
+use dynamac_recorder::writer::wall_now_ns;
+use dynamac_recorder::{ObjectSource, TopicMap};
+
+use crate::{Error, Result};
+
+/// What the simulated robot plays.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimRobotSpec {
+    /// dynamac-sim task whose scripted demonstrations are played.
+    pub task: String,
+    /// Topic-map preset naming the topics.
+    pub preset: String,
+    /// Demonstrations to play, one after the other.
+    pub episodes: usize,
+    /// Seed of the demonstrations.
+    pub seed: u64,
+    /// Multiplies every publishing rate (1 = arms 1 kHz, objects 100 Hz).
+    pub rate_scale: f64,
+    /// Seconds of holding the first pose before each demonstration and the last after.
+    pub hold_s: f64,
+}
+
+/// One demonstration about to be played.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Playing {
+    /// 0-based index.
+    pub index: usize,
+    /// Demonstrations in all.
+    pub of: usize,
+    /// Its length, seconds (without the holds).
+    pub length_s: f64,
+    /// Seconds of holding, before and after together.
+    pub hold_s: f64,
+    /// Topics published.
+    pub topics: usize,
+}
+
+/// What was published.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Published {
+    /// Messages per topic.
+    pub per_topic: BTreeMap<String, u64>,
+    /// Wall time, seconds.
+    pub elapsed_s: f64,
+}
+
+impl Published {
+    /// Messages over all topics.
+    pub fn total(&self) -> u64 {
+        self.per_topic.values().sum()
+    }
+}
+
+/// Placeholder arm joints: dynamac-sim is Cartesian (floating grippers), so there are no joint
+/// angles; the topic exists so recorders see the same topics as on a Franka.
+const ARM_JOINTS: [&str; 7] = [
+    "fr3_joint1",
+    "fr3_joint2",
+    "fr3_joint3",
+    "fr3_joint4",
+    "fr3_joint5",
+    "fr3_joint6",
+    "fr3_joint7",
+];
+
+fn joints(stamp: i64, names: Vec<String>, position: Vec<f64>) -> Payload {
+    Payload::Joints(JointState {
+        header: Header::new(stamp, ""),
+        name: names,
+        position,
+        velocity: Vec::new(),
+        effort: Vec::new(),
+    })
+}
+
+/// Publishes the spec's demonstrations in real time until done or cancelled. `on_demo` is
+/// told when each demonstration starts.
+pub fn run(
+    spec: &SimRobotSpec,
+    dds: &DdsOptions,
+    control: Control<'_>,
+    on_demo: &mut dyn FnMut(Playing),
+) -> Result<Published> {
+    if !(spec.rate_scale.is_finite() && spec.rate_scale > 0.0) {
+        return Err(Error::Invalid {
+            field: "rate_scale",
+            problem: format!("must be positive, got {}", spec.rate_scale),
+        });
+    }
+    let task = dynamac_sim::task(&spec.task)?;
+    let demos = dynamac_sim::demonstrations(task.as_ref(), spec.episodes, spec.seed)?;
+    let first = demos.first().ok_or(Error::Invalid {
+        field: "episodes",
+        problem: "no demonstrations to play".into(),
+    })?;
+    let arms: Vec<&str> = first.arms.keys().map(String::as_str).collect();
+    let objects: Vec<&str> = first.frames.keys().map(String::as_str).collect();
+    let topics = TopicMap::from_preset(&spec.preset, &arms, &objects)?;
+    let object_topics: Vec<String> = topics
+        .objects
+        .values()
+        .map(|o| o.topic().to_string())
+        .collect();
+    let pub_topics: Vec<(String, MsgType, bool)> = topics
+        .channels()
+        .into_iter()
+        .map(|(t, ty)| {
+            let fast = !object_topics.contains(&t);
+            (t, ty, fast)
+        })
+        .collect();
+    let publisher = TopicPublisher::new(dds, "dynamac_sim_robot", &pub_topics)?;
+    let mut out = Publisher {
+        publisher: &publisher,
+        per_topic: BTreeMap::new(),
+    };
+    let t_start = Instant::now();
+    for (k, demo) in demos.iter().enumerate() {
+        let (lo, hi) = demo.common_span();
+        on_demo(Playing {
+            index: k,
+            of: demos.len(),
+            length_s: hi - lo,
+            hold_s: 2.0 * spec.hold_s,
+            topics: pub_topics.len(),
+        });
+        play(demo, &topics, spec, control, &mut out);
+        if control.is_cancelled() {
+            break;
+        }
+    }
+    Ok(Published {
+        per_topic: out.per_topic,
+        elapsed_s: t_start.elapsed().as_secs_f64(),
+    })
+}
+
+struct Publisher<'a> {
+    publisher: &'a TopicPublisher,
+    per_topic: BTreeMap<String, u64>,
+}
+
+impl Publisher<'_> {
+    fn send(&mut self, topic: &str, m: Payload) {
+        match self.publisher.publish(topic, m) {
+            Ok(()) => *self.per_topic.entry(topic.to_string()).or_insert(0) += 1,
+            // A full reliable window is the subscriber's problem, not a reason to stop.
+            Err(e) => tracing::debug!(error = %e, "publish failed"),
+        }
+    }
+}
+
+/// Plays one demonstration in real time, holding its first and last pose for `hold_s`.
+fn play(
+    demo: &Demonstration,
+    topics: &TopicMap,
+    spec: &SimRobotSpec,
+    control: Control<'_>,
+    out: &mut Publisher<'_>,
+) {
+    let world = &topics.world_frame;
+    let arm_dt = 1e-3 / spec.rate_scale;
+    let object_every = 10usize;
+    let (lo, hi) = demo.common_span();
+    let total = (hi - lo) + 2.0 * spec.hold_s;
+    let steps = (total / arm_dt).ceil() as usize;
+    let t0 = Instant::now();
+    let wall0 = wall_now_ns();
+    for i in 0..steps {
+        if control.is_cancelled() {
+            return;
+        }
+        let due = t0 + Duration::from_secs_f64(i as f64 * arm_dt);
+        if let Some(d) = due.checked_duration_since(Instant::now()) {
+            std::thread::sleep(d);
+        }
+        // Demonstration time (simulated seconds), clamped during the holds.
+        let td = (lo + i as f64 * arm_dt - spec.hold_s).clamp(lo, hi);
+        let stamp = wall0 + (i as f64 * arm_dt * 1e9) as i64;
+        for (arm, track) in &demo.arms {
+            let Some(t) = topics.arms.get(arm) else {
+                continue;
+            };
+            let pose = PoseStamped {
+                header: Header::new(stamp, world),
+                pose: RosPose::from_pose(&track.ee.sample(td)),
+            };
+            out.send(&t.ee_pose, Payload::Pose(pose));
+            let w = track.gripper.sample(td);
+            let n = t.gripper_joints.len().max(1) as f64;
+            out.send(
+                &t.gripper,
+                joints(
+                    stamp,
+                    t.gripper_joints.clone(),
+                    vec![w / n; t.gripper_joints.len()],
+                ),
+            );
+            if let Some(js) = &t.joint_states {
+                out.send(
+                    js,
+                    joints(
+                        stamp,
+                        ARM_JOINTS.iter().map(|s| s.to_string()).collect(),
+                        vec![0.0; ARM_JOINTS.len()],
+                    ),
+                );
+            }
+        }
+        if i % object_every == 0 {
+            for (name, track) in &demo.frames {
+                let Some(src) = topics.objects.get(name) else {
+                    continue;
+                };
+                let p = RosPose::from_pose(&track.sample(td));
+                let m = match src {
+                    ObjectSource::Pose { .. } => Payload::Pose(PoseStamped {
+                        header: Header::new(stamp, world),
+                        pose: p,
+                    }),
+                    ObjectSource::Tf {
+                        child_frame,
+                        parent_frame,
+                        ..
+                    } => Payload::Tf(TfMessage {
+                        transforms: vec![TransformStamped {
+                            header: Header::new(stamp, parent_frame.as_deref().unwrap_or(world)),
+                            child_frame_id: child_frame.clone(),
+                            transform: p,
+                        }],
+                    }),
+                };
+                out.send(src.topic(), m);
+            }
+        }
+    }
+}

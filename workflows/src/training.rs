@@ -1,0 +1,98 @@
+//! Training a dataset folder: its demonstrations with its overrides, a training config from a
+//! file or the dataset's rate, a method, and saving what came out.
+
+use std::path::{Path, PathBuf};
+
+use dynamac_core::Control;
+use dynamac_trainer::stream::MiDiGaP;
+use dynamac_trainer::{Method, Model, TrainConfig, TrainError, TrainReport};
+
+use crate::dataset::Loaded;
+use crate::{Error, Result};
+
+/// How to train a dataset.
+#[derive(Debug, Clone, Default)]
+pub struct TrainOptions {
+    /// The configuration (default: the trainer's defaults at the dataset's rate).
+    pub config: Option<TrainConfig>,
+    /// The method or ablation, replacing the configuration's.
+    pub method: Option<Method>,
+}
+
+impl TrainOptions {
+    /// The configuration these options give for a dataset recorded at `rate_hz`.
+    pub fn config_for(&self, rate_hz: f64) -> TrainConfig {
+        let mut cfg = self.config.clone().unwrap_or_else(|| TrainConfig {
+            rate_hz,
+            ..TrainConfig::default()
+        });
+        if let Some(m) = self.method {
+            cfg.method = m;
+        }
+        cfg
+    }
+}
+
+/// Reads a training configuration (TOML with the fields of the model file's `config`).
+pub fn load_config(path: &Path) -> Result<TrainConfig> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "reading", e))?;
+    toml::from_str(&text).map_err(|source| Error::Toml {
+        path: path.into(),
+        what: "not a training config",
+        source: Box::new(source),
+    })
+}
+
+/// Trains a loaded dataset with MiDiGaP streams. `control` receives `(skills done, skills)`.
+pub fn train(
+    loaded: &Loaded,
+    options: &TrainOptions,
+    control: Control<'_>,
+) -> Result<(Model, TrainReport)> {
+    let cfg = options.config_for(loaded.dataset.rate_hz);
+    dynamac_trainer::train_with(
+        &MiDiGaP::from(&cfg),
+        &loaded.dataset,
+        &cfg,
+        &loaded.overrides,
+        control,
+    )
+    .map_err(|e| train_error(&loaded.dataset.task, e))
+}
+
+/// A training error of `task` as a workflow error (a cancel stays a cancel).
+pub(crate) fn train_error(task: &str, e: TrainError) -> Error {
+    match e {
+        TrainError::Cancelled => Error::Cancelled,
+        source => Error::Train {
+            task: task.into(),
+            source,
+        },
+    }
+}
+
+/// Saves a model, creating its folder.
+pub fn save_model(model: &Model, path: &Path) -> Result<()> {
+    create_parent(path)?;
+    Ok(model.save(path)?)
+}
+
+/// Saves a training report as JSON (`docs/report-format.md`), creating its folder.
+pub fn save_report(report: &TrainReport, path: &Path) -> Result<()> {
+    create_parent(path)?;
+    let text = serde_json::to_string_pretty(report).map_err(|e| Error::Serialise {
+        path: path.into(),
+        what: "the training report",
+        problem: e.to_string(),
+    })?;
+    std::fs::write(path, text).map_err(|e| Error::io(path, "writing", e))
+}
+
+fn create_parent(path: &Path) -> Result<PathBuf> {
+    let parent = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+    std::fs::create_dir_all(&parent).map_err(|e| Error::io(&parent, "creating", e))?;
+    Ok(parent)
+}
