@@ -3,3 +3,4 @@
 //!
 //! Not started yet. Its inputs exist: `dynamac_trainer::TrainReport` carries every curve and
 //! decision, and `dynamac_trainer::Overrides` is the `annotations.toml` schema it will write.
+#![warn(missing_docs)]

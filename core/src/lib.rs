@@ -11,6 +11,7 @@
 //! * [`demo`] — demonstrations and datasets, validated and resampled to the control rate.
 //!
 //! The crate does no I/O beyond serde derives, so a robot can link it alone.
+#![warn(missing_docs)]
 
 pub mod control;
 pub mod demo;

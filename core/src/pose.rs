@@ -107,10 +107,12 @@ pub mod serde_pose {
         }
     }
 
+    /// Writes a pose as `{p, q}`.
     pub fn serialize<S: Serializer>(x: &Pose, s: S) -> Result<S::Ok, S::Error> {
         PoseRepr::from(x).serialize(s)
     }
 
+    /// Reads a pose, refusing a non-finite position or a non-unit quaternion.
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Pose, D::Error> {
         let r = PoseRepr::deserialize(d)?;
         Pose::try_from(r).map_err(serde::de::Error::custom)
@@ -123,11 +125,13 @@ pub mod serde_poses {
     use super::*;
     use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
+    /// Writes poses as a list of `{p, q}`.
     pub fn serialize<S: Serializer>(x: &[Pose], s: S) -> Result<S::Ok, S::Error> {
         let v: Vec<PoseRepr> = x.iter().map(PoseRepr::from).collect();
         v.serialize(s)
     }
 
+    /// Reads poses, naming the index of the first invalid one.
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Pose>, D::Error> {
         let v = Vec::<PoseRepr>::deserialize(d)?;
         v.into_iter()

@@ -10,6 +10,7 @@
 //! * `live` (feature `ros2`) — record episodes from live ROS 2 topics over DDS, with health.
 //!
 //! Libraries never print: progress and warnings go through `tracing`.
+#![warn(missing_docs)]
 
 pub mod dataset;
 pub mod error;

@@ -129,7 +129,7 @@ pub fn evaluate(
     make_agent: &(dyn Fn() -> Box<dyn Agent> + Sync),
 ) -> EvalSummary {
     let results = run_episodes(task, condition, episodes, seed, make_agent, Control::none());
-    summarise(task, condition, results.into_iter().flatten().collect())
+    summarise(task, condition, results)
 }
 
 /// [`evaluate`], reporting `(episodes done, episodes)` to `control` and stopping when it is
@@ -147,11 +147,7 @@ pub fn evaluate_with(
     if control.is_cancelled() {
         return Err(SimError::Cancelled);
     }
-    Ok(summarise(
-        task,
-        condition,
-        results.into_iter().flatten().collect(),
-    ))
+    Ok(summarise(task, condition, results))
 }
 
 /// Runs the episodes in parallel; `None` for an episode skipped after a cancel.
@@ -183,7 +179,13 @@ fn run_episodes(
         .collect()
 }
 
-fn summarise(task: &dyn Task, condition: Condition, results: Vec<EpisodeResult>) -> EvalSummary {
+/// The summary of the episodes that ran.
+fn summarise(
+    task: &dyn Task,
+    condition: Condition,
+    results: Vec<Option<EpisodeResult>>,
+) -> EvalSummary {
+    let results: Vec<EpisodeResult> = results.into_iter().flatten().collect();
     let episodes = results.len();
     let successes = results.iter().filter(|r| r.success).count();
     EvalSummary {

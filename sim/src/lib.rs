@@ -9,6 +9,7 @@
 //!
 //! Everything is deterministic given a seed: each episode draws from its own
 //! `ChaCha8Rng` seeded with a hash of the run seed and the episode index.
+#![warn(missing_docs)]
 
 pub mod agent;
 pub mod contact;

@@ -297,3 +297,20 @@ impl TrainConfig {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_method_has_one_name_that_parses_back() {
+        assert_eq!(Method::ALL.len(), 6);
+        assert!(Method::ALL.contains(&Method::VanillaDynamic));
+        for m in Method::ALL {
+            assert_eq!(Method::parse(m.as_str()), Some(*m));
+            assert!(!m.summary().is_empty());
+        }
+        assert_eq!(Method::default(), Method::Dynamac);
+        assert!(Method::BENCHMARK.iter().all(|m| Method::ALL.contains(m)));
+    }
+}

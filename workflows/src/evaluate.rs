@@ -66,9 +66,11 @@ pub fn evaluate(
 ) -> Result<EvalSummary> {
     let policy = Policy::new(model, options)?;
     let make = move || -> Box<dyn Agent> { Box::new(PolicyAgent::new(policy.clone())) };
-    Ok(dynamac_sim::evaluate_with(
-        task, condition, episodes, seed, &make, control,
-    )?)
+    dynamac_sim::evaluate_with(task, condition, episodes, seed, &make, control).map_err(|e| match e
+    {
+        dynamac_sim::SimError::Cancelled => crate::Error::Cancelled,
+        e => e.into(),
+    })
 }
 
 /// `rate [Wilson 95 % low–high]`.

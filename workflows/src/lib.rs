@@ -29,6 +29,7 @@
 //! training::save_model(&model, &path)?;
 //! # Ok(()) }
 //! ```
+#![warn(missing_docs)]
 
 pub mod agent;
 pub mod bench;

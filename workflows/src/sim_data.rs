@@ -22,15 +22,20 @@ pub fn preset_for(demo: &Demonstration) -> &'static str {
     }
 }
 
+/// The topic map of `preset` for the demo's arms and objects.
+pub fn topic_map(demo: &Demonstration, preset: &str) -> Result<TopicMap> {
+    let arms: Vec<&str> = demo.arms.keys().map(String::as_str).collect();
+    let objects: Vec<&str> = demo.frames.keys().map(String::as_str).collect();
+    Ok(TopicMap::from_preset(preset, &arms, &objects)?)
+}
+
 /// Writes demonstrations as a new dataset folder of MCAP episodes (one per demo).
 pub fn write_dataset(dir: &Path, task: &str, demos: &[Demonstration]) -> Result<DatasetDir> {
     let first = demos.first().ok_or(Error::Invalid {
         field: "demos",
         problem: "no demonstrations to write".into(),
     })?;
-    let arms: Vec<&str> = first.arms.keys().map(String::as_str).collect();
-    let objects: Vec<&str> = first.frames.keys().map(String::as_str).collect();
-    let topics = TopicMap::from_preset(preset_for(first), &arms, &objects)?;
+    let topics = topic_map(first, preset_for(first))?;
     let config = DatasetConfig::new(task, SIM_RATE_HZ, topics.clone());
     let mut ds = DatasetDir::create(dir, &config)?;
     let mut meta = EpisodeMeta::new(task, &topics);

@@ -105,9 +105,7 @@ pub fn run(
         field: "episodes",
         problem: "no demonstrations to play".into(),
     })?;
-    let arms: Vec<&str> = first.arms.keys().map(String::as_str).collect();
-    let objects: Vec<&str> = first.frames.keys().map(String::as_str).collect();
-    let topics = TopicMap::from_preset(&spec.preset, &arms, &objects)?;
+    let topics = crate::sim_data::topic_map(first, &spec.preset)?;
     let object_topics: Vec<String> = topics
         .objects
         .values()
