@@ -180,7 +180,7 @@ impl Gaussian {
     /// position–rotation cross terms turn. This is the exact push-forward of the local
     /// distribution; riepybdlib's `homogeneous_trans` instead parallel-transports the rotation
     /// block from the frame's orientation to the new mean, which agrees with this for isotropic
-    /// rotation covariances (as in `shared/reference/`) and differs by a rotation otherwise.
+    /// rotation covariances (as in the riepybdlib reference values, `core/tests/data/`) and differs by a rotation otherwise.
     pub fn to_world(&self, frame: &Pose) -> Gaussian {
         Gaussian {
             mean: frame * self.mean,

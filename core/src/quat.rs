@@ -3,7 +3,7 @@
 //! Tangent vectors are 3-vectors in *body* coordinates with the half-angle convention:
 //! `Log_e(q) = acos(w)·v/|v|`, so `|Log_e(q)|` is half the rotation angle. The base-point maps
 //! are `Log_g(x) = Log_e(g⁻¹x)` and `Exp_g(u) = g·Exp_e(u)`. This is the convention of
-//! riepybdlib (used by TAPAS and MiDiGaP), which lets `shared/reference/` check us directly.
+//! riepybdlib (used by TAPAS and MiDiGaP), which lets its reference values (`core/tests/data/`) check us directly.
 //!
 //! Quaternions double-cover rotations: [`log_e`] takes the shorter of `q` and `-q`
 //! (riepybdlib's `arccos_star`), which is what statistics over rotations need;

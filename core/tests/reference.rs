@@ -1,5 +1,5 @@
 #![allow(clippy::unwrap_used)]
-//! Reproduces every value of `shared/reference/riemannian-geometry.json` (computed with
+//! Reproduces every value of `core/tests/data/riemannian-geometry.json` (computed with
 //! riepybdlib, an independent implementation) to 1e-9.
 //!
 //! A copy of the file lives in `core/tests/data/` so the test runs on a bare clone; when the
