@@ -1,6 +1,17 @@
-//! `dynamac-annotator`: review data (precision curves, links, boundaries, ω per skill), human
-//! overrides and rerun `.rrd` export.
+//! `dynamac-annotator`: what training decided, arranged for a person to check and correct.
 //!
-//! Not started yet. Its inputs exist: `dynamac_trainer::TrainReport` carries every curve and
-//! decision, and `dynamac_trainer::Overrides` is the `annotations.toml` schema it will write.
+//! * [`review`] — the [`review::Review`]: per arm the skill boundaries of every demo with their
+//!   cause, per skill and candidate frame `M_t`, the local pose and its spread, links with
+//!   evidence, ω and selection;
+//! * [`truth`] — links and boundaries scored against a simulator's ground truth;
+//! * [`table`] — the review as a compact text table;
+//! * [`figures`] — the paper's Fig. 3 (precision curves, links) and Fig. 5 (ω per skill) as
+//!   PNG and SVG.
 #![warn(missing_docs)]
+
+pub mod figures;
+pub mod review;
+pub mod table;
+pub mod truth;
+
+pub use review::{Review, review};

@@ -27,6 +27,11 @@ enum Command {
     /// Train a model from a dataset folder (episodes/*.mcap + dataset.toml [+ annotations.toml]);
     /// prints what segmentation, link analysis and selection found.
     Train(cmd::train::Args),
+    /// Review what training decides about a dataset: each demo's skill boundaries and their
+    /// cause, links with their evidence, ω and selected frames per skill, scored against the
+    /// simulator's ground truth where the episodes carry one; writes Fig. 3 and Fig. 5 style
+    /// figures (PNG and SVG).
+    Review(cmd::review::Args),
     /// Validate a model file and print its arms, skills and selected frames (exit 1 with the
     /// named problem on an invalid file).
     Inspect(cmd::inspect::Args),
@@ -69,6 +74,7 @@ fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Demo(a) => cmd::demo::run(a),
         Command::Train(a) => cmd::train::run(a),
+        Command::Review(a) => cmd::review::run(a),
         Command::Inspect(a) => cmd::inspect::run(a),
         Command::Bench(a) => cmd::bench::run(a),
         #[cfg(feature = "ros2")]

@@ -55,11 +55,38 @@ pub struct GraspInterval {
     pub end: f64,
 }
 
-/// Annotations a simulator knows for certain; used by tests and reports, never by training.
+/// Why a skill of a simulated demonstration ended, in the simulator's own terms.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SkillChangeKind {
+    /// The jaws settled after a close command (on an object or empty).
+    Closed,
+    /// The jaws settled after an open command.
+    Opened,
+    /// The arm came to its final rest (for at least a second).
+    Rest,
+}
+
+/// A true skill change of one arm: `arm` changed skill at `t` seconds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SkillChange {
+    /// Arm name.
+    pub arm: String,
+    /// Time, seconds.
+    pub t: f64,
+    /// What happened.
+    pub kind: SkillChangeKind,
+}
+
+/// Annotations a simulator knows for certain; used by tests and reviews to score what
+/// training found, never by training.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct GroundTruth {
     /// True grasp intervals.
     pub grasps: Vec<GraspInterval>,
+    /// True skill changes per arm, in time order.
+    #[serde(default)]
+    pub skill_changes: Vec<SkillChange>,
 }
 
 /// One demonstration of a task.
@@ -342,6 +369,14 @@ impl Demonstration {
                     start: g.start - lo,
                     end: g.end - lo,
                     ..g.clone()
+                })
+                .collect(),
+            skill_changes: gt
+                .skill_changes
+                .iter()
+                .map(|c| SkillChange {
+                    t: c.t - lo,
+                    ..c.clone()
                 })
                 .collect(),
         });

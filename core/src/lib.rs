@@ -23,6 +23,7 @@ pub mod quat;
 pub use control::{Cancel, Control};
 pub use demo::{
     ArmTrack, Dataset, Demonstration, GraspInterval, GroundTruth, PoseTrack, ScalarTrack,
+    SkillChange, SkillChangeKind,
 };
 pub use error::GeometryError;
 pub use gaussian::{CovarianceKind, Estimation, Gaussian, ProductOptions};

@@ -25,7 +25,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use dynamac_core::pose::from_parts_checked;
-use dynamac_core::{ArmTrack, Demonstration, Pose, PoseTrack, ScalarTrack};
+use dynamac_core::{ArmTrack, Demonstration, GroundTruth, Pose, PoseTrack, ScalarTrack};
 
 use crate::error::{RecorderError, Result};
 use crate::msg::{
@@ -33,7 +33,7 @@ use crate::msg::{
 };
 use crate::scan::{self, Scan, ScannedMessage};
 use crate::topics::{ObjectSource, TopicMap};
-use crate::writer::{EPISODE_METADATA, EpisodeMeta};
+use crate::writer::{EPISODE_METADATA, EpisodeMeta, GROUND_TRUTH_METADATA};
 
 /// What reading found besides the demonstration.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -105,6 +105,23 @@ pub fn read_episode_with(path: &Path, topics: &TopicMap) -> Result<Episode> {
     let mut ep = interpret(path, &scan, topics, meta)?;
     ep.status = status;
     Ok(ep)
+}
+
+/// A simulator's ground truth stored in the episode, if any.
+fn ground_truth(path: &Path, scan: &Scan) -> Result<Option<GroundTruth>> {
+    let Some(m) = scan.last_metadata(GROUND_TRUTH_METADATA) else {
+        return Ok(None);
+    };
+    let json = m.metadata.get("json").ok_or_else(|| RecorderError::Metadata {
+        path: path.to_path_buf(),
+        problem: format!("{GROUND_TRUTH_METADATA} record has no `json` key"),
+    })?;
+    serde_json::from_str(json)
+        .map(Some)
+        .map_err(|e| RecorderError::Metadata {
+            path: path.to_path_buf(),
+            problem: format!("{GROUND_TRUTH_METADATA}: {e}"),
+        })
 }
 
 pub(crate) fn episode_meta(
@@ -539,7 +556,7 @@ pub(crate) fn interpret(
     let demo = Demonstration {
         arms,
         frames,
-        ground_truth: None,
+        ground_truth: ground_truth(path, scan)?,
     };
     Ok(Episode {
         path: path.to_path_buf(),

@@ -18,7 +18,7 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
-use dynamac_core::{Demonstration, Pose};
+use dynamac_core::{Demonstration, GroundTruth, Pose};
 use mcap::records::{MessageHeader, Metadata};
 use serde::{Deserialize, Serialize};
 
@@ -36,6 +36,10 @@ pub const CHUNK_INTERVAL_NS: u64 = 250_000_000;
 pub const CHUNK_SIZE_BYTES: u64 = 1024 * 1024;
 /// Name of our MCAP metadata record.
 pub const EPISODE_METADATA: &str = "dynamac_episode";
+/// Name of the MCAP metadata record with a simulator's ground truth (key `json`): what the
+/// simulator knows of the episode (grasps, skill changes), for scoring reviews. Readers that do
+/// not know it skip it, as every MCAP reader skips metadata it does not use.
+pub const GROUND_TRUTH_METADATA: &str = "dynamac_ground_truth";
 /// Name of rosbag2's MCAP metadata record.
 pub const ROSBAG2_METADATA: &str = "rosbag2";
 /// Suffix of an episode still being written (or crashed while being written).
@@ -309,6 +313,21 @@ impl EpisodeWriter {
             .map_err(|e| RecorderError::mcap(&w.partial, "flushing", e))?;
         tracing::debug!(path = %w.partial.display(), "episode started");
         Ok(w)
+    }
+
+    /// Stores a simulator's ground truth in the episode (see [`GROUND_TRUTH_METADATA`]).
+    pub fn write_ground_truth(&mut self, truth: &GroundTruth) -> Result<()> {
+        let json = serde_json::to_string(truth).map_err(|e| RecorderError::Metadata {
+            path: self.partial.clone(),
+            problem: format!("ground truth not serialisable: {e}"),
+        })?;
+        let record = Metadata {
+            name: GROUND_TRUTH_METADATA.into(),
+            metadata: BTreeMap::from([("json".to_string(), json)]),
+        };
+        self.mcap
+            .write_metadata(&record)
+            .map_err(|e| RecorderError::mcap(&self.partial, "writing metadata", e))
     }
 
     fn write_episode_record(&mut self, status: &str) -> Result<()> {
@@ -627,6 +646,9 @@ pub fn write_demonstration(
                 w.write_tf(topic, log, &msg)?
             }
         }
+    }
+    if let Some(truth) = &demo.ground_truth {
+        w.write_ground_truth(truth)?;
     }
     if meta.stop_wall_time_ns.is_none() {
         let (_, hi) = demo.common_span();

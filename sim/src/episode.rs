@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 
 use dynamac_core::{
     ArmTrack, Demonstration, GraspInterval, GroundTruth, Pose, PoseTrack, ScalarTrack,
+    SkillChange, SkillChangeKind,
 };
 use serde::{Deserialize, Serialize};
 
@@ -34,6 +35,8 @@ pub(crate) struct Recorder {
     t: Vec<f64>,
     ee: BTreeMap<String, Vec<Pose>>,
     gripper: BTreeMap<String, Vec<f64>>,
+    /// Commanded gripper opening per step, for the true skill changes.
+    gripper_cmd: BTreeMap<String, Vec<f64>>,
     frames: BTreeMap<String, Vec<Pose>>,
 }
 
@@ -46,6 +49,10 @@ impl Recorder {
                 .entry(name.clone())
                 .or_default()
                 .push(arm.opening);
+            self.gripper_cmd
+                .entry(name.clone())
+                .or_default()
+                .push(arm.gripper_cmd);
         }
         for (name, p) in world.frames() {
             self.frames.entry(name).or_default().push(p);
@@ -53,6 +60,16 @@ impl Recorder {
     }
 
     pub(crate) fn finish(self, world: &World) -> Result<Demonstration, SimError> {
+        let mut truth = ground_truth(world);
+        for (name, cmd) in &self.gripper_cmd {
+            let (Some(opening), Some(ee)) = (self.gripper.get(name), self.ee.get(name)) else {
+                continue;
+            };
+            truth
+                .skill_changes
+                .extend(skill_changes(name, &self.t, cmd, opening, ee));
+        }
+        truth.skill_changes.sort_by(|a, b| a.t.total_cmp(&b.t));
         let mut arms = BTreeMap::new();
         for (name, poses) in self.ee {
             let ee = PoseTrack::new(&format!("arm {name}"), self.t.clone(), poses)?;
@@ -76,11 +93,66 @@ impl Recorder {
         let demo = Demonstration {
             arms,
             frames,
-            ground_truth: Some(ground_truth(world)),
+            ground_truth: Some(truth),
         };
         demo.validate()?;
         Ok(demo)
     }
+}
+
+/// How long the arm must rest at the end for the rest to count as a skill of its own, seconds.
+const FINAL_REST: f64 = 1.0;
+
+/// One arm's true skill changes: where the jaws settle after each change of the gripper
+/// command (the skill the command began is over once the jaws are where they were sent), and
+/// where the arm comes to its final rest when that rest lasts [`FINAL_REST`].
+fn skill_changes(
+    arm: &str,
+    t: &[f64],
+    cmd: &[f64],
+    opening: &[f64],
+    ee: &[Pose],
+) -> Vec<SkillChange> {
+    let mut out = Vec::new();
+    let n = t.len().min(cmd.len()).min(opening.len()).min(ee.len());
+    let mut i = 1;
+    while i < n {
+        if cmd[i] != cmd[i - 1] {
+            let kind = if cmd[i] < cmd[i - 1] {
+                SkillChangeKind::Closed
+            } else {
+                SkillChangeKind::Opened
+            };
+            // The jaws start moving on the next step; they have settled once a step moves
+            // them no more (or the command changes again).
+            let mut j = i + 1;
+            while j < n && cmd[j] == cmd[i] && (opening[j] - opening[j - 1]).abs() > 1e-9 {
+                j += 1;
+            }
+            let settled = (j - 1).max(i);
+            out.push(SkillChange {
+                arm: arm.into(),
+                t: t[settled],
+                kind,
+            });
+            i = j.max(i + 1);
+        } else {
+            i += 1;
+        }
+    }
+    // Final rest: the last step at which the end-effector still moved (1 µm per step).
+    if let Some(last_move) = (1..n)
+        .rev()
+        .find(|&k| (ee[k].translation.vector - ee[k - 1].translation.vector).norm() > 1e-6)
+        && t[n - 1] - t[last_move] >= FINAL_REST
+    {
+        out.push(SkillChange {
+            arm: arm.into(),
+            t: t[last_move],
+            kind: SkillChangeKind::Rest,
+        });
+    }
+    out
 }
 
 /// Grasp intervals from the world's attach/detach events (open ones end now).
@@ -109,7 +181,10 @@ pub(crate) fn ground_truth(world: &World) -> GroundTruth {
         });
     }
     grasps.sort_by(|a, b| a.start.total_cmp(&b.start));
-    GroundTruth { grasps }
+    GroundTruth {
+        grasps,
+        skill_changes: Vec::new(),
+    }
 }
 
 /// How an episode ends.

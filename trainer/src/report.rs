@@ -18,6 +18,12 @@ pub struct FrameReport {
     pub kind: FrameKind,
     /// `M_t` per step (geometric-mean std, m / rad).
     pub m_curve: Vec<f64>,
+    /// Per step, the stream's mean local position averaged over x, y, z, metres.
+    #[serde(default)]
+    pub local_mean: Vec<f64>,
+    /// Per step, the stream's total position std `√tr Σ_pos`, metres.
+    #[serde(default)]
+    pub local_std: Vec<f64>,
     /// Link evidence (objects and the other arm only).
     pub evidence: Option<LinkEvidence>,
     /// Final link decision.
@@ -82,6 +88,9 @@ pub struct ArmReport {
     pub arm: String,
     /// Per demo the boundary sample indices `[0, …, last]` on the control-rate grid.
     pub boundaries: Vec<Vec<usize>>,
+    /// Per demo, where each interior boundary came from.
+    #[serde(default)]
+    pub causes: Vec<Vec<crate::segment::BoundaryCause>>,
     /// Skills.
     pub skills: Vec<SkillReport>,
 }

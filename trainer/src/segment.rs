@@ -7,6 +7,7 @@
 //! skill is the start pose of the next.
 
 use dynamac_core::ArmTrack;
+use serde::{Deserialize, Serialize};
 use dynamac_core::pose::{self, Pose};
 
 use crate::config::SegmentationConfig;
@@ -14,6 +15,51 @@ use crate::error::{OverrideError, TrainError};
 
 /// Per demo: `[0, b_1, …, b_{K-1}, last]`, the same length for every demo.
 pub type Boundaries = Vec<Vec<usize>>;
+
+/// Where a skill boundary came from, so a reviewer knows what to trust and what to move.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundaryCause {
+    /// The jaws settled after opening or closing.
+    Gripper,
+    /// The end-effector paused (speed minima, when configured).
+    SpeedMinimum,
+    /// The final rest of the demo (the terminal hold).
+    TerminalHold,
+    /// A human placed it (`annotations.toml`).
+    Human,
+}
+
+/// Per demo, the cause of each interior boundary of `bounds` found by [`segment_arm`]: a
+/// gripper event where the demo has one, the last boundary when it starts the terminal hold,
+/// a speed minimum otherwise.
+pub fn boundary_causes(
+    tracks: &[&ArmTrack],
+    bounds: &Boundaries,
+    cfg: &SegmentationConfig,
+) -> Vec<Vec<BoundaryCause>> {
+    tracks
+        .iter()
+        .zip(bounds)
+        .map(|(t, b)| {
+            let events = gripper_events(&t.gripper.v, cfg);
+            let interior = &b[1..b.len().saturating_sub(1).max(1)];
+            interior
+                .iter()
+                .enumerate()
+                .map(|(i, x)| {
+                    if events.contains(x) {
+                        BoundaryCause::Gripper
+                    } else if cfg.terminal_hold.is_some() && i + 1 == interior.len() {
+                        BoundaryCause::TerminalHold
+                    } else {
+                        BoundaryCause::SpeedMinimum
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}
 
 /// Smallest and largest gripper opening of a demo: the range its closed/open test is relative
 /// to.

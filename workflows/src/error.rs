@@ -68,6 +68,9 @@ pub enum Error {
         /// What is wrong with it.
         problem: String,
     },
+    /// A review figure could not be written.
+    #[error(transparent)]
+    Figure(Box<dynamac_annotator::figures::FigureError>),
     /// Required topics stayed silent.
     #[error("required topics silent for {waited_s:.0} s: {}", topics.join(", "))]
     SilentTopics {

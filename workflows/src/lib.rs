@@ -10,6 +10,8 @@
 //!   declarations;
 //! * [`training`] — training a dataset (config file, method) and saving the results;
 //! * [`describe`] — what a model file holds, for people;
+//! * [`review`] — what training decided, as a table and figures, scored against the ground
+//!   truth where the episodes carry one;
 //! * [`evaluate`] — a model on DynaBench, one condition at a time;
 //! * [`bench`] — the benchmark grid (a plain [`bench::BenchSpec`]) and its tables;
 //! * [`import`] — rosbag2 bags from elsewhere as dataset episodes;
@@ -40,6 +42,7 @@ pub mod evaluate;
 pub mod import;
 #[cfg(feature = "ros2")]
 pub mod record;
+pub mod review;
 pub mod sim_data;
 #[cfg(feature = "ros2")]
 pub mod sim_robot;

@@ -8,4 +8,5 @@ pub mod keys;
 #[cfg(feature = "ros2")]
 pub mod live;
 pub mod record;
+pub mod review;
 pub mod train;

@@ -32,7 +32,7 @@ use crate::error::{OverrideError, TrainError};
 use crate::model::{FORMAT, Model, VERSION};
 use crate::overrides::Overrides;
 use crate::report::{ArmReport, TrainReport};
-use crate::segment::{self, Boundaries};
+use crate::segment::{self, BoundaryCause, Boundaries};
 use crate::stream::{BasePolicy, MiDiGaP};
 
 /// Per arm: its skill boundaries per demo and, per skill and demo, the turn of its jaws.
@@ -85,7 +85,7 @@ pub fn train_with<B: BasePolicy>(
     check_override_arms(overrides, &arm_names)?;
 
     let per_arm = segment_arms(demos, &arm_names, config, overrides)?;
-    let total: usize = per_arm.iter().map(|(_, b)| b[0].len() - 1).sum();
+    let total: usize = per_arm.iter().map(|s| s.bounds[0].len() - 1).sum();
     let mut done = 0;
     let arm_refs: Vec<&String> = arm_names.iter().collect();
     let objects: Vec<&String> = demos[0].frames.keys().collect();
@@ -103,7 +103,12 @@ pub fn train_with<B: BasePolicy>(
         let mut arms = Vec::new();
         let mut reports = Vec::new();
         let mut fitted_hands: Hands = BTreeMap::new();
-        for (arm, bounds) in &per_arm {
+        for Segmented {
+            arm,
+            bounds,
+            causes,
+        } in &per_arm
+        {
             let ctx = skill::ArmContext {
                 base,
                 arm,
@@ -126,7 +131,10 @@ pub fn train_with<B: BasePolicy>(
             })?;
             fitted_hands.insert(arm.clone(), (bounds.clone(), fitted.jaw_offsets));
             arms.push(fitted.model);
-            reports.push(fitted.report);
+            reports.push(ArmReport {
+                causes: causes.clone(),
+                ..fitted.report
+            });
         }
         let bare = fitted_hands
             .values()
@@ -165,6 +173,13 @@ pub fn train_with<B: BasePolicy>(
     Ok((model, report))
 }
 
+/// One arm's `{t_k}` per demo, and where each interior boundary came from.
+struct Segmented {
+    arm: String,
+    bounds: Boundaries,
+    causes: Vec<Vec<BoundaryCause>>,
+}
+
 /// `{t_k}` per arm: the human's boundaries where `annotations.toml` gives them, else
 /// segmentation by gripper events (and speed minima when configured).
 fn segment_arms(
@@ -172,16 +187,32 @@ fn segment_arms(
     arm_names: &[String],
     config: &TrainConfig,
     overrides: &Overrides,
-) -> Result<Vec<(String, Boundaries)>, TrainError> {
+) -> Result<Vec<Segmented>, TrainError> {
     arm_names
         .iter()
         .map(|arm| {
             let tracks: Vec<&ArmTrack> = demos.iter().map(|d| &d.arms[arm]).collect();
-            let bounds = match overrides.boundaries.get(arm) {
-                Some(times) => segment::boundaries_from_times(arm, &tracks, times, config.rate_hz)?,
-                None => segment::segment_arm(arm, &tracks, config.rate_hz, &config.segmentation)?,
+            let (bounds, causes) = match overrides.boundaries.get(arm) {
+                Some(times) => {
+                    let b = segment::boundaries_from_times(arm, &tracks, times, config.rate_hz)?;
+                    let c = b
+                        .iter()
+                        .map(|d| vec![BoundaryCause::Human; d.len().saturating_sub(2)])
+                        .collect();
+                    (b, c)
+                }
+                None => {
+                    let b =
+                        segment::segment_arm(arm, &tracks, config.rate_hz, &config.segmentation)?;
+                    let c = segment::boundary_causes(&tracks, &b, &config.segmentation);
+                    (b, c)
+                }
             };
-            Ok((arm.clone(), bounds))
+            Ok(Segmented {
+                arm: arm.clone(),
+                bounds,
+                causes,
+            })
         })
         .collect()
 }

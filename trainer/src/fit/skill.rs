@@ -148,6 +148,7 @@ pub(super) fn fit_arm<B: BasePolicy>(
         report: ArmReport {
             arm: ctx.arm.into(),
             boundaries: ctx.bounds.clone(),
+            causes: Vec::new(),
             skills: skill_reports,
         },
         jaw_offsets,
@@ -476,10 +477,13 @@ fn assemble_skill<B, S: StreamModel>(
         } else {
             Vec::new()
         };
+        let (local_mean, local_std) = local_summary(&s.stream);
         frame_reports.push(FrameReport {
             name: c.name.clone(),
             kind: c.kind,
             m_curve: l.m_curve,
+            local_mean,
+            local_std,
             evidence: l.evidence,
             linked: l.linked,
             omega: selection.omega[i],
@@ -520,6 +524,19 @@ fn assemble_skill<B, S: StreamModel>(
             hand,
         },
     )
+}
+
+/// Per step, the stream's mean local position averaged over x, y, z, and its total position
+/// std `√tr Σ_pos` (the left axis of the paper's Fig. 3), metres.
+fn local_summary<S: StreamModel>(stream: &S) -> (Vec<f64>, Vec<f64>) {
+    (0..stream.n_steps())
+        .map(|t| {
+            let g = stream.marginal(t);
+            let p = g.mean.translation.vector;
+            let tr = g.cov.fixed_view::<3, 3>(0, 0).trace().max(0.0);
+            ((p.x + p.y + p.z) / 3.0, tr.sqrt())
+        })
+        .unzip()
 }
 
 /// The jaw turn of `arm` in demo `n` at fractional sample `x` (identity when unknown).

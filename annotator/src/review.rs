@@ -1,0 +1,254 @@
+//! The `Review`: what training decided about a dataset, arranged for a person to check: per
+//! arm the skill boundaries of every demo and where they came from, per skill and candidate
+//! frame the precision curve `M_t`, the local pose with its spread, the link decision with its
+//! evidence, ω and selection; and, where the episodes carry a simulator's ground truth, how
+//! well links and boundaries match it.
+
+use dynamac_core::{Control, Dataset, Demonstration};
+use dynamac_trainer::links::LinkEvidence;
+use dynamac_trainer::segment::BoundaryCause;
+use dynamac_trainer::stream::MiDiGaP;
+use dynamac_trainer::{FrameKind, Overrides, TrainConfig, TrainError, TrainReport};
+use serde::{Deserialize, Serialize};
+
+use crate::truth::{self, Scores};
+
+/// One skill boundary of one demo.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Boundary {
+    /// Time from the demo's start, seconds.
+    pub t: f64,
+    /// Where it came from.
+    pub cause: BoundaryCause,
+}
+
+/// One demo's boundaries for one arm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DemoBoundaries {
+    /// The episode file (`0003.mcap`).
+    pub episode: String,
+    /// Duration of the demo, seconds.
+    pub duration_s: f64,
+    /// Interior boundaries in time order.
+    pub boundaries: Vec<Boundary>,
+}
+
+/// One candidate frame in one skill.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameReview {
+    /// Frame name.
+    pub name: String,
+    /// Frame kind.
+    pub kind: FrameKind,
+    /// `M_t` per normalised step (m / rad).
+    pub m: Vec<f64>,
+    /// Mean local position per step, averaged over x, y, z (m).
+    pub local_mean: Vec<f64>,
+    /// Total position std per step (m).
+    pub local_std: Vec<f64>,
+    /// Link evidence (objects and other arms).
+    pub evidence: Option<LinkEvidence>,
+    /// Final link decision.
+    pub linked: bool,
+    /// Relative precision ω.
+    pub omega: f64,
+    /// Used by the policy.
+    pub selected: bool,
+    /// A human decided `linked` or `selected`.
+    pub human: bool,
+    /// Dropped as a stale other-arm frame.
+    pub stale: bool,
+}
+
+/// One skill of one arm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SkillReview {
+    /// Skill index.
+    pub index: usize,
+    /// Normalised length, steps.
+    pub n_steps: usize,
+    /// Per demo, start and end in the demo's time, seconds.
+    pub spans: Vec<(f64, f64)>,
+    /// What the skill models.
+    pub models: String,
+    /// Every candidate frame.
+    pub frames: Vec<FrameReview>,
+}
+
+impl SkillReview {
+    /// Demo `demo`'s time of normalised step `step` (skills are normalised linearly).
+    pub fn time_of(&self, demo: usize, step: usize) -> f64 {
+        let (a, b) = self.spans.get(demo).copied().unwrap_or((0.0, 0.0));
+        if self.n_steps < 2 {
+            return a;
+        }
+        a + (b - a) * step as f64 / (self.n_steps - 1) as f64
+    }
+
+    /// The selected frames' names.
+    pub fn selected(&self) -> Vec<&str> {
+        self.frames
+            .iter()
+            .filter(|f| f.selected)
+            .map(|f| f.name.as_str())
+            .collect()
+    }
+
+    /// The linked frames' names.
+    pub fn linked(&self) -> Vec<&str> {
+        self.frames
+            .iter()
+            .filter(|f| f.linked)
+            .map(|f| f.name.as_str())
+            .collect()
+    }
+}
+
+/// One arm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ArmReview {
+    /// Arm name.
+    pub arm: String,
+    /// Per demo, its boundaries.
+    pub demos: Vec<DemoBoundaries>,
+    /// Skills in order.
+    pub skills: Vec<SkillReview>,
+}
+
+/// What training decided about a dataset, for review.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Review {
+    /// Task.
+    pub task: String,
+    /// Control rate, Hz.
+    pub rate_hz: f64,
+    /// The link threshold τ_M the precision signal used.
+    pub tau_m: f64,
+    /// The selection threshold τ_ω.
+    pub tau_omega: f64,
+    /// Episode file names, in demo order.
+    pub episodes: Vec<String>,
+    /// Per arm.
+    pub arms: Vec<ArmReview>,
+    /// Against the ground truth, where every episode carries one.
+    pub scores: Option<Scores>,
+    /// Training time, ms.
+    pub fit_ms: f64,
+}
+
+impl Review {
+    /// The arm called `name`.
+    pub fn arm(&self, name: &str) -> Option<&ArmReview> {
+        self.arms.iter().find(|a| a.arm == name)
+    }
+}
+
+/// Trains `dataset` with `config` and `overrides` and arranges the result for review.
+/// `episodes` names the demos (their episode files), in order.
+pub fn review(
+    dataset: &Dataset,
+    episodes: &[String],
+    overrides: &Overrides,
+    config: &TrainConfig,
+    control: Control<'_>,
+) -> Result<(Review, TrainReport), TrainError> {
+    let declared = overrides.declared(config);
+    let (_, report) =
+        dynamac_trainer::train_with(&MiDiGaP::from(&declared), dataset, config, overrides, control)?;
+    let resampled = Dataset {
+        rate_hz: declared.rate_hz,
+        ..dataset.clone()
+    }
+    .resampled()
+    .map_err(|source| TrainError::Resample {
+        rate_hz: declared.rate_hz,
+        source,
+    })?;
+    let review = arrange(&report, &resampled.demos, episodes, &declared);
+    Ok((review, report))
+}
+
+/// Arranges a training report (of `demos`, resampled as the trainer did) for review.
+pub fn arrange(
+    report: &TrainReport,
+    demos: &[Demonstration],
+    episodes: &[String],
+    config: &TrainConfig,
+) -> Review {
+    let episode = |n: usize| {
+        episodes
+            .get(n)
+            .cloned()
+            .unwrap_or_else(|| format!("demo {n}"))
+    };
+    let arms = report
+        .arms
+        .iter()
+        .map(|a| ArmReview {
+            arm: a.arm.clone(),
+            demos: (0..demos.len())
+                .map(|n| DemoBoundaries {
+                    episode: episode(n),
+                    duration_s: a
+                        .skills
+                        .last()
+                        .and_then(|s| s.spans.get(n))
+                        .map_or(0.0, |sp| sp.1),
+                    boundaries: a
+                        .skills
+                        .iter()
+                        .take(a.skills.len().saturating_sub(1))
+                        .enumerate()
+                        .filter_map(|(k, s)| {
+                            let t = s.spans.get(n)?.1;
+                            let cause = a
+                                .causes
+                                .get(n)
+                                .and_then(|c| c.get(k))
+                                .copied()
+                                .unwrap_or(BoundaryCause::Gripper);
+                            Some(Boundary { t, cause })
+                        })
+                        .collect(),
+                })
+                .collect(),
+            skills: a
+                .skills
+                .iter()
+                .map(|s| SkillReview {
+                    index: s.index,
+                    n_steps: s.n_steps,
+                    spans: s.spans.clone(),
+                    models: s.hand.describe(),
+                    frames: s
+                        .frames
+                        .iter()
+                        .map(|f| FrameReview {
+                            name: f.name.clone(),
+                            kind: f.kind,
+                            m: f.m_curve.clone(),
+                            local_mean: f.local_mean.clone(),
+                            local_std: f.local_std.clone(),
+                            evidence: f.evidence.clone(),
+                            linked: f.linked,
+                            omega: f.omega,
+                            selected: f.selected,
+                            human: f.overridden,
+                            stale: f.stale,
+                        })
+                        .collect(),
+                })
+                .collect(),
+        })
+        .collect();
+    Review {
+        task: report.task.clone(),
+        rate_hz: report.rate_hz,
+        tau_m: config.links.tau_m,
+        tau_omega: config.tau_omega,
+        episodes: (0..demos.len()).map(episode).collect(),
+        arms,
+        scores: truth::score(report, demos),
+        fit_ms: report.fit_ms,
+    }
+}
