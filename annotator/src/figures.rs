@@ -90,7 +90,11 @@ impl Figure<'_> {
         }
     }
 
-    fn draw<DB: DrawingBackend>(self, review: &Review, area: &DrawingArea<DB, Shift>) -> DrawResult {
+    fn draw<DB: DrawingBackend>(
+        self,
+        review: &Review,
+        area: &DrawingArea<DB, Shift>,
+    ) -> DrawResult {
         match self {
             Figure::Links(arm) => draw_links(review, arm, area),
             Figure::Selection => draw_selection(review, area),
@@ -139,7 +143,10 @@ const PANEL_H: u32 = 230;
 const TITLE_H: u32 = 70;
 
 fn links_size(arm: &ArmReview) -> (u32, u32) {
-    (1300, TITLE_H + PANEL_H * link_frames(arm).len().max(1) as u32)
+    (
+        1300,
+        TITLE_H + PANEL_H * link_frames(arm).len().max(1) as u32,
+    )
 }
 
 fn err<E: std::fmt::Display>(e: E) -> String {
@@ -192,13 +199,18 @@ fn draw_links<DB: DrawingBackend>(
             }
         } else {
             title
-                .draw(&PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(3)))
+                .draw(&PathElement::new(
+                    vec![(x, y), (x + 22, y)],
+                    colour.stroke_width(3),
+                ))
                 .map_err(err)?;
         }
         title
             .draw_text(text, &style, (x + 28, y - 8))
             .map_err(err)?;
-        let w = title.estimate_text_size(text, &style).map_or(200, |(w, _)| w as i32);
+        let w = title
+            .estimate_text_size(text, &style)
+            .map_or(200, |(w, _)| w as i32);
         x += 28 + w + 24;
     }
     let duration = arm.demos.first().map_or(1.0, |d| d.duration_s.max(1e-3));
@@ -348,7 +360,10 @@ fn selection_size(review: &Review) -> (u32, u32) {
 }
 
 /// Fig. 5: one panel per arm and skill, a bar of ω per candidate frame.
-fn draw_selection<DB: DrawingBackend>(review: &Review, root: &DrawingArea<DB, Shift>) -> DrawResult {
+fn draw_selection<DB: DrawingBackend>(
+    review: &Review,
+    root: &DrawingArea<DB, Shift>,
+) -> DrawResult {
     root.fill(&WHITE).map_err(err)?;
     let (title, body) = root.split_vertically(TITLE_H);
     title
@@ -410,7 +425,13 @@ fn draw_selection<DB: DrawingBackend>(review: &Review, root: &DrawingArea<DB, Sh
                 .disable_y_mesh()
                 .x_desc("ω")
                 .x_labels(7)
-                .x_label_formatter(&|v| if *v <= 1.0 + 1e-9 { format!("{v:.1}") } else { String::new() })
+                .x_label_formatter(&|v| {
+                    if *v <= 1.0 + 1e-9 {
+                        format!("{v:.1}")
+                    } else {
+                        String::new()
+                    }
+                })
                 .y_labels(n)
                 .label_style((FAMILY, 12))
                 .axis_desc_style((FAMILY, 13))
@@ -439,33 +460,43 @@ fn draw_selection<DB: DrawingBackend>(review: &Review, root: &DrawingArea<DB, Sh
                 }))
                 .map_err(err)?;
             chart
-                .draw_series(skill.frames.iter().enumerate().filter(|(_, f)| !f.linked).map(
-                    |(i, f)| {
-                        // Right of the bar, and clear of the τ_ω line.
-                        let x = f.omega.clamp(0.0, 1.0);
-                        let x = if x < review.tau_omega + 0.1 {
-                            x.max(review.tau_omega) + 0.02
-                        } else {
-                            x + 0.01
-                        };
-                        Text::new(
-                            format!("{:.2}", f.omega),
-                            (x, SegmentValue::CenterOf(i)),
-                            (FAMILY, 11).into_font(),
-                        )
-                    },
-                ))
+                .draw_series(
+                    skill
+                        .frames
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, f)| !f.linked)
+                        .map(|(i, f)| {
+                            // Right of the bar, and clear of the τ_ω line.
+                            let x = f.omega.clamp(0.0, 1.0);
+                            let x = if x < review.tau_omega + 0.1 {
+                                x.max(review.tau_omega) + 0.02
+                            } else {
+                                x + 0.01
+                            };
+                            Text::new(
+                                format!("{:.2}", f.omega),
+                                (x, SegmentValue::CenterOf(i)),
+                                (FAMILY, 11).into_font(),
+                            )
+                        }),
+                )
                 .map_err(err)?;
             chart
-                .draw_series(skill.frames.iter().enumerate().filter(|(_, f)| f.linked).map(
-                    |(i, _)| {
-                        Text::new(
-                            "linked",
-                            (0.02, SegmentValue::CenterOf(i)),
-                            (FAMILY, 12).into_font().color(&LINK),
-                        )
-                    },
-                ))
+                .draw_series(
+                    skill
+                        .frames
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, f)| f.linked)
+                        .map(|(i, _)| {
+                            Text::new(
+                                "linked",
+                                (0.02, SegmentValue::CenterOf(i)),
+                                (FAMILY, 12).into_font().color(&LINK),
+                            )
+                        }),
+                )
                 .map_err(err)?;
             chart
                 .draw_series(DashedLineSeries::new(

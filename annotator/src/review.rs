@@ -31,6 +31,8 @@ pub struct DemoBoundaries {
     pub duration_s: f64,
     /// Interior boundaries in time order.
     pub boundaries: Vec<Boundary>,
+    /// The simulator's true skill changes of this arm, seconds (empty without ground truth).
+    pub truth: Vec<f64>,
 }
 
 /// One candidate frame in one skill.
@@ -153,8 +155,13 @@ pub fn review(
     control: Control<'_>,
 ) -> Result<(Review, TrainReport), TrainError> {
     let declared = overrides.declared(config);
-    let (_, report) =
-        dynamac_trainer::train_with(&MiDiGaP::from(&declared), dataset, config, overrides, control)?;
+    let (_, report) = dynamac_trainer::train_with(
+        &MiDiGaP::from(&declared),
+        dataset,
+        config,
+        overrides,
+        control,
+    )?;
     let resampled = Dataset {
         rate_hz: declared.rate_hz,
         ..dataset.clone()
@@ -210,6 +217,17 @@ pub fn arrange(
                             Some(Boundary { t, cause })
                         })
                         .collect(),
+                    truth: demos
+                        .get(n)
+                        .and_then(|d| d.ground_truth.as_ref())
+                        .map(|gt| {
+                            gt.skill_changes
+                                .iter()
+                                .filter(|c| c.arm == a.arm)
+                                .map(|c| c.t)
+                                .collect()
+                        })
+                        .unwrap_or_default(),
                 })
                 .collect(),
             skills: a

@@ -56,6 +56,12 @@ impl fmt::Display for Review {
                 for b in &d.boundaries {
                     let _ = write!(line, " {:6.2}{}", b.t, cause_code(b.cause));
                 }
+                if !d.truth.is_empty() {
+                    let _ = write!(line, "   | truth");
+                    for t in &d.truth {
+                        let _ = write!(line, " {t:6.2}");
+                    }
+                }
                 writeln!(out, "{line}")?;
             }
             for s in &arm.skills {

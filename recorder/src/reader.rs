@@ -112,10 +112,13 @@ fn ground_truth(path: &Path, scan: &Scan) -> Result<Option<GroundTruth>> {
     let Some(m) = scan.last_metadata(GROUND_TRUTH_METADATA) else {
         return Ok(None);
     };
-    let json = m.metadata.get("json").ok_or_else(|| RecorderError::Metadata {
-        path: path.to_path_buf(),
-        problem: format!("{GROUND_TRUTH_METADATA} record has no `json` key"),
-    })?;
+    let json = m
+        .metadata
+        .get("json")
+        .ok_or_else(|| RecorderError::Metadata {
+            path: path.to_path_buf(),
+            problem: format!("{GROUND_TRUTH_METADATA} record has no `json` key"),
+        })?;
     serde_json::from_str(json)
         .map(Some)
         .map_err(|e| RecorderError::Metadata {

@@ -4,8 +4,8 @@
 use std::collections::BTreeMap;
 
 use dynamac_core::{
-    ArmTrack, Demonstration, GraspInterval, GroundTruth, Pose, PoseTrack, ScalarTrack,
-    SkillChange, SkillChangeKind,
+    ArmTrack, Demonstration, GraspInterval, GroundTruth, Pose, PoseTrack, ScalarTrack, SkillChange,
+    SkillChangeKind,
 };
 use serde::{Deserialize, Serialize};
 
@@ -62,12 +62,12 @@ impl Recorder {
     pub(crate) fn finish(self, world: &World) -> Result<Demonstration, SimError> {
         let mut truth = ground_truth(world);
         for (name, cmd) in &self.gripper_cmd {
-            let (Some(opening), Some(ee)) = (self.gripper.get(name), self.ee.get(name)) else {
+            let Some(opening) = self.gripper.get(name) else {
                 continue;
             };
             truth
                 .skill_changes
-                .extend(skill_changes(name, &self.t, cmd, opening, ee));
+                .extend(skill_changes(name, &self.t, cmd, opening));
         }
         truth.skill_changes.sort_by(|a, b| a.t.total_cmp(&b.t));
         let mut arms = BTreeMap::new();
@@ -100,21 +100,12 @@ impl Recorder {
     }
 }
 
-/// How long the arm must rest at the end for the rest to count as a skill of its own, seconds.
-const FINAL_REST: f64 = 1.0;
-
-/// One arm's true skill changes: where the jaws settle after each change of the gripper
-/// command (the skill the command began is over once the jaws are where they were sent), and
-/// where the arm comes to its final rest when that rest lasts [`FINAL_REST`].
-fn skill_changes(
-    arm: &str,
-    t: &[f64],
-    cmd: &[f64],
-    opening: &[f64],
-    ee: &[Pose],
-) -> Vec<SkillChange> {
+/// One arm's true skill changes at the gripper: where the jaws settle after each change of the
+/// gripper command (the skill the command began is over once the jaws are where they were
+/// sent). The final rest is added by the demonstrator, who knows when its script ended.
+fn skill_changes(arm: &str, t: &[f64], cmd: &[f64], opening: &[f64]) -> Vec<SkillChange> {
     let mut out = Vec::new();
-    let n = t.len().min(cmd.len()).min(opening.len()).min(ee.len());
+    let n = t.len().min(cmd.len()).min(opening.len());
     let mut i = 1;
     while i < n {
         if cmd[i] != cmd[i - 1] {
@@ -139,18 +130,6 @@ fn skill_changes(
         } else {
             i += 1;
         }
-    }
-    // Final rest: the last step at which the end-effector still moved (1 µm per step).
-    if let Some(last_move) = (1..n)
-        .rev()
-        .find(|&k| (ee[k].translation.vector - ee[k - 1].translation.vector).norm() > 1e-6)
-        && t[n - 1] - t[last_move] >= FINAL_REST
-    {
-        out.push(SkillChange {
-            arm: arm.into(),
-            t: t[last_move],
-            kind: SkillChangeKind::Rest,
-        });
     }
     out
 }

@@ -1,7 +1,7 @@
 //! Expert demonstrations: the scripted expert run through the world in a static scene,
 //! recorded at the physics rate (100 Hz) with the simulator's ground-truth grasps.
 
-use dynamac_core::Demonstration;
+use dynamac_core::{Demonstration, SkillChange, SkillChangeKind};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -13,6 +13,7 @@ use crate::error::SimError;
 use crate::geometry::{episode_seed, mix64};
 use crate::script::ScriptedAgent;
 use crate::tasks::Task;
+use crate::world::CONTROL_DT;
 
 /// Seconds recorded after the expert's last segment, so the final pose is at rest.
 const TAIL: f64 = 0.3;
@@ -94,7 +95,36 @@ pub fn demonstrate_with(
             reason: result.failure.unwrap_or_else(|| "unknown".into()),
         });
     }
-    recorder.finish(&world)
+    let mut demo = recorder.finish(&world)?;
+    add_final_rests(&mut demo, &expert.rests_from(), world.t);
+    Ok(demo)
+}
+
+/// How long an arm must rest after its script ends for the rest to count as a skill of its
+/// own, seconds.
+const FINAL_REST: f64 = 1.0;
+
+/// The final rest of every arm whose script stopped moving it at least [`FINAL_REST`] (to
+/// half a control step) before the episode ended, as a true skill change, unless a gripper
+/// change of that arm already ends its last skill there.
+fn add_final_rests(demo: &mut Demonstration, rests: &[(String, f64)], end: f64) {
+    let Some(truth) = demo.ground_truth.as_mut() else {
+        return;
+    };
+    for (arm, t) in rests {
+        let at_gripper_change = truth
+            .skill_changes
+            .iter()
+            .any(|c| c.arm == *arm && (c.t - t).abs() < 0.5);
+        if end - t + 0.5 * CONTROL_DT >= FINAL_REST && !at_gripper_change {
+            truth.skill_changes.push(SkillChange {
+                arm: arm.clone(),
+                t: *t,
+                kind: SkillChangeKind::Rest,
+            });
+        }
+    }
+    truth.skill_changes.sort_by(|a, b| a.t.total_cmp(&b.t));
 }
 
 /// `n` demonstrations; demo `i` uses the seed derived from `seed` and `i`, so the set is

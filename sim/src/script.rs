@@ -107,6 +107,9 @@ struct ArmScript {
     next: usize,
     running: Option<Running>,
     last: Option<ArmCommand>,
+    /// When the last segment that moves the arm (anything but a trailing `hold`) finished,
+    /// simulated seconds.
+    moved_until: Option<f64>,
 }
 
 /// A scripted expert over one or more arms.
@@ -133,6 +136,7 @@ impl ScriptedAgent {
                     next: 0,
                     running: None,
                     last: None,
+                    moved_until: None,
                 })
                 .collect(),
         }
@@ -141,6 +145,16 @@ impl ScriptedAgent {
     /// Whether every arm finished its script.
     pub fn is_done(&self) -> bool {
         self.arms.iter().all(|a| a.next >= a.segments.len())
+    }
+
+    /// Per arm that is done, when its script last moved it: the end of its last segment
+    /// other than a trailing `hold` (simulated seconds). From then on the arm rests.
+    pub fn rests_from(&self) -> Vec<(String, f64)> {
+        self.arms
+            .iter()
+            .filter(|a| a.next >= a.segments.len())
+            .filter_map(|a| a.moved_until.map(|t| (a.name.clone(), t)))
+            .collect()
     }
 
     fn finished(&self, arm: usize) -> usize {
@@ -209,6 +223,9 @@ impl ScriptedAgent {
             // Finish one control step early so the next segment starts exactly at the goal.
             if tau + 1e-9 >= 1.0 {
                 a.running = None;
+                if seg.label != "hold" {
+                    a.moved_until = Some(obs.t);
+                }
                 a.next += 1;
                 progressed = true;
                 continue;
@@ -224,6 +241,7 @@ impl Agent for ScriptedAgent {
             a.next = 0;
             a.running = None;
             a.last = None;
+            a.moved_until = None;
         }
     }
 

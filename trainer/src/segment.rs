@@ -7,8 +7,8 @@
 //! skill is the start pose of the next.
 
 use dynamac_core::ArmTrack;
-use serde::{Deserialize, Serialize};
 use dynamac_core::pose::{self, Pose};
+use serde::{Deserialize, Serialize};
 
 use crate::config::SegmentationConfig;
 use crate::error::{OverrideError, TrainError};

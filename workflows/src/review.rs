@@ -26,14 +26,8 @@ pub fn review(
         .iter()
         .map(|e| e.file.clone())
         .collect();
-    dynamac_annotator::review(
-        &loaded.dataset,
-        &episodes,
-        &loaded.overrides,
-        &cfg,
-        control,
-    )
-    .map_err(|e| train_error(&loaded.dataset.task, e))
+    dynamac_annotator::review(&loaded.dataset, &episodes, &loaded.overrides, &cfg, control)
+        .map_err(|e| train_error(&loaded.dataset.task, e))
 }
 
 /// Writes the review's figures (Fig. 3 per arm, Fig. 5) as PNG and SVG into `dir`.

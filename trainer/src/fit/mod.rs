@@ -32,7 +32,7 @@ use crate::error::{OverrideError, TrainError};
 use crate::model::{FORMAT, Model, VERSION};
 use crate::overrides::Overrides;
 use crate::report::{ArmReport, TrainReport};
-use crate::segment::{self, BoundaryCause, Boundaries};
+use crate::segment::{self, Boundaries, BoundaryCause};
 use crate::stream::{BasePolicy, MiDiGaP};
 
 /// Per arm: its skill boundaries per demo and, per skill and demo, the turn of its jaws.
