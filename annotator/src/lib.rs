@@ -1,5 +1,7 @@
 //! `dynamac-annotator`: what training decided, arranged for a person to check and correct.
 //!
+//! * [`annotations`] — `annotations.toml`, a human's corrections by episode, checked against
+//!   the dataset (file, line and name in every error) and written back keeping comments;
 //! * [`review`] — the [`review::Review`]: per arm the skill boundaries of every demo with their
 //!   cause, per skill and candidate frame `M_t`, the local pose and its spread, links with
 //!   evidence, ω and selection;
@@ -9,6 +11,7 @@
 //!   PNG and SVG.
 #![warn(missing_docs)]
 
+pub mod annotations;
 pub mod figures;
 pub mod review;
 pub mod table;

@@ -146,3 +146,101 @@ fn bench_writes_the_interface_scripts_rely_on() {
         assert!(md.contains(needle), "results.md lacks `{needle}`:\n{md}");
     }
 }
+
+/// Every file under `dir` with its bytes.
+fn snapshot(dir: &std::path::Path) -> std::collections::BTreeMap<std::path::PathBuf, Vec<u8>> {
+    let mut out = std::collections::BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).expect("read dir").flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.insert(p.clone(), std::fs::read(&p).expect("read"));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn bad_annotations_are_refused_naming_file_and_line_and_change_nothing() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("run");
+    let o = dynamac()
+        .args(["demo", "--episodes", "1", "--out"])
+        .arg(&out)
+        .output()
+        .expect("demo");
+    assert!(o.status.success());
+    let ds = out.join("dataset");
+    let ann = ds.join("annotations.toml");
+    let declared = std::fs::read_to_string(&ann).expect("declarations");
+    let entry = |body: &str| format!("{declared}\n{body}");
+    let cases: [(&str, String, &str); 9] = [
+        (
+            "unknown episode",
+            entry("[[boundary]]\nepisode = \"0042.mcap\"\narm = \"left\"\nadd = 2.0\n"),
+            "no episode `0042.mcap`",
+        ),
+        (
+            "unknown arm",
+            entry("[[links]]\narm = \"middle\"\nskill = 0\nframe = \"cube\"\nlinked = true\n"),
+            "no arm `middle`",
+        ),
+        (
+            "unknown skill",
+            entry("[[links]]\narm = \"left\"\nskill = 9\nframe = \"cube\"\nlinked = true\n"),
+            "skill 9",
+        ),
+        (
+            "unknown frame",
+            entry("[[frames]]\narm = \"left\"\nskill = 0\nframe = \"mug\"\nselected = true\n"),
+            "no frame `mug`",
+        ),
+        (
+            "typo in a key",
+            entry("[[exclude]]\nepisode = \"0001.mcap\"\nreson = \"x\"\n"),
+            "reson",
+        ),
+        (
+            "outside the episode",
+            entry("[[boundary]]\nepisode = \"0001.mcap\"\narm = \"left\"\nadd = 99.0\n"),
+            "outside the episode",
+        ),
+        (
+            "overlapping",
+            entry("[[boundary]]\nepisode = \"0001.mcap\"\narm = \"left\"\nset = [5.0, 3.0]\n"),
+            "overlap",
+        ),
+        (
+            "pinned but linked",
+            entry("[[frames]]\narm = \"left\"\nskill = 1\nframe = \"cube\"\nselected = true\n"),
+            "pinned but linked",
+        ),
+        (
+            "one episode's extra skill",
+            entry("[[boundary]]\nepisode = \"0001.mcap\"\narm = \"left\"\nadd = 4.0\n"),
+            "0001.mcap",
+        ),
+    ];
+    for (what, text, needle) in cases {
+        std::fs::write(&ann, &text).expect("write annotations");
+        let before = snapshot(dir.path());
+        for verb in ["train", "review"] {
+            let o = dynamac().arg(verb).arg(&ds).output().expect(verb);
+            let stderr = String::from_utf8_lossy(&o.stderr);
+            assert!(!o.status.success(), "{what}: `{verb}` accepted it");
+            assert!(
+                stderr.contains("annotations.toml:") && stderr.contains(needle),
+                "{what}: `{verb}` said:\n{stderr}"
+            );
+            assert_eq!(
+                snapshot(dir.path()),
+                before,
+                "{what}: `{verb}` changed a file"
+            );
+        }
+    }
+}

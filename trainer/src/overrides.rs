@@ -33,6 +33,26 @@ pub struct FrameOverride {
     pub selected: bool,
 }
 
+/// A human's change to one demo's detected skill boundaries (times in seconds from the demo's
+/// start, on the trainer's resampled grid).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundaryEdit {
+    /// Move the detected boundary nearest `from` to `to`.
+    Move {
+        /// Near the boundary to move.
+        from: f64,
+        /// Where it goes.
+        to: f64,
+    },
+    /// Add a boundary.
+    Add(f64),
+    /// Remove the detected boundary nearest this time.
+    Remove(f64),
+    /// Replace every boundary of the demo with these.
+    Set(Vec<f64>),
+}
+
 /// Everything a human can override.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default)]
@@ -40,6 +60,13 @@ pub struct Overrides {
     /// Per arm, per demo: interior skill boundaries in seconds (from the demo's start).
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub boundaries: BTreeMap<String, Vec<Vec<f64>>>,
+    /// Per arm, per demo: edits of the detected boundaries, applied in order (the annotator
+    /// resolves them from `annotations.toml`, where they name episodes).
+    #[serde(skip)]
+    pub boundary_edits: BTreeMap<String, Vec<Vec<BoundaryEdit>>>,
+    /// Per demo, its name (the episode file), so errors can say which one.
+    #[serde(skip)]
+    pub demo_names: Vec<String>,
     /// Link decisions.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub links: Vec<LinkOverride>,
@@ -66,6 +93,14 @@ impl Overrides {
             c.jaw_symmetry = n;
         }
         c
+    }
+
+    /// Demo `n`'s name for messages (its episode file, else `demo n`).
+    pub fn demo_name(&self, n: usize) -> String {
+        self.demo_names
+            .get(n)
+            .cloned()
+            .unwrap_or_else(|| format!("demo {n}"))
     }
 
     /// The link override for a frame, if any.

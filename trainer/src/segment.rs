@@ -347,6 +347,82 @@ fn boundary_error(arm: &str, problem: String) -> TrainError {
     })
 }
 
+/// Applies a human's edits to one demo's detected boundaries `b` (`[0, …, last]`) and their
+/// causes; every boundary an edit places is [`BoundaryCause::Human`]. Fails naming the demo
+/// when an edit falls outside it, onto another boundary, or finds nothing to move or remove
+/// within `tolerance_s`.
+pub fn apply_edits(
+    b: &mut Vec<usize>,
+    causes: &mut Vec<BoundaryCause>,
+    edits: &[crate::overrides::BoundaryEdit],
+    rate_hz: f64,
+    tolerance_s: f64,
+) -> Result<(), String> {
+    use crate::overrides::BoundaryEdit;
+    let last = *b.last().unwrap_or(&0);
+    let index = |t: f64| -> Result<usize, String> {
+        let i = (t * rate_hz).round();
+        if t.is_finite() && i > 0.0 && (i as usize) < last {
+            Ok(i as usize)
+        } else {
+            Err(format!(
+                "boundary at {t} s is outside the demo (0 to {:.2} s)",
+                last as f64 / rate_hz
+            ))
+        }
+    };
+    let nearest = |b: &[usize], t: f64| -> Result<usize, String> {
+        let interior = 1..b.len().saturating_sub(1);
+        interior
+            .map(|k| (k, (b[k] as f64 / rate_hz - t).abs()))
+            .filter(|(_, d)| *d <= tolerance_s)
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+            .map(|(k, _)| k)
+            .ok_or_else(|| format!("no detected boundary within {tolerance_s} s of {t} s"))
+    };
+    let mut interior: Vec<(usize, BoundaryCause)> = b[1..b.len().saturating_sub(1)]
+        .iter()
+        .copied()
+        .zip(causes.iter().copied())
+        .collect();
+    for e in edits {
+        let current: Vec<usize> = std::iter::once(0)
+            .chain(interior.iter().map(|(i, _)| *i))
+            .chain(std::iter::once(last))
+            .collect();
+        match e {
+            BoundaryEdit::Move { from, to } => {
+                let k = nearest(&current, *from)?;
+                interior[k - 1] = (index(*to)?, BoundaryCause::Human);
+            }
+            BoundaryEdit::Add(t) => interior.push((index(*t)?, BoundaryCause::Human)),
+            BoundaryEdit::Remove(t) => {
+                let k = nearest(&current, *t)?;
+                interior.remove(k - 1);
+            }
+            BoundaryEdit::Set(ts) => {
+                interior = ts
+                    .iter()
+                    .map(|t| index(*t).map(|i| (i, BoundaryCause::Human)))
+                    .collect::<Result<_, _>>()?;
+            }
+        }
+        interior.sort_by_key(|(i, _)| *i);
+        if let Some(w) = interior.windows(2).find(|w| w[0].0 == w[1].0) {
+            return Err(format!(
+                "two boundaries at {:.2} s: skills may not overlap or be empty",
+                w[0].0 as f64 / rate_hz
+            ));
+        }
+    }
+    *b = std::iter::once(0)
+        .chain(interior.iter().map(|(i, _)| *i))
+        .chain(std::iter::once(last))
+        .collect();
+    *causes = interior.into_iter().map(|(_, c)| c).collect();
+    Ok(())
+}
+
 /// The skill of a demo (its boundaries `bounds`) that sample `x` falls in; the last skill
 /// from its start on.
 pub fn skill_at(bounds: &[usize], x: f64) -> usize {

@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use dynamac_annotator::annotations::{self, DatasetContext, Resolved};
 use dynamac_core::Dataset;
 use dynamac_recorder::dataset::DATASET_FILE;
 use dynamac_recorder::{DatasetConfig, DatasetDir};
@@ -15,40 +16,74 @@ use crate::{Error, Result};
 pub struct Loaded {
     /// The folder.
     pub dir: DatasetDir,
-    /// Its demonstrations, in episode order.
+    /// Its demonstrations, in episode order, without the excluded episodes.
     pub dataset: Dataset,
-    /// Its overrides (empty when there is no `annotations.toml`).
+    /// The episode file of each demonstration of `dataset`.
+    pub episodes: Vec<String>,
+    /// Its overrides (empty when there is no `annotations.toml`), by position in `dataset`.
     pub overrides: Overrides,
+    /// `annotations.toml` resolved against the dataset: what was excluded, and where each
+    /// correction stands in the file.
+    pub annotations: Resolved,
+    /// Every episode (excluded ones too) with its duration, the arms and frames: what an
+    /// edit of `annotations.toml` is checked against before it is saved.
+    pub context: DatasetContext,
 }
 
-/// Opens a dataset folder and reads every episode and the overrides.
+impl Loaded {
+    /// A training error as the annotation that caused it, with its file and line, when one
+    /// did.
+    pub fn explain(&self, e: dynamac_trainer::TrainError) -> Error {
+        match self.annotations.locate(&e) {
+            Some(a) => Error::Annotation(Box::new(a)),
+            None => crate::training::train_error(&self.dataset.task, e),
+        }
+    }
+}
+
+/// Opens a dataset folder, reads every episode, and applies `annotations.toml` (checked
+/// against the episodes: nothing is trained on a file that does not fit).
 pub fn open(path: &Path) -> Result<Loaded> {
     let dir = DatasetDir::open(path)?;
     let cfg = dir.config();
     let demos = dir.load_demonstrations()?;
-    let overrides = overrides(&dir)?;
+    let names: Vec<String> = dir.episodes().iter().map(|e| e.file.clone()).collect();
+    let ctx = DatasetContext {
+        episodes: names
+            .iter()
+            .zip(&demos)
+            .map(|(n, (_, d))| {
+                let (lo, hi) = d.common_span();
+                (n.clone(), hi - lo)
+            })
+            .collect(),
+        arms: demos
+            .first()
+            .map(|(_, d)| d.arms.keys().cloned().collect())
+            .unwrap_or_else(|| cfg.arms.clone()),
+        frames: cfg.frames.clone(),
+    };
+    let annotations = annotations::load(&dir.annotations_path(), &ctx)
+        .map_err(|e| Error::Annotation(Box::new(e)))?;
+    let mut demos: Vec<Option<_>> = demos.into_iter().map(|(_, d)| Some(d)).collect();
+    let kept: Vec<_> = annotations
+        .kept
+        .iter()
+        .filter_map(|i| demos.get_mut(*i).and_then(Option::take))
+        .collect();
     let dataset = Dataset {
         task: cfg.task.clone(),
         rate_hz: cfg.rate_hz,
-        demos: demos.into_iter().map(|(_, d)| d).collect(),
+        demos: kept,
     };
     Ok(Loaded {
         dir,
         dataset,
-        overrides,
+        episodes: annotations.overrides.demo_names.clone(),
+        overrides: annotations.overrides.clone(),
+        annotations,
+        context: ctx,
     })
-}
-
-/// The human overrides of a dataset (empty when it has no `annotations.toml`).
-pub fn overrides(dir: &DatasetDir) -> Result<Overrides> {
-    match dir.annotations()? {
-        Some(table) => table.try_into().map_err(|source| Error::Toml {
-            path: dir.annotations_path(),
-            what: "not valid annotations (boundaries, links, frames)",
-            source: Box::new(source),
-        }),
-        None => Ok(Overrides::default()),
-    }
 }
 
 /// Whether `dir` already is a dataset folder.

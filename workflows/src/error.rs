@@ -68,6 +68,9 @@ pub enum Error {
         /// What is wrong with it.
         problem: String,
     },
+    /// `annotations.toml` does not fit the dataset (file, line and name in the message).
+    #[error(transparent)]
+    Annotation(Box<dynamac_annotator::annotations::AnnotationError>),
     /// A review figure could not be written.
     #[error(transparent)]
     Figure(Box<dynamac_annotator::figures::FigureError>),

@@ -10,7 +10,7 @@ use dynamac_core::Control;
 use dynamac_trainer::TrainReport;
 
 use crate::dataset::Loaded;
-use crate::training::{TrainOptions, train_error};
+use crate::training::TrainOptions;
 use crate::{Error, Result};
 
 /// Reviews a loaded dataset under `options` (the same configuration `train` would use).
@@ -20,14 +20,14 @@ pub fn review(
     control: Control<'_>,
 ) -> Result<(Review, TrainReport)> {
     let cfg = options.config_for(loaded.dataset.rate_hz);
-    let episodes: Vec<String> = loaded
-        .dir
-        .episodes()
-        .iter()
-        .map(|e| e.file.clone())
-        .collect();
-    dynamac_annotator::review(&loaded.dataset, &episodes, &loaded.overrides, &cfg, control)
-        .map_err(|e| train_error(&loaded.dataset.task, e))
+    dynamac_annotator::review(
+        &loaded.dataset,
+        &loaded.episodes,
+        &loaded.overrides,
+        &cfg,
+        control,
+    )
+    .map_err(|e| loaded.explain(e))
 }
 
 /// Writes the review's figures (Fig. 3 per arm, Fig. 5) as PNG and SVG into `dir`.

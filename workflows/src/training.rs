@@ -57,7 +57,7 @@ pub fn train(
         &loaded.overrides,
         control,
     )
-    .map_err(|e| train_error(&loaded.dataset.task, e))
+    .map_err(|e| loaded.explain(e))
 }
 
 /// A training error of `task` as a workflow error (a cancel stays a cancel).

@@ -201,12 +201,21 @@ fn segment_arms(
                         .collect();
                     (b, c)
                 }
-                None => {
-                    let b =
-                        segment::segment_arm(arm, &tracks, config.rate_hz, &config.segmentation)?;
-                    let c = segment::boundary_causes(&tracks, &b, &config.segmentation);
-                    (b, c)
-                }
+                None => match overrides.boundary_edits.get(arm) {
+                    Some(edits) if edits.iter().any(|e| !e.is_empty()) => {
+                        edited_boundaries(arm, &tracks, edits, config, overrides)?
+                    }
+                    _ => {
+                        let b = segment::segment_arm(
+                            arm,
+                            &tracks,
+                            config.rate_hz,
+                            &config.segmentation,
+                        )?;
+                        let c = segment::boundary_causes(&tracks, &b, &config.segmentation);
+                        (b, c)
+                    }
+                },
             };
             Ok(Segmented {
                 arm: arm.clone(),
@@ -217,11 +226,74 @@ fn segment_arms(
         .collect()
 }
 
+/// How far from a detected boundary a human's `move` or `remove` may point, seconds.
+const EDIT_TOLERANCE_S: f64 = 1.0;
+
+/// Segmentation with a human's per-demo edits: the detected boundaries (each demo on its own
+/// when the demos disagree, since the edits may be what makes them agree), edited, then
+/// checked to agree in number across demos.
+fn edited_boundaries(
+    arm: &str,
+    tracks: &[&ArmTrack],
+    edits: &[Vec<crate::overrides::BoundaryEdit>],
+    config: &TrainConfig,
+    overrides: &Overrides,
+) -> Result<(Boundaries, Vec<Vec<BoundaryCause>>), TrainError> {
+    let seg = &config.segmentation;
+    let (mut bounds, mut causes) = match segment::segment_arm(arm, tracks, config.rate_hz, seg) {
+        Ok(b) => {
+            let c = segment::boundary_causes(tracks, &b, seg);
+            (b, c)
+        }
+        Err(TrainError::Segmentation { .. }) => {
+            let mut bounds = Vec::with_capacity(tracks.len());
+            for t in tracks {
+                let one = segment::segment_arm(arm, std::slice::from_ref(t), config.rate_hz, seg)?;
+                bounds.extend(one);
+            }
+            let c = segment::boundary_causes(tracks, &bounds, seg);
+            (bounds, c)
+        }
+        Err(e) => return Err(e),
+    };
+    let no_edits = Vec::new();
+    for (n, (b, c)) in bounds.iter_mut().zip(causes.iter_mut()).enumerate() {
+        segment::apply_edits(
+            b,
+            c,
+            edits.get(n).unwrap_or(&no_edits),
+            config.rate_hz,
+            EDIT_TOLERANCE_S,
+        )
+        .map_err(|problem| OverrideError::Boundaries {
+            arm: arm.into(),
+            problem: format!("{}: {problem}", overrides.demo_name(n)),
+        })?;
+    }
+    if bounds.windows(2).any(|w| w[0].len() != w[1].len()) {
+        let counts: Vec<String> = bounds
+            .iter()
+            .enumerate()
+            .map(|(n, b)| format!("{} {}", overrides.demo_name(n), b.len().saturating_sub(2)))
+            .collect();
+        return Err(OverrideError::Boundaries {
+            arm: arm.into(),
+            problem: format!(
+                "after the edits the demos still differ in their number of boundaries ({}); every demo needs the same skills",
+                counts.join(", ")
+            ),
+        }
+        .into());
+    }
+    Ok((bounds, causes))
+}
+
 /// Every arm an override names exists.
 fn check_override_arms(overrides: &Overrides, arm_names: &[String]) -> Result<(), TrainError> {
     for o in overrides
         .boundaries
         .keys()
+        .chain(overrides.boundary_edits.keys())
         .chain(overrides.links.iter().map(|l| &l.arm))
         .chain(overrides.frames.iter().map(|f| &f.arm))
     {
