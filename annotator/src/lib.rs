@@ -17,4 +17,4 @@ pub mod review;
 pub mod table;
 pub mod truth;
 
-pub use review::{Review, review};
+pub use review::{Review, Reviewer, review};

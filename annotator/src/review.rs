@@ -5,9 +5,10 @@
 //! well links and boundaries match it.
 
 use dynamac_core::{Control, Dataset, Demonstration};
+use dynamac_trainer::FitCache;
 use dynamac_trainer::links::LinkEvidence;
 use dynamac_trainer::segment::BoundaryCause;
-use dynamac_trainer::stream::MiDiGaP;
+use dynamac_trainer::stream::{MiDiGaP, StepGaussians};
 use dynamac_trainer::{FrameKind, Overrides, TrainConfig, TrainError, TrainReport};
 use serde::{Deserialize, Serialize};
 
@@ -154,25 +155,59 @@ pub fn review(
     config: &TrainConfig,
     control: Control<'_>,
 ) -> Result<(Review, TrainReport), TrainError> {
-    let declared = overrides.declared(config);
-    let (_, report) = dynamac_trainer::train_with(
-        &MiDiGaP::from(&declared),
-        dataset,
-        config,
-        overrides,
-        control,
-    )?;
-    let resampled = Dataset {
-        rate_hz: declared.rate_hz,
-        ..dataset.clone()
+    Reviewer::new().review(dataset, episodes, overrides, config, control)
+}
+
+/// Reviews the same demonstrations again and again (a slider moved, a boundary dragged),
+/// reusing the resampled demos and every stream whose local poses did not change.
+#[derive(Debug, Default)]
+pub struct Reviewer {
+    cache: FitCache<StepGaussians>,
+}
+
+impl Reviewer {
+    /// A reviewer with nothing cached yet.
+    pub fn new() -> Self {
+        Self::default()
     }
-    .resampled()
-    .map_err(|source| TrainError::Resample {
-        rate_hz: declared.rate_hz,
-        source,
-    })?;
-    let review = arrange(&report, &resampled.demos, episodes, &declared);
-    Ok((review, report))
+
+    /// [`review`], reusing what earlier reviews of the same demos computed.
+    pub fn review(
+        &self,
+        dataset: &Dataset,
+        episodes: &[String],
+        overrides: &Overrides,
+        config: &TrainConfig,
+        control: Control<'_>,
+    ) -> Result<(Review, TrainReport), TrainError> {
+        let declared = overrides.declared(config);
+        let (_, report) = dynamac_trainer::train_cached(
+            &MiDiGaP::from(&declared),
+            dataset,
+            config,
+            overrides,
+            control,
+            &self.cache,
+        )?;
+        let resampled = match self.cache.last_resampled() {
+            Some(d) => d,
+            None => std::sync::Arc::new(
+                Dataset {
+                    rate_hz: declared.rate_hz,
+                    ..dataset.clone()
+                }
+                .resampled()
+                .map_err(|source| TrainError::Resample {
+                    rate_hz: declared.rate_hz,
+                    source,
+                })?,
+            ),
+        };
+        Ok((
+            arrange(&report, &resampled.demos, episodes, &declared),
+            report,
+        ))
+    }
 }
 
 /// Arranges a training report (of `demos`, resampled as the trainer did) for review.

@@ -85,7 +85,7 @@ pub mod symmetry;
 
 pub use config::{LinkConfig, LinkRule, Method, SegmentationConfig, TrainConfig};
 pub use error::{ModelError, OverrideError, PolicyError, TrainError};
-pub use fit::{candidate_names, train, train_with};
+pub use fit::{FitCache, candidate_names, train, train_cached, train_with};
 pub use model::{FrameKind, Model};
 pub use overrides::Overrides;
 pub use policy::{Command, Observation, Policy, PolicyOptions};

@@ -45,9 +45,12 @@ pub trait StreamModel {
 }
 
 /// A base policy: fits one stream from local poses `samples[demo][step]`.
-pub trait BasePolicy {
+///
+/// `Clone` so repeated trainings can reuse a stream ([`crate::fit::FitCache`]); `Send` and
+/// `Sync` because the candidates' streams of a skill are fitted in parallel.
+pub trait BasePolicy: Sync {
     /// The stream it produces.
-    type Stream: StreamModel;
+    type Stream: StreamModel + Clone + Send + Sync;
     /// Fits a stream; every demo has the same number of steps.
     fn fit_stream(&self, samples: &[Vec<Pose>]) -> Result<Self::Stream, TrainError>;
 }

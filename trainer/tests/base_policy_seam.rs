@@ -12,6 +12,7 @@ use dynamac_trainer::stream::{BasePolicy, StreamModel};
 use dynamac_trainer::{Overrides, TrainConfig, TrainError, train_with};
 
 /// One Gaussian per window of `k` steps, estimated from every demo's samples in the window.
+#[derive(Clone)]
 struct Windowed {
     k: usize,
     n: usize,

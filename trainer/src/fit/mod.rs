@@ -16,9 +16,11 @@
 //! Bimanual: each arm's candidates include the other arm's end-effector; no leader anywhere.
 //! Generic over the base policy through [`BasePolicy`]; [`train`] uses MiDiGaP-style streams.
 
+mod cache;
 mod candidates;
 mod skill;
 
+pub use cache::FitCache;
 pub use candidates::candidate_names;
 
 use std::collections::BTreeMap;
@@ -62,6 +64,31 @@ pub fn train_with<B: BasePolicy>(
     overrides: &Overrides,
     control: Control<'_>,
 ) -> Result<(Model, TrainReport), TrainError> {
+    fit(base, dataset, config, overrides, control, None)
+}
+
+/// [`train_with`], reusing what earlier trainings of the same demos left in `cache` (the
+/// resampled demos, streams of identical local poses): a review that changes a threshold
+/// trains again at a fraction of the cost, with exactly the same result.
+pub fn train_cached<B: BasePolicy>(
+    base: &B,
+    dataset: &Dataset,
+    config: &TrainConfig,
+    overrides: &Overrides,
+    control: Control<'_>,
+    cache: &FitCache<B::Stream>,
+) -> Result<(Model, TrainReport), TrainError> {
+    fit(base, dataset, config, overrides, control, Some(cache))
+}
+
+fn fit<B: BasePolicy>(
+    base: &B,
+    dataset: &Dataset,
+    config: &TrainConfig,
+    overrides: &Overrides,
+    control: Control<'_>,
+    cache: Option<&FitCache<B::Stream>>,
+) -> Result<(Model, TrainReport), TrainError> {
     let start = Instant::now();
     let declared = overrides.declared(config);
     let config = &declared;
@@ -71,15 +98,21 @@ pub fn train_with<B: BasePolicy>(
             got: dataset.demos.len(),
         });
     }
-    let resampled = Dataset {
-        rate_hz: config.rate_hz,
-        ..dataset.clone()
-    }
-    .resampled()
-    .map_err(|source| TrainError::Resample {
-        rate_hz: config.rate_hz,
-        source,
-    })?;
+    let resample = || {
+        Dataset {
+            rate_hz: config.rate_hz,
+            ..dataset.clone()
+        }
+        .resampled()
+        .map_err(|source| TrainError::Resample {
+            rate_hz: config.rate_hz,
+            source,
+        })
+    };
+    let resampled = match cache {
+        Some(c) => c.resampled(dataset, config.rate_hz, resample)?,
+        None => std::sync::Arc::new(resample()?),
+    };
     let demos = &resampled.demos;
     let arm_names: Vec<String> = demos[0].arms.keys().cloned().collect();
     check_override_arms(overrides, &arm_names)?;
@@ -117,6 +150,7 @@ pub fn train_with<B: BasePolicy>(
                 cfg: config,
                 overrides,
                 jaws: &jaws,
+                cache,
             };
             let candidates = candidates::candidate_frames(arm, &arm_refs, &objects, config);
             let fitted = skill::fit_arm(&ctx, candidates, &mut || {

@@ -4,6 +4,7 @@
 
 use dynamac_core::Demonstration;
 use dynamac_core::pose::{self, Pose};
+use rayon::prelude::*;
 
 use super::Hands;
 use super::candidates::{self, Candidate};
@@ -22,7 +23,7 @@ use crate::stream::{BasePolicy, StreamModel};
 type PerDemo = Vec<Vec<Pose>>;
 
 /// What every step of one arm's fit reads.
-pub(super) struct ArmContext<'a, B> {
+pub(super) struct ArmContext<'a, B: BasePolicy> {
     pub base: &'a B,
     pub arm: &'a str,
     /// Resampled to the control rate.
@@ -32,6 +33,8 @@ pub(super) struct ArmContext<'a, B> {
     pub overrides: &'a Overrides,
     /// Other arms' jaw turns from the previous pass (empty in the first).
     pub jaws: &'a Hands,
+    /// Streams of earlier trainings, when reused.
+    pub cache: Option<&'a super::FitCache<B::Stream>>,
 }
 
 /// One arm, fitted.
@@ -156,7 +159,7 @@ pub(super) fn fit_arm<B: BasePolicy>(
 }
 
 /// Skill `k` of every demo, time-normalised, with the end-effector and the gripper command.
-fn sample_skill<B>(ctx: &ArmContext<'_, B>, k: usize) -> SkillSamples {
+fn sample_skill<B: BasePolicy>(ctx: &ArmContext<'_, B>, k: usize) -> SkillSamples {
     let idx = segment::normalised_indices(ctx.bounds, k);
     let n_steps = idx[0].len();
     let ee_world = ctx
@@ -185,7 +188,7 @@ fn frame_streams<B: BasePolicy>(
     hand_offsets: &[Vec<Pose>],
 ) -> Result<Vec<FrameStream<B::Stream>>, TrainError> {
     candidates
-        .iter()
+        .par_iter()
         .map(|c| frame_stream(ctx, skill, c, hand_world, hand_offsets))
         .collect()
 }
@@ -234,15 +237,17 @@ fn frame_stream<B: BasePolicy>(
                 .collect()
         })
         .collect();
-    let stream = ctx
-        .base
-        .fit_stream(&local)
-        .map_err(|e| TrainError::Stream {
-            arm: ctx.arm.into(),
-            skill: skill.k,
-            frame: c.name.clone(),
-            source: Box::new(e),
-        })?;
+    let fit = || ctx.base.fit_stream(&local);
+    let fitted = match ctx.cache {
+        Some(c) => c.stream(&local, fit),
+        None => fit(),
+    };
+    let stream = fitted.map_err(|e| TrainError::Stream {
+        arm: ctx.arm.into(),
+        skill: skill.k,
+        frame: c.name.clone(),
+        source: Box::new(e),
+    })?;
     Ok(FrameStream {
         stream,
         frame_world,
@@ -252,7 +257,7 @@ fn frame_stream<B: BasePolicy>(
 
 /// `C`: link analysis of every object and other-arm frame (precision and co-motion), a link
 /// that persists through a hold with closed jaws, and the human's forced or suppressed links.
-fn analyse_links<B, S: StreamModel>(
+fn analyse_links<B: BasePolicy, S: StreamModel + Sync>(
     ctx: &ArmContext<'_, B>,
     skill: &SkillSamples,
     candidates: &[Candidate],
@@ -262,7 +267,7 @@ fn analyse_links<B, S: StreamModel>(
     let method = ctx.cfg.method;
     let jaws_stay_closed = skill.k > 0 && skill.gripper.first().is_some_and(|g| *g == 0.0);
     candidates
-        .iter()
+        .par_iter()
         .zip(streams)
         .map(|(c, s)| {
             let m_curve = s.stream.gmsd_curve();
@@ -301,7 +306,7 @@ fn analyse_links<B, S: StreamModel>(
 /// the offset from the end-effector to it, aligned across demos against the unlinked frames.
 /// Updates this skill's hand and jaw offsets.
 #[allow(clippy::too_many_arguments)]
-fn fit_hand<B, S>(
+fn fit_hand<B: BasePolicy, S>(
     ctx: &ArmContext<'_, B>,
     skill: &SkillSamples,
     candidates: &[Candidate],
@@ -398,7 +403,7 @@ fn refit_unlinked<B: BasePolicy>(
 /// onto), and the latter would be dropped. Selecting on each block keeps both; the product
 /// then takes each axis from the stream that is precise in it. This is the paper's
 /// weighted-precision remark made concrete.
-fn select_frames<B, S: StreamModel>(
+fn select_frames<B: BasePolicy, S: StreamModel>(
     ctx: &ArmContext<'_, B>,
     k: usize,
     candidates: &[Candidate],
@@ -456,7 +461,7 @@ fn select_frames<B, S: StreamModel>(
 
 /// The multi-stream skill policy on `S` (the selected frames' per-step Gaussians and the
 /// gripper command) and its entry in the report.
-fn assemble_skill<B, S: StreamModel>(
+fn assemble_skill<B: BasePolicy, S: StreamModel>(
     ctx: &ArmContext<'_, B>,
     skill: &SkillSamples,
     candidates: &[Candidate],
