@@ -8,11 +8,14 @@
 //! * [`truth`] — links and boundaries scored against a simulator's ground truth;
 //! * [`table`] — the review as a compact text table;
 //! * [`figures`] — the paper's Fig. 3 (precision curves, links) and Fig. 5 (ω per skill) as
-//!   PNG and SVG.
+//!   PNG and SVG;
+//! * `recording` (feature `rerun`) — the review as a rerun `.rrd` recording.
 #![warn(missing_docs)]
 
 pub mod annotations;
 pub mod figures;
+#[cfg(feature = "rerun")]
+pub mod recording;
 pub mod review;
 pub mod table;
 pub mod truth;

@@ -131,6 +131,8 @@ pub struct Review {
     pub tau_omega: f64,
     /// Episode file names, in demo order.
     pub episodes: Vec<String>,
+    /// Episodes a human left out (`annotations.toml`), with the reason.
+    pub excluded: Vec<(String, String)>,
     /// Per arm.
     pub arms: Vec<ArmReview>,
     /// Against the ground truth, where every episode carries one.
@@ -300,6 +302,7 @@ pub fn arrange(
         tau_m: config.links.tau_m,
         tau_omega: config.tau_omega,
         episodes: (0..demos.len()).map(episode).collect(),
+        excluded: Vec::new(),
         arms,
         scores: truth::score(report, demos),
         fit_ms: report.fit_ms,

@@ -45,6 +45,9 @@ impl fmt::Display for Review {
             self.tau_omega,
             self.fit_ms
         )?;
+        for (episode, reason) in &self.excluded {
+            writeln!(out, "excluded by a human: {episode} ({reason})")?;
+        }
         writeln!(
             out,
             "boundaries in s (g gripper, s speed minimum, r final rest, H human) · frames: *selected, ω"

@@ -71,6 +71,10 @@ pub enum Error {
     /// `annotations.toml` does not fit the dataset (file, line and name in the message).
     #[error(transparent)]
     Annotation(Box<dynamac_annotator::annotations::AnnotationError>),
+    /// A rerun recording could not be written.
+    #[cfg(feature = "rerun")]
+    #[error(transparent)]
+    Recording(Box<dynamac_annotator::recording::RecordingError>),
     /// A review figure could not be written.
     #[error(transparent)]
     Figure(Box<dynamac_annotator::figures::FigureError>),

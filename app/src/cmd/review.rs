@@ -22,6 +22,14 @@ pub struct Args {
     /// Folder for the figures (default: DATASET/review).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Also save the review as a rerun recording (.rrd).
+    #[cfg(feature = "rerun")]
+    #[arg(long)]
+    pub rrd: Option<PathBuf>,
+    /// Open the recording in an installed rerun viewer (needs --rrd).
+    #[cfg(feature = "rerun")]
+    #[arg(long, requires = "rrd")]
+    pub spawn: bool,
 }
 
 /// Runs `review`.
@@ -42,6 +50,14 @@ pub fn run(a: Args) -> Result<()> {
     println!("\nfigures:");
     for w in review::write_figures(&rev, &out)? {
         println!("   {}  {}", w.png.display(), w.svg.display());
+    }
+    #[cfg(feature = "rerun")]
+    if let Some(rrd) = &a.rrd {
+        review::write_rrd(&loaded, &rev, rrd)?;
+        println!("rerun recording: {}", rrd.display());
+        if a.spawn {
+            review::spawn_viewer(rrd)?;
+        }
     }
     Ok(())
 }
