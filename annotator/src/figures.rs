@@ -235,8 +235,8 @@ fn draw_link_panel<DB: DrawingBackend>(
         let Some(f) = s.frames.iter().find(|f| f.name == name) else {
             continue;
         };
-        let mut seg = Vec::with_capacity(f.m.len());
-        for (step, m) in f.m.iter().enumerate() {
+        let mut seg = Vec::with_capacity(f.m_curve.len());
+        for (step, m) in f.m_curve.iter().enumerate() {
             let t = s.time_of(0, step);
             seg.push((t, m.max(1e-12)));
             if let (Some(mean), Some(std)) = (f.local_mean.get(step), f.local_std.get(step)) {
@@ -396,7 +396,7 @@ fn draw_selection<DB: DrawingBackend>(
                 .frames
                 .iter()
                 .map(|f| {
-                    let mark = if f.human { " ✎" } else { "" };
+                    let mark = if f.overridden { " ✎" } else { "" };
                     if f.linked {
                         format!("{} (linked){mark}", f.name)
                     } else if f.stale {

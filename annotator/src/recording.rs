@@ -151,7 +151,7 @@ fn log_review(
                     .map_err(failed)?;
                 }
                 for f in &skill.frames {
-                    for (step, m) in f.m.iter().enumerate() {
+                    for (step, m) in f.m_curve.iter().enumerate() {
                         rec.set_duration_secs(timeline, skill.time_of(n, step));
                         rec.log(
                             format!("plots/{episode}/{}/M/{}", arm.arm, f.name),

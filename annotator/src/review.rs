@@ -6,10 +6,9 @@
 
 use dynamac_core::{Control, Dataset, Demonstration};
 use dynamac_trainer::FitCache;
-use dynamac_trainer::links::LinkEvidence;
 use dynamac_trainer::segment::BoundaryCause;
 use dynamac_trainer::stream::{MiDiGaP, StepGaussians};
-use dynamac_trainer::{FrameKind, Overrides, TrainConfig, TrainError, TrainReport};
+use dynamac_trainer::{Overrides, TrainConfig, TrainError, TrainReport};
 use serde::{Deserialize, Serialize};
 
 use crate::truth::{self, Scores};
@@ -36,32 +35,9 @@ pub struct DemoBoundaries {
     pub truth: Vec<f64>,
 }
 
-/// One candidate frame in one skill.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct FrameReview {
-    /// Frame name.
-    pub name: String,
-    /// Frame kind.
-    pub kind: FrameKind,
-    /// `M_t` per normalised step (m / rad).
-    pub m: Vec<f64>,
-    /// Mean local position per step, averaged over x, y, z (m).
-    pub local_mean: Vec<f64>,
-    /// Total position std per step (m).
-    pub local_std: Vec<f64>,
-    /// Link evidence (objects and other arms).
-    pub evidence: Option<LinkEvidence>,
-    /// Final link decision.
-    pub linked: bool,
-    /// Relative precision ω.
-    pub omega: f64,
-    /// Used by the policy.
-    pub selected: bool,
-    /// A human decided `linked` or `selected`.
-    pub human: bool,
-    /// Dropped as a stale other-arm frame.
-    pub stale: bool,
-}
+/// One candidate frame in one skill: the training report's entry (`M_t` per step, local
+/// pose ± std, evidence, link, ω, selection, `overridden` when a human decided, stale).
+pub type FrameReview = dynamac_trainer::report::FrameReport;
 
 /// One skill of one arm.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -275,23 +251,7 @@ pub fn arrange(
                     n_steps: s.n_steps,
                     spans: s.spans.clone(),
                     models: s.hand.describe(),
-                    frames: s
-                        .frames
-                        .iter()
-                        .map(|f| FrameReview {
-                            name: f.name.clone(),
-                            kind: f.kind,
-                            m: f.m_curve.clone(),
-                            local_mean: f.local_mean.clone(),
-                            local_std: f.local_std.clone(),
-                            evidence: f.evidence.clone(),
-                            linked: f.linked,
-                            omega: f.omega,
-                            selected: f.selected,
-                            human: f.overridden,
-                            stale: f.stale,
-                        })
-                        .collect(),
+                    frames: s.frames.clone(),
                 })
                 .collect(),
         })

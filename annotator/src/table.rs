@@ -27,7 +27,7 @@ fn frame_cell(f: &FrameReview) -> String {
     if f.stale {
         s.push_str(" stale");
     }
-    if f.human {
+    if f.overridden {
         s.push_str(" (human)");
     }
     s
@@ -86,7 +86,7 @@ impl fmt::Display for Review {
                         ),
                         None => "forced".to_string(),
                     };
-                    let who = if f.human { " (human)" } else { "" };
+                    let who = if f.overridden { " (human)" } else { "" };
                     writeln!(out, "    linked {}{who}: {how}", f.name)?;
                 }
                 let cells: Vec<String> = s

@@ -14,34 +14,18 @@ struct Tally {
     true_neg: usize,
 }
 
-/// Fraction of `span` during which `arm` held what `frame` is attached to. A grasp of an
-/// articulated object holds its moving links (`microwave_door`), not its fixed base
-/// (`microwave`); the simulator reports the grasp by the object's name.
+/// Fraction of `span` during which `arm` held `frame` (the review's own measure).
 fn held_fraction(
     demo: &dynamac_core::Demonstration,
     arm: &str,
     frame: &str,
-    (a, b): (f64, f64),
+    span: (f64, f64),
 ) -> f64 {
     let gt = demo
         .ground_truth
         .as_ref()
         .expect("sim demos carry ground truth");
-    let articulated = |o: &str| demo.frames.keys().any(|k| k.starts_with(&format!("{o}_")));
-    let holds = |o: &str| {
-        if articulated(o) {
-            frame.starts_with(&format!("{o}_"))
-        } else {
-            frame == o
-        }
-    };
-    let held: f64 = gt
-        .grasps
-        .iter()
-        .filter(|g| g.arm == arm && holds(&g.object))
-        .map(|g| (g.end.min(b) - g.start.max(a)).max(0.0))
-        .sum();
-    held / (b - a).max(1e-9)
+    dynamac_annotator::truth::held_fraction(demo, gt, arm, frame, span)
 }
 
 fn tally(cfg: &TrainConfig) -> (Tally, Vec<String>) {
