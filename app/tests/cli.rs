@@ -244,3 +244,32 @@ fn bad_annotations_are_refused_naming_file_and_line_and_change_nothing() {
         }
     }
 }
+
+#[test]
+fn a_reader_that_stops_early_gets_no_panic() {
+    use std::process::Stdio;
+    // `dynamac review DATASET | true`: the pipe is closed before the table is printed.
+    let dir = tempfile::tempdir().expect("tmp");
+    let sample = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/sample");
+    let ds = dir.path().join("sample");
+    std::fs::create_dir_all(ds.join("episodes")).expect("mkdir");
+    std::fs::copy(sample.join("dataset.toml"), ds.join("dataset.toml")).expect("copy");
+    for e in std::fs::read_dir(sample.join("episodes"))
+        .expect("episodes")
+        .flatten()
+    {
+        std::fs::copy(e.path(), ds.join("episodes").join(e.file_name())).expect("copy");
+    }
+    let mut child = dynamac()
+        .arg("review")
+        .arg(&ds)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("wait");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(out.status.success(), "{stderr}");
+}
