@@ -508,46 +508,55 @@ impl Editor {
         })
     }
 
-    fn tables(&mut self, key: &str) -> &mut toml_edit::ArrayOfTables {
-        let item = self
-            .doc
+    /// The `[[key]]` entries; refused when the person wrote `key` as something else (it is
+    /// theirs to fix, not ours to overwrite).
+    fn tables(&mut self, key: &str) -> Result<&mut toml_edit::ArrayOfTables, AnnotationError> {
+        let path = self.path.clone();
+        self.doc
             .entry(key)
-            .or_insert_with(|| toml_edit::Item::ArrayOfTables(toml_edit::ArrayOfTables::new()));
-        if !item.is_array_of_tables() {
-            *item = toml_edit::Item::ArrayOfTables(toml_edit::ArrayOfTables::new());
-        }
-        match item.as_array_of_tables_mut() {
-            Some(t) => t,
-            None => unreachable!("just made an array of tables"),
-        }
+            .or_insert_with(|| toml_edit::Item::ArrayOfTables(toml_edit::ArrayOfTables::new()))
+            .as_array_of_tables_mut()
+            .ok_or_else(|| AnnotationError {
+                path,
+                line: None,
+                problem: format!(
+                    "`{key}` is not a list of [[{key}]] tables; fix it before editing"
+                ),
+            })
     }
 
     /// Leaves `episode` out of training, saying why (replaces an earlier reason).
-    pub fn exclude(&mut self, episode: &str, reason: &str) {
-        let list = self.tables("exclude");
+    pub fn exclude(&mut self, episode: &str, reason: &str) -> Result<(), AnnotationError> {
+        let list = self.tables("exclude")?;
         if let Some(t) = list
             .iter_mut()
             .find(|t| t.get("episode").and_then(|v| v.as_str()) == Some(episode))
         {
             t["reason"] = toml_edit::value(reason);
-            return;
+            return Ok(());
         }
         let mut t = toml_edit::Table::new();
         t["episode"] = toml_edit::value(episode);
         t["reason"] = toml_edit::value(reason);
         list.push(t);
+        Ok(())
     }
 
     /// Takes `episode` back into training; whether it was excluded.
-    pub fn include(&mut self, episode: &str) -> bool {
-        let list = self.tables("exclude");
+    pub fn include(&mut self, episode: &str) -> Result<bool, AnnotationError> {
+        let list = self.tables("exclude")?;
         let before = list.len();
         list.retain(|t| t.get("episode").and_then(|v| v.as_str()) != Some(episode));
-        before != list.len()
+        Ok(before != list.len())
     }
 
     /// Appends an edit of `episode`'s boundaries for `arm`.
-    pub fn edit_boundary(&mut self, episode: &str, arm: &str, edit: &BoundaryEdit) {
+    pub fn edit_boundary(
+        &mut self,
+        episode: &str,
+        arm: &str,
+        edit: &BoundaryEdit,
+    ) -> Result<(), AnnotationError> {
         let mut t = toml_edit::Table::new();
         t["episode"] = toml_edit::value(episode);
         t["arm"] = toml_edit::value(arm);
@@ -558,19 +567,18 @@ impl Editor {
             BoundaryEdit::Remove(x) => t["remove"] = toml_edit::value(*x),
             BoundaryEdit::Set(v) => t["set"] = times(v),
         }
-        self.tables("boundary").push(t);
+        self.tables("boundary")?.push(t);
+        Ok(())
     }
 
     fn set_decision(
         &mut self,
         key: &str,
-        arm: &str,
-        skill: usize,
-        frame: &str,
+        (arm, skill, frame): (&str, usize, &str),
         field: &str,
         v: bool,
-    ) {
-        let list = self.tables(key);
+    ) -> Result<(), AnnotationError> {
+        let list = self.tables(key)?;
         let same = |t: &toml_edit::Table| {
             t.get("arm").and_then(|x| x.as_str()) == Some(arm)
                 && t.get("skill").and_then(|x| x.as_integer()) == Some(skill as i64)
@@ -578,7 +586,7 @@ impl Editor {
         };
         if let Some(t) = list.iter_mut().find(|t| same(t)) {
             t[field] = toml_edit::value(v);
-            return;
+            return Ok(());
         }
         let mut t = toml_edit::Table::new();
         t["arm"] = toml_edit::value(arm);
@@ -586,16 +594,29 @@ impl Editor {
         t["frame"] = toml_edit::value(frame);
         t[field] = toml_edit::value(v);
         list.push(t);
+        Ok(())
     }
 
     /// Forces (`true`) or suppresses (`false`) a link.
-    pub fn set_link(&mut self, arm: &str, skill: usize, frame: &str, linked: bool) {
-        self.set_decision("links", arm, skill, frame, "linked", linked);
+    pub fn set_link(
+        &mut self,
+        arm: &str,
+        skill: usize,
+        frame: &str,
+        linked: bool,
+    ) -> Result<(), AnnotationError> {
+        self.set_decision("links", (arm, skill, frame), "linked", linked)
     }
 
     /// Pins (`true`) or excludes (`false`) a frame.
-    pub fn set_frame(&mut self, arm: &str, skill: usize, frame: &str, selected: bool) {
-        self.set_decision("frames", arm, skill, frame, "selected", selected);
+    pub fn set_frame(
+        &mut self,
+        arm: &str,
+        skill: usize,
+        frame: &str,
+        selected: bool,
+    ) -> Result<(), AnnotationError> {
+        self.set_decision("frames", (arm, skill, frame), "selected", selected)
     }
 
     /// The file's text as it would be saved.
@@ -699,8 +720,12 @@ mod tests {
             "0001.mcap",
             "left",
             &BoundaryEdit::Move { from: 2.0, to: 2.4 },
-        );
-        ed.exclude("0000.mcap", "cube slipped");
+        )
+        .expect("edit");
+        ed.exclude("0000.mcap", "cube slipped").expect("exclude");
+        ed.set_link("left", 1, "cube", false).expect("link");
+        ed.set_link("left", 1, "cube", true)
+            .expect("the same link, changed in place");
         ed.save(&ctx()).expect("save");
         let text = std::fs::read_to_string(&path).expect("read");
         assert!(
@@ -708,8 +733,11 @@ mod tests {
             "comments and order kept:\n{text}"
         );
         assert!(text.contains("move = [2.0, 2.4]"), "{text}");
+        assert_eq!(text.matches("[[links]]").count(), 1, "{text}");
+        assert!(text.contains("linked = true"), "{text}");
         let mut bad = Editor::open(&path).expect("open");
-        bad.edit_boundary("0009.mcap", "left", &BoundaryEdit::Add(1.0));
+        bad.edit_boundary("0009.mcap", "left", &BoundaryEdit::Add(1.0))
+            .expect("edit");
         assert!(bad.save(&ctx()).is_err());
         assert_eq!(
             std::fs::read_to_string(&path).expect("read"),

@@ -39,7 +39,8 @@ fn a_moved_boundary_moves_in_the_review_and_the_model_and_stays_on_its_episode()
 
     let to = t0 + 0.3;
     let mut ed = Editor::open(&loaded.dir.annotations_path()).expect("open annotations");
-    ed.edit_boundary("0000.mcap", "left", &BoundaryEdit::Move { from: t0, to });
+    ed.edit_boundary("0000.mcap", "left", &BoundaryEdit::Move { from: t0, to })
+        .expect("edit");
     ed.save(&loaded.context).expect("save");
 
     let loaded = dataset::open(dir.path()).expect("reopen");
@@ -77,7 +78,7 @@ fn a_moved_boundary_moves_in_the_review_and_the_model_and_stays_on_its_episode()
 
     // An earlier episode is excluded: the correction still follows 0000.mcap's name.
     let mut ed = Editor::open(&loaded.dir.annotations_path()).expect("open annotations");
-    ed.exclude("0002.mcap", "test: left out");
+    ed.exclude("0002.mcap", "test: left out").expect("exclude");
     ed.save(&loaded.context).expect("save");
     let loaded = dataset::open(dir.path()).expect("reopen");
     assert_eq!(loaded.dataset.demos.len(), 5);
