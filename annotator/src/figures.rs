@@ -411,7 +411,9 @@ fn draw_selection<DB: DrawingBackend>(
                 .caption(
                     format!(
                         "arm {} · skill {} · models {}",
-                        arm.arm, skill.index, skill.models
+                        arm.arm,
+                        skill.index,
+                        skill.hand.describe()
                     ),
                     (FAMILY, 15),
                 )

@@ -135,7 +135,7 @@ fn log_review(
                     log.as_str(),
                     &rerun::TextLog::new(format!(
                         "skill {k} begins{why}: models {}; selected {}",
-                        skill.models,
+                        skill.hand.describe(),
                         skill.selected().join(", ")
                     )),
                 )

@@ -39,49 +39,9 @@ pub struct DemoBoundaries {
 /// pose ± std, evidence, link, ω, selection, `overridden` when a human decided, stale).
 pub type FrameReview = dynamac_trainer::report::FrameReport;
 
-/// One skill of one arm.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SkillReview {
-    /// Skill index.
-    pub index: usize,
-    /// Normalised length, steps.
-    pub n_steps: usize,
-    /// Per demo, start and end in the demo's time, seconds.
-    pub spans: Vec<(f64, f64)>,
-    /// What the skill models.
-    pub models: String,
-    /// Every candidate frame.
-    pub frames: Vec<FrameReview>,
-}
-
-impl SkillReview {
-    /// Demo `demo`'s time of normalised step `step` (skills are normalised linearly).
-    pub fn time_of(&self, demo: usize, step: usize) -> f64 {
-        let (a, b) = self.spans.get(demo).copied().unwrap_or((0.0, 0.0));
-        if self.n_steps < 2 {
-            return a;
-        }
-        a + (b - a) * step as f64 / (self.n_steps - 1) as f64
-    }
-
-    /// The selected frames' names.
-    pub fn selected(&self) -> Vec<&str> {
-        self.frames
-            .iter()
-            .filter(|f| f.selected)
-            .map(|f| f.name.as_str())
-            .collect()
-    }
-
-    /// The linked frames' names.
-    pub fn linked(&self) -> Vec<&str> {
-        self.frames
-            .iter()
-            .filter(|f| f.linked)
-            .map(|f| f.name.as_str())
-            .collect()
-    }
-}
+/// One skill of one arm: the training report's entry (per demo its span, what it models,
+/// every candidate frame); `time_of` maps its normalised steps onto each demo's time.
+pub type SkillReview = dynamac_trainer::report::SkillReport;
 
 /// One arm.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -243,17 +203,7 @@ pub fn arrange(
                         .unwrap_or_default(),
                 })
                 .collect(),
-            skills: a
-                .skills
-                .iter()
-                .map(|s| SkillReview {
-                    index: s.index,
-                    n_steps: s.n_steps,
-                    spans: s.spans.clone(),
-                    models: s.hand.describe(),
-                    frames: s.frames.clone(),
-                })
-                .collect(),
+            skills: a.skills.clone(),
         })
         .collect();
     Review {

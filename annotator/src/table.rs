@@ -74,7 +74,10 @@ impl fmt::Display for Review {
                 writeln!(
                     out,
                     "  skill {} · {:.1}–{:.1} s · models {}",
-                    s.index, lo, hi, s.models
+                    s.index,
+                    lo,
+                    hi,
+                    s.hand.describe()
                 )?;
                 for f in s.frames.iter().filter(|f| f.linked) {
                     let how = match &f.evidence {

@@ -57,6 +57,16 @@ pub struct SkillReport {
 }
 
 impl SkillReport {
+    /// Demo `demo`'s time of normalised step `step`, seconds (skills are normalised linearly
+    /// between their start and end in each demo).
+    pub fn time_of(&self, demo: usize, step: usize) -> f64 {
+        let (a, b) = self.spans.get(demo).copied().unwrap_or((0.0, 0.0));
+        if self.n_steps < 2 {
+            return a;
+        }
+        a + (b - a) * step as f64 / (self.n_steps - 1) as f64
+    }
+
     /// Names of the selected frames.
     pub fn selected(&self) -> Vec<&str> {
         self.frames
