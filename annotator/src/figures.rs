@@ -277,6 +277,8 @@ fn draw_link_panel<DB: DrawingBackend>(
         .disable_mesh()
         .x_desc(format!("time in demo {demo0} [s]"))
         .y_desc("local position [m]")
+        // Two decimals, and no "-0.00" for a tick at zero.
+        .y_label_formatter(&|v| format!("{:.2}", if v.abs() < 5e-3 { 0.0 } else { *v }))
         .label_style((FAMILY, 13))
         .axis_desc_style((FAMILY, 14))
         .draw()
