@@ -7,7 +7,8 @@
 //! * `plots/<episode>/<arm>/gripper` — the gripper opening (m);
 //! * `plots/<episode>/<arm>/M/<frame>` — each candidate frame's precision `M_t`;
 //! * `plots/<episode>/<arm>/omega/<frame>` — ω of each frame over its skill;
-//! * `log/<episode>/<arm>` — skill changes (and their cause) and link starts and ends.
+//! * `log/<episode>/<arm>` — skill changes (and their cause) and link starts and ends;
+//! * `world/<episode>/cameras/<camera>` — camera images, where the episode has them.
 
 use std::path::Path;
 
@@ -26,6 +27,42 @@ pub struct RecordingError {
     pub path: std::path::PathBuf,
     /// What failed.
     pub problem: String,
+}
+
+/// A camera frame to show at its time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Picture {
+    /// The camera's name.
+    pub camera: String,
+    /// Seconds on the demo's (resampled) time axis.
+    pub t: f64,
+    /// The pixels.
+    pub pixels: Pixels,
+}
+
+/// What a [`Picture`] holds.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Pixels {
+    /// 8-bit RGB, row-major.
+    Rgb8 {
+        /// Width, pixels.
+        width: u32,
+        /// Height, pixels.
+        height: u32,
+        /// `width × height × 3` bytes.
+        data: Vec<u8>,
+    },
+    /// 8-bit grey, row-major.
+    Mono8 {
+        /// Width, pixels.
+        width: u32,
+        /// Height, pixels.
+        height: u32,
+        /// `width × height` bytes.
+        data: Vec<u8>,
+    },
+    /// A JPEG or PNG file's bytes.
+    Encoded(Vec<u8>),
 }
 
 fn transform(p: &Pose) -> rerun::Transform3D {
@@ -48,10 +85,12 @@ fn path_of(poses: &[Pose]) -> rerun::LineStrips3D {
     .with_radii([0.002])
 }
 
-/// Writes `review` of `demos` (resampled as the review's training resampled them) to `path`.
+/// Writes `review` of `demos` (resampled as the review's training resampled them), with each
+/// demo's camera frames (`cameras[demo]`, may be empty), to `path`.
 pub fn write_rrd(
     review: &Review,
     demos: &[Demonstration],
+    cameras: &[Vec<Picture>],
     path: &Path,
 ) -> Result<(), RecordingError> {
     let fail = |e: &dyn std::fmt::Display| RecordingError {
@@ -61,7 +100,7 @@ pub fn write_rrd(
     let rec = rerun::RecordingStreamBuilder::new("dynamac_review")
         .save(path)
         .map_err(|e| fail(&e))?;
-    log_review(&rec, review, demos).map_err(|e| fail(&e))?;
+    log_review(&rec, review, demos, cameras).map_err(|e| fail(&e))?;
     rec.flush_blocking().map_err(|e| fail(&e))?;
     Ok(())
 }
@@ -70,6 +109,7 @@ fn log_review(
     rec: &RecordingStream,
     review: &Review,
     demos: &[Demonstration],
+    cameras: &[Vec<Picture>],
 ) -> Result<(), String> {
     let failed = |e: rerun::RecordingStreamError| e.to_string();
     for (n, (episode, demo)) in review.episodes.iter().zip(demos).enumerate() {
@@ -177,6 +217,33 @@ fn log_review(
                     .map_err(failed)?;
                 }
             }
+        }
+        for pic in cameras.get(n).map(Vec::as_slice).unwrap_or(&[]) {
+            rec.set_duration_secs(timeline, pic.t);
+            let entity = format!("world/{episode}/cameras/{}", pic.camera);
+            match pic.pixels {
+                Pixels::Rgb8 {
+                    width,
+                    height,
+                    ref data,
+                } => rec.log(
+                    entity,
+                    &rerun::Image::from_rgb24(data.clone(), [width, height]),
+                ),
+                Pixels::Mono8 {
+                    width,
+                    height,
+                    ref data,
+                } => rec.log(
+                    entity,
+                    &rerun::Image::from_l8(data.clone(), [width, height]),
+                ),
+                Pixels::Encoded(ref bytes) => rec.log(
+                    entity,
+                    &rerun::EncodedImage::from_file_contents(bytes.clone()),
+                ),
+            }
+            .map_err(failed)?;
         }
         rec.disable_timeline(timeline);
     }

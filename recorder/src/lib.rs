@@ -28,10 +28,15 @@ pub mod writer;
 pub use dataset::{DatasetConfig, DatasetDir, EpisodeEntry};
 pub use error::{RecorderError, Result};
 pub use import::import_bag;
-pub use reader::{Episode, ReadReport, read_episode, read_episode_with};
+pub use reader::{
+    CameraFrame, CameraImage, Episode, ReadReport, read_episode, read_episode_with,
+    read_episode_with_cameras,
+};
 pub use recover::{RecoveryReport, recover};
 pub use topics::{ArmTopics, CameraKind, CameraTopic, ObjectSource, Preset, TopicMap};
-pub use writer::{EpisodeMeta, EpisodeWriter, write_demonstration};
+pub use writer::{
+    EpisodeMeta, EpisodeWriter, write_demonstration, write_demonstration_with_cameras,
+};
 
 /// Version string written into every episode.
 pub const RECORDER_VERSION: &str = concat!("dynamac-recorder ", env!("CARGO_PKG_VERSION"));

@@ -75,18 +75,104 @@ pub struct Episode {
     pub report: ReadReport,
 }
 
+/// One camera frame of an episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraFrame {
+    /// The camera's name in the topic map.
+    pub camera: String,
+    /// Seconds from the episode's time origin (as the demonstration's tracks).
+    pub t: f64,
+    /// The frame.
+    pub image: CameraImage,
+}
+
+/// A camera frame's payload.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CameraImage {
+    /// `sensor_msgs/msg/Image`.
+    Raw(crate::msg::Image),
+    /// `sensor_msgs/msg/CompressedImage`.
+    Compressed(crate::msg::CompressedImage),
+}
+
+/// [`read_episode`] and every camera frame of the episode, in file order, for review. (The
+/// demonstration reader skips image payloads so a demonstration stays as small as its poses.)
+pub fn read_episode_with_cameras(path: &Path) -> Result<(Episode, Vec<CameraFrame>)> {
+    let scan = scan::scan_file(path, scan::Payloads::All)?;
+    let ep = episode_from_scan(path, &scan)?;
+    let frames = camera_frames(path, &scan, &ep.topics, ep.time_origin_ns)?;
+    Ok((ep, frames))
+}
+
+fn camera_frames(
+    path: &Path,
+    scan: &Scan,
+    topics: &TopicMap,
+    origin: i64,
+) -> Result<Vec<CameraFrame>> {
+    let by_channel: BTreeMap<u16, (&String, &crate::topics::CameraTopic)> = scan
+        .channels
+        .iter()
+        .filter_map(|(id, c)| {
+            topics
+                .cameras
+                .iter()
+                .find(|(_, cam)| cam.topic == c.topic)
+                .map(|cam| (*id, cam))
+        })
+        .collect();
+    let mut out = Vec::new();
+    for (index, m) in scan.messages.iter().enumerate() {
+        let Some((name, cam)) = by_channel.get(&m.channel_id) else {
+            continue;
+        };
+        let bad = |source| RecorderError::Cdr {
+            path: path.to_path_buf(),
+            topic: cam.topic.clone(),
+            index,
+            log_time_ns: m.log_time,
+            source,
+        };
+        let (stamp, image) = match cam.kind {
+            crate::topics::CameraKind::Raw => {
+                let i = crate::msg::Image::from_cdr(&m.data).map_err(bad)?;
+                (i.header.stamp.as_nanos(), CameraImage::Raw(i))
+            }
+            crate::topics::CameraKind::Compressed => {
+                let i = crate::msg::CompressedImage::from_cdr(&m.data).map_err(bad)?;
+                (i.header.stamp.as_nanos(), CameraImage::Compressed(i))
+            }
+        };
+        let stamp = if stamp == 0 {
+            i64::try_from(m.log_time).unwrap_or(i64::MAX)
+        } else {
+            stamp
+        };
+        out.push(CameraFrame {
+            camera: (*name).clone(),
+            t: stamp.saturating_sub(origin) as f64 * 1e-9,
+            image,
+        });
+    }
+    Ok(out)
+}
+
 /// Reads an episode written by this crate, interpreting it with the topic map stored in its
 /// `dynamac_episode` metadata.
 pub fn read_episode(path: &Path) -> Result<Episode> {
     let scan = scan::scan_file(path, scan::Payloads::SkipImages)?;
+    episode_from_scan(path, &scan)
+}
+
+fn episode_from_scan(path: &Path, scan: &Scan) -> Result<Episode> {
     let (meta, topics, status) =
-        episode_meta(path, &scan)?.ok_or_else(|| RecorderError::Metadata {
+        episode_meta(path, scan)?.ok_or_else(|| RecorderError::Metadata {
             path: path.to_path_buf(),
             problem: format!(
                 "no {EPISODE_METADATA} record (not written by dynamac; import it with a topic map)"
             ),
         })?;
-    let mut ep = interpret(path, &scan, &topics, Some(meta))?;
+    let mut ep = interpret(path, scan, &topics, Some(meta))?;
     ep.status = Some(status);
     Ok(ep)
 }

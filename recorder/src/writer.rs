@@ -550,6 +550,18 @@ pub fn write_demonstration(
     topics: &TopicMap,
     meta: &EpisodeMeta,
 ) -> Result<PathBuf> {
+    write_demonstration_with_cameras(path, demo, topics, meta, &[])
+}
+
+/// [`write_demonstration`] with camera frames: each `(camera, t, image)` is written on that
+/// camera's topic of `topics` at demonstration time `t`, stamped like the poses.
+pub fn write_demonstration_with_cameras(
+    path: &Path,
+    demo: &Demonstration,
+    topics: &TopicMap,
+    meta: &EpisodeMeta,
+    frames: &[(String, f64, crate::msg::Image)],
+) -> Result<PathBuf> {
     let invalid = |topic: &str, source| RecorderError::InvalidData {
         path: path.to_path_buf(),
         topic: topic.to_string(),
@@ -582,8 +594,27 @@ pub fn write_demonstration(
         Pose(&'a str, &'a Pose),
         Joints(&'a str, &'a [String], f64),
         Tf(&'a ObjectSource, &'a Pose),
+        Image(&'a str, &'a crate::msg::Image),
     }
     let mut items: Vec<(i64, usize, Item<'_>)> = Vec::new();
+    for (camera, t, image) in frames {
+        let cam = topics.cameras.get(camera).ok_or_else(|| {
+            RecorderError::TopicMap(format!(
+                "a frame of camera {camera}, the topic map has cameras {:?}",
+                topics.camera_names()
+            ))
+        })?;
+        if cam.kind != crate::topics::CameraKind::Raw {
+            return Err(RecorderError::TopicMap(format!(
+                "camera {camera} carries compressed images; this writer takes raw frames"
+            )));
+        }
+        items.push((
+            stamp_for(origin, *t),
+            items.len(),
+            Item::Image(&cam.topic, image),
+        ));
+    }
     for (arm, track) in &demo.arms {
         let Some(t) = topics.arms.get(arm) else {
             continue;
@@ -625,6 +656,11 @@ pub fn write_demonstration(
             Item::Joints(topic, names, v) => {
                 let share = *v / names.len() as f64;
                 w.write_joint_state(topic, log, *stamp, names, &vec![share; names.len()])?
+            }
+            Item::Image(topic, image) => {
+                let mut m = (*image).clone();
+                m.header.stamp = Header::new(*stamp, "").stamp;
+                w.write_message(topic, log, stamp_u64(*stamp), &m)?
             }
             Item::Tf(src, p) => {
                 let ObjectSource::Tf {

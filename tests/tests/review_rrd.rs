@@ -78,3 +78,76 @@ fn the_review_recording_verifies_with_the_official_rerun_cli() {
         );
     }
 }
+
+#[test]
+fn camera_frames_of_an_episode_reach_the_recording() {
+    use dynamac_recorder::msg::{Header, Image};
+    use dynamac_recorder::{CameraKind, CameraTopic, DatasetConfig, DatasetDir, EpisodeMeta};
+    let task = dynamac_sim::task("handover").expect("task");
+    let demos = dynamac_sim::demonstrations(task.as_ref(), 2, 0).expect("demos");
+    let mut topics = sim_data::topic_map(&demos[0], "franka-bimanual").expect("topics");
+    topics.cameras.insert(
+        "wrist".into(),
+        CameraTopic {
+            topic: "/wrist/image_raw".into(),
+            kind: CameraKind::Raw,
+        },
+    );
+    let dir = tempfile::tempdir().expect("tmp");
+    let mut ds = DatasetDir::create(
+        dir.path(),
+        &DatasetConfig::new("handover", 20.0, topics.clone()),
+    )
+    .expect("dataset");
+    let meta = EpisodeMeta::new("handover", &topics);
+    let frame = |shade: u8| Image {
+        header: Header::new(0, "wrist"),
+        height: 3,
+        width: 4,
+        encoding: "rgb8".into(),
+        is_bigendian: 0,
+        step: 12,
+        data: vec![shade; 36],
+    };
+    for d in &demos {
+        let (lo, _) = d.common_span();
+        let frames = vec![
+            ("wrist".to_string(), lo + 0.5, frame(40)),
+            ("wrist".to_string(), lo + 1.0, frame(200)),
+        ];
+        let path = ds.next_episode_path();
+        dynamac_recorder::write_demonstration_with_cameras(&path, d, &topics, &meta, &frames)
+            .expect("write");
+        ds.add_episode(&path).expect("add");
+    }
+    let (_, read) =
+        dynamac_recorder::read_episode_with_cameras(&ds.episodes_dir().join("0000.mcap"))
+            .expect("read with cameras");
+    assert_eq!(read.len(), 2, "two frames back");
+    let loaded = dataset::open(dir.path()).expect("open");
+    let (rev, _) = review::review(&loaded, &training::TrainOptions::default(), Control::none())
+        .expect("review");
+    let rrd = dir.path().join("cameras.rrd");
+    review::write_rrd(&loaded, &rev, &rrd).expect("write rrd");
+    let Some(cli) = rerun_cli() else { return };
+    let verify = Command::new(&cli)
+        .args(["rrd", "verify"])
+        .arg(&rrd)
+        .output()
+        .expect("verify");
+    assert!(
+        verify.status.success(),
+        "{}",
+        String::from_utf8_lossy(&verify.stderr)
+    );
+    let print = Command::new(&cli)
+        .args(["rrd", "print", "--verbose"])
+        .arg(&rrd)
+        .output()
+        .expect("print");
+    let text = String::from_utf8_lossy(&print.stdout);
+    assert!(
+        text.contains("/world/0001.mcap/cameras/wrist"),
+        "no camera entity"
+    );
+}

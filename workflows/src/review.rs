@@ -57,8 +57,71 @@ pub fn write_rrd(loaded: &Loaded, review: &Review, path: &Path) -> Result<()> {
             source,
         })
     })?;
-    dynamac_annotator::recording::write_rrd(review, &resampled.demos, path)
+    let has_cameras = !loaded.dir.config().topics.cameras.is_empty();
+    let mut cameras = Vec::with_capacity(loaded.episodes.len());
+    for (episode, demo) in loaded.episodes.iter().zip(&loaded.dataset.demos) {
+        cameras.push(if has_cameras {
+            pictures(
+                &loaded.dir.episodes_dir().join(episode),
+                demo.common_span().0,
+            )?
+        } else {
+            Vec::new()
+        });
+    }
+    dynamac_annotator::recording::write_rrd(review, &resampled.demos, &cameras, path)
         .map_err(|e| Error::Recording(Box::new(e)))
+}
+
+/// An episode's camera frames on its resampled time axis (which starts at `start`, the
+/// demo's first common sample). Raw frames other than `rgb8`, `bgr8` and `mono8` are left out
+/// (rerun shows those three directly; say so rather than guess at a conversion).
+#[cfg(feature = "rerun")]
+fn pictures(path: &Path, start: f64) -> Result<Vec<dynamac_annotator::recording::Picture>> {
+    use dynamac_annotator::recording::{Picture, Pixels};
+    use dynamac_recorder::CameraImage;
+    let (_, frames) = dynamac_recorder::read_episode_with_cameras(path)?;
+    let mut skipped = 0usize;
+    let mut out = Vec::with_capacity(frames.len());
+    for f in frames {
+        let pixels = match f.image {
+            CameraImage::Compressed(c) => Pixels::Encoded(c.data),
+            CameraImage::Raw(i) => match i.encoding.as_str() {
+                "rgb8" => Pixels::Rgb8 {
+                    width: i.width,
+                    height: i.height,
+                    data: i.data,
+                },
+                "bgr8" => Pixels::Rgb8 {
+                    width: i.width,
+                    height: i.height,
+                    data: i
+                        .data
+                        .chunks_exact(3)
+                        .flat_map(|p| [p[2], p[1], p[0]])
+                        .collect(),
+                },
+                "mono8" => Pixels::Mono8 {
+                    width: i.width,
+                    height: i.height,
+                    data: i.data,
+                },
+                _ => {
+                    skipped += 1;
+                    continue;
+                }
+            },
+        };
+        out.push(Picture {
+            camera: f.camera,
+            t: f.t - start,
+            pixels,
+        });
+    }
+    if skipped > 0 {
+        tracing::warn!(path = %path.display(), skipped, "camera frames of an encoding other than rgb8, bgr8 or mono8 are not in the recording");
+    }
+    Ok(out)
 }
 
 /// Opens a recording in an installed rerun viewer (`rerun` on `PATH`, e.g. from PyPI's
