@@ -33,7 +33,9 @@ pub use reader::{
     read_episode_with_cameras,
 };
 pub use recover::{RecoveryReport, recover};
-pub use topics::{ArmTopics, CameraKind, CameraTopic, ObjectSource, Preset, TopicMap};
+pub use topics::{
+    ArmTopics, CameraKind, CameraTopic, GROUND_TRUTH_TOPIC, ObjectSource, Preset, TopicMap,
+};
 pub use writer::{
     EpisodeMeta, EpisodeWriter, write_demonstration, write_demonstration_with_cameras,
 };

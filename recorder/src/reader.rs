@@ -29,7 +29,7 @@ use dynamac_core::{ArmTrack, Demonstration, GroundTruth, Pose, PoseTrack, Scalar
 
 use crate::error::{RecorderError, Result};
 use crate::msg::{
-    JointState, MESSAGE_ENCODING, MsgType, PoseStamped, RosMessage, RosPose, TfMessage,
+    JointState, MESSAGE_ENCODING, MsgType, PoseStamped, RosMessage, RosPose, StringMsg, TfMessage,
 };
 use crate::scan::{self, Scan, ScannedMessage};
 use crate::topics::{ObjectSource, TopicMap};
@@ -211,6 +211,56 @@ fn ground_truth(path: &Path, scan: &Scan) -> Result<Option<GroundTruth>> {
             path: path.to_path_buf(),
             problem: format!("{GROUND_TRUTH_METADATA}: {e}"),
         })
+}
+
+/// A simulator's ground truth published on the map's ground-truth topic (the last message of
+/// the episode): JSON of a [`GroundTruth`] whose times are header-stamp seconds since the
+/// epoch, here rebased onto the episode's time origin.
+fn ground_truth_topic(
+    path: &Path,
+    scan: &Scan,
+    map: &TopicMap,
+    origin: i64,
+) -> Result<Option<GroundTruth>> {
+    let Some(topic) = &map.ground_truth else {
+        return Ok(None);
+    };
+    let channels: Vec<u16> = scan
+        .channels
+        .iter()
+        .filter(|(_, c)| &c.topic == topic)
+        .map(|(id, _)| *id)
+        .collect();
+    let Some((index, m)) = scan
+        .messages
+        .iter()
+        .enumerate()
+        .rev()
+        .find(|(_, m)| channels.contains(&m.channel_id))
+    else {
+        return Ok(None);
+    };
+    let msg = StringMsg::from_cdr(&m.data).map_err(|source| RecorderError::Cdr {
+        path: path.to_path_buf(),
+        topic: topic.clone(),
+        index,
+        log_time_ns: m.log_time,
+        source,
+    })?;
+    let mut gt: GroundTruth =
+        serde_json::from_str(&msg.data).map_err(|e| RecorderError::Metadata {
+            path: path.to_path_buf(),
+            problem: format!("topic {topic}: not a ground truth: {e}"),
+        })?;
+    let o = origin as f64 * 1e-9;
+    for g in &mut gt.grasps {
+        g.start -= o;
+        g.end -= o;
+    }
+    for c in &mut gt.skill_changes {
+        c.t -= o;
+    }
+    Ok(Some(gt))
 }
 
 pub(crate) fn episode_meta(
@@ -645,7 +695,10 @@ pub(crate) fn interpret(
     let demo = Demonstration {
         arms,
         frames,
-        ground_truth: ground_truth(path, scan)?,
+        ground_truth: match ground_truth(path, scan)? {
+            Some(gt) => Some(gt),
+            None => ground_truth_topic(path, scan, map, origin)?,
+        },
     };
     Ok(Episode {
         path: path.to_path_buf(),

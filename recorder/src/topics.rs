@@ -125,7 +125,16 @@ pub struct TopicMap {
     /// without cameras serialise exactly as before.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub cameras: BTreeMap<String, CameraTopic>,
+    /// A simulator's ground truth (`std_msgs/msg/String`, JSON; see [`GROUND_TRUTH_TOPIC`]):
+    /// recorded when present, turned into the episode's ground truth by the reader. Off
+    /// unless asked for (`dynamac record --ground-truth`): a real robot has none, and a map
+    /// without it serialises exactly as before.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground_truth: Option<String>,
 }
+
+/// The topic `dynamac sim-robot --ground-truth` publishes its ground truth on.
+pub const GROUND_TRUTH_TOPIC: &str = "/dynamac/ground_truth";
 
 /// The role a topic plays, for error messages and type checks.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -233,6 +242,17 @@ impl TopicMap {
                 },
             ));
         }
+        if let Some(t) = &self.ground_truth {
+            out.push((
+                t.clone(),
+                Role {
+                    what: "ground truth".into(),
+                    msg_type: MsgType::String,
+                    shareable: false,
+                    required: false,
+                },
+            ));
+        }
         out
     }
 
@@ -330,6 +350,12 @@ impl TopicMap {
         diff_entries("arm", "topics", &self.arms, &other.arms, &mut out);
         diff_entries("object", "source", &self.objects, &other.objects, &mut out);
         diff_entries("camera", "topic", &self.cameras, &other.cameras, &mut out);
+        if self.ground_truth != other.ground_truth {
+            out.push(format!(
+                "ground truth topic {:?} vs {:?}",
+                self.ground_truth, other.ground_truth
+            ));
+        }
         out
     }
 
@@ -431,6 +457,7 @@ impl Preset {
             arms: BTreeMap::new(),
             objects: BTreeMap::new(),
             cameras: BTreeMap::new(),
+            ground_truth: None,
         };
         for arm in &arm_names {
             let t = &self.arm;

@@ -53,7 +53,7 @@ impl Drop for Reap {
 
 /// Starts `sim-robot` and returns it with the length of its demonstration (from the first
 /// stderr line), after which its remaining stderr is drained in the background.
-fn sim_robot(bin: &Path, domain: u16, seed: u64, hold: f64) -> (Reap, f64) {
+fn sim_robot(bin: &Path, domain: u16, seed: u64, hold: f64, truth: bool) -> (Reap, f64) {
     let mut c = Command::new(bin)
         .args([
             "sim-robot",
@@ -70,6 +70,7 @@ fn sim_robot(bin: &Path, domain: u16, seed: u64, hold: f64) -> (Reap, f64) {
             &seed.to_string(),
         ])
         .args(["--hold", &hold.to_string()])
+        .args(truth.then_some("--ground-truth"))
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -91,7 +92,13 @@ fn sim_robot(bin: &Path, domain: u16, seed: u64, hold: f64) -> (Reap, f64) {
     (Reap(c), len)
 }
 
-fn record(bin: &Path, dataset: &Path, domain: u16, duration: f64, wait: f64) -> Command {
+fn record(
+    bin: &Path,
+    dataset: &Path,
+    domain: u16,
+    (duration, wait): (f64, f64),
+    truth: bool,
+) -> Command {
     let mut c = Command::new(bin);
     c.arg("record")
         .arg(dataset)
@@ -108,7 +115,8 @@ fn record(bin: &Path, dataset: &Path, domain: u16, duration: f64, wait: f64) -> 
             &domain.to_string(),
             "--wait",
             &wait.to_string(),
-        ]);
+        ])
+        .args(truth.then_some("--ground-truth"));
     c
 }
 
@@ -121,10 +129,10 @@ fn sim_robot_to_record_to_train_across_processes() {
     // Two rounds (the trainer needs two demonstrations); the second appends to the dataset.
     for seed in 0..2u64 {
         let t0 = Instant::now();
-        let (mut sim, len) = sim_robot(&bin, 81, seed, 2.0);
+        let (mut sim, len) = sim_robot(&bin, 81, seed, 2.0, true);
         // Recording starts when every topic is heard (inside the 2 s lead-in) and lasts
         // the motion plus 3 s, so it covers the whole demonstration.
-        let out = record(&bin, &ds, 81, len + 3.0, 20.0)
+        let out = record(&bin, &ds, 81, (len + 3.0, 20.0), true)
             .output()
             .expect("run record");
         let stderr = String::from_utf8_lossy(&out.stderr);
@@ -156,6 +164,15 @@ fn sim_robot_to_record_to_train_across_processes() {
             arm.ee.poses.len()
         );
         assert!(!demo.frames.is_empty(), "{}: no objects", p.display());
+        let truth = demo
+            .ground_truth
+            .as_ref()
+            .expect("the sim-robot's truth was recorded");
+        assert!(
+            truth.skill_changes.iter().any(|c| c.arm == "left"),
+            "{}: {truth:?}",
+            p.display()
+        );
     }
     let out = Command::new(&bin)
         .arg("train")
@@ -169,6 +186,23 @@ fn sim_robot_to_record_to_train_across_processes() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(ds.join("models/handover.dynamac.json").exists());
+    // The recorded truth scores the review of the live-recorded dataset.
+    let out = Command::new(&bin)
+        .arg("review")
+        .arg(&ds)
+        .output()
+        .expect("run review");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    eprintln!("{stdout}");
+    assert!(
+        stdout.contains("against the simulator's ground truth: links P 1.000 R 1.000 F1 1.000"),
+        "{stdout}"
+    );
 }
 
 #[test]
@@ -176,7 +210,7 @@ fn record_fails_naming_silent_topics_when_nothing_publishes() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let bin = dynamac_bin();
     let dir = tempfile::tempdir().expect("tmp");
-    let out = record(&bin, &dir.path().join("ds"), 82, 1.0, 2.0)
+    let out = record(&bin, &dir.path().join("ds"), 82, (1.0, 2.0), false)
         .output()
         .expect("run record");
     assert!(!out.status.success());
@@ -193,9 +227,9 @@ fn a_recording_killed_with_sigkill_is_recovered_to_its_last_chunk() {
     let bin = dynamac_bin();
     let dir = tempfile::tempdir().expect("tmp");
     let ds = dir.path().join("ds");
-    let (_sim, _len) = sim_robot(&bin, 83, 0, 2.0);
+    let (_sim, _len) = sim_robot(&bin, 83, 0, 2.0, false);
     let mut rec = Reap(
-        record(&bin, &ds, 83, 60.0, 20.0)
+        record(&bin, &ds, 83, (60.0, 20.0), false)
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()

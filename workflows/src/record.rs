@@ -25,6 +25,8 @@ pub struct RecordSetup {
     pub objects: Option<Vec<String>>,
     /// Control rate of a new dataset, Hz.
     pub rate_hz: f64,
+    /// Also record a simulator's ground truth ([`dynamac_recorder::GROUND_TRUTH_TOPIC`]).
+    pub ground_truth: bool,
 }
 
 impl RecordSetup {
@@ -55,7 +57,10 @@ impl RecordSetup {
             (None, Err(_), None) => Vec::new(),
         };
         let objs: Vec<&str> = objects.iter().map(String::as_str).collect();
-        let topics = TopicMap::from_preset(&self.preset, &[], &objs)?;
+        let mut topics = TopicMap::from_preset(&self.preset, &[], &objs)?;
+        if self.ground_truth {
+            topics.ground_truth = Some(dynamac_recorder::GROUND_TRUTH_TOPIC.into());
+        }
         let rate = existing.as_ref().map_or(self.rate_hz, |e| e.rate_hz);
         Ok(DatasetConfig::new(&task, rate, topics))
     }

@@ -8,10 +8,10 @@ use std::time::{Duration, Instant};
 use dynamac_core::{Control, Demonstration};
 use dynamac_recorder::live::{DdsOptions, Payload, TopicPublisher};
 use dynamac_recorder::msg::{
-    Header, JointState, MsgType, PoseStamped, RosPose, TfMessage, TransformStamped,
+    Header, JointState, MsgType, PoseStamped, RosPose, StringMsg, TfMessage, TransformStamped,
 };
 use dynamac_recorder::writer::wall_now_ns;
-use dynamac_recorder::{ObjectSource, TopicMap};
+use dynamac_recorder::{GROUND_TRUTH_TOPIC, ObjectSource, TopicMap};
 
 use crate::{Error, Result};
 
@@ -30,6 +30,9 @@ pub struct SimRobotSpec {
     pub rate_scale: f64,
     /// Seconds of holding the first pose before each demonstration and the last after.
     pub hold_s: f64,
+    /// Also publish the simulator's ground truth (grasps, skill changes) as JSON on
+    /// [`GROUND_TRUTH_TOPIC`], once a second, so `record --ground-truth` stores it.
+    pub ground_truth: bool,
 }
 
 /// One demonstration about to be played.
@@ -105,7 +108,10 @@ pub fn run(
         field: "episodes",
         problem: "no demonstrations to play".into(),
     })?;
-    let topics = crate::sim_data::topic_map(first, &spec.preset)?;
+    let mut topics = crate::sim_data::topic_map(first, &spec.preset)?;
+    if spec.ground_truth {
+        topics.ground_truth = Some(GROUND_TRUTH_TOPIC.into());
+    }
     let object_topics: Vec<String> = topics
         .objects
         .values()
@@ -115,7 +121,8 @@ pub fn run(
         .channels()
         .into_iter()
         .map(|(t, ty)| {
-            let fast = !object_topics.contains(&t);
+            // Robot state is best-effort at 1 kHz; objects and the ground truth are reliable.
+            let fast = !object_topics.contains(&t) && topics.ground_truth.as_ref() != Some(&t);
             (t, ty, fast)
         })
         .collect();
@@ -176,9 +183,30 @@ fn play(
     let steps = (total / arm_dt).ceil() as usize;
     let t0 = Instant::now();
     let wall0 = wall_now_ns();
+    // The truth in header-stamp seconds: demonstration time `td` is stamped
+    // `wall0 + (td - lo + hold)`.
+    let truth = topics.ground_truth.as_ref().and_then(|topic| {
+        let mut gt = demo.ground_truth.clone()?;
+        let shift = wall0 as f64 * 1e-9 - lo + spec.hold_s;
+        for g in &mut gt.grasps {
+            g.start += shift;
+            g.end += shift;
+        }
+        for c in &mut gt.skill_changes {
+            c.t += shift;
+        }
+        let data = serde_json::to_string(&gt).ok()?;
+        Some((topic.clone(), StringMsg { data }))
+    });
+    let once_a_second = (1.0 / arm_dt).round().max(1.0) as usize;
     for i in 0..steps {
         if control.is_cancelled() {
             return;
+        }
+        if let Some((topic, msg)) = &truth
+            && i % once_a_second == 0
+        {
+            out.send(topic, Payload::Text(msg.clone()));
         }
         let due = t0 + Duration::from_secs_f64(i as f64 * arm_dt);
         if let Some(d) = due.checked_duration_since(Instant::now()) {

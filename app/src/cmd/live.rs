@@ -74,6 +74,10 @@ pub struct RecordArgs {
     /// Who demonstrates.
     #[arg(long, default_value = "")]
     pub operator: String,
+    /// Also record the simulator's ground truth that `sim-robot --ground-truth` publishes, so
+    /// `dynamac review` can score the dataset (part of the dataset's setup).
+    #[arg(long)]
+    pub ground_truth: bool,
     #[command(flatten)]
     pub dds: DdsArgs,
 }
@@ -86,6 +90,7 @@ impl RecordArgs {
             task: self.task.clone(),
             objects: self.objects.clone(),
             rate_hz: self.rate_hz,
+            ground_truth: self.ground_truth,
         }
     }
 }
@@ -178,6 +183,10 @@ pub struct SimRobotArgs {
     /// Seconds of holding the first pose before each demonstration and the last after.
     #[arg(long, default_value_t = 1.0)]
     pub hold: f64,
+    /// Also publish the simulator's ground truth (grasps, skill changes) as JSON on
+    /// /dynamac/ground_truth, for `record --ground-truth`.
+    #[arg(long)]
+    pub ground_truth: bool,
     #[command(flatten)]
     pub dds: DdsArgs,
 }
@@ -191,6 +200,7 @@ pub fn sim_robot(a: SimRobotArgs) -> Result<()> {
         seed: a.seed,
         rate_scale: a.rate_scale,
         hold_s: a.hold,
+        ground_truth: a.ground_truth,
     };
     let stop = stop_flag()?;
     let published = sim_robot::run(

@@ -15,7 +15,7 @@ use ros2_client::{
 };
 
 use crate::error::{RecorderError, Result};
-use crate::msg::{CompressedImage, Image, JointState, MsgType, PoseStamped, TfMessage};
+use crate::msg::{CompressedImage, Image, JointState, MsgType, PoseStamped, StringMsg, TfMessage};
 
 /// Where the DDS participant talks; the default is domain 0 on every interface.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -99,6 +99,7 @@ fn type_name(t: MsgType) -> MessageTypeName {
         MsgType::TfMessage => MessageTypeName::new("tf2_msgs", "TFMessage"),
         MsgType::Image => MessageTypeName::new("sensor_msgs", "Image"),
         MsgType::CompressedImage => MessageTypeName::new("sensor_msgs", "CompressedImage"),
+        MsgType::String => MessageTypeName::new("std_msgs", "String"),
     }
 }
 
@@ -126,6 +127,8 @@ pub enum Payload {
     Image(Image),
     /// `sensor_msgs/msg/CompressedImage`.
     CompressedImage(CompressedImage),
+    /// `std_msgs/msg/String`.
+    Text(StringMsg),
 }
 
 impl Payload {
@@ -140,6 +143,8 @@ impl Payload {
                 .map_or(0, |t| t.header.stamp.as_nanos()),
             Payload::Image(m) => m.header.stamp.as_nanos(),
             Payload::CompressedImage(m) => m.header.stamp.as_nanos(),
+            // No header: the receive time stands in (see the writer).
+            Payload::Text(_) => 0,
         }
     }
 }
@@ -151,6 +156,7 @@ pub(crate) enum TypedSubscription {
     Tf(Subscription<TfMessage>),
     Image(Subscription<Image>),
     CompressedImage(Subscription<CompressedImage>),
+    Text(Subscription<StringMsg>),
 }
 
 impl TypedSubscription {
@@ -170,6 +176,7 @@ impl TypedSubscription {
             MsgType::CompressedImage => {
                 Self::CompressedImage(node.create_subscription(&tp, Some(qos)).map_err(e)?)
             }
+            MsgType::String => Self::Text(node.create_subscription(&tp, Some(qos)).map_err(e)?),
         })
     }
 
@@ -184,6 +191,7 @@ impl TypedSubscription {
             Self::CompressedImage(s) => s
                 .take()
                 .map(|o| o.map(|(m, _)| Payload::CompressedImage(m))),
+            Self::Text(s) => s.take().map(|o| o.map(|(m, _)| Payload::Text(m))),
         };
         r.map_err(|e| e.to_string())
     }
@@ -200,6 +208,7 @@ impl TypedSubscription {
             Self::Tf(s) => s.register(registry, token, Interest::READABLE),
             Self::Image(s) => s.register(registry, token, Interest::READABLE),
             Self::CompressedImage(s) => s.register(registry, token, Interest::READABLE),
+            Self::Text(s) => s.register(registry, token, Interest::READABLE),
         }
     }
 }
@@ -210,6 +219,7 @@ enum TypedPublisher {
     Tf(Publisher<TfMessage>),
     Image(Publisher<Image>),
     CompressedImage(Publisher<CompressedImage>),
+    Text(Publisher<StringMsg>),
 }
 
 /// Publishes the topics of a topic map: what a simulated robot (`dynamac sim-robot`), the
@@ -264,6 +274,9 @@ impl TopicPublisher {
                 MsgType::CompressedImage => TypedPublisher::CompressedImage(
                     node.create_publisher(&tp, Some(qos)).map_err(e)?,
                 ),
+                MsgType::String => {
+                    TypedPublisher::Text(node.create_publisher(&tp, Some(qos)).map_err(e)?)
+                }
             };
             publishers.insert(name.clone(), p);
         }
@@ -293,6 +306,9 @@ impl TopicPublisher {
                 p.publish(m).map_err(|x| e(x.to_string()))
             }
             (TypedPublisher::CompressedImage(p), Payload::CompressedImage(m)) => {
+                p.publish(m).map_err(|x| e(x.to_string()))
+            }
+            (TypedPublisher::Text(p), Payload::Text(m)) => {
                 p.publish(m).map_err(|x| e(x.to_string()))
             }
             _ => Err(e("message type does not match the topic's".into())),

@@ -667,6 +667,7 @@ fn write_sample(w: &mut EpisodeWriter, names: &[String], s: &Sample) -> Result<(
         Payload::Tf(m) => w.write_tf(topic, s.log_ns, m),
         Payload::Image(m) => w.write_message(topic, s.log_ns, publish, m),
         Payload::CompressedImage(m) => w.write_message(topic, s.log_ns, publish, m),
+        Payload::Text(m) => w.write_message(topic, s.log_ns, s.log_ns, m),
     }
 }
 

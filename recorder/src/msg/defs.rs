@@ -112,3 +112,9 @@ pub const COMPRESSED_IMAGE: &str = concat!(
 /// RIHS01 type hash of `sensor_msgs/msg/CompressedImage` (Iron and later).
 pub const COMPRESSED_IMAGE_HASH: &str =
     "RIHS01_15640771531571185e2efc8a100baf923961a4d15d5569652e6cb6691e8e371a";
+
+/// Schema text of `std_msgs/msg/String` (no dependencies).
+pub const STRING: &str = "string data\n";
+/// RIHS01 type hash of `std_msgs/msg/String` (Iron and later; `rosbags` `hash_rihs01`).
+pub const STRING_HASH: &str =
+    "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18";

@@ -10,8 +10,8 @@ mod types;
 
 pub use cdr::{CDR_LE_HEADER, CdrError, CdrReader, CdrWriter};
 pub use types::{
-    CompressedImage, Header, Image, JointState, PoseStamped, Quat, RosMessage, RosPose, TfMessage,
-    Time, TransformStamped, Vector3,
+    CompressedImage, Header, Image, JointState, PoseStamped, Quat, RosMessage, RosPose, StringMsg,
+    TfMessage, Time, TransformStamped, Vector3,
 };
 
 /// Message encoding of every channel we write (rosbag2's name for plain CDR).
@@ -34,6 +34,8 @@ pub enum MsgType {
     Image,
     /// `sensor_msgs/msg/CompressedImage`.
     CompressedImage,
+    /// `std_msgs/msg/String`.
+    String,
 }
 
 impl MsgType {
@@ -45,6 +47,7 @@ impl MsgType {
             MsgType::TfMessage => TfMessage::TYPE,
             MsgType::Image => Image::TYPE,
             MsgType::CompressedImage => CompressedImage::TYPE,
+            MsgType::String => StringMsg::TYPE,
         }
     }
 
@@ -62,6 +65,7 @@ impl MsgType {
             MsgType::TfMessage => TfMessage::DEFINITION,
             MsgType::Image => Image::DEFINITION,
             MsgType::CompressedImage => CompressedImage::DEFINITION,
+            MsgType::String => StringMsg::DEFINITION,
         }
     }
 
@@ -73,6 +77,7 @@ impl MsgType {
             MsgType::TfMessage => TfMessage::TYPE_HASH,
             MsgType::Image => Image::TYPE_HASH,
             MsgType::CompressedImage => CompressedImage::TYPE_HASH,
+            MsgType::String => StringMsg::TYPE_HASH,
         }
     }
 
@@ -89,6 +94,7 @@ impl MsgType {
             "sensor_msgs/msg/CompressedImage" | "sensor_msgs/CompressedImage" => {
                 Some(MsgType::CompressedImage)
             }
+            "std_msgs/msg/String" | "std_msgs/String" => Some(MsgType::String),
             _ => None,
         }
     }
@@ -114,5 +120,10 @@ mod tests {
             assert_eq!(MsgType::from_name(t.name()), Some(t));
             assert!(t.type_hash().starts_with("RIHS01_"));
         }
+        assert_eq!(
+            MsgType::from_name("std_msgs/msg/String"),
+            Some(MsgType::String)
+        );
+        assert_eq!(MsgType::String.definition(), "string data\n");
     }
 }

@@ -443,9 +443,46 @@ impl RosMessage for CompressedImage {
     }
 }
 
+/// `std_msgs/msg/String`: a simulator's ground truth (JSON) travels on one.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct StringMsg {
+    /// The text.
+    pub data: String,
+}
+
+impl RosMessage for StringMsg {
+    const TYPE: &'static str = "std_msgs/msg/String";
+    const DEFINITION: &'static str = defs::STRING;
+    const TYPE_HASH: &'static str = defs::STRING_HASH;
+
+    fn write_fields(&self, w: &mut CdrWriter) {
+        w.reserve(8 + self.data.len());
+        w.string(&self.data);
+    }
+
+    fn read_fields(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
+        Ok(Self {
+            data: r.string("data")?,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn strings_round_trip_and_truncation_is_an_error() {
+        let m = StringMsg {
+            data: "{\"grasps\":[]}".into(),
+        };
+        let b = m.to_cdr();
+        assert_eq!(StringMsg::from_cdr(&b).expect("decode"), m);
+        for n in 0..b.len() {
+            assert!(StringMsg::from_cdr(&b[..n]).is_err());
+        }
+        assert_eq!(serde_decode::<StringMsg>(&b), m);
+    }
 
     #[test]
     fn time_from_negative_nanos_keeps_nanosec_in_range() {
