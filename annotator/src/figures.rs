@@ -463,44 +463,28 @@ fn draw_selection<DB: DrawingBackend>(
                     bar
                 }))
                 .map_err(err)?;
+            // Each bar's ω right of it and clear of the τ_ω line; a linked frame says so.
             chart
-                .draw_series(
-                    skill
-                        .frames
-                        .iter()
-                        .enumerate()
-                        .filter(|(_, f)| !f.linked)
-                        .map(|(i, f)| {
-                            // Right of the bar, and clear of the τ_ω line.
-                            let x = f.omega.clamp(0.0, 1.0);
-                            let x = if x < review.tau_omega + 0.1 {
-                                x.max(review.tau_omega) + 0.02
-                            } else {
-                                x + 0.01
-                            };
-                            Text::new(
-                                format!("{:.2}", f.omega),
-                                (x, SegmentValue::CenterOf(i)),
-                                (FAMILY, 11).into_font(),
-                            )
-                        }),
-                )
-                .map_err(err)?;
-            chart
-                .draw_series(
-                    skill
-                        .frames
-                        .iter()
-                        .enumerate()
-                        .filter(|(_, f)| f.linked)
-                        .map(|(i, _)| {
-                            Text::new(
-                                "linked",
-                                (0.02, SegmentValue::CenterOf(i)),
-                                (FAMILY, 12).into_font().color(&LINK),
-                            )
-                        }),
-                )
+                .draw_series(skill.frames.iter().enumerate().map(|(i, f)| {
+                    if f.linked {
+                        return Text::new(
+                            "linked".to_string(),
+                            (0.02, SegmentValue::CenterOf(i)),
+                            (FAMILY, 12).into_font().color(&LINK),
+                        );
+                    }
+                    let x = f.omega.clamp(0.0, 1.0);
+                    let x = if x < review.tau_omega + 0.1 {
+                        x.max(review.tau_omega) + 0.02
+                    } else {
+                        x + 0.01
+                    };
+                    Text::new(
+                        format!("{:.2}", f.omega),
+                        (x, SegmentValue::CenterOf(i)),
+                        (FAMILY, 11).into_font(),
+                    )
+                }))
                 .map_err(err)?;
             chart
                 .draw_series(DashedLineSeries::new(
