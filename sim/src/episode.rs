@@ -32,6 +32,8 @@ pub struct EpisodeResult {
 /// Records every physics step of a world into a demonstration.
 #[derive(Debug, Default)]
 pub(crate) struct Recorder {
+    /// World time of the first recorded step: recorded times start at 0 there.
+    pub(crate) t0: f64,
     t: Vec<f64>,
     ee: BTreeMap<String, Vec<Pose>>,
     gripper: BTreeMap<String, Vec<f64>>,
@@ -42,7 +44,7 @@ pub(crate) struct Recorder {
 
 impl Recorder {
     pub(crate) fn record(&mut self, world: &World) {
-        self.t.push(world.t);
+        self.t.push(world.t - self.t0);
         for (name, arm) in &world.arms {
             self.ee.entry(name.clone()).or_default().push(arm.pose);
             self.gripper
@@ -61,6 +63,11 @@ impl Recorder {
 
     pub(crate) fn finish(self, world: &World) -> Result<Demonstration, SimError> {
         let mut truth = ground_truth(world);
+        for g in &mut truth.grasps {
+            g.start = (g.start - self.t0).max(0.0);
+            g.end -= self.t0;
+        }
+        truth.grasps.retain(|g| g.end > 0.0);
         for (name, cmd) in &self.gripper_cmd {
             let Some(opening) = self.gripper.get(name) else {
                 continue;

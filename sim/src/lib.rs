@@ -18,6 +18,7 @@ pub mod episode;
 pub mod error;
 pub mod eval;
 pub mod geometry;
+pub mod live;
 pub mod record;
 pub mod script;
 pub mod tasks;
@@ -30,6 +31,7 @@ pub use agent::{
 pub use dynamics::{Condition, DynamicsSpec, MoveKind, MoveSpec, PerturbSpec, Trigger};
 pub use episode::EpisodeResult;
 pub use error::SimError;
+pub use live::{Driver, LiveSim};
 pub use eval::{
     EvalSummary, ExpertAgent, evaluate, evaluate_with, rollout, run_episode, wilson_interval,
 };

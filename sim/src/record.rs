@@ -107,7 +107,7 @@ const FINAL_REST: f64 = 1.0;
 /// The final rest of every arm whose script stopped moving it at least [`FINAL_REST`] (to
 /// half a control step) before the episode ended, as a true skill change, unless a gripper
 /// change of that arm already ends its last skill there.
-fn add_final_rests(demo: &mut Demonstration, rests: &[(String, f64)], end: f64) {
+pub(crate) fn add_final_rests(demo: &mut Demonstration, rests: &[(String, f64)], end: f64) {
     let Some(truth) = demo.ground_truth.as_mut() else {
         return;
     };

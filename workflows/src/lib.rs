@@ -16,6 +16,11 @@
 //! * [`bench`] — the benchmark grid (a plain [`bench::BenchSpec`]) and its tables;
 //! * [`import`] — rosbag2 bags from elsewhere as dataset episodes;
 //! * [`agent`] — a trained policy as a DynaBench agent;
+//! * [`check`] — a new episode checked against its dataset (gripper events, skills, frames,
+//!   length), while the operator is still at the robot;
+//! * [`teleop`] — a person's velocity input as an arm's targets, behind a deadman;
+//! * [`sim_session`] — recording from the built-in sim robot on its own thread, driven by
+//!   the expert or by teleoperation;
 //! * `record`, `sim_robot` (feature `ros2`) — a live recording session and the simulated
 //!   robot publishing on ROS 2.
 //!
@@ -35,6 +40,7 @@
 
 pub mod agent;
 pub mod bench;
+pub mod check;
 pub mod dataset;
 pub mod describe;
 mod error;
@@ -44,8 +50,10 @@ pub mod import;
 pub mod record;
 pub mod review;
 pub mod sim_data;
+pub mod sim_session;
 #[cfg(feature = "ros2")]
 pub mod sim_robot;
+pub mod teleop;
 pub mod training;
 
 pub use error::{Error, Result};
