@@ -619,6 +619,33 @@ impl Editor {
         self.set_decision("frames", (arm, skill, frame), "selected", selected)
     }
 
+    /// Removes the person's decision on a link (`key` `links`) or a frame (`frames`), so
+    /// training decides again; whether there was one.
+    fn clear_decision(
+        &mut self,
+        key: &str,
+        (arm, skill, frame): (&str, usize, &str),
+    ) -> Result<bool, AnnotationError> {
+        let list = self.tables(key)?;
+        let before = list.len();
+        list.retain(|t| {
+            !(t.get("arm").and_then(|x| x.as_str()) == Some(arm)
+                && t.get("skill").and_then(|x| x.as_integer()) == Some(skill as i64)
+                && t.get("frame").and_then(|x| x.as_str()) == Some(frame))
+        });
+        Ok(before != list.len())
+    }
+
+    /// Lets training decide the link again.
+    pub fn clear_link(&mut self, arm: &str, skill: usize, frame: &str) -> Result<bool, AnnotationError> {
+        self.clear_decision("links", (arm, skill, frame))
+    }
+
+    /// Lets ω selection decide the frame again.
+    pub fn clear_frame(&mut self, arm: &str, skill: usize, frame: &str) -> Result<bool, AnnotationError> {
+        self.clear_decision("frames", (arm, skill, frame))
+    }
+
     /// The file's text as it would be saved.
     pub fn text(&self) -> String {
         self.doc.to_string()

@@ -32,6 +32,13 @@ enum Command {
     /// simulator's ground truth where the episodes carry one; writes Fig. 3 and Fig. 5 style
     /// figures (PNG and SVG).
     Review(cmd::review::Args),
+    /// Evaluate a model file on DynaBench in every condition of its task (static and dynamic
+    /// scenes), optionally beside static frames trained on the same dataset.
+    Evaluate(cmd::evaluate::Args),
+    /// The desktop studio: datasets, recording, review, training, export, evaluation and
+    /// teleoperation in one window.
+    #[cfg(feature = "gui")]
+    Studio(cmd::studio::Args),
     /// Validate a model file and print its arms, skills and selected frames (exit 1 with the
     /// named problem on an invalid file).
     Inspect(cmd::inspect::Args),
@@ -77,6 +84,9 @@ fn main() -> std::process::ExitCode {
         Command::Train(a) => cmd::train::run(a),
         Command::Review(a) => cmd::review::run(a),
         Command::Inspect(a) => cmd::inspect::run(a),
+        Command::Evaluate(a) => cmd::evaluate::run(a),
+        #[cfg(feature = "gui")]
+        Command::Studio(a) => cmd::studio::run(a),
         Command::Bench(a) => cmd::bench::run(a),
         #[cfg(feature = "ros2")]
         Command::Record(a) => cmd::live::record(a),

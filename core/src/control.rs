@@ -78,6 +78,11 @@ impl<'a> Control<'a> {
     pub fn is_cancelled(&self) -> bool {
         self.cancel.is_some_and(Cancel::is_cancelled)
     }
+
+    /// The cancel flag, to hand on to the parts of a call (each reporting its own progress).
+    pub fn cancel_flag(&self) -> Option<&'a Cancel> {
+        self.cancel
+    }
 }
 
 #[cfg(test)]

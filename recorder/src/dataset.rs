@@ -480,6 +480,28 @@ impl DatasetDir {
         self.save()
     }
 
+    /// Brings an episode back from `discarded/` (undoing [`DatasetDir::discard_episode`]):
+    /// under its old name when that is free, else under the next number.
+    pub fn restore_episode(&mut self, file: &str) -> Result<EpisodeEntry> {
+        let from = self.discarded_dir().join(file);
+        let back = self.episodes_dir().join(file);
+        let to = if back.exists() || episode_index(file).is_none() {
+            self.next_episode_path()
+        } else {
+            back
+        };
+        std::fs::rename(&from, &to)
+            .map_err(|e| RecorderError::io(&from, "moving back from discarded/", e))?;
+        match self.add_episode(&to) {
+            Ok(entry) => Ok(entry),
+            Err(e) => {
+                // Leave the file where it was rather than half-restored.
+                let _ = std::fs::rename(&to, &from);
+                Err(e)
+            }
+        }
+    }
+
     /// Recovers every `episodes/*.mcap.partial` left by a crash, adds the result to the
     /// dataset and moves the partial file to `discarded/`.
     pub fn recover_partials(&mut self) -> Result<Vec<RecoveryReport>> {

@@ -41,6 +41,21 @@ impl Loaded {
     }
 }
 
+impl Loaded {
+    /// Takes edited annotations (from [`dynamac_annotator::annotations::Editor::save`]) into
+    /// the loaded dataset. Returns `false`, changing nothing, when they keep other episodes
+    /// than before: the demos must then be read again with [`open`].
+    pub fn reannotate(&mut self, resolved: Resolved) -> bool {
+        if resolved.kept != self.annotations.kept {
+            return false;
+        }
+        self.episodes = resolved.overrides.demo_names.clone();
+        self.overrides = resolved.overrides.clone();
+        self.annotations = resolved;
+        true
+    }
+}
+
 /// Opens a dataset folder, reads every episode, and applies `annotations.toml` (checked
 /// against the episodes: nothing is trained on a file that does not fit).
 pub fn open(path: &Path) -> Result<Loaded> {

@@ -117,3 +117,48 @@ impl fmt::Display for ModelDescription {
         Ok(())
     }
 }
+
+/// What differs between two models of a task, one sentence per difference: skills gained or
+/// lost, frames selected or dropped, links found or lost. Empty when they decide the same.
+pub fn changes(old: &ModelDescription, new: &ModelDescription) -> Vec<String> {
+    let mut out = Vec::new();
+    if old.method != new.method {
+        out.push(format!("method {} → {}", old.method, new.method));
+    }
+    for arm in &new.arms {
+        let Some(before) = old.arms.iter().find(|a| a.name == arm.name) else {
+            out.push(format!("arm {} is new", arm.name));
+            continue;
+        };
+        if before.skills.len() != arm.skills.len() {
+            out.push(format!(
+                "{}: {} skills → {}",
+                arm.name,
+                before.skills.len(),
+                arm.skills.len()
+            ));
+        }
+        for (k, (a, b)) in before.skills.iter().zip(&arm.skills).enumerate() {
+            let names = |v: &[(String, f64)]| v.iter().map(|x| x.0.clone()).collect::<Vec<_>>();
+            let (sa, sb) = (names(&a.selected), names(&b.selected));
+            for f in sb.iter().filter(|f| !sa.contains(f)) {
+                out.push(format!("{} skill {k}: now follows {f}", arm.name));
+            }
+            for f in sa.iter().filter(|f| !sb.contains(f)) {
+                out.push(format!("{} skill {k}: no longer follows {f}", arm.name));
+            }
+            for f in b.linked.iter().filter(|f| !a.linked.contains(f)) {
+                out.push(format!("{} skill {k}: {f} now linked", arm.name));
+            }
+            for f in a.linked.iter().filter(|f| !b.linked.contains(f)) {
+                out.push(format!("{} skill {k}: {f} no longer linked", arm.name));
+            }
+        }
+    }
+    for arm in &old.arms {
+        if !new.arms.iter().any(|a| a.name == arm.name) {
+            out.push(format!("arm {} is gone", arm.name));
+        }
+    }
+    out
+}

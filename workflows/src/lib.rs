@@ -46,6 +46,7 @@ pub mod describe;
 mod error;
 pub mod evaluate;
 pub mod import;
+pub mod keys;
 #[cfg(feature = "ros2")]
 pub mod record;
 pub mod review;

@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod demo;
+pub mod evaluate;
 pub mod inspect;
 #[cfg(feature = "ros2")]
 pub mod keys;
@@ -9,4 +10,6 @@ pub mod keys;
 pub mod live;
 pub mod record;
 pub mod review;
+#[cfg(feature = "gui")]
+pub mod studio;
 pub mod train;

@@ -1,0 +1,231 @@
+//! Teleoperate: drive either arm of the sim robot from the keyboard or by dragging in the 3D
+//! view, behind a deadman, and record while doing so; demos made this way train like
+//! kinesthetic ones.
+//!
+//! Input becomes targets in `dynamac_workflows::teleop` on the sim robot's thread, at the
+//! control rate; input older than 100 ms counts as released, so a stalled window stops the
+//! arm. Real arms go through the safety layer of the "Commanding a robot" issue, which is not
+//! built yet; this screen drives the sim robot only.
+
+use dynamac_sim::Driver;
+use dynamac_workflows::teleop::{CommandFrame, Teleop, TeleopInput};
+use nalgebra::Vector3;
+
+use crate::app::Studio;
+use crate::screens::record::scene_of;
+use crate::view3d;
+
+/// State of the Teleoperate screen.
+#[derive(Debug)]
+pub struct TeleopState {
+    /// Arm driven.
+    pub arm: String,
+    /// Axes of the input.
+    pub frame: CommandFrame,
+    /// Speed scaling in (0, 1].
+    pub speed_scale: f64,
+    /// Gripper command (open).
+    pub gripper_open: bool,
+    /// The settings the sim robot was last given.
+    sent: Option<(String, CommandFrame, f64)>,
+    /// A world-space drag of the gizmo this frame, metres.
+    drag: Vector3<f64>,
+    /// The last input sent.
+    pub last_input: TeleopInput,
+}
+
+impl Default for TeleopState {
+    fn default() -> Self {
+        Self {
+            arm: "left".into(),
+            frame: CommandFrame::World,
+            speed_scale: 0.5,
+            gripper_open: true,
+            sent: None,
+            drag: Vector3::zeros(),
+            last_input: TeleopInput::default(),
+        }
+    }
+}
+
+impl TeleopState {
+    /// Nothing of its own runs in the background (the sim robot belongs to Record).
+    pub fn shut_down(&mut self) {}
+}
+
+/// Held keys → input. The deadman is Shift.
+fn keyboard_input(i: &egui::InputState) -> TeleopInput {
+    let axis = |pos: egui::Key, neg: egui::Key| -> f64 {
+        f64::from(u8::from(i.key_down(pos))) - f64::from(u8::from(i.key_down(neg)))
+    };
+    use egui::Key as K;
+    TeleopInput {
+        deadman: i.modifiers.shift,
+        linear: Vector3::new(axis(K::W, K::S), axis(K::A, K::D), axis(K::R, K::F)),
+        angular: Vector3::new(axis(K::L, K::J), axis(K::I, K::K), axis(K::Q, K::E)),
+        gripper_open: None,
+    }
+}
+
+impl Studio {
+    pub(crate) fn teleop_ui(&mut self, ui: &mut egui::Ui) {
+        self.poll_sim();
+        let arms: Vec<String> = self
+            .record
+            .session
+            .as_ref()
+            .map(|s| s.snapshot().ee.keys().cloned().collect())
+            .unwrap_or_default();
+        if !arms.is_empty() && !arms.contains(&self.teleop.arm) {
+            self.teleop.arm = arms[0].clone();
+        }
+        // Settings and input go to the sim robot's thread every frame.
+        let typing = ui.ctx().egui_wants_keyboard_input();
+        let mut input = if typing {
+            TeleopInput::default()
+        } else {
+            ui.input(keyboard_input)
+        };
+        if !typing {
+            ui.input_mut(|i| {
+                if i.consume_key(egui::Modifiers::NONE, egui::Key::O) {
+                    self.teleop.gripper_open = true;
+                }
+                if i.consume_key(egui::Modifiers::NONE, egui::Key::C) {
+                    self.teleop.gripper_open = false;
+                }
+                if i.consume_key(egui::Modifiers::NONE, egui::Key::T) {
+                    self.teleop.frame = match self.teleop.frame {
+                        CommandFrame::World => CommandFrame::Tool,
+                        CommandFrame::Tool => CommandFrame::World,
+                    };
+                }
+                if i.consume_key(egui::Modifiers::NONE, egui::Key::Plus)
+                    || i.consume_key(egui::Modifiers::NONE, egui::Key::Equals)
+                {
+                    self.teleop.speed_scale = (self.teleop.speed_scale * 1.25).min(1.0);
+                }
+                if i.consume_key(egui::Modifiers::NONE, egui::Key::Minus) {
+                    self.teleop.speed_scale = (self.teleop.speed_scale / 1.25).max(0.05);
+                }
+            });
+        }
+        if self.teleop.drag.norm() > 0.0 {
+            // A gizmo drag moves the target at the speed the hand moved, within the limits.
+            let dt = ui.input(|i| i.stable_dt).max(1e-3) as f64;
+            let top = 0.25 * self.teleop.speed_scale.max(1e-3);
+            input.linear = (self.teleop.drag / dt / top).map(|x| x.clamp(-1.0, 1.0));
+            input.deadman = true;
+            self.teleop.drag = Vector3::zeros();
+        }
+        input.gripper_open = Some(self.teleop.gripper_open);
+        if let Some(s) = &self.record.session {
+            let want = (self.teleop.arm.clone(), self.teleop.frame, self.teleop.speed_scale);
+            if self.teleop.sent.as_ref() != Some(&want) {
+                let mut t = Teleop::new(&want.0);
+                t.frame = want.1;
+                t.speed_scale = want.2;
+                s.set_teleop(t);
+                self.teleop.sent = Some(want);
+            }
+            s.input(input);
+            self.recording_keys(ui, Driver::Teleop);
+        } else {
+            self.teleop.sent = None;
+        }
+        self.teleop.last_input = input;
+
+        egui::Panel::left("teleop-controls")
+            .resizable(false)
+            .exact_size(380.0)
+            .show(ui, |ui| {
+                ui.heading("Sim robot");
+                match &self.record.session {
+                    None => {
+                        ui.label("Teleoperate the built-in sim robot and record what you do.");
+                        if ui.button("Connect to the sim robot").clicked() {
+                            self.connect_sim();
+                        }
+                    }
+                    Some(_) => {
+                        if ui.button("Disconnect").clicked() {
+                            self.disconnect_sim();
+                        }
+                    }
+                }
+                ui.weak("Real arms: through the safety layer of `dynamac teleop` (not built yet).");
+                ui.separator();
+                ui.heading("Input");
+                egui::Grid::new("teleop-settings").num_columns(2).show(ui, |ui| {
+                    ui.label("Arm");
+                    egui::ComboBox::from_id_salt("teleop-arm")
+                        .selected_text(&self.teleop.arm)
+                        .show_ui(ui, |ui| {
+                            for a in &arms {
+                                ui.selectable_value(&mut self.teleop.arm, a.clone(), a);
+                            }
+                        });
+                    ui.end_row();
+                    ui.label("Command frame");
+                    ui.horizontal(|ui| {
+                        ui.selectable_value(&mut self.teleop.frame, CommandFrame::World, "world")
+                            .on_hover_text("Keys move along world axes (T toggles)");
+                        ui.selectable_value(&mut self.teleop.frame, CommandFrame::Tool, "tool")
+                            .on_hover_text("Keys move along the tool's axes (T toggles)");
+                    });
+                    ui.end_row();
+                    ui.label("Speed");
+                    ui.add(
+                        egui::Slider::new(&mut self.teleop.speed_scale, 0.05..=1.0)
+                            .text("× 0.25 m/s, 0.5 rad/s")
+                            .fixed_decimals(2),
+                    )
+                    .on_hover_text("+ / − change it");
+                    ui.end_row();
+                    ui.label("Gripper");
+                    ui.horizontal(|ui| {
+                        ui.selectable_value(&mut self.teleop.gripper_open, true, "open")
+                            .on_hover_text("O");
+                        ui.selectable_value(&mut self.teleop.gripper_open, false, "closed")
+                            .on_hover_text("C");
+                    });
+                    ui.end_row();
+                });
+                let enabled = self
+                    .record
+                    .session
+                    .as_ref()
+                    .is_some_and(|s| s.snapshot().teleop_enabled);
+                if enabled {
+                    ui.colored_label(egui::Color32::from_rgb(60, 180, 60), "deadman held: moving");
+                } else {
+                    ui.label("deadman released: the arm holds (hold Shift to move)");
+                }
+                ui.label(
+                    "Keys: W/S x, A/D y, R/F z; J/L roll, I/K pitch, Q/E yaw; O/C gripper; \
+                     Shift-drag in the view moves the target.",
+                );
+                ui.separator();
+                let snap = self.record.session.as_ref().map(|s| s.snapshot());
+                if let Some(snap) = &snap {
+                    self.recording_buttons(ui, snap, Driver::Teleop);
+                }
+            });
+        egui::CentralPanel::default().show(ui, |ui| {
+            let Some(snap) = self.record.session.as_ref().map(|s| s.snapshot()) else {
+                ui.weak("Connect to the sim robot to drive it.");
+                return;
+            };
+            let mut scene = scene_of(&snap);
+            if let Some(p) = snap.ee.get(&self.teleop.arm) {
+                scene.marker = Some((*p, format!("driving {}", self.teleop.arm)));
+            }
+            let size = ui.available_size();
+            let mut drag = Vector3::zeros();
+            let mut on_drag = |d: Vector3<f64>| drag += d;
+            view3d::show(ui, &scene, &mut self.record.camera, size, Some(&mut on_drag));
+            self.teleop.drag += drag;
+            self.discard_dialog(ui, Driver::Teleop);
+        });
+    }
+}
