@@ -637,12 +637,22 @@ impl Editor {
     }
 
     /// Lets training decide the link again.
-    pub fn clear_link(&mut self, arm: &str, skill: usize, frame: &str) -> Result<bool, AnnotationError> {
+    pub fn clear_link(
+        &mut self,
+        arm: &str,
+        skill: usize,
+        frame: &str,
+    ) -> Result<bool, AnnotationError> {
         self.clear_decision("links", (arm, skill, frame))
     }
 
     /// Lets ω selection decide the frame again.
-    pub fn clear_frame(&mut self, arm: &str, skill: usize, frame: &str) -> Result<bool, AnnotationError> {
+    pub fn clear_frame(
+        &mut self,
+        arm: &str,
+        skill: usize,
+        frame: &str,
+    ) -> Result<bool, AnnotationError> {
         self.clear_decision("frames", (arm, skill, frame))
     }
 

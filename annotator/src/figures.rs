@@ -15,8 +15,9 @@ use thiserror::Error;
 use crate::review::{ArmReview, Review};
 use dynamac_trainer::FrameKind;
 
-/// DejaVu Sans (its licence is beside it), so figures render the same on every machine.
-static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+/// DejaVu Sans (bundled, so figures and the studio draw the same glyphs on every machine:
+/// arrows, Greek, symbols).
+pub static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 const FAMILY: &str = "sans-serif";
 
 /// A figure could not be drawn or written.

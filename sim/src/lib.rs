@@ -31,10 +31,10 @@ pub use agent::{
 pub use dynamics::{Condition, DynamicsSpec, MoveKind, MoveSpec, PerturbSpec, Trigger};
 pub use episode::EpisodeResult;
 pub use error::SimError;
-pub use live::{Driver, LiveSim};
 pub use eval::{
     EvalSummary, ExpertAgent, evaluate, evaluate_with, rollout, run_episode, wilson_interval,
 };
+pub use live::{Driver, LiveSim};
 pub use record::{DemoOptions, demonstrate, demonstrate_with, demonstrations, demonstrations_with};
 pub use tasks::{Config, Task, task, task_names};
 pub use world::{CONTROL_DT, CONTROL_EVERY, DT, World};

@@ -144,9 +144,7 @@ impl LiveSim {
 
     /// Seconds recorded so far.
     pub fn recorded_s(&self) -> f64 {
-        self.recorder
-            .as_ref()
-            .map_or(0.0, |r| self.world.t - r.t0)
+        self.recorder.as_ref().map_or(0.0, |r| self.world.t - r.t0)
     }
 
     /// Whether the expert (if it drives) has finished its script.

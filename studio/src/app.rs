@@ -113,12 +113,18 @@ pub struct Studio {
     pub messages: Vec<Message>,
     /// Whether the help screen is shown.
     pub help_open: bool,
-    pub(crate) datasets: DatasetsState,
-    pub(crate) record: RecordState,
-    pub(crate) review: ReviewState,
-    pub(crate) train: TrainState,
-    pub(crate) evaluate: EvalState,
-    pub(crate) teleop: TeleopState,
+    /// Datasets screen.
+    pub datasets: DatasetsState,
+    /// Record screen (and the sim robot).
+    pub record: RecordState,
+    /// Review screen.
+    pub review: ReviewState,
+    /// Train screen.
+    pub train: TrainState,
+    /// Export & evaluate screen.
+    pub evaluate: EvalState,
+    /// Teleoperate screen.
+    pub teleop: TeleopState,
     pub(crate) ctx: egui::Context,
 }
 
@@ -155,6 +161,17 @@ pub fn frame_color(name: &str) -> Color32 {
 impl Studio {
     /// A studio in `ctx`, opening `options.dataset` if given.
     pub fn new(ctx: &egui::Context, options: StudioOptions) -> Self {
+        // egui's own font has no arrows, τ or ●; DejaVu Sans (bundled) fills in.
+        for family in [egui::FontFamily::Proportional, egui::FontFamily::Monospace] {
+            ctx.add_font(egui::epaint::text::FontInsert::new(
+                &format!("DejaVuSans-{family:?}"),
+                egui::FontData::from_static(dynamac_annotator::figures::FONT),
+                vec![egui::epaint::text::InsertFontFamily {
+                    family,
+                    priority: egui::epaint::text::FontPriority::Lowest,
+                }],
+            ));
+        }
         let recent = options
             .recent_file
             .as_deref()
@@ -295,7 +312,11 @@ impl Studio {
                 }
             }
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
-                if ui.button("Help").on_hover_text("Keys and screens (F1)").clicked() {
+                if ui
+                    .button("Help")
+                    .on_hover_text("Keys and screens (F1)")
+                    .clicked()
+                {
                     self.help_open = !self.help_open;
                 }
                 match &self.open {
@@ -331,8 +352,11 @@ impl Studio {
                 Some(m) => {
                     ui.label(&m.text);
                 }
-                None => {
+                None if self.open.is_none() => {
                     ui.weak("Open a dataset (Datasets, F2), or create one from the sim.");
+                }
+                None => {
+                    ui.weak("F1: keys and screens");
                 }
             }
         });

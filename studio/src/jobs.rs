@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::mpsc::{self, Receiver, TryRecvError};
+use std::sync::mpsc::{self, Receiver};
 use std::time::Instant;
 
 use dynamac_core::{Cancel, Control};
@@ -59,10 +59,7 @@ impl<T: Send + 'static> Job<T> {
 
     /// The result once the work is over; `Some` exactly once.
     pub fn poll(&mut self) -> Option<T> {
-        match self.rx.try_recv() {
-            Ok(v) => Some(v),
-            Err(TryRecvError::Empty | TryRecvError::Disconnected) => None,
-        }
+        self.rx.try_recv().ok()
     }
 
     /// `(done, total)` as last reported.

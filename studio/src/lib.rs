@@ -21,19 +21,31 @@ pub use app::{Screen, Studio, StudioOptions};
 /// Every key of the studio, for the help screen and tooltips.
 pub const HELP_KEYS: &[(&str, &str)] = &[
     ("F1", "this help"),
-    ("F2 … F7", "Datasets, Record, Review, Train, Export & evaluate, Teleoperate"),
+    (
+        "F2 … F7",
+        "Datasets, Record, Review, Train, Export & evaluate, Teleoperate",
+    ),
     ("Ctrl+T", "train the open dataset"),
     ("Space", "Record / Teleoperate: start an episode"),
     ("→", "Record / Teleoperate: stop and save the episode"),
-    ("←", "Record / Teleoperate: discard the episode and start again"),
+    (
+        "←",
+        "Record / Teleoperate: discard the episode and start again",
+    ),
     ("Esc", "cancel the running job (training, evaluation)"),
-    ("Shift (hold)", "Teleoperate: deadman; nothing moves unless it is held"),
+    (
+        "Shift (hold)",
+        "Teleoperate: deadman; nothing moves unless it is held",
+    ),
     ("W / S, A / D, R / F", "Teleoperate: move along x, y, z"),
     ("J / L, I / K, Q / E", "Teleoperate: turn about x, y, z"),
     ("O / C", "Teleoperate: open / close the gripper"),
     ("+ / −", "Teleoperate: speed up / down"),
     ("T", "Teleoperate: command frame world ↔ tool"),
-    ("drag / scroll", "3D view: orbit / zoom (Shift-drag moves the teleop target)"),
+    (
+        "drag / scroll",
+        "3D view: orbit / zoom (Shift-drag moves the teleop target)",
+    ),
 ];
 
 /// Opens the studio window and runs it until it is closed.

@@ -20,6 +20,8 @@ pub struct Camera {
     pub span: f32,
     /// Point looked at.
     pub target: [f32; 3],
+    /// Follow the scene (look at the middle of what is shown) until the person moves the view.
+    pub auto: bool,
 }
 
 impl Default for Camera {
@@ -27,8 +29,9 @@ impl Default for Camera {
         Self {
             yaw: -2.2,
             pitch: 0.55,
-            span: 1.3,
+            span: 0.9,
             target: [0.45, 0.0, 0.1],
+            auto: true,
         }
     }
 }
@@ -61,7 +64,12 @@ pub struct Scene {
 
 impl Camera {
     fn basis(&self) -> (Vector3<f32>, Vector3<f32>, Vector3<f32>) {
-        let (cy, sy, cp, sp) = (self.yaw.cos(), self.yaw.sin(), self.pitch.cos(), self.pitch.sin());
+        let (cy, sy, cp, sp) = (
+            self.yaw.cos(),
+            self.yaw.sin(),
+            self.pitch.cos(),
+            self.pitch.sin(),
+        );
         // Direction from the target to the eye.
         let back = Vector3::new(cp * cy, cp * sy, sp);
         let right = Vector3::new(-sy, cy, 0.0);
@@ -121,6 +129,23 @@ pub fn show(
         "Drag to orbit, scroll to zoom, double-click to reset the view.\nShift-drag moves the teleoperation target (Teleoperate screen).",
     );
     let shift = ui.input(|i| i.modifiers.shift);
+    if cam.auto {
+        let pts: Vec<[f64; 3]> = scene
+            .grippers
+            .iter()
+            .map(|g| g.pose.translation.vector.into())
+            .chain(scene.frames.iter().map(|f| f.1.translation.vector.into()))
+            .collect();
+        if !pts.is_empty() {
+            let n = pts.len() as f64;
+            for k in 0..3 {
+                cam.target[k] = (pts.iter().map(|p| p[k]).sum::<f64>() / n) as f32;
+            }
+        }
+    }
+    if response.dragged() && !(shift && drag_plane.is_some()) {
+        cam.auto = false;
+    }
     if response.dragged() {
         let d = response.drag_delta();
         match drag_plane.as_mut() {
@@ -134,6 +159,7 @@ pub fn show(
     if response.hovered() {
         let scroll = ui.input(|i| i.smooth_scroll_delta.y);
         if scroll != 0.0 {
+            cam.auto = false;
             cam.span = (cam.span * (-scroll * 0.002).exp()).clamp(0.1, 10.0);
         }
     }
@@ -174,7 +200,10 @@ pub fn show(
     );
     for (path, color) in &scene.paths {
         let pts: Vec<Pos2> = path.iter().map(|p| cam.project(rect, p)).collect();
-        painter.add(egui::Shape::line(pts, Stroke::new(1.5, color.gamma_multiply(0.8))));
+        painter.add(egui::Shape::line(
+            pts,
+            Stroke::new(1.5, color.gamma_multiply(0.8)),
+        ));
     }
     let text = ui.visuals().text_color();
     for (name, pose) in &scene.frames {

@@ -220,6 +220,36 @@ pub fn check_episode(
     }
 }
 
+/// Checks episode `file` of the dataset at `dir` against the dataset's other episodes (what
+/// `dynamac record` prints after each saved episode).
+pub fn check_saved(
+    dir: &std::path::Path,
+    file: &str,
+    late_topics: &[String],
+) -> crate::Result<Verdict> {
+    let ds = dynamac_recorder::DatasetDir::open(dir)?;
+    let mut new = None;
+    let mut others = Vec::new();
+    for (entry, (_, demo)) in ds.episodes().iter().zip(ds.load_demonstrations()?) {
+        if entry.file == file {
+            new = Some(demo);
+        } else {
+            others.push(demo);
+        }
+    }
+    let new = new.ok_or_else(|| crate::Error::Invalid {
+        field: "episode",
+        problem: format!("{file} is not listed in {}", dir.display()),
+    })?;
+    Ok(check_episode(
+        file,
+        &new,
+        &others,
+        late_topics,
+        &SegmentationConfig::default(),
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -232,7 +262,13 @@ mod tests {
     #[test]
     fn a_demo_like_the_others_is_fine() {
         let d = demos(4);
-        let v = check_episode("0003.mcap", &d[3], &d[..3], &[], &SegmentationConfig::default());
+        let v = check_episode(
+            "0003.mcap",
+            &d[3],
+            &d[..3],
+            &[],
+            &SegmentationConfig::default(),
+        );
         assert!(v.ok(), "{v}");
         assert!(v.to_string().contains("looks fine"), "{v}");
         // Handover: the left arm grasps and lets go, the right arm grasps and keeps.
@@ -249,7 +285,13 @@ mod tests {
             let open = a.gripper.v[0];
             a.gripper.v.iter_mut().for_each(|v| *v = open);
         }
-        let v = check_episode("0002.mcap", &odd, &d[..2], &[], &SegmentationConfig::default());
+        let v = check_episode(
+            "0002.mcap",
+            &odd,
+            &d[..2],
+            &[],
+            &SegmentationConfig::default(),
+        );
         assert!(!v.ok());
         let text = v.to_string();
         assert!(
@@ -268,7 +310,13 @@ mod tests {
             a.ee.t.iter_mut().for_each(|t| *t *= 2.0);
             a.gripper.t.iter_mut().for_each(|t| *t *= 2.0);
         }
-        let v = check_episode("0002.mcap", &odd, &d[..2], &[], &SegmentationConfig::default());
+        let v = check_episode(
+            "0002.mcap",
+            &odd,
+            &d[..2],
+            &[],
+            &SegmentationConfig::default(),
+        );
         let text = v.to_string();
         assert!(text.contains("frame cube was never seen"), "{text}");
         assert!(text.contains(" s long, the others "), "{text} (end {end})");

@@ -51,9 +51,9 @@ pub mod keys;
 pub mod record;
 pub mod review;
 pub mod sim_data;
-pub mod sim_session;
 #[cfg(feature = "ros2")]
 pub mod sim_robot;
+pub mod sim_session;
 pub mod teleop;
 pub mod training;
 

@@ -44,7 +44,8 @@ pub struct StreamStats {
     pub label: String,
     /// The topic it is written as in the episode file.
     pub topic: String,
-    /// Samples per wall-clock second over the last second.
+    /// Samples per second of simulated time, measured over the last wall-clock second (the
+    /// wall rate divided by the session's speed).
     pub rate_hz: f64,
     /// Seconds since the last sample.
     pub age_s: f64,
@@ -260,7 +261,9 @@ fn open_dataset(path: &Path, live: &LiveSim) -> Result<DatasetDir> {
 /// The topic an object is recorded from, with the child frame for `/tf`.
 fn object_topic(source: &dynamac_recorder::ObjectSource) -> String {
     match source {
-        dynamac_recorder::ObjectSource::Tf { topic, child_frame, .. } => {
+        dynamac_recorder::ObjectSource::Tf {
+            topic, child_frame, ..
+        } => {
             format!("{topic} → {child_frame}")
         }
         other => other.topic().to_string(),
@@ -359,8 +362,11 @@ impl Worker {
 
     fn publish(&self, clock: &Clock) {
         let w = self.live.world();
-        let rate = clock.stamps.len() as f64;
-        let age = clock.stamps.back().map_or(f64::INFINITY, |s| s.elapsed().as_secs_f64());
+        let rate = clock.stamps.len() as f64 / self.speed;
+        let age = clock
+            .stamps
+            .back()
+            .map_or(f64::INFINITY, |s| s.elapsed().as_secs_f64());
         let topics = self.dir.config().topics;
         let mut streams = Vec::new();
         for arm in w.arms.keys() {
@@ -384,7 +390,11 @@ impl Worker {
         for name in frames.keys() {
             streams.push(StreamStats {
                 label: format!("{name} · object pose"),
-                topic: topics.objects.get(name).map(object_topic).unwrap_or_default(),
+                topic: topics
+                    .objects
+                    .get(name)
+                    .map(object_topic)
+                    .unwrap_or_default(),
                 rate_hz: rate,
                 age_s: age,
                 late_steps: clock.late,

@@ -191,7 +191,10 @@ mod tests {
             now,
         );
         let c = t.command(&obs(Vector3::new(0.3, 0.0, 0.2)), 0.05, now);
-        assert_eq!(c["left"].target.translation.vector, Vector3::new(0.3, 0.0, 0.2));
+        assert_eq!(
+            c["left"].target.translation.vector,
+            Vector3::new(0.3, 0.0, 0.2)
+        );
     }
 
     #[test]
@@ -224,7 +227,10 @@ mod tests {
         let now = Instant::now();
         let rot = UnitQuaternion::from_euler_angles(0.0, 0.0, std::f64::consts::FRAC_PI_2);
         let mut o = obs(Vector3::zeros());
-        o.ee.insert("left".into(), Pose::from_parts(Vector3::zeros().into(), rot));
+        o.ee.insert(
+            "left".into(),
+            Pose::from_parts(Vector3::zeros().into(), rot),
+        );
         t.set_input(
             TeleopInput {
                 deadman: true,

@@ -31,8 +31,13 @@ pub struct Args {
 /// Runs `evaluate`.
 pub fn run(a: Args) -> Result<()> {
     let model = Model::load(&a.model)?;
-    let task = dynamac_sim::task(&model.task)
-        .with_context(|| format!("{}: DynaBench has no task {:?}", a.model.display(), model.task))?;
+    let task = dynamac_sim::task(&model.task).with_context(|| {
+        format!(
+            "{}: DynaBench has no task {:?}",
+            a.model.display(),
+            model.task
+        )
+    })?;
     let mut models = vec![("dynamac (this model)".to_string(), model)];
     if a.baseline {
         let dir = a
@@ -54,7 +59,10 @@ pub fn run(a: Args) -> Result<()> {
     println!(
         "{:<24} {}",
         "method",
-        conditions.iter().map(|c| format!("{:<20}", c.as_str())).collect::<String>()
+        conditions
+            .iter()
+            .map(|c| format!("{:<20}", c.as_str()))
+            .collect::<String>()
     );
     for (name, m) in &models {
         let mut line = format!("{name:<24} ");
@@ -75,6 +83,9 @@ pub fn run(a: Args) -> Result<()> {
         }
         println!("{line}");
     }
-    println!("(success rate [Wilson 95% interval], {} episodes per condition, seed {})", a.episodes, a.seed);
+    println!(
+        "(success rate [Wilson 95% interval], {} episodes per condition, seed {})",
+        a.episodes, a.seed
+    );
     Ok(())
 }

@@ -55,15 +55,26 @@ fn status(msg: &str) {
     let _ = e.flush();
 }
 
-fn report(saved: &Saved) {
+/// The check of a saved episode against the dataset's others, as one line.
+pub fn verdict(dataset: &std::path::Path, file: &str) -> String {
+    match dynamac_workflows::check::check_saved(dataset, file, &[]) {
+        Ok(v) => v.to_string(),
+        Err(e) => format!("could not check {file}: {e}"),
+    }
+}
+
+fn report(saved: &Saved, dataset: &std::path::Path) {
     match saved {
-        Saved::Episode(s) => say(&format!(
-            "saved {} ({:.1} s, {} messages, {} dropped)",
-            s.path.display(),
-            s.entry.duration_s,
-            s.entry.messages,
-            s.health.episode_drops()
-        )),
+        Saved::Episode(s) => {
+            say(&format!(
+                "saved {} ({:.1} s, {} messages, {} dropped)",
+                s.path.display(),
+                s.entry.duration_s,
+                s.entry.messages,
+                s.health.episode_drops()
+            ));
+            say(&verdict(dataset, &s.entry.file));
+        }
         Saved::Discarded { path, silent } => say(&format!(
             "episode discarded to {}: required topics silent: {}",
             path.display(),
@@ -73,7 +84,7 @@ fn report(saved: &Saved) {
 }
 
 /// What one key does to the session; `true` to quit.
-fn apply(session: &mut Session, a: Action) -> Result<bool> {
+fn apply(session: &mut Session, a: Action, dataset: &std::path::Path) -> Result<bool> {
     match a {
         Action::Start => match session.start_episode() {
             Ok(p) => say(&format!("recording {}", p.display())),
@@ -85,13 +96,13 @@ fn apply(session: &mut Session, a: Action) -> Result<bool> {
             }
             Err(e) => return Err(e.into()),
         },
-        Action::Save => report(&session.save()?),
+        Action::Save => report(&session.save()?, dataset),
         Action::Rerecord => {
             match session.discard()? {
                 Some(f) => say(&format!("discarded {f} (moved to discarded/)")),
                 None => say("nothing to discard"),
             }
-            return apply(session, Action::Start);
+            return apply(session, Action::Start, dataset);
         }
         Action::Quit => return Ok(true),
         Action::Ignore => {}
@@ -134,7 +145,7 @@ pub fn record_interactive(a: &RecordArgs) -> Result<()> {
             Err(e) => break Err(anyhow::Error::new(e).context("reading the keyboard")),
         };
         let act = action(k, session.is_recording());
-        match apply(&mut session, act) {
+        match apply(&mut session, act, &a.dataset) {
             Ok(true) => break Ok(()),
             Ok(false) => {}
             Err(e) => break Err(e),
@@ -143,7 +154,7 @@ pub fn record_interactive(a: &RecordArgs) -> Result<()> {
     let saved_before = session.saved();
     let last = session.finish()?;
     if let Some(s) = &last {
-        report(s);
+        report(s, &a.dataset);
     }
     drop(raw);
     eprintln!();

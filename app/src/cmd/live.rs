@@ -129,13 +129,16 @@ pub fn record(a: RecordArgs) -> Result<()> {
             eprintln!("[{ep}/{episodes}] {}", h.status_line());
         })?;
         match saved {
-            Saved::Episode(s) => println!(
-                "saved {} ({:.1} s, {} messages, {} dropped)",
-                s.path.display(),
-                s.entry.duration_s,
-                s.entry.messages,
-                s.health.episode_drops()
-            ),
+            Saved::Episode(s) => {
+                println!(
+                    "saved {} ({:.1} s, {} messages, {} dropped)",
+                    s.path.display(),
+                    s.entry.duration_s,
+                    s.entry.messages,
+                    s.health.episode_drops()
+                );
+                println!("{}", super::keys::verdict(&a.dataset, &s.entry.file));
+            }
             Saved::Discarded { path, silent } => {
                 discarded += 1;
                 eprintln!(

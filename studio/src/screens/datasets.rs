@@ -130,7 +130,9 @@ impl Studio {
         match o.loaded.dir.discard_episode(episode) {
             Ok(()) => {
                 self.datasets.deleted.push(episode.to_string());
-                self.info(format!("{episode} moved to discarded/ (Undo brings it back)"));
+                self.info(format!(
+                    "{episode} moved to discarded/ (Undo brings it back)"
+                ));
                 self.reopen();
             }
             Err(e) => self.error(e.to_string()),
@@ -201,8 +203,10 @@ impl Studio {
                 ui.add(egui::Slider::new(&mut self.datasets.demos, 1..=20).text("demos"));
                 ui.end_row();
                 let label = ui.label("Folder");
-                ui.add(egui::TextEdit::singleline(&mut self.datasets.new_path).desired_width(220.0))
-                    .labelled_by(label.id);
+                ui.add(
+                    egui::TextEdit::singleline(&mut self.datasets.new_path).desired_width(220.0),
+                )
+                .labelled_by(label.id);
                 ui.end_row();
             });
             if let Some(j) = &self.datasets.creating {
@@ -244,12 +248,19 @@ impl Studio {
             ui.heading(title);
             if !self.datasets.deleted.is_empty()
                 && ui
-                    .button(format!("Undo delete of {}", self.datasets.deleted.last().map_or("", |s| s.as_str())))
+                    .button(format!(
+                        "Undo delete of {}",
+                        self.datasets.deleted.last().map_or("", |s| s.as_str())
+                    ))
                     .clicked()
             {
                 self.undo_delete();
             }
-            if ui.button("Review →").on_hover_text("Review screen (F4)").clicked() {
+            if ui
+                .button("Review →")
+                .on_hover_text("Review screen (F4)")
+                .clicked()
+            {
                 self.screen = Screen::Review;
             }
         });

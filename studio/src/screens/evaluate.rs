@@ -67,7 +67,10 @@ impl Studio {
         match r {
             Ok(_) => {
                 let size = std::fs::metadata(&path).map_or(0, |m| m.len());
-                self.info(format!("model saved to {} ({size} bytes, re-read and checked)", path.display()));
+                self.info(format!(
+                    "model saved to {} ({size} bytes, re-read and checked)",
+                    path.display()
+                ));
                 self.evaluate.saved = Some((path, size));
             }
             Err(e) => self.error(e.to_string()),
@@ -84,7 +87,11 @@ impl Studio {
         let model = t.model.clone();
         let demos = o.loaded.dataset.demos.clone();
         let rate = o.loaded.dataset.rate_hz;
-        let (episodes, seed, baseline) = (self.evaluate.episodes, self.evaluate.seed, self.evaluate.baseline);
+        let (episodes, seed, baseline) = (
+            self.evaluate.episodes,
+            self.evaluate.seed,
+            self.evaluate.baseline,
+        );
         let ctx = self.ctx.clone();
         self.evaluate.job = Some(Job::spawn(
             "evaluating",
@@ -140,7 +147,9 @@ impl Studio {
     }
 
     pub(crate) fn poll_evaluation(&mut self) {
-        let Some(job) = self.evaluate.job.as_mut() else { return };
+        let Some(job) = self.evaluate.job.as_mut() else {
+            return;
+        };
         let Some(r) = job.poll() else { return };
         let secs = job.elapsed_s();
         self.evaluate.job = None;
@@ -164,7 +173,9 @@ impl Studio {
         ui.horizontal(|ui| {
             if ui
                 .add_enabled(trained, egui::Button::new("Save model"))
-                .on_hover_text("Writes models/<task>.dynamac.json and the report, then re-reads the file")
+                .on_hover_text(
+                    "Writes models/<task>.dynamac.json and the report, then re-reads the file",
+                )
                 .clicked()
             {
                 self.export_model();
@@ -182,14 +193,20 @@ impl Studio {
         ui.separator();
         ui.heading("Evaluate on DynaBench");
         ui.horizontal(|ui| {
-            ui.add(egui::Slider::new(&mut self.evaluate.episodes, 5..=100).text("episodes per condition"));
+            ui.add(
+                egui::Slider::new(&mut self.evaluate.episodes, 5..=100)
+                    .text("episodes per condition"),
+            );
             ui.add(egui::DragValue::new(&mut self.evaluate.seed).prefix("seed "))
                 .on_hover_text("Seed of the evaluation episodes");
             ui.checkbox(&mut self.evaluate.baseline, "also static frames (vanilla)");
         });
         ui.horizontal(|ui| {
             if ui
-                .add_enabled(trained && self.evaluate.job.is_none(), egui::Button::new("Evaluate"))
+                .add_enabled(
+                    trained && self.evaluate.job.is_none(),
+                    egui::Button::new("Evaluate"),
+                )
                 .on_hover_text("Static and dynamic scenes, off the UI thread (Esc cancels)")
                 .clicked()
             {
@@ -200,7 +217,8 @@ impl Studio {
             }
         });
         if let Some(o) = &self.open {
-            let model = dynamac_workflows::dataset::model_path(&o.loaded.dir, &o.loaded.dataset.task);
+            let model =
+                dynamac_workflows::dataset::model_path(&o.loaded.dir, &o.loaded.dataset.task);
             ui.label("Headless:");
             ui.monospace(format!("dynamac train {}", o.path.display()));
             ui.monospace(format!(
@@ -208,35 +226,46 @@ impl Studio {
                 model.display(),
                 self.evaluate.episodes,
                 self.evaluate.seed,
-                if self.evaluate.baseline { " --baseline" } else { "" }
+                if self.evaluate.baseline {
+                    " --baseline"
+                } else {
+                    ""
+                }
             ));
         }
         if self.evaluate.rows.is_empty() {
             return;
         }
         ui.separator();
-        let conditions: Vec<String> = self.evaluate.rows[0].cells.iter().map(|c| c.0.clone()).collect();
-        egui::Grid::new("eval").striped(true).num_columns(conditions.len() + 1).show(ui, |ui| {
-            ui.label(RichText::new("method").strong());
-            for c in &conditions {
-                ui.label(RichText::new(c).strong());
-            }
-            ui.end_row();
-            for r in &self.evaluate.rows {
-                ui.label(&r.name);
-                for (_, text, rate) in &r.cells {
-                    let color = if *rate >= 0.9 {
-                        egui::Color32::from_rgb(60, 170, 80)
-                    } else if *rate >= 0.5 {
-                        ui.visuals().warn_fg_color
-                    } else {
-                        ui.visuals().error_fg_color
-                    };
-                    ui.colored_label(color, text);
+        let conditions: Vec<String> = self.evaluate.rows[0]
+            .cells
+            .iter()
+            .map(|c| c.0.clone())
+            .collect();
+        egui::Grid::new("eval")
+            .striped(true)
+            .num_columns(conditions.len() + 1)
+            .show(ui, |ui| {
+                ui.label(RichText::new("method").strong());
+                for c in &conditions {
+                    ui.label(RichText::new(c).strong());
                 }
                 ui.end_row();
-            }
-        });
+                for r in &self.evaluate.rows {
+                    ui.label(&r.name);
+                    for (_, text, rate) in &r.cells {
+                        let color = if *rate >= 0.9 {
+                            egui::Color32::from_rgb(60, 170, 80)
+                        } else if *rate >= 0.5 {
+                            ui.visuals().warn_fg_color
+                        } else {
+                            ui.visuals().error_fg_color
+                        };
+                        ui.colored_label(color, text);
+                    }
+                    ui.end_row();
+                }
+            });
         ui.weak("success rate [Wilson 95 % interval]");
     }
 }

@@ -109,7 +109,10 @@ impl Studio {
         };
         match SimSession::spawn(spec) {
             Ok(s) => {
-                self.info(format!("sim robot running; recording into {}", s.dataset().display()));
+                self.info(format!(
+                    "sim robot running; recording into {}",
+                    s.dataset().display()
+                ));
                 self.record.session = Some(s);
             }
             Err(e) => self.error(format!("could not start the sim robot: {e}")),
@@ -158,7 +161,9 @@ impl Studio {
 
     /// Does what a recording key means now.
     pub(crate) fn recording_action(&mut self, a: Action, driver: Driver) {
-        let Some(s) = &self.record.session else { return };
+        let Some(s) = &self.record.session else {
+            return;
+        };
         match a {
             Action::Start => s.start(driver),
             Action::Save => s.stop(),
@@ -192,7 +197,9 @@ impl Studio {
     }
 
     pub(crate) fn recording_buttons(&mut self, ui: &mut egui::Ui, snap: &Snapshot, driver: Driver) {
-        let big = |t: &str| egui::Button::new(RichText::new(t).size(20.0)).min_size(Vec2::new(150.0, 44.0));
+        let big = |t: &str| {
+            egui::Button::new(RichText::new(t).size(20.0)).min_size(Vec2::new(150.0, 44.0))
+        };
         let recording = snap.recording.is_some();
         ui.horizontal(|ui| {
             if ui
@@ -226,13 +233,18 @@ impl Studio {
                 self.record.confirm_discard = Some(true);
             }
         });
-        let state = match snap.recording {
-            Some(_) if snap.expert_done => RichText::new(format!(
-                "● REC {:.1} s · the expert has finished: press → to save",
-                snap.recorded_s
+        let by = |d: &Driver| match d {
+            Driver::Expert => "the expert drives",
+            Driver::Teleop => "you drive",
+        };
+        let state = match &snap.recording {
+            Some(d) if snap.expert_done => RichText::new(format!(
+                "● REC {:.1} s · {} · it has finished: press → to save",
+                snap.recorded_s,
+                by(d)
             ))
             .color(Color32::from_rgb(220, 60, 60)),
-            Some(_) => RichText::new(format!("● REC {:.1} s", snap.recorded_s))
+            Some(d) => RichText::new(format!("● REC {:.1} s · {}", snap.recorded_s, by(d)))
                 .color(Color32::from_rgb(220, 60, 60)),
             None => RichText::new("idle: press Space to start"),
         };
@@ -276,26 +288,29 @@ impl Studio {
     }
 
     pub(crate) fn streams_table(ui: &mut egui::Ui, snap: &Snapshot) {
-        egui::Grid::new("streams").striped(true).num_columns(5).show(ui, |ui| {
-            for h in ["stream", "topic", "rate", "age", "late steps"] {
-                ui.label(RichText::new(h).strong());
-            }
-            ui.end_row();
-            for s in &snap.streams {
-                ui.label(&s.label);
-                ui.monospace(&s.topic);
-                ui.label(format!("{:.0} Hz", s.rate_hz));
-                let stale = s.age_s > 0.1;
-                let age = format!("{:.0} ms", s.age_s * 1000.0);
-                if stale {
-                    ui.colored_label(ui.visuals().warn_fg_color, age);
-                } else {
-                    ui.label(age);
+        egui::Grid::new("streams")
+            .striped(true)
+            .num_columns(5)
+            .show(ui, |ui| {
+                for h in ["stream", "topic", "rate (sim time)", "age", "late steps"] {
+                    ui.label(RichText::new(h).strong());
                 }
-                ui.label(s.late_steps.to_string());
                 ui.end_row();
-            }
-        });
+                for s in &snap.streams {
+                    ui.label(&s.label);
+                    ui.monospace(&s.topic);
+                    ui.label(format!("{:.0} Hz", s.rate_hz));
+                    let stale = s.age_s > 0.1;
+                    let age = format!("{:.0} ms", s.age_s * 1000.0);
+                    if stale {
+                        ui.colored_label(ui.visuals().warn_fg_color, age);
+                    } else {
+                        ui.label(age);
+                    }
+                    ui.label(s.late_steps.to_string());
+                    ui.end_row();
+                }
+            });
     }
 
     pub(crate) fn record_ui(&mut self, ui: &mut egui::Ui) {
@@ -321,7 +336,8 @@ impl Studio {
                             });
                         ui.end_row();
                         let l = ui.label("New dataset");
-                        ui.text_edit_singleline(&mut self.record.new_path).labelled_by(l.id);
+                        ui.text_edit_singleline(&mut self.record.new_path)
+                            .labelled_by(l.id);
                         ui.end_row();
                     });
                 }
@@ -374,7 +390,10 @@ impl Studio {
                 self.discard_dialog(ui, Driver::Expert);
                 return;
             };
-            ui.heading(format!("Streams · scene {} · t = {:.1} s", snap.scene, snap.t));
+            ui.heading(format!(
+                "Streams · scene {} · t = {:.1} s",
+                snap.scene, snap.t
+            ));
             Self::streams_table(ui, &snap);
             ui.separator();
             let size = ui.available_size();

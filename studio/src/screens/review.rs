@@ -109,7 +109,10 @@ impl Studio {
                 Ok((review, _)) => {
                     let arms = review.arms.len().max(1);
                     self.review.arm = self.review.arm.min(arms - 1);
-                    self.review.demo = self.review.demo.min(review.episodes.len().saturating_sub(1));
+                    self.review.demo = self
+                        .review
+                        .demo
+                        .min(review.episodes.len().saturating_sub(1));
                     self.review.review = Some(review);
                 }
                 Err(e) => self.error(format!("review: {e}")),
@@ -226,13 +229,15 @@ impl Studio {
             .add(
                 egui::Slider::new(&mut self.review.tau_m, 1e-4..=0.1)
                     .logarithmic(true)
-                    .text("τ_M")
+                    .text("τ_M (links)")
                     .custom_formatter(|v, _| format!("{v:.4}")),
             )
-            .on_hover_text("Link threshold: a frame whose M_t stays below τ_M (m) moves with the hand")
+            .on_hover_text(
+                "Link threshold: a frame whose M_t stays below τ_M (m) moves with the hand",
+            )
             .changed();
         changed |= ui
-            .add(egui::Slider::new(&mut self.review.tau_omega, 0.0..=1.0).text("τ_ω"))
+            .add(egui::Slider::new(&mut self.review.tau_omega, 0.0..=1.0).text("τ_ω (selection)"))
             .on_hover_text("Selection threshold on relative precision ω")
             .changed();
         changed |= ui
@@ -253,7 +258,12 @@ impl Studio {
                 ui.label(format!("recomputing… {:.2} s", j.elapsed_s()));
             });
         } else if let Some(r) = &self.review.review {
-            ui.label(format!("fit {:.0} ms · {} demos at {} Hz", r.fit_ms, r.episodes.len(), r.rate_hz));
+            ui.label(format!(
+                "fit {:.0} ms · {} demos at {} Hz",
+                r.fit_ms,
+                r.episodes.len(),
+                r.rate_hz
+            ));
         }
         if let Some(s) = self.review.review.as_ref().and_then(|r| r.scores.as_ref()) {
             ui.label(format!(
@@ -273,7 +283,9 @@ impl Studio {
         #[cfg(feature = "rerun")]
         if ui
             .button("Open in rerun")
-            .on_hover_text("Saves review.rrd beside the dataset and opens the rerun viewer if installed")
+            .on_hover_text(
+                "Saves review.rrd beside the dataset and opens the rerun viewer if installed",
+            )
             .clicked()
         {
             self.open_in_rerun();
@@ -282,25 +294,37 @@ impl Studio {
 
     #[cfg(feature = "rerun")]
     fn open_in_rerun(&mut self) {
-        let (Some(o), Some(r)) = (&self.open, &self.review.review) else { return };
+        let (Some(o), Some(r)) = (&self.open, &self.review.review) else {
+            return;
+        };
         let path = o.path.join("review.rrd");
         let result = dynamac_workflows::review::write_rrd(&o.loaded, r, &path)
             .and_then(|()| dynamac_workflows::review::spawn_viewer(&path));
         match result {
-            Ok(()) => self.info(format!("wrote {} and started the rerun viewer", path.display())),
-            Err(e) => self.error(format!("rerun: {e} (the recording is at {})", path.display())),
+            Ok(()) => self.info(format!(
+                "wrote {} and started the rerun viewer",
+                path.display()
+            )),
+            Err(e) => self.error(format!(
+                "rerun: {e} (the recording is at {})",
+                path.display()
+            )),
         }
     }
 
     fn frames_ui(&mut self, ui: &mut egui::Ui) {
         let Some(r) = &self.review.review else { return };
-        let Some(arm) = r.arms.get(self.review.arm) else { return };
-        let Some(skill) = arm.skills.get(self.review.skill) else { return };
+        let Some(arm) = r.arms.get(self.review.arm) else {
+            return;
+        };
+        let Some(skill) = arm.skills.get(self.review.skill) else {
+            return;
+        };
         let arm_name = arm.arm.clone();
         let k = skill.index;
         ui.heading(format!("{arm_name} skill {k}: frames"));
         let mut decision: Option<(String, Decision)> = None;
-        egui::Grid::new("frames").striped(true).num_columns(3).show(ui, |ui| {
+        egui::Grid::new("frames").striped(true).num_columns(2).show(ui, |ui| {
             for f in &skill.frames {
                 let state = if f.linked {
                     "linked"
@@ -311,13 +335,8 @@ impl Studio {
                 } else {
                     "not selected"
                 };
-                ui.colored_label(frame_color(&f.name), &f.name);
-                let mut text = format!("ω {:.2} · {state}", f.omega);
-                if f.overridden {
-                    text.push_str(" · by you");
-                }
-                ui.label(text);
-                ui.menu_button(format!("decide {}", f.name), |ui| {
+                let name = RichText::new(&f.name).color(frame_color(&f.name));
+                let menu = ui.menu_button(name, |ui| {
                     for (label, d) in [
                         ("Force link", Decision::Link(Some(true))),
                         ("Suppress link", Decision::Link(Some(false))),
@@ -332,6 +351,12 @@ impl Studio {
                         }
                     }
                 });
+                menu.response.on_hover_text("Click to force or suppress a link, or to pin or exclude the frame (saved to annotations.toml)");
+                let mut text = format!("ω {:.2} · {state}", f.omega);
+                if f.overridden {
+                    text.push_str(" · by you");
+                }
+                ui.label(text);
                 ui.end_row();
             }
         });
@@ -346,7 +371,9 @@ impl Studio {
     /// as handles to drag, the simulator's true skill changes as ticks, the cursor as a line.
     fn timeline_ui(&mut self, ui: &mut egui::Ui) {
         let Some(r) = &self.review.review else { return };
-        let Some(arm) = r.arms.get(self.review.arm) else { return };
+        let Some(arm) = r.arms.get(self.review.arm) else {
+            return;
+        };
         let row_h = 22.0;
         let label_w = 90.0;
         let max_t = arm.demos.iter().map(|d| d.duration_s).fold(1.0, f64::max);
@@ -372,13 +399,18 @@ impl Studio {
         let mut pick: Option<(usize, f64)> = None;
         for (n, d) in arm.demos.iter().enumerate() {
             let y0 = rect.top() + n as f32 * row_h;
-            let row = Rect::from_min_size(Pos2::new(plot_x0, y0 + 2.0), Vec2::new(plot_w, row_h - 4.0));
+            let row =
+                Rect::from_min_size(Pos2::new(plot_x0, y0 + 2.0), Vec2::new(plot_w, row_h - 4.0));
             painter.text(
                 Pos2::new(rect.left() + 2.0, y0 + row_h * 0.5),
                 egui::Align2::LEFT_CENTER,
                 &d.episode,
                 egui::FontId::monospace(11.0),
-                if n == self.review.demo { ui.visuals().strong_text_color() } else { weak },
+                if n == self.review.demo {
+                    ui.visuals().strong_text_color()
+                } else {
+                    weak
+                },
             );
             let mut edges = vec![0.0];
             edges.extend(d.boundaries.iter().map(|b| b.t));
@@ -392,20 +424,28 @@ impl Studio {
                 }
                 painter.rect_filled(seg, 2.0, fill);
                 if seg.width() > 40.0 {
-                    painter.text(seg.center(), egui::Align2::CENTER_CENTER, format!("skill {k}"),
-                        egui::FontId::proportional(11.0), Color32::WHITE);
+                    painter.text(
+                        seg.center(),
+                        egui::Align2::CENTER_CENTER,
+                        format!("skill {k}"),
+                        egui::FontId::proportional(11.0),
+                        Color32::WHITE,
+                    );
                 }
             }
             for t in &d.truth {
                 let x = x_of(*t);
-                painter.line_segment([Pos2::new(x, row.bottom()), Pos2::new(x, row.bottom() + 4.0)],
-                    Stroke::new(2.0, Color32::from_rgb(240, 200, 40)));
+                painter.line_segment(
+                    [Pos2::new(x, row.bottom()), Pos2::new(x, row.bottom() + 4.0)],
+                    Stroke::new(2.0, Color32::from_rgb(240, 200, 40)),
+                );
             }
             for (i, b) in d.boundaries.iter().enumerate() {
                 let dragging_this = self.review.dragging.filter(|g| g.0 == n && g.1 == i);
                 let t = dragging_this.map_or(b.t, |g| g.2);
                 let x = x_of(t);
-                let handle = Rect::from_center_size(Pos2::new(x, row.center().y), Vec2::new(9.0, row_h));
+                let handle =
+                    Rect::from_center_size(Pos2::new(x, row.center().y), Vec2::new(9.0, row_h));
                 let id = ui.scope_id().with(("boundary", &arm_name, n, i));
                 let resp = ui.interact(handle, id, Sense::drag());
                 let label = format!("boundary {i} of {} ({arm_name})", d.episode);
@@ -436,20 +476,39 @@ impl Studio {
                 } else {
                     Color32::from_gray(20)
                 };
-                painter.line_segment([Pos2::new(x, row.top()), Pos2::new(x, row.bottom())], Stroke::new(3.0, color));
+                painter.line_segment(
+                    [Pos2::new(x, row.top()), Pos2::new(x, row.bottom())],
+                    Stroke::new(3.0, color),
+                );
             }
             if n == self.review.demo {
                 let x = x_of(self.review.cursor_t);
-                painter.line_segment([Pos2::new(x, row.top() - 2.0), Pos2::new(x, row.bottom() + 2.0)],
-                    Stroke::new(1.5, Color32::from_rgb(255, 80, 80)));
+                painter.line_segment(
+                    [
+                        Pos2::new(x, row.top() - 2.0),
+                        Pos2::new(x, row.bottom() + 2.0),
+                    ],
+                    Stroke::new(1.5, Color32::from_rgb(255, 80, 80)),
+                );
             }
         }
         let axis_y = rect.top() + row_h * arm.demos.len() as f32 + 2.0;
-        let step = if max_t > 20.0 { 5.0 } else if max_t > 8.0 { 2.0 } else { 1.0 };
+        let step = if max_t > 20.0 {
+            5.0
+        } else if max_t > 8.0 {
+            2.0
+        } else {
+            1.0
+        };
         let mut t = 0.0;
         while t <= max_t + 1e-9 {
-            painter.text(Pos2::new(x_of(t), axis_y), egui::Align2::CENTER_TOP, format!("{t:.0} s"),
-                egui::FontId::proportional(10.0), weak);
+            painter.text(
+                Pos2::new(x_of(t), axis_y),
+                egui::Align2::CENTER_TOP,
+                format!("{t:.0} s"),
+                egui::FontId::proportional(10.0),
+                weak,
+            );
             t += step;
         }
         if bg.clicked()
@@ -463,7 +522,11 @@ impl Studio {
         if let Some((n, t)) = pick {
             self.review.demo = n;
             self.review.cursor_t = t;
-            if let Some(k) = arm.skills.iter().position(|s| s.spans.get(n).is_some_and(|sp| t >= sp.0 && t <= sp.1)) {
+            if let Some(k) = arm
+                .skills
+                .iter()
+                .position(|s| s.spans.get(n).is_some_and(|sp| t >= sp.0 && t <= sp.1))
+            {
                 self.review.skill = k;
             }
         }
@@ -474,7 +537,9 @@ impl Studio {
 
     fn m_plot(&mut self, ui: &mut egui::Ui, height: f32) {
         let Some(r) = &self.review.review else { return };
-        let Some(arm) = r.arms.get(self.review.arm) else { return };
+        let Some(arm) = r.arms.get(self.review.arm) else {
+            return;
+        };
         let demo = self.review.demo;
         let episode = r.episodes.get(demo).cloned().unwrap_or_default();
         let log_tau = self.review.tau_m.log10();
@@ -494,10 +559,18 @@ impl Studio {
             })
             .label_formatter(|hover| {
                 let (name, p) = match hover {
-                    egui_plot::HoverPosition::NearDataPoint { plot_name, position, .. } => (*plot_name, *position),
+                    egui_plot::HoverPosition::NearDataPoint {
+                        plot_name,
+                        position,
+                        ..
+                    } => (*plot_name, *position),
                     egui_plot::HoverPosition::Elsewhere { position } => ("", *position),
                 };
-                Some(format!("{name}\nt = {:.2} s\nM = {:.4}", p.x, 10f64.powf(p.y)))
+                Some(format!(
+                    "{name}\nt = {:.2} s\nM = {:.4}",
+                    p.x,
+                    10f64.powf(p.y)
+                ))
             })
             .allow_scroll(false)
             .show(ui, |plot| {
@@ -529,7 +602,11 @@ impl Studio {
                         plot.line(line);
                     }
                     if sk.index > 0 {
-                        plot.vline(VLine::new("skill boundary", a).color(Color32::from_gray(120)).style(LineStyle::dotted_dense()));
+                        plot.vline(
+                            VLine::new("skill boundary", a)
+                                .color(Color32::from_gray(120))
+                                .style(LineStyle::dotted_dense()),
+                        );
                     }
                 }
                 plot.hline(HLine::new("τ_M", log_tau).color(Color32::from_rgb(220, 60, 60)));
@@ -545,8 +622,12 @@ impl Studio {
 
     fn omega_plot(&mut self, ui: &mut egui::Ui, width: f32, height: f32) {
         let Some(r) = &self.review.review else { return };
-        let Some(arm) = r.arms.get(self.review.arm) else { return };
-        let Some(sk) = arm.skills.get(self.review.skill) else { return };
+        let Some(arm) = r.arms.get(self.review.arm) else {
+            return;
+        };
+        let Some(sk) = arm.skills.get(self.review.skill) else {
+            return;
+        };
         let names: Vec<String> = sk.frames.iter().map(|f| f.name.clone()).collect();
         let bars: Vec<Bar> = sk
             .frames
@@ -554,9 +635,21 @@ impl Studio {
             .enumerate()
             .map(|(j, f)| {
                 let c = frame_color(&f.name);
-                let fill = if f.selected { c } else { c.gamma_multiply(0.35) };
-                let state = if f.linked { "linked" } else if f.selected { "selected" } else { "not selected" };
-                Bar::new(j as f64, f.omega).fill(fill).name(format!("{} · {state}", f.name))
+                let fill = if f.selected {
+                    c
+                } else {
+                    c.gamma_multiply(0.35)
+                };
+                let state = if f.linked {
+                    "linked"
+                } else if f.selected {
+                    "selected"
+                } else {
+                    "not selected"
+                };
+                Bar::new(j as f64, f.omega)
+                    .fill(fill)
+                    .name(format!("{} · {state}", f.name))
             })
             .collect();
         let tau = self.review.tau_omega;
@@ -589,7 +682,9 @@ impl Studio {
     fn scene_at_cursor(&self) -> Scene {
         let mut scene = Scene::default();
         let Some(o) = &self.open else { return scene };
-        let Some(d) = o.loaded.dataset.demos.get(self.review.demo) else { return scene };
+        let Some(d) = o.loaded.dataset.demos.get(self.review.demo) else {
+            return scene;
+        };
         let t = self.review.cursor_t;
         for (name, a) in &d.arms {
             scene.grippers.push(Gripper {
@@ -600,7 +695,11 @@ impl Studio {
             });
             let step = (a.ee.poses.len() / 300).max(1);
             scene.paths.push((
-                a.ee.poses.iter().step_by(step).map(|p| Point3::from(p.translation.vector)).collect(),
+                a.ee.poses
+                    .iter()
+                    .step_by(step)
+                    .map(|p| Point3::from(p.translation.vector))
+                    .collect(),
                 arm_color(name),
             ));
         }
@@ -611,7 +710,7 @@ impl Studio {
     }
 
     pub(crate) fn review_ui(&mut self, ui: &mut egui::Ui) {
-        if self.open.is_none() {
+        if self.open.is_none() && self.review.review.is_none() {
             ui.weak("Open a dataset first (Datasets, F2).");
             return;
         }
@@ -644,7 +743,13 @@ impl Studio {
             ui.horizontal(|ui| {
                 ui.label("Arm:");
                 for (i, a) in arms.iter().enumerate() {
-                    if ui.selectable_label(self.review.arm == i, RichText::new(a).color(arm_color(a))).clicked() {
+                    if ui
+                        .selectable_label(
+                            self.review.arm == i,
+                            RichText::new(a).color(arm_color(a)),
+                        )
+                        .clicked()
+                    {
                         self.review.arm = i;
                         self.review.skill = 0;
                     }
@@ -652,7 +757,10 @@ impl Studio {
                 ui.separator();
                 ui.label("Skill:");
                 for k in 0..n_skills {
-                    if ui.selectable_label(self.review.skill == k, format!("skill {k}")).clicked() {
+                    if ui
+                        .selectable_label(self.review.skill == k, format!("skill {k}"))
+                        .clicked()
+                    {
                         self.review.skill = k;
                     }
                 }
@@ -678,12 +786,18 @@ impl Studio {
             let h = ui.available_height();
             let m_h = (h * 0.55).max(160.0);
             self.m_plot(ui, m_h);
+            let w = ui.available_width();
+            let bottom = (ui.available_height() - 8.0).max(140.0);
             ui.horizontal(|ui| {
-                let w = ui.available_width();
-                let bottom = (ui.available_height() - 4.0).max(140.0);
                 self.omega_plot(ui, w * 0.5, bottom);
                 let scene = self.scene_at_cursor();
-                view3d::show(ui, &scene, &mut self.review.camera, Vec2::new(w * 0.5 - 8.0, bottom), None);
+                view3d::show(
+                    ui,
+                    &scene,
+                    &mut self.review.camera,
+                    Vec2::new(w * 0.5 - 8.0, bottom),
+                    None,
+                );
             });
         });
     }

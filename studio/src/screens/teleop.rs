@@ -120,7 +120,11 @@ impl Studio {
         }
         input.gripper_open = Some(self.teleop.gripper_open);
         if let Some(s) = &self.record.session {
-            let want = (self.teleop.arm.clone(), self.teleop.frame, self.teleop.speed_scale);
+            let want = (
+                self.teleop.arm.clone(),
+                self.teleop.frame,
+                self.teleop.speed_scale,
+            );
             if self.teleop.sent.as_ref() != Some(&want) {
                 let mut t = Teleop::new(&want.0);
                 t.frame = want.1;
@@ -156,41 +160,49 @@ impl Studio {
                 ui.weak("Real arms: through the safety layer of `dynamac teleop` (not built yet).");
                 ui.separator();
                 ui.heading("Input");
-                egui::Grid::new("teleop-settings").num_columns(2).show(ui, |ui| {
-                    ui.label("Arm");
-                    egui::ComboBox::from_id_salt("teleop-arm")
-                        .selected_text(&self.teleop.arm)
-                        .show_ui(ui, |ui| {
-                            for a in &arms {
-                                ui.selectable_value(&mut self.teleop.arm, a.clone(), a);
-                            }
-                        });
-                    ui.end_row();
-                    ui.label("Command frame");
-                    ui.horizontal(|ui| {
-                        ui.selectable_value(&mut self.teleop.frame, CommandFrame::World, "world")
+                egui::Grid::new("teleop-settings")
+                    .num_columns(2)
+                    .show(ui, |ui| {
+                        ui.label("Arm");
+                        egui::ComboBox::from_id_salt("teleop-arm")
+                            .selected_text(&self.teleop.arm)
+                            .show_ui(ui, |ui| {
+                                for a in &arms {
+                                    ui.selectable_value(&mut self.teleop.arm, a.clone(), a);
+                                }
+                            });
+                        ui.end_row();
+                        ui.label("Command frame");
+                        ui.horizontal(|ui| {
+                            ui.selectable_value(
+                                &mut self.teleop.frame,
+                                CommandFrame::World,
+                                "world",
+                            )
                             .on_hover_text("Keys move along world axes (T toggles)");
-                        ui.selectable_value(&mut self.teleop.frame, CommandFrame::Tool, "tool")
-                            .on_hover_text("Keys move along the tool's axes (T toggles)");
+                            ui.selectable_value(&mut self.teleop.frame, CommandFrame::Tool, "tool")
+                                .on_hover_text("Keys move along the tool's axes (T toggles)");
+                        });
+                        ui.end_row();
+                        ui.label("Speed");
+                        ui.add(
+                            egui::Slider::new(&mut self.teleop.speed_scale, 0.05..=1.0)
+                                .text("× top")
+                                .fixed_decimals(2),
+                        )
+                        .on_hover_text(
+                            "Fraction of the top speed, 0.25 m/s and 0.5 rad/s (+ / − change it)",
+                        );
+                        ui.end_row();
+                        ui.label("Gripper");
+                        ui.horizontal(|ui| {
+                            ui.selectable_value(&mut self.teleop.gripper_open, true, "open")
+                                .on_hover_text("O");
+                            ui.selectable_value(&mut self.teleop.gripper_open, false, "closed")
+                                .on_hover_text("C");
+                        });
+                        ui.end_row();
                     });
-                    ui.end_row();
-                    ui.label("Speed");
-                    ui.add(
-                        egui::Slider::new(&mut self.teleop.speed_scale, 0.05..=1.0)
-                            .text("× 0.25 m/s, 0.5 rad/s")
-                            .fixed_decimals(2),
-                    )
-                    .on_hover_text("+ / − change it");
-                    ui.end_row();
-                    ui.label("Gripper");
-                    ui.horizontal(|ui| {
-                        ui.selectable_value(&mut self.teleop.gripper_open, true, "open")
-                            .on_hover_text("O");
-                        ui.selectable_value(&mut self.teleop.gripper_open, false, "closed")
-                            .on_hover_text("C");
-                    });
-                    ui.end_row();
-                });
                 let enabled = self
                     .record
                     .session
@@ -223,7 +235,13 @@ impl Studio {
             let size = ui.available_size();
             let mut drag = Vector3::zeros();
             let mut on_drag = |d: Vector3<f64>| drag += d;
-            view3d::show(ui, &scene, &mut self.record.camera, size, Some(&mut on_drag));
+            view3d::show(
+                ui,
+                &scene,
+                &mut self.record.camera,
+                size,
+                Some(&mut on_drag),
+            );
             self.teleop.drag += drag;
             self.discard_dialog(ui, Driver::Teleop);
         });

@@ -46,7 +46,8 @@ impl Studio {
         self.train.previous = match &self.train.result {
             Some(t) => Some(describe::describe(&t.model)),
             None => {
-                let p = dynamac_workflows::dataset::model_path(&o.loaded.dir, &o.loaded.dataset.task);
+                let p =
+                    dynamac_workflows::dataset::model_path(&o.loaded.dir, &o.loaded.dataset.task);
                 Model::load(&p).ok().map(|m| describe::describe(&m))
             }
         };
@@ -76,7 +77,9 @@ impl Studio {
     }
 
     pub(crate) fn poll_training(&mut self) {
-        let Some(job) = self.train.job.as_mut() else { return };
+        let Some(job) = self.train.job.as_mut() else {
+            return;
+        };
         let Some(r) = job.poll() else { return };
         let seconds = job.elapsed_s();
         self.train.job = None;
@@ -113,7 +116,8 @@ impl Studio {
             if ui
                 .add_enabled(
                     enabled,
-                    egui::Button::new(RichText::new("Train").size(20.0)).min_size(egui::vec2(140.0, 40.0)),
+                    egui::Button::new(RichText::new("▶ Train").size(20.0))
+                        .min_size(egui::vec2(140.0, 40.0)),
                 )
                 .on_hover_text("Train the open dataset with the Review screen's settings (Ctrl+T)")
                 .clicked()
@@ -157,31 +161,41 @@ impl Studio {
         }
         ui.separator();
         egui::ScrollArea::vertical().show(ui, |ui| {
-            egui::Grid::new("report").striped(true).num_columns(6).show(ui, |ui| {
-                for h in ["arm", "skill", "duration", "models", "selected (ω)", "linked"] {
-                    ui.label(RichText::new(h).strong());
-                }
-                ui.end_row();
-                for arm in &t.report.arms {
-                    for sk in &arm.skills {
-                        ui.label(&arm.arm);
-                        ui.label(sk.index.to_string());
-                        let d: Vec<f64> = sk.spans.iter().map(|(a, b)| b - a).collect();
-                        let mean = d.iter().sum::<f64>() / d.len().max(1) as f64;
-                        ui.label(format!("{mean:.2} s"));
-                        ui.label(sk.hand.describe());
-                        let sel: Vec<String> = sk
-                            .frames
-                            .iter()
-                            .filter(|f| f.selected)
-                            .map(|f| format!("{} ({:.2})", f.name, f.omega))
-                            .collect();
-                        ui.label(sel.join(", "));
-                        ui.label(sk.linked().join(", "));
-                        ui.end_row();
+            egui::Grid::new("report")
+                .striped(true)
+                .num_columns(6)
+                .show(ui, |ui| {
+                    for h in [
+                        "arm",
+                        "skill",
+                        "duration",
+                        "models",
+                        "selected (ω)",
+                        "linked",
+                    ] {
+                        ui.label(RichText::new(h).strong());
                     }
-                }
-            });
+                    ui.end_row();
+                    for arm in &t.report.arms {
+                        for sk in &arm.skills {
+                            ui.label(&arm.arm);
+                            ui.label(sk.index.to_string());
+                            let d: Vec<f64> = sk.spans.iter().map(|(a, b)| b - a).collect();
+                            let mean = d.iter().sum::<f64>() / d.len().max(1) as f64;
+                            ui.label(format!("{mean:.2} s"));
+                            ui.label(sk.hand.describe());
+                            let sel: Vec<String> = sk
+                                .frames
+                                .iter()
+                                .filter(|f| f.selected)
+                                .map(|f| format!("{} ({:.2})", f.name, f.omega))
+                                .collect();
+                            ui.label(sel.join(", "));
+                            ui.label(sk.linked().join(", "));
+                            ui.end_row();
+                        }
+                    }
+                });
         });
     }
 }
