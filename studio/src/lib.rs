@@ -55,6 +55,9 @@ pub fn run(options: StudioOptions) -> Result<(), eframe::Error> {
             .with_title("DynaMAC Studio")
             .with_inner_size([1400.0, 900.0])
             .with_min_inner_size([900.0, 600.0]),
+        // glow (OpenGL 3 / GLES) runs on every lab machine and on Mesa's software GL; when the
+        // workspace is built with kittest, eframe also has wgpu, and would pick it.
+        renderer: eframe::Renderer::Glow,
         ..Default::default()
     };
     eframe::run_native(
