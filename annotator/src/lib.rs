@@ -14,6 +14,7 @@
 
 pub mod annotations;
 pub mod figures;
+pub mod pictures;
 #[cfg(feature = "rerun")]
 pub mod recording;
 pub mod review;

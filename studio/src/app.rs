@@ -205,6 +205,7 @@ impl Studio {
         self.opening.is_some()
             || self.review.job.is_some()
             || self.review.pending
+            || self.review.pictures_job.is_some()
             || self.train.job.is_some()
             || self.evaluate.job.is_some()
     }
@@ -389,8 +390,10 @@ impl Studio {
         let ctx = ui.ctx().clone();
         self.poll_opening();
         self.poll_review();
+        self.poll_pictures();
         self.poll_training();
         self.poll_evaluation();
+        self.poll_sim();
         self.shortcuts(&ctx);
         egui::Panel::top("tabs").show(ui, |ui| self.tabs(ui));
         egui::Panel::bottom("status").show(ui, |ui| self.status(ui));
@@ -405,13 +408,15 @@ impl Studio {
         if self.help_open {
             self.help(&ctx);
         }
-        if self.busy() || self.record.session.is_some() {
+        if self.busy() || self.record.session.is_some() || self.ros_connected() {
             ctx.request_repaint_after(std::time::Duration::from_millis(30));
         }
     }
 
     /// Ends what runs in the background; a recording in progress is saved first.
     pub fn shut_down(&mut self) {
+        #[cfg(feature = "ros2")]
+        self.disconnect_ros();
         self.record.shut_down();
         self.teleop.shut_down();
         if let Some(j) = &self.train.job {

@@ -234,3 +234,155 @@ fn a_key_during_sim_recording_saves_an_episode() {
     assert_eq!(demos.len(), 3);
     h.state_mut().shut_down();
 }
+
+#[test]
+fn the_scrubber_shows_the_camera_frame_at_the_cursor() {
+    use dynamac_recorder::msg::{Header, Image};
+    use dynamac_recorder::{CameraKind, CameraTopic, DatasetConfig, DatasetDir, EpisodeMeta};
+    let task = dynamac_sim::task("handover").expect("task");
+    let demos = dynamac_sim::demonstrations(task.as_ref(), 3, 0).expect("demos");
+    let mut topics =
+        dynamac_workflows::sim_data::topic_map(&demos[0], "franka-bimanual").expect("topics");
+    topics.cameras.insert(
+        "wrist".into(),
+        CameraTopic {
+            topic: "/wrist/image_raw".into(),
+            kind: CameraKind::Raw,
+        },
+    );
+    let tmp = tempfile::tempdir().expect("tmp");
+    let root = tmp.path().join("cams");
+    let mut ds = DatasetDir::create(&root, &DatasetConfig::new("handover", 20.0, topics.clone()))
+        .expect("dataset");
+    let meta = EpisodeMeta::new("handover", &topics);
+    let frame = |shade: u8| Image {
+        header: Header::new(0, "wrist"),
+        height: 3,
+        width: 4,
+        encoding: "rgb8".into(),
+        is_bigendian: 0,
+        step: 12,
+        data: vec![shade; 36],
+    };
+    for d in &demos {
+        let (lo, _) = d.common_span();
+        let frames = vec![
+            ("wrist".to_string(), lo + 0.5, frame(40)),
+            ("wrist".to_string(), lo + 2.0, frame(200)),
+        ];
+        let path = ds.next_episode_path();
+        dynamac_recorder::write_demonstration_with_cameras(&path, d, &topics, &meta, &frames)
+            .expect("write");
+        ds.add_episode(&path).expect("add");
+    }
+    let mut h = studio(Some(root), Screen::Review);
+    settle(&mut h, Duration::from_secs(60));
+    h.get_by_label_contains("camera wrist · frame at 0.50 s");
+    h.state_mut().review.cursor_t = 1.9;
+    h.run_steps(2);
+    h.get_by_label_contains("camera wrist · frame at 2.00 s");
+}
+
+/// The Record screen's ROS 2 source against the sim robot publishing on loopback.
+#[cfg(feature = "ros2")]
+#[test]
+fn records_from_a_ros2_robot_on_loopback() {
+    use dynamac_recorder::live::DdsOptions;
+    use dynamac_workflows::sim_robot::{SimRobotSpec, run};
+    let tmp = tempfile::tempdir().expect("tmp");
+    let ds = tmp.path().join("ros");
+    let dds = DdsOptions {
+        domain_id: 91,
+        loopback_only: true,
+    };
+    let stop = dynamac_core::Cancel::new();
+    let robot = {
+        let (dds, stop) = (dds.clone(), stop.clone());
+        std::thread::spawn(move || {
+            let spec = SimRobotSpec {
+                task: "handover".into(),
+                preset: "franka-bimanual".into(),
+                episodes: 3,
+                seed: 0,
+                rate_scale: 0.1,
+                hold_s: 1.0,
+                ground_truth: false,
+            };
+            run(
+                &spec,
+                &dds,
+                dynamac_core::Control::none().with_cancel(&stop),
+                &mut |_| {},
+            )
+        })
+    };
+    let mut h = studio(None, Screen::Record);
+    {
+        let s = h.state_mut();
+        s.record.source = dynamac_studio::screens::record::Source::Ros;
+        s.record.loopback = true;
+        s.record.domain_id = 91;
+        s.record.new_path = ds.display().to_string();
+        s.record.task = "handover".into();
+    }
+    h.run_steps(2);
+    h.get_by_label("Connect to ROS 2").click();
+    h.run_steps(2);
+    let t0 = Instant::now();
+    loop {
+        h.step();
+        let live = h
+            .state()
+            .record
+            .ros
+            .as_ref()
+            .expect("connected")
+            .session
+            .health();
+        if live
+            .topics
+            .iter()
+            .filter(|t| t.required)
+            .all(|t| t.received > 0)
+        {
+            break;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "topics silent: {live:?}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    h.get_by_label("Topics");
+    h.key_press(egui::Key::Space);
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(2) {
+        h.step();
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // What the operator sees mid-episode (written beside the other screenshots).
+    h.remove_cursor();
+    h.run_steps(1);
+    let img = h.render().expect("render");
+    let dir = std::env::temp_dir().join("dynamac-screenshots");
+    std::fs::create_dir_all(&dir).expect("folder");
+    img.save(dir.join("record-ros2.png")).expect("png");
+    h.key_press(egui::Key::ArrowRight);
+    h.run_steps(3);
+    stop.cancel();
+    let _ = robot.join();
+    assert_eq!(
+        h.state().record.verdicts.len(),
+        1,
+        "{:?}",
+        h.state().messages
+    );
+    let dir = dynamac_recorder::DatasetDir::open(&ds).expect("dataset");
+    assert_eq!(dir.episodes().len(), 1);
+    assert!(
+        dir.episodes()[0].duration_s > 1.0,
+        "{:?}",
+        dir.episodes()[0]
+    );
+    h.state_mut().shut_down();
+}

@@ -61,7 +61,7 @@ pub fn write_rrd(loaded: &Loaded, review: &Review, path: &Path) -> Result<()> {
     let mut cameras = Vec::with_capacity(loaded.episodes.len());
     for (episode, demo) in loaded.episodes.iter().zip(&loaded.dataset.demos) {
         cameras.push(if has_cameras {
-            pictures(
+            camera_pictures(
                 &loaded.dir.episodes_dir().join(episode),
                 demo.common_span().0,
             )?
@@ -74,11 +74,14 @@ pub fn write_rrd(loaded: &Loaded, review: &Review, path: &Path) -> Result<()> {
 }
 
 /// An episode's camera frames on its resampled time axis (which starts at `start`, the
-/// demo's first common sample). Raw frames other than `rgb8`, `bgr8` and `mono8` are left out
-/// (rerun shows those three directly; say so rather than guess at a conversion).
-#[cfg(feature = "rerun")]
-fn pictures(path: &Path, start: f64) -> Result<Vec<dynamac_annotator::recording::Picture>> {
-    use dynamac_annotator::recording::{Picture, Pixels};
+/// demo's first common sample), for the studio and rerun. Raw frames other than `rgb8`,
+/// `bgr8` and `mono8` are left out (both show those three directly; say so rather than guess
+/// at a conversion); compressed frames stay encoded.
+pub fn camera_pictures(
+    path: &Path,
+    start: f64,
+) -> Result<Vec<dynamac_annotator::pictures::Picture>> {
+    use dynamac_annotator::pictures::{Picture, Pixels};
     use dynamac_recorder::CameraImage;
     let (_, frames) = dynamac_recorder::read_episode_with_cameras(path)?;
     let mut skipped = 0usize;
@@ -119,7 +122,7 @@ fn pictures(path: &Path, start: f64) -> Result<Vec<dynamac_annotator::recording:
         });
     }
     if skipped > 0 {
-        tracing::warn!(path = %path.display(), skipped, "camera frames of an encoding other than rgb8, bgr8 or mono8 are not in the recording");
+        tracing::warn!(path = %path.display(), skipped, "camera frames of an encoding other than rgb8, bgr8 or mono8 are left out");
     }
     Ok(out)
 }

@@ -190,14 +190,16 @@ impl Studio {
             let ui = &mut cols[1];
             ui.heading("Create from the sim");
             egui::Grid::new("create").num_columns(2).show(ui, |ui| {
-                ui.label("Task");
+                let task_label = ui.label("Task");
                 egui::ComboBox::from_id_salt("task")
                     .selected_text(&self.datasets.task)
                     .show_ui(ui, |ui| {
                         for t in dynamac_sim::task_names() {
                             ui.selectable_value(&mut self.datasets.task, t.to_string(), *t);
                         }
-                    });
+                    })
+                    .response
+                    .labelled_by(task_label.id);
                 ui.end_row();
                 ui.label("Scripted demos");
                 ui.add(egui::Slider::new(&mut self.datasets.demos, 1..=20).text("demos"));

@@ -3,6 +3,8 @@
 pub mod datasets;
 pub mod evaluate;
 pub mod record;
+#[cfg(feature = "ros2")]
+pub mod record_ros;
 pub mod review;
 pub mod teleop;
 pub mod train;

@@ -16,9 +16,31 @@ use egui::{Color32, RichText, Vec2};
 use crate::app::{Studio, arm_color};
 use crate::view3d::{self, Camera, Gripper, Scene};
 
+/// Where episodes come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Source {
+    /// The built-in sim robot (its scripted expert demonstrates).
+    Sim,
+    /// A robot on ROS 2 (feature `ros2`).
+    Ros,
+}
+
 /// State of the Record screen (and the sim robot the Teleoperate screen shares).
 #[derive(Debug)]
 pub struct RecordState {
+    /// Where episodes come from.
+    pub source: Source,
+    /// Topic-map preset of a ROS 2 robot.
+    pub preset: String,
+    /// ROS 2 domain.
+    pub domain_id: u16,
+    /// DDS on loopback only.
+    pub loopback: bool,
+    /// Record a simulator's ground truth topic too.
+    pub ground_truth: bool,
+    /// The ROS 2 session.
+    #[cfg(feature = "ros2")]
+    pub ros: Option<crate::screens::record_ros::RosRecording>,
     /// The running sim robot.
     pub session: Option<SimSession>,
     /// Simulated seconds per wall-clock second.
@@ -42,6 +64,16 @@ pub struct RecordState {
 impl Default for RecordState {
     fn default() -> Self {
         Self {
+            source: Source::Sim,
+            preset: "franka-bimanual".into(),
+            domain_id: std::env::var("ROS_DOMAIN_ID")
+                .ok()
+                .and_then(|d| d.parse().ok())
+                .unwrap_or(0),
+            loopback: false,
+            ground_truth: false,
+            #[cfg(feature = "ros2")]
+            ros: None,
             session: None,
             speed: 1.0,
             new_path: "dynamac-recorded".into(),
@@ -136,6 +168,46 @@ impl Studio {
             .map(|o| o.path.clone())
             .unwrap_or_else(|| PathBuf::from(self.record.new_path.trim()));
         self.open_dataset(&path);
+    }
+
+    /// Whether a ROS 2 session is open.
+    pub fn ros_connected(&self) -> bool {
+        #[cfg(feature = "ros2")]
+        {
+            self.record.ros.is_some()
+        }
+        #[cfg(not(feature = "ros2"))]
+        {
+            false
+        }
+    }
+
+    #[cfg(feature = "ros2")]
+    fn ros_keys(&mut self, ui: &egui::Ui) {
+        if ui.ctx().egui_wants_keyboard_input() || self.record.confirm_discard.is_some() {
+            return;
+        }
+        let recording = self
+            .record
+            .ros
+            .as_ref()
+            .is_some_and(|r| r.session.is_recording());
+        let pressed = ui.input_mut(|i| {
+            [
+                (egui::Key::Space, Key::Space),
+                (egui::Key::ArrowRight, Key::Right),
+                (egui::Key::ArrowLeft, Key::Left),
+            ]
+            .into_iter()
+            .find(|(k, _)| i.consume_key(egui::Modifiers::NONE, *k))
+            .map(|(_, k)| k)
+        });
+        match pressed.map(|k| action(k, recording)) {
+            Some(Action::Start) => self.ros_action(Some(true)),
+            Some(Action::Save) => self.ros_action(Some(false)),
+            Some(Action::Rerecord) => self.record.confirm_discard = Some(true),
+            _ => {}
+        }
     }
 
     /// Polls the sim robot's outcomes into the status log and verdict list.
@@ -278,6 +350,14 @@ impl Studio {
         });
         if let Some(d) = decided {
             self.record.confirm_discard = None;
+            #[cfg(feature = "ros2")]
+            if d && self.record.ros.is_some() {
+                self.ros_action(None);
+                if again {
+                    self.ros_action(Some(true));
+                }
+                return;
+            }
             if d && let Some(s) = &self.record.session {
                 s.discard();
                 if again {
@@ -314,7 +394,10 @@ impl Studio {
     }
 
     pub(crate) fn record_ui(&mut self, ui: &mut egui::Ui) {
-        self.poll_sim();
+        #[cfg(feature = "ros2")]
+        if self.record.ros.is_some() {
+            self.ros_keys(ui);
+        }
         if self.record.session.is_some() {
             self.recording_keys(ui, Driver::Expert);
         }
@@ -323,50 +406,87 @@ impl Studio {
             .exact_size(380.0)
             .show(ui, |ui| {
                 ui.heading("Source");
-                ui.label("Built-in sim robot: the task's scripted expert demonstrates.");
-                if self.open.is_none() {
-                    egui::Grid::new("rec-new").num_columns(2).show(ui, |ui| {
-                        ui.label("Task");
-                        egui::ComboBox::from_id_salt("rec-task")
-                            .selected_text(&self.record.task)
-                            .show_ui(ui, |ui| {
-                                for t in dynamac_sim::task_names() {
-                                    ui.selectable_value(&mut self.record.task, t.to_string(), *t);
-                                }
-                            });
-                        ui.end_row();
-                        let l = ui.label("New dataset");
-                        ui.text_edit_singleline(&mut self.record.new_path)
-                            .labelled_by(l.id);
-                        ui.end_row();
+                let busy = self.record.session.is_some() || self.ros_connected();
+                ui.add_enabled_ui(!busy, |ui| {
+                    ui.horizontal(|ui| {
+                        ui.selectable_value(
+                            &mut self.record.source,
+                            Source::Sim,
+                            "Built-in sim robot",
+                        );
+                        if cfg!(feature = "ros2") {
+                            ui.selectable_value(
+                                &mut self.record.source,
+                                Source::Ros,
+                                "ROS 2 robot",
+                            );
+                        }
                     });
+                });
+                ui.add_enabled_ui(!busy, |ui| {
+                    if self.open.is_none() {
+                        egui::Grid::new("rec-new").num_columns(2).show(ui, |ui| {
+                            let task_label = ui.label("Task");
+                            egui::ComboBox::from_id_salt("rec-task")
+                                .selected_text(&self.record.task)
+                                .show_ui(ui, |ui| {
+                                    for t in dynamac_sim::task_names() {
+                                        ui.selectable_value(
+                                            &mut self.record.task,
+                                            t.to_string(),
+                                            *t,
+                                        );
+                                    }
+                                })
+                                .response
+                                .labelled_by(task_label.id);
+                            ui.end_row();
+                            let l = ui.label("New dataset");
+                            ui.text_edit_singleline(&mut self.record.new_path)
+                                .labelled_by(l.id);
+                            ui.end_row();
+                        });
+                    }
+                });
+                #[cfg(feature = "ros2")]
+                if self.record.source == Source::Ros {
+                    self.ros_settings_ui(ui);
+                    ui.separator();
+                    self.ros_status_ui(ui);
                 }
-                ui.add_enabled(
-                    self.record.session.is_none(),
-                    egui::Slider::new(&mut self.record.speed, 0.5..=10.0)
-                        .logarithmic(true)
-                        .text("× real time"),
-                );
-                match &self.record.session {
-                    None => {
-                        if ui.button("Connect to the sim robot").clicked() {
-                            self.connect_sim();
+                if self.record.source == Source::Sim {
+                    ui.label("The task's scripted expert demonstrates.");
+                }
+                if self.record.source == Source::Sim {
+                    ui.add_enabled(
+                        self.record.session.is_none(),
+                        egui::Slider::new(&mut self.record.speed, 0.5..=10.0)
+                            .logarithmic(true)
+                            .text("× real time"),
+                    );
+                    match &self.record.session {
+                        None => {
+                            if ui.button("Connect to the sim robot").clicked() {
+                                self.connect_sim();
+                            }
+                        }
+                        Some(_) => {
+                            if ui
+                                .button("Disconnect")
+                                .on_hover_text(
+                                    "Stops the sim robot; an episode in progress is saved",
+                                )
+                                .clicked()
+                            {
+                                self.disconnect_sim();
+                            }
                         }
                     }
-                    Some(_) => {
-                        if ui
-                            .button("Disconnect")
-                            .on_hover_text("Stops the sim robot; an episode in progress is saved")
-                            .clicked()
-                        {
-                            self.disconnect_sim();
-                        }
+                    ui.separator();
+                    let snap = self.record.session.as_ref().map(SimSession::snapshot);
+                    if let Some(snap) = &snap {
+                        self.recording_buttons(ui, snap, Driver::Expert);
                     }
-                }
-                ui.separator();
-                let snap = self.record.session.as_ref().map(SimSession::snapshot);
-                if let Some(snap) = &snap {
-                    self.recording_buttons(ui, snap, Driver::Expert);
                 }
                 ui.separator();
                 ui.heading("Checks of saved episodes");
@@ -385,6 +505,13 @@ impl Studio {
                 });
             });
         egui::CentralPanel::default().show(ui, |ui| {
+            #[cfg(feature = "ros2")]
+            if let Some(r) = &self.record.ros {
+                ui.heading("Topics");
+                Self::ros_topics_ui(ui, r);
+                self.discard_dialog(ui, Driver::Expert);
+                return;
+            }
             let Some(snap) = self.record.session.as_ref().map(SimSession::snapshot) else {
                 ui.weak("Connect to the sim robot to see its streams and the scene.");
                 self.discard_dialog(ui, Driver::Expert);

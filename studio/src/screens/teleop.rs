@@ -69,7 +69,6 @@ fn keyboard_input(i: &egui::InputState) -> TeleopInput {
 
 impl Studio {
     pub(crate) fn teleop_ui(&mut self, ui: &mut egui::Ui) {
-        self.poll_sim();
         let arms: Vec<String> = self
             .record
             .session
