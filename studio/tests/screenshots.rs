@@ -7,38 +7,18 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use dynamac_sim::DemoOptions;
-use dynamac_studio::{Screen, Studio, StudioOptions};
+use dynamac_studio::{Screen, Studio};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 
+mod common;
+
 fn harness(dataset: PathBuf, screen: Screen) -> Harness<'static, Studio> {
-    Harness::builder()
-        .with_size([1400.0, 900.0])
-        .wgpu()
-        .build_eframe(move |cc| {
-            Studio::new(
-                &cc.egui_ctx,
-                StudioOptions {
-                    dataset: Some(dataset),
-                    recent_file: None,
-                    seed: 0,
-                    screen: Some(screen),
-                },
-            )
-        })
+    common::studio(Some(dataset), screen)
 }
 
 fn settle(h: &mut Harness<'_, Studio>) {
-    let t0 = Instant::now();
-    loop {
-        h.step();
-        if !h.state().busy() {
-            break;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(180), "still busy");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    h.run_steps(3);
+    common::settle(h, Duration::from_secs(180));
 }
 
 /// Renders, checks that the screen is drawn, and writes it where asked.

@@ -6,9 +6,12 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use dynamac_sim::DemoOptions;
-use dynamac_studio::{Screen, Studio, StudioOptions};
+use dynamac_studio::{Screen, Studio};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
+
+mod common;
+use common::{settle, studio};
 
 fn sim_dataset(dir: &Path, task: &str, n: usize) -> PathBuf {
     let path = dir.join(task);
@@ -16,37 +19,6 @@ fn sim_dataset(dir: &Path, task: &str, n: usize) -> PathBuf {
     dynamac_workflows::sim_data::simulate_dataset(&path, t.as_ref(), n, 0, &DemoOptions::default())
         .expect("dataset");
     path
-}
-
-fn studio(dataset: Option<PathBuf>, screen: Screen) -> Harness<'static, Studio> {
-    Harness::builder()
-        .with_size([1400.0, 900.0])
-        .wgpu()
-        .build_eframe(move |cc| {
-            Studio::new(
-                &cc.egui_ctx,
-                StudioOptions {
-                    dataset,
-                    recent_file: None,
-                    seed: 0,
-                    screen: Some(screen),
-                },
-            )
-        })
-}
-
-/// Steps the window until its background work is done (at most `limit`).
-fn settle(h: &mut Harness<'_, Studio>, limit: Duration) {
-    let t0 = Instant::now();
-    loop {
-        h.step();
-        if !h.state().busy() {
-            break;
-        }
-        assert!(t0.elapsed() < limit, "still busy after {limit:?}");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    h.run_steps(3);
 }
 
 fn selected_frames(h: &Harness<'_, Studio>) -> usize {

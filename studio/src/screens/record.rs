@@ -100,6 +100,21 @@ impl RecordState {
     }
 }
 
+/// The recording key pressed this frame (Space, →, ←), taken from the input so nothing else
+/// acts on it.
+fn recording_key(ui: &egui::Ui) -> Option<Key> {
+    ui.input_mut(|i| {
+        [
+            (egui::Key::Space, Key::Space),
+            (egui::Key::ArrowRight, Key::Right),
+            (egui::Key::ArrowLeft, Key::Left),
+        ]
+        .into_iter()
+        .find(|(k, _)| i.consume_key(egui::Modifiers::NONE, *k))
+        .map(|(_, k)| k)
+    })
+}
+
 /// The scene of a snapshot for the 3D view.
 pub fn scene_of(s: &Snapshot) -> Scene {
     Scene {
@@ -192,16 +207,7 @@ impl Studio {
             .ros
             .as_ref()
             .is_some_and(|r| r.session.is_recording());
-        let pressed = ui.input_mut(|i| {
-            [
-                (egui::Key::Space, Key::Space),
-                (egui::Key::ArrowRight, Key::Right),
-                (egui::Key::ArrowLeft, Key::Left),
-            ]
-            .into_iter()
-            .find(|(k, _)| i.consume_key(egui::Modifiers::NONE, *k))
-            .map(|(_, k)| k)
-        });
+        let pressed = recording_key(ui);
         match pressed.map(|k| action(k, recording)) {
             Some(Action::Start) => self.ros_action(Some(true)),
             Some(Action::Save) => self.ros_action(Some(false)),
@@ -253,16 +259,7 @@ impl Studio {
             .session
             .as_ref()
             .is_some_and(|s| s.snapshot().recording.is_some());
-        let pressed = ui.input_mut(|i| {
-            [
-                (egui::Key::Space, Key::Space),
-                (egui::Key::ArrowRight, Key::Right),
-                (egui::Key::ArrowLeft, Key::Left),
-            ]
-            .into_iter()
-            .find(|(k, _)| i.consume_key(egui::Modifiers::NONE, *k))
-            .map(|(_, k)| k)
-        });
+        let pressed = recording_key(ui);
         if let Some(k) = pressed {
             self.recording_action(action(k, recording), driver);
         }
