@@ -358,3 +358,119 @@ fn records_from_a_ros2_robot_on_loopback() {
     );
     h.state_mut().shut_down();
 }
+
+#[test]
+fn delete_asks_first_moves_to_discarded_and_undo_brings_it_back() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let ds = sim_dataset(tmp.path(), "handover", 3);
+    let mut h = studio(Some(ds.clone()), Screen::Datasets);
+    settle(&mut h, Duration::from_secs(60));
+    h.get_by_label("Delete 0001.mcap").click();
+    h.run_steps(2);
+    // The dialog asks; "Keep" changes nothing.
+    h.get_by_label("Keep").click();
+    h.run_steps(2);
+    assert!(ds.join("episodes/0001.mcap").exists());
+    h.get_by_label("Delete 0001.mcap").click();
+    h.run_steps(2);
+    h.get_by_label("Delete").click();
+    settle(&mut h, Duration::from_secs(60));
+    assert!(!ds.join("episodes/0001.mcap").exists());
+    assert!(ds.join("discarded/0001.mcap").exists());
+    assert_eq!(
+        h.state()
+            .open
+            .as_ref()
+            .map(|o| o.loaded.dataset.demos.len()),
+        Some(2)
+    );
+    h.get_by_label("Undo delete of 0001.mcap").click();
+    settle(&mut h, Duration::from_secs(60));
+    assert!(
+        ds.join("episodes/0001.mcap").exists(),
+        "{:?}",
+        h.state().messages
+    );
+    assert_eq!(
+        h.state()
+            .open
+            .as_ref()
+            .map(|o| o.loaded.dataset.demos.len()),
+        Some(3)
+    );
+}
+
+#[test]
+fn teleoperated_episode_moves_within_the_limits_and_saves() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let ds = sim_dataset(tmp.path(), "handover", 2);
+    let mut h = studio(Some(ds.clone()), Screen::Teleoperate);
+    settle(&mut h, Duration::from_secs(60));
+    h.get_by_label("Connect to the sim robot").click();
+    h.run_steps(3);
+    let start = h
+        .state()
+        .record
+        .session
+        .as_ref()
+        .expect("session")
+        .snapshot()
+        .ee["left"];
+    h.key_press(egui::Key::Space);
+    // W without the deadman: nothing moves.
+    h.key_down(egui::Key::W);
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_millis(400) {
+        h.step();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let still = h
+        .state()
+        .record
+        .session
+        .as_ref()
+        .expect("session")
+        .snapshot()
+        .ee["left"];
+    let d0 = (still.translation.vector - start.translation.vector).norm();
+    assert!(d0 < 1e-3, "moved {d0} m without the deadman");
+    // Shift held: the arm moves along +x at no more than the top speed × scale (0.125 m/s).
+    h.event(egui::Event::ModifiersChanged(egui::Modifiers::SHIFT));
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_millis(1000) {
+        h.step();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let elapsed = t0.elapsed().as_secs_f64();
+    let moved = h
+        .state()
+        .record
+        .session
+        .as_ref()
+        .expect("session")
+        .snapshot()
+        .ee["left"];
+    let dx = moved.translation.vector.x - still.translation.vector.x;
+    assert!(dx > 0.02, "moved only {dx} m along x");
+    assert!(
+        dx <= 0.125 * elapsed + 0.01,
+        "{dx} m in {elapsed} s is over the limit"
+    );
+    h.key_up(egui::Key::W);
+    h.event(egui::Event::ModifiersChanged(egui::Modifiers::NONE));
+    h.run_steps(2);
+    h.key_press(egui::Key::ArrowRight);
+    let t0 = Instant::now();
+    while h.state().record.verdicts.is_empty() {
+        h.step();
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "{:?}",
+            h.state().messages
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let dir = dynamac_recorder::DatasetDir::open(&ds).expect("dataset");
+    assert_eq!(dir.episodes().len(), 3);
+    h.state_mut().shut_down();
+}
