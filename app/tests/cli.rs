@@ -60,6 +60,26 @@ fn demo_runs_end_to_end_and_its_model_inspects() {
         a.arms, b.arms,
         "retraining from the folder changed the model"
     );
+
+    // `evaluate` (what the studio's Export & evaluate screen shows as its headless command).
+    let o = dynamac()
+        .args(["evaluate", "--episodes", "5", "--baseline"])
+        .arg(&model)
+        .output()
+        .expect("evaluate");
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for needle in [
+        "dynamac (this model)",
+        "static frames (vanilla)",
+        "teleport",
+        "[",
+    ] {
+        assert!(
+            text.contains(needle),
+            "evaluate output lacks `{needle}`:\n{text}"
+        );
+    }
 }
 
 #[test]
