@@ -58,8 +58,11 @@ fn screens_of_a_handover_dataset() {
     )
     .expect("dataset");
 
-    let mut h = harness(ds.clone(), Screen::Review);
+    let mut h = harness(ds.clone(), Screen::Datasets);
     settle(&mut h);
+    shoot(&mut h, "datasets");
+    h.state_mut().screen = Screen::Review;
+    h.run_steps(2);
     h.state_mut().review.cursor_t = 3.0;
     h.run_steps(2);
     shoot(&mut h, "review");

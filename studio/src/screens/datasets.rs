@@ -214,7 +214,7 @@ impl Studio {
             if let Some(j) = &self.datasets.creating {
                 crate::jobs::progress_ui(ui, j);
             } else if ui
-                .button("Create and open")
+                .add(egui::Button::new("Create and open").min_size(egui::vec2(140.0, 0.0)))
                 .on_hover_text(format!(
                     "Headless: dynamac demo --task {} --demos {} --out DIR",
                     self.datasets.task, self.datasets.demos

@@ -128,6 +128,35 @@ impl Studio {
                 ui.monospace(format!("headless: dynamac train {}", o.path.display()));
             }
         });
+        let d = crate::screens::review::ReviewState::default();
+        let r = &self.review;
+        let mut changed = Vec::new();
+        if r.tau_m != d.tau_m {
+            changed.push(format!("links.tau_m = {}", r.tau_m));
+        }
+        if r.tau_omega != d.tau_omega {
+            changed.push(format!("tau_omega = {}", r.tau_omega));
+        }
+        if r.speed_minima != d.speed_minima {
+            changed.push(format!("segmentation.speed_minima = {}", r.speed_minima));
+        }
+        if r.min_skill_duration != d.min_skill_duration {
+            changed.push(format!(
+                "segmentation.min_skill_duration = {}",
+                r.min_skill_duration
+            ));
+        }
+        ui.horizontal(|ui| {
+            if changed.is_empty() {
+                ui.weak("Trains with the Review screen's settings (the defaults).");
+            } else {
+                let rate = self.open.as_ref().map_or(20.0, |o| o.loaded.dataset.rate_hz);
+                ui.label(format!(
+                    "Trains with the Review screen's settings; headless, put them in a --config TOML: rate_hz = {rate}, {}",
+                    changed.join(", ")
+                ));
+            }
+        });
         if let Some(j) = &self.train.job {
             progress_ui(ui, j);
         }
