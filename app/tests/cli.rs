@@ -168,6 +168,8 @@ fn bench_writes_the_interface_scripts_rely_on() {
 }
 
 /// Every file under `dir` with its bytes.
+/// Every file of a dataset folder with its bytes; `cache/` (resampled copies of the episodes,
+/// made by any open) is not the person's data and is left out.
 fn snapshot(dir: &std::path::Path) -> std::collections::BTreeMap<std::path::PathBuf, Vec<u8>> {
     let mut out = std::collections::BTreeMap::new();
     let mut stack = vec![dir.to_path_buf()];
@@ -175,6 +177,11 @@ fn snapshot(dir: &std::path::Path) -> std::collections::BTreeMap<std::path::Path
         for e in std::fs::read_dir(&d).expect("read dir").flatten() {
             let p = e.path();
             if p.is_dir() {
+                if p.file_name()
+                    .is_some_and(|n| n == dynamac_recorder::dataset::CACHE_DIR)
+                {
+                    continue;
+                }
                 stack.push(p);
             } else {
                 out.insert(p.clone(), std::fs::read(&p).expect("read"));

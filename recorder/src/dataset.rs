@@ -155,6 +155,183 @@ impl DatasetFile {
     }
 }
 
+/// Folder of resampled copies of the episodes, beside `episodes/`: opening a dataset reads
+/// them instead of decoding every full-rate message again. Each is valid while its episode
+/// file has the size and modification time it was made from; deleting the folder is safe.
+pub const CACHE_DIR: &str = "cache";
+/// Version of the cache files; a change of the reader or of resampling bumps it.
+const CACHE_VERSION: u32 = 1;
+
+/// What a cached copy was made from.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+struct CacheKey {
+    version: u32,
+    len: u64,
+    mtime_ns: u128,
+    rate_hz: f64,
+}
+
+impl CacheKey {
+    fn of(path: &Path, rate_hz: f64) -> Option<Self> {
+        let m = std::fs::metadata(path).ok()?;
+        let mtime_ns = m
+            .modified()
+            .ok()?
+            .duration_since(std::time::UNIX_EPOCH)
+            .ok()?
+            .as_nanos();
+        Some(Self {
+            version: CACHE_VERSION,
+            len: m.len(),
+            mtime_ns,
+            rate_hz,
+        })
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+struct CacheFile {
+    key: CacheKey,
+    raw_span: (f64, f64),
+    demo: RawDemo,
+}
+
+/// A track as plain numbers: `[x, y, z, w, i, j, k]` per pose, read back with the
+/// quaternion as stored (no renormalisation), so a cached demo is bit-identical to the one
+/// it was made from.
+#[derive(Serialize, Deserialize)]
+struct RawTrack {
+    t: Vec<f64>,
+    poses: Vec<[f64; 7]>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct RawDemo {
+    arms: std::collections::BTreeMap<String, (RawTrack, dynamac_core::ScalarTrack)>,
+    frames: std::collections::BTreeMap<String, RawTrack>,
+    ground_truth: Option<dynamac_core::GroundTruth>,
+}
+
+impl RawTrack {
+    fn of(track: &dynamac_core::PoseTrack) -> Self {
+        Self {
+            t: track.t.clone(),
+            poses: track
+                .poses
+                .iter()
+                .map(|p| {
+                    let v = p.translation.vector;
+                    let q = p.rotation.quaternion();
+                    [v.x, v.y, v.z, q.w, q.i, q.j, q.k]
+                })
+                .collect(),
+        }
+    }
+
+    fn track(self) -> dynamac_core::PoseTrack {
+        use nalgebra::{Quaternion, Translation3, UnitQuaternion};
+        dynamac_core::PoseTrack {
+            t: self.t,
+            poses: self
+                .poses
+                .into_iter()
+                .map(|[x, y, z, w, i, j, k]| {
+                    dynamac_core::Pose::from_parts(
+                        Translation3::new(x, y, z),
+                        UnitQuaternion::new_unchecked(Quaternion::new(w, i, j, k)),
+                    )
+                })
+                .collect(),
+        }
+    }
+}
+
+impl RawDemo {
+    fn of(d: &Demonstration) -> Self {
+        Self {
+            arms: d
+                .arms
+                .iter()
+                .map(|(n, a)| (n.clone(), (RawTrack::of(&a.ee), a.gripper.clone())))
+                .collect(),
+            frames: d
+                .frames
+                .iter()
+                .map(|(n, f)| (n.clone(), RawTrack::of(f)))
+                .collect(),
+            ground_truth: d.ground_truth.clone(),
+        }
+    }
+
+    fn demo(self) -> Demonstration {
+        Demonstration {
+            arms: self
+                .arms
+                .into_iter()
+                .map(|(n, (ee, gripper))| {
+                    (
+                        n,
+                        dynamac_core::ArmTrack {
+                            ee: ee.track(),
+                            gripper,
+                        },
+                    )
+                })
+                .collect(),
+            frames: self
+                .frames
+                .into_iter()
+                .map(|(n, f)| (n, f.track()))
+                .collect(),
+            ground_truth: self.ground_truth,
+        }
+    }
+}
+
+/// The cached copy (its demo and raw span) when it was made from this very file; anything
+/// else (absent, stale, unreadable, invalid) is a miss.
+fn read_cache(path: &Path, key: &CacheKey) -> Option<(Demonstration, (f64, f64))> {
+    let bytes = std::fs::read(path).ok()?;
+    let c: CacheFile = serde_json::from_slice(&bytes).ok()?;
+    if c.key != *key {
+        return None;
+    }
+    let demo = c.demo.demo();
+    demo.validate().is_ok().then_some((demo, c.raw_span))
+}
+
+/// Writes a cached copy (beside, then renamed); a failure only costs the next open time.
+fn write_cache(path: &Path, key: CacheKey, raw_span: (f64, f64), demo: &Demonstration) {
+    let write = || -> std::io::Result<()> {
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir)?;
+        }
+        let file = CacheFile {
+            key,
+            raw_span,
+            demo: RawDemo::of(demo),
+        };
+        let text = serde_json::to_vec(&file).map_err(std::io::Error::other)?;
+        let tmp = path.with_extension("json.tmp");
+        std::fs::write(&tmp, text)?;
+        std::fs::rename(&tmp, path)
+    };
+    if let Err(e) = write() {
+        tracing::warn!(path = %path.display(), "could not cache the resampled episode: {e}");
+    }
+}
+
+/// An episode read for training: resampled, with the span its full-rate tracks covered.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResampledEpisode {
+    /// The file.
+    pub path: PathBuf,
+    /// The demonstration on a grid starting at 0 s.
+    pub demo: Demonstration,
+    /// `common_span()` of the full-rate demonstration (its first sample is the resampled 0 s).
+    pub raw_span: (f64, f64),
+}
+
 /// An open dataset folder.
 #[derive(Debug)]
 pub struct DatasetDir {
@@ -523,6 +700,54 @@ impl DatasetDir {
             out.push(report);
         }
         Ok(out)
+    }
+
+    /// Every listed episode resampled at `rate_hz`, in list order, decoded in parallel. A
+    /// full-rate episode is held only while it is resampled, so memory follows the resampled
+    /// size and not the recording rate (a 90 s episode at 1 kHz is 40 MB decoded, 0.3 MB at
+    /// 20 Hz).
+    pub fn load_resampled(&self, rate_hz: f64) -> Result<Vec<ResampledEpisode>> {
+        use rayon::prelude::*;
+        self.file
+            .episodes
+            .par_iter()
+            .map(|e| {
+                let path = self.episodes_dir().join(&e.file);
+                let cache = self.cache_path(&e.file, rate_hz);
+                let key = CacheKey::of(&path, rate_hz);
+                if let Some((demo, raw_span)) = key.as_ref().and_then(|k| read_cache(&cache, k)) {
+                    return Ok(ResampledEpisode {
+                        path,
+                        demo,
+                        raw_span,
+                    });
+                }
+                let ep = reader::read_episode(&path)?;
+                let raw_span = ep.demo.common_span();
+                let demo = ep
+                    .demo
+                    .resample(rate_hz)
+                    .map_err(|err| RecorderError::Config {
+                        path: path.clone(),
+                        problem: format!("resampling at {rate_hz} Hz: {err}"),
+                    })?;
+                if let Some(k) = key {
+                    write_cache(&cache, k, raw_span, &demo);
+                }
+                Ok(ResampledEpisode {
+                    path,
+                    demo,
+                    raw_span,
+                })
+            })
+            .collect()
+    }
+
+    /// Where the resampled copy of episode `file` at `rate_hz` is kept.
+    pub fn cache_path(&self, file: &str, rate_hz: f64) -> PathBuf {
+        self.root
+            .join(CACHE_DIR)
+            .join(format!("{file}.{rate_hz}hz.json"))
     }
 
     /// Every listed episode as a demonstration, in list order.

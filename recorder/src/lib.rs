@@ -25,7 +25,7 @@ mod scan;
 pub mod topics;
 pub mod writer;
 
-pub use dataset::{DatasetConfig, DatasetDir, EpisodeEntry};
+pub use dataset::{DatasetConfig, DatasetDir, EpisodeEntry, ResampledEpisode};
 pub use error::{RecorderError, Result};
 pub use import::import_bag;
 pub use reader::{

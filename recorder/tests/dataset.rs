@@ -166,3 +166,48 @@ fn open_reports_a_broken_dataset_toml_by_path() {
     let e = DatasetDir::open(dir.path()).expect_err("broken");
     assert!(e.to_string().contains("dataset.toml"), "{e}");
 }
+
+/// Opening reads episodes resampled, in parallel, and keeps a copy in `cache/` that the next
+/// open reads instead: the same demonstrations to the bit, and a cache that is damaged (or
+/// made from another file) is a miss, never an error.
+#[test]
+fn resampled_episodes_are_cached_exactly_and_a_bad_cache_is_a_miss() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let root = dir.path().join("pour-data");
+    let mut ds = DatasetDir::create(&root, &config()).expect("create");
+    let topics = ds.config().topics;
+    for len in [1.0, 1.3] {
+        ds.add_demonstration(&common::demo(len, 200.0), &common::meta(&topics))
+            .expect("add");
+    }
+    let fresh = ds.load_resampled(20.0).expect("decode");
+    assert_eq!(fresh.len(), 2);
+    let cache = ds.cache_path("0000.mcap", 20.0);
+    assert!(cache.exists(), "{} written", cache.display());
+    let cached = ds.load_resampled(20.0).expect("from the cache");
+    assert_eq!(cached, fresh, "the cached copy is bit-identical");
+    let full = ds.load_demonstrations().expect("full rate");
+    assert_eq!(
+        fresh[1].demo,
+        full[1].1.resample(20.0).expect("resample"),
+        "what training would have resampled"
+    );
+    std::fs::write(&cache, b"{ not json").expect("damage");
+    let again = ds.load_resampled(20.0).expect("a damaged cache is a miss");
+    assert_eq!(again, fresh);
+    // Rewriting the episode (another size, another mtime) makes its old copy stale.
+    let other = ds.cache_path("0001.mcap", 20.0);
+    let stale = std::fs::read(&other).expect("cache of 0001");
+    std::fs::copy(
+        root.join("episodes/0000.mcap"),
+        root.join("episodes/0001.mcap"),
+    )
+    .expect("copy");
+    let after = ds.load_resampled(20.0).expect("reread");
+    assert_eq!(after[1].demo, fresh[0].demo, "0001 now holds 0000's data");
+    assert_ne!(
+        std::fs::read(&other).expect("cache"),
+        stale,
+        "the stale copy was replaced"
+    );
+}

@@ -1,6 +1,7 @@
-//! Sim demos → MCAP episodes (recorder) → demonstrations read back → training: the model
-//! trained from the files equals, in structure, the one trained from memory, and the poses
-//! survive the files to 1e-12.
+//! Sim demos → MCAP episodes (recorder) → demonstrations read back (resampled at the
+//! dataset's rate, as `dataset::open` reads them) → training: the model trained from the files
+//! equals, in structure, the one trained from memory, and the poses survive the files to
+//! 1e-12.
 
 use dynamac_trainer::{Overrides, TrainConfig, train};
 use dynamac_workflows::{dataset, sim_data};
@@ -13,6 +14,7 @@ fn training_from_mcap_matches_training_from_memory() {
     sim_data::write_dataset(dir.path(), "handover", &demos).expect("write dataset");
     let back = dataset::open(dir.path()).expect("read").dataset.demos;
     for (a, b) in demos.iter().zip(&back) {
+        let a = a.resample(20.0).expect("resample");
         for (arm, t) in &a.arms {
             let u = &b.arms[arm];
             assert_eq!(t.ee.poses.len(), u.ee.poses.len());

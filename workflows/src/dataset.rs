@@ -16,8 +16,12 @@ use crate::{Error, Result};
 pub struct Loaded {
     /// The folder.
     pub dir: DatasetDir,
-    /// Its demonstrations, in episode order, without the excluded episodes.
+    /// Its demonstrations, in episode order, without the excluded episodes, resampled at
+    /// `dataset.rate_hz` (each starting at 0 s).
     pub dataset: Dataset,
+    /// Per demonstration of `dataset`, the span its full-rate tracks covered in the episode
+    /// file's time (camera frames and other full-rate data are placed with its start).
+    pub raw_spans: Vec<(f64, f64)>,
     /// The episode file of each demonstration of `dataset`.
     pub episodes: Vec<String>,
     /// Its overrides (empty when there is no `annotations.toml`), by position in `dataset`.
@@ -56,44 +60,57 @@ impl Loaded {
     }
 }
 
-/// Opens a dataset folder, reads every episode, and applies `annotations.toml` (checked
-/// against the episodes: nothing is trained on a file that does not fit).
+/// Opens a dataset folder, reads every episode resampled at the dataset's rate, and applies
+/// `annotations.toml` (checked against the episodes: nothing is trained on a file that does
+/// not fit).
 pub fn open(path: &Path) -> Result<Loaded> {
+    open_at(path, None)
+}
+
+/// [`open`] with the demonstrations resampled at `rate_hz` instead of the dataset's rate
+/// (a training configuration of another rate).
+///
+/// Why resample at open: training uses the control rate (20 Hz), but episodes are recorded
+/// at robot rates (1 kHz). Episodes are decoded in parallel and each is resampled as soon as
+/// it is read, so a lab-scale dataset does not sit in memory at full rate. Resampling the
+/// result again at the same rate (as training does) reproduces it exactly when the episode's
+/// tracks start together, as recorded and simulated episodes do.
+pub fn open_at(path: &Path, rate_hz: Option<f64>) -> Result<Loaded> {
     let dir = DatasetDir::open(path)?;
     let cfg = dir.config();
-    let demos = dir.load_demonstrations()?;
+    let rate = rate_hz.unwrap_or(cfg.rate_hz);
+    let demos = dir.load_resampled(rate)?;
     let names: Vec<String> = dir.episodes().iter().map(|e| e.file.clone()).collect();
     let ctx = DatasetContext {
         episodes: names
             .iter()
             .zip(&demos)
-            .map(|(n, (_, d))| {
-                let (lo, hi) = d.common_span();
-                (n.clone(), hi - lo)
-            })
+            .map(|(n, e)| (n.clone(), e.raw_span.1 - e.raw_span.0))
             .collect(),
         arms: demos
             .first()
-            .map(|(_, d)| d.arms.keys().cloned().collect())
+            .map(|e| e.demo.arms.keys().cloned().collect())
             .unwrap_or_else(|| cfg.arms.clone()),
         frames: cfg.frames.clone(),
     };
     let annotations = annotations::load(&dir.annotations_path(), &ctx)
         .map_err(|e| Error::Annotation(Box::new(e)))?;
-    let mut demos: Vec<Option<_>> = demos.into_iter().map(|(_, d)| Some(d)).collect();
-    let kept: Vec<_> = annotations
+    let mut demos: Vec<Option<_>> = demos.into_iter().map(Some).collect();
+    let (kept, raw_spans): (Vec<_>, Vec<_>) = annotations
         .kept
         .iter()
         .filter_map(|i| demos.get_mut(*i).and_then(Option::take))
-        .collect();
+        .map(|e| (e.demo, e.raw_span))
+        .unzip();
     let dataset = Dataset {
         task: cfg.task.clone(),
-        rate_hz: cfg.rate_hz,
+        rate_hz: rate,
         demos: kept,
     };
     Ok(Loaded {
         dir,
         dataset,
+        raw_spans,
         episodes: annotations.overrides.demo_names.clone(),
         overrides: annotations.overrides.clone(),
         annotations,

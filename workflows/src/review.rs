@@ -20,6 +20,7 @@ pub fn review(
     control: Control<'_>,
 ) -> Result<(Review, TrainReport)> {
     let cfg = options.config_for(loaded.dataset.rate_hz);
+    crate::training::check_rate(loaded, &cfg)?;
     let (mut review, report) = dynamac_annotator::review(
         &loaded.dataset,
         &loaded.episodes,
@@ -59,12 +60,9 @@ pub fn write_rrd(loaded: &Loaded, review: &Review, path: &Path) -> Result<()> {
     })?;
     let has_cameras = !loaded.dir.config().topics.cameras.is_empty();
     let mut cameras = Vec::with_capacity(loaded.episodes.len());
-    for (episode, demo) in loaded.episodes.iter().zip(&loaded.dataset.demos) {
+    for (episode, span) in loaded.episodes.iter().zip(&loaded.raw_spans) {
         cameras.push(if has_cameras {
-            camera_pictures(
-                &loaded.dir.episodes_dir().join(episode),
-                demo.common_span().0,
-            )?
+            camera_pictures(&loaded.dir.episodes_dir().join(episode), span.0)?
         } else {
             Vec::new()
         });

@@ -50,6 +50,7 @@ pub fn train(
     control: Control<'_>,
 ) -> Result<(Model, TrainReport)> {
     let cfg = options.config_for(loaded.dataset.rate_hz);
+    check_rate(loaded, &cfg)?;
     dynamac_trainer::train_with(
         &MiDiGaP::from(&cfg),
         &loaded.dataset,
@@ -58,6 +59,23 @@ pub fn train(
         control,
     )
     .map_err(|e| loaded.explain(e))
+}
+
+/// Refuses to train at a rate other than the one the demos were read at (they are resampled
+/// when a dataset is opened; see [`crate::dataset::open_at`]).
+pub(crate) fn check_rate(loaded: &Loaded, cfg: &TrainConfig) -> Result<()> {
+    if loaded.dataset.rate_hz == cfg.rate_hz {
+        return Ok(());
+    }
+    Err(Error::Invalid {
+        field: "rate_hz",
+        problem: format!(
+            "{} was read at {} Hz but the configuration trains at {} Hz: open it with dataset::open_at",
+            loaded.dir.root().display(),
+            loaded.dataset.rate_hz,
+            cfg.rate_hz
+        ),
+    })
 }
 
 /// A training error of `task` as a workflow error (a cancel stays a cancel).

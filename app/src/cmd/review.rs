@@ -34,12 +34,12 @@ pub struct Args {
 
 /// Runs `review`.
 pub fn run(a: Args) -> Result<()> {
-    let loaded = dataset::open(&a.dataset)?;
     let config = match (&a.model, &a.config) {
         (Some(m), _) => Some(Model::load(m)?.config),
         (None, Some(c)) => Some(training::load_config(c)?),
         (None, None) => None,
     };
+    let loaded = dataset::open_at(&a.dataset, config.as_ref().map(|c| c.rate_hz))?;
     let options = training::TrainOptions {
         config,
         method: None,

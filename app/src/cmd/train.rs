@@ -30,11 +30,12 @@ pub struct Args {
 
 /// Runs `train`.
 pub fn run(a: Args) -> Result<()> {
-    let loaded = dataset::open(&a.dataset)?;
     let options = training::TrainOptions {
         config: a.config.as_deref().map(training::load_config).transpose()?,
         method: a.method,
     };
+    // A configuration may train at another rate than the dataset's: read the demos at it.
+    let loaded = dataset::open_at(&a.dataset, options.config.as_ref().map(|c| c.rate_hz))?;
     // The number of skills is known only after segmentation; the callback sets the length.
     let pb = progress::bar(0, "training");
     let (model, report) = training::train(

@@ -187,12 +187,7 @@ impl Studio {
             return;
         };
         let path = o.loaded.dir.episodes_dir().join(episode);
-        let start = o
-            .loaded
-            .dataset
-            .demos
-            .get(demo)
-            .map_or(0.0, |d| d.common_span().0);
+        let start = o.loaded.raw_spans.get(demo).map_or(0.0, |s| s.0);
         let ctx = self.ctx.clone();
         self.review.pictures_job = Some(Job::spawn(
             "reading camera frames",
@@ -803,8 +798,8 @@ impl Studio {
         let Some(d) = o.loaded.dataset.demos.get(self.review.demo) else {
             return scene;
         };
-        // The review's times start at the demo's first common sample.
-        let t = self.review.cursor_t + d.common_span().0;
+        // Loaded demos are resampled: their time is the review's.
+        let t = self.review.cursor_t;
         for (name, a) in &d.arms {
             scene.grippers.push(Gripper {
                 name: name.clone(),
@@ -887,14 +882,16 @@ impl Studio {
             });
             self.timeline_ui(ui);
             ui.horizontal(|ui| {
-                ui.label("Demo:");
+                let demo_label = ui.label("Demo:");
                 egui::ComboBox::from_id_salt("review-demo")
                     .selected_text(episodes.get(self.review.demo).cloned().unwrap_or_default())
                     .show_ui(ui, |ui| {
                         for (i, e) in episodes.iter().enumerate() {
                             ui.selectable_value(&mut self.review.demo, i, e);
                         }
-                    });
+                    })
+                    .response
+                    .labelled_by(demo_label.id);
                 ui.spacing_mut().slider_width = (ui.available_width() - 120.0).max(100.0);
                 ui.add(
                     egui::Slider::new(&mut self.review.cursor_t, 0.0..=duration)

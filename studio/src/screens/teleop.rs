@@ -162,14 +162,16 @@ impl Studio {
                 egui::Grid::new("teleop-settings")
                     .num_columns(2)
                     .show(ui, |ui| {
-                        ui.label("Arm");
+                        let arm_label = ui.label("Arm");
                         egui::ComboBox::from_id_salt("teleop-arm")
                             .selected_text(&self.teleop.arm)
                             .show_ui(ui, |ui| {
                                 for a in &arms {
                                     ui.selectable_value(&mut self.teleop.arm, a.clone(), a);
                                 }
-                            });
+                            })
+                            .response
+                            .labelled_by(arm_label.id);
                         ui.end_row();
                         ui.label("Command frame");
                         ui.horizontal(|ui| {
