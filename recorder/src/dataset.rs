@@ -619,6 +619,12 @@ impl DatasetDir {
         self.file.episodes.push(entry.clone());
         self.save()?;
         tracing::info!(path = %target.display(), "episode added to dataset");
+        // The episode was just read in full: keep its resampled copy, so the first open of
+        // the dataset is as fast as the later ones.
+        let rate = self.file.rate_hz;
+        if let (Some(key), Ok(demo)) = (CacheKey::of(&target, rate), ep.demo.resample(rate)) {
+            write_cache(&self.cache_path(&entry.file, rate), key, (lo, hi), &demo);
+        }
         Ok(entry)
     }
 

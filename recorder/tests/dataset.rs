@@ -180,10 +180,16 @@ fn resampled_episodes_are_cached_exactly_and_a_bad_cache_is_a_miss() {
         ds.add_demonstration(&common::demo(len, 200.0), &common::meta(&topics))
             .expect("add");
     }
+    let cache = ds.cache_path("0000.mcap", 20.0);
+    assert!(
+        cache.exists(),
+        "adding an episode writes its copy: {}",
+        cache.display()
+    );
+    std::fs::remove_dir_all(root.join("cache")).expect("drop the cache");
     let fresh = ds.load_resampled(20.0).expect("decode");
     assert_eq!(fresh.len(), 2);
-    let cache = ds.cache_path("0000.mcap", 20.0);
-    assert!(cache.exists(), "{} written", cache.display());
+    assert!(cache.exists(), "{} written again", cache.display());
     let cached = ds.load_resampled(20.0).expect("from the cache");
     assert_eq!(cached, fresh, "the cached copy is bit-identical");
     let full = ds.load_demonstrations().expect("full rate");
