@@ -11,6 +11,7 @@
 
 pub mod app;
 pub mod decimate;
+pub mod gamepad;
 pub mod jobs;
 pub mod recent;
 pub mod screens;

@@ -32,6 +32,11 @@ pub struct TeleopState {
     drag: Vector3<f64>,
     /// The last input sent.
     pub last_input: TeleopInput,
+    /// The gamepad subsystem, opened on first use (feature `gamepad`).
+    #[cfg(feature = "gamepad")]
+    pad: Option<Result<crate::gamepad::Pad, String>>,
+    /// What the gamepad line says.
+    pub pad_status: String,
 }
 
 impl Default for TeleopState {
@@ -44,6 +49,13 @@ impl Default for TeleopState {
             sent: None,
             drag: Vector3::zeros(),
             last_input: TeleopInput::default(),
+            #[cfg(feature = "gamepad")]
+            pad: None,
+            pad_status: if cfg!(feature = "gamepad") {
+                "gamepad: none connected".into()
+            } else {
+                "gamepad: not in this build (feature `gamepad`)".into()
+            },
         }
     }
 }
@@ -108,6 +120,27 @@ impl Studio {
                     self.teleop.speed_scale = (self.teleop.speed_scale / 1.25).max(0.05);
                 }
             });
+        }
+        #[cfg(feature = "gamepad")]
+        if self.record.session.is_some() {
+            let pad = self.teleop.pad.get_or_insert_with(crate::gamepad::Pad::new);
+            match pad {
+                Ok(pad) => match pad.state() {
+                    Some((name, state)) => {
+                        self.teleop.pad_status =
+                            format!("gamepad: {name} (hold LB to move; A open, B close)");
+                        let pad_input = crate::gamepad::input_of(&state);
+                        if let Some(open) = pad_input.gripper_open {
+                            self.teleop.gripper_open = open;
+                        }
+                        if pad_input.deadman {
+                            input = pad_input;
+                        }
+                    }
+                    None => self.teleop.pad_status = "gamepad: none connected".into(),
+                },
+                Err(e) => self.teleop.pad_status = e.clone(),
+            }
         }
         if self.teleop.drag.norm() > 0.0 {
             // A gizmo drag moves the target at the speed the hand moved, within the limits.
@@ -218,6 +251,7 @@ impl Studio {
                     "Keys: W/S x, A/D y, R/F z; J/L roll, I/K pitch, Q/E yaw; O/C gripper; \
                      Shift-drag in the view moves the target.",
                 );
+                ui.weak(&self.teleop.pad_status);
                 ui.separator();
                 let snap = self.record.session.as_ref().map(|s| s.snapshot());
                 if let Some(snap) = &snap {
