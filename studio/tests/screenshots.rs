@@ -4,7 +4,7 @@
 //! to `docs/screenshots/`, which the README shows.
 
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use dynamac_sim::DemoOptions;
 use dynamac_studio::{Screen, Studio};
@@ -89,18 +89,12 @@ fn screens_of_a_handover_dataset() {
     h.get_by_label("Connect to the sim robot").click();
     h.run_steps(2);
     h.key_press(egui::Key::Space);
-    let t0 = Instant::now();
-    while h
-        .state()
-        .record
-        .session
-        .as_ref()
-        .is_some_and(|s| s.snapshot().recorded_s < 4.0)
-    {
-        h.step();
-        assert!(t0.elapsed() < Duration::from_secs(30));
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    common::step_until(&mut h, Duration::from_secs(30), |s| {
+        s.record
+            .session
+            .as_ref()
+            .is_some_and(|s| s.snapshot().recorded_s >= 4.0)
+    });
     shoot(&mut h, "record");
 
     // Teleoperation: the recording above is saved, then the left arm is driven with the
@@ -115,11 +109,7 @@ fn screens_of_a_handover_dataset() {
     // Shift (the deadman) held down, then W: as a keyboard sends them.
     h.event(egui::Event::ModifiersChanged(egui::Modifiers::SHIFT));
     h.key_down(egui::Key::W);
-    let t0 = Instant::now();
-    while t0.elapsed() < Duration::from_millis(800) {
-        h.step();
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    common::step_for(&mut h, Duration::from_millis(800));
     let snap = h
         .state()
         .record

@@ -11,7 +11,7 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 
 mod common;
-use common::{settle, studio};
+use common::{settle, step_for, step_until, studio};
 
 fn sim_dataset(dir: &Path, task: &str, n: usize) -> PathBuf {
     let path = dir.join(task);
@@ -184,16 +184,9 @@ fn a_key_during_sim_recording_saves_an_episode() {
         std::thread::sleep(Duration::from_millis(20));
     }
     h.key_press(egui::Key::ArrowRight);
-    let t0 = Instant::now();
-    while h.state().record.verdicts.is_empty() {
-        h.step();
-        assert!(
-            t0.elapsed() < Duration::from_secs(30),
-            "{:?}",
-            h.state().messages
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    step_until(&mut h, Duration::from_secs(30), |s| {
+        !s.record.verdicts.is_empty()
+    });
     let v = h.state().record.verdicts[0].clone();
     assert!(v.ok(), "{v}");
     let dir = dynamac_recorder::DatasetDir::open(&ds).expect("dataset");
@@ -327,11 +320,7 @@ fn records_from_a_ros2_robot_on_loopback() {
     }
     h.get_by_label("Topics");
     h.key_press(egui::Key::Space);
-    let t0 = Instant::now();
-    while t0.elapsed() < Duration::from_secs(2) {
-        h.step();
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    step_for(&mut h, Duration::from_secs(2));
     // What the operator sees mid-episode (written beside the other screenshots).
     h.remove_cursor();
     h.run_steps(1);
@@ -419,11 +408,7 @@ fn teleoperated_episode_moves_within_the_limits_and_saves() {
     h.key_press(egui::Key::Space);
     // W without the deadman: nothing moves.
     h.key_down(egui::Key::W);
-    let t0 = Instant::now();
-    while t0.elapsed() < Duration::from_millis(400) {
-        h.step();
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    step_for(&mut h, Duration::from_millis(400));
     let still = h
         .state()
         .record
@@ -437,10 +422,7 @@ fn teleoperated_episode_moves_within_the_limits_and_saves() {
     // Shift held: the arm moves along +x at no more than the top speed × scale (0.125 m/s).
     h.event(egui::Event::ModifiersChanged(egui::Modifiers::SHIFT));
     let t0 = Instant::now();
-    while t0.elapsed() < Duration::from_millis(1000) {
-        h.step();
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    step_for(&mut h, Duration::from_millis(1000));
     let elapsed = t0.elapsed().as_secs_f64();
     let moved = h
         .state()
@@ -460,16 +442,9 @@ fn teleoperated_episode_moves_within_the_limits_and_saves() {
     h.event(egui::Event::ModifiersChanged(egui::Modifiers::NONE));
     h.run_steps(2);
     h.key_press(egui::Key::ArrowRight);
-    let t0 = Instant::now();
-    while h.state().record.verdicts.is_empty() {
-        h.step();
-        assert!(
-            t0.elapsed() < Duration::from_secs(30),
-            "{:?}",
-            h.state().messages
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    step_until(&mut h, Duration::from_secs(30), |s| {
+        !s.record.verdicts.is_empty()
+    });
     let dir = dynamac_recorder::DatasetDir::open(&ds).expect("dataset");
     assert_eq!(dir.episodes().len(), 3);
     h.state_mut().shut_down();

@@ -38,3 +38,33 @@ pub fn settle(h: &mut Harness<'_, Studio>, limit: Duration) {
     }
     h.run_steps(3);
 }
+
+/// Steps the window in real time for `d` (the sim robot runs on the wall clock).
+pub fn step_for(h: &mut Harness<'_, Studio>, d: Duration) {
+    let t0 = Instant::now();
+    while t0.elapsed() < d {
+        h.step();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Steps the window until `done` holds, failing with the status log after `limit`.
+pub fn step_until(
+    h: &mut Harness<'_, Studio>,
+    limit: Duration,
+    mut done: impl FnMut(&Studio) -> bool,
+) {
+    let t0 = Instant::now();
+    loop {
+        h.step();
+        if done(h.state()) {
+            return;
+        }
+        assert!(
+            t0.elapsed() < limit,
+            "not done after {limit:?}: {:?}",
+            h.state().messages
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
