@@ -110,13 +110,7 @@ fn screens_of_a_handover_dataset() {
     h.event(egui::Event::ModifiersChanged(egui::Modifiers::SHIFT));
     h.key_down(egui::Key::W);
     common::step_for(&mut h, Duration::from_millis(800));
-    let snap = h
-        .state()
-        .record
-        .session
-        .as_ref()
-        .expect("session")
-        .snapshot();
+    let snap = common::snapshot(&h);
     assert!(snap.teleop_enabled, "the deadman is held");
     shoot(&mut h, "teleoperate");
     h.key_up(egui::Key::W);

@@ -11,7 +11,7 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 
 mod common;
-use common::{settle, step_for, step_until, studio};
+use common::{settle, snapshot, step_for, step_until, studio};
 
 fn sim_dataset(dir: &Path, task: &str, n: usize) -> PathBuf {
     let path = dir.join(task);
@@ -167,13 +167,7 @@ fn a_key_during_sim_recording_saves_an_episode() {
     let t0 = Instant::now();
     loop {
         h.step();
-        let snap = h
-            .state()
-            .record
-            .session
-            .as_ref()
-            .expect("session")
-            .snapshot();
+        let snap = snapshot(&h);
         if snap.expert_done {
             break;
         }
@@ -397,26 +391,12 @@ fn teleoperated_episode_moves_within_the_limits_and_saves() {
     settle(&mut h, Duration::from_secs(60));
     h.get_by_label("Connect to the sim robot").click();
     h.run_steps(3);
-    let start = h
-        .state()
-        .record
-        .session
-        .as_ref()
-        .expect("session")
-        .snapshot()
-        .ee["left"];
+    let start = snapshot(&h).ee["left"];
     h.key_press(egui::Key::Space);
     // W without the deadman: nothing moves.
     h.key_down(egui::Key::W);
     step_for(&mut h, Duration::from_millis(400));
-    let still = h
-        .state()
-        .record
-        .session
-        .as_ref()
-        .expect("session")
-        .snapshot()
-        .ee["left"];
+    let still = snapshot(&h).ee["left"];
     let d0 = (still.translation.vector - start.translation.vector).norm();
     assert!(d0 < 1e-3, "moved {d0} m without the deadman");
     // Shift held: the arm moves along +x at no more than the top speed × scale (0.125 m/s).
@@ -424,14 +404,7 @@ fn teleoperated_episode_moves_within_the_limits_and_saves() {
     let t0 = Instant::now();
     step_for(&mut h, Duration::from_millis(1000));
     let elapsed = t0.elapsed().as_secs_f64();
-    let moved = h
-        .state()
-        .record
-        .session
-        .as_ref()
-        .expect("session")
-        .snapshot()
-        .ee["left"];
+    let moved = snapshot(&h).ee["left"];
     let dx = moved.translation.vector.x - still.translation.vector.x;
     assert!(dx > 0.02, "moved only {dx} m along x");
     assert!(

@@ -46,6 +46,15 @@ impl Loaded {
 }
 
 impl Loaded {
+    /// The excluded episodes with the reason given, as a review lists them.
+    pub fn excluded(&self) -> Vec<(String, String)> {
+        self.annotations
+            .excluded
+            .iter()
+            .map(|e| (e.episode.clone(), e.reason.clone()))
+            .collect()
+    }
+
     /// Takes edited annotations (from [`dynamac_annotator::annotations::Editor::save`]) into
     /// the loaded dataset. Returns `false`, changing nothing, when they keep other episodes
     /// than before: the demos must then be read again with [`open`].

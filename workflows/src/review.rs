@@ -29,12 +29,7 @@ pub fn review(
         control,
     )
     .map_err(|e| loaded.explain(e))?;
-    review.excluded = loaded
-        .annotations
-        .excluded
-        .iter()
-        .map(|e| (e.episode.clone(), e.reason.clone()))
-        .collect();
+    review.excluded = loaded.excluded();
     Ok((review, report))
 }
 

@@ -237,13 +237,7 @@ impl Studio {
             ui.weak("No dataset open.");
             return;
         };
-        let excluded: Vec<(String, String)> = o
-            .loaded
-            .annotations
-            .excluded
-            .iter()
-            .map(|e| (e.episode.clone(), e.reason.clone()))
-            .collect();
+        let excluded = o.loaded.excluded();
         let entries = o.loaded.dir.episodes().to_vec();
         let title = format!("Episodes of {}", o.path.display());
         ui.horizontal(|ui| {

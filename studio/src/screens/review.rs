@@ -139,13 +139,7 @@ impl Studio {
             let dataset = o.loaded.dataset.clone();
             let episodes = o.loaded.episodes.clone();
             let overrides = o.loaded.overrides.clone();
-            let excluded: Vec<(String, String)> = o
-                .loaded
-                .annotations
-                .excluded
-                .iter()
-                .map(|e| (e.episode.clone(), e.reason.clone()))
-                .collect();
+            let excluded = o.loaded.excluded();
             let cfg = self.review.config_for(dataset.rate_hz);
             let reviewer = Arc::clone(&self.review.reviewer);
             let ctx = self.ctx.clone();

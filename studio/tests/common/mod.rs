@@ -68,3 +68,13 @@ pub fn step_until(
         std::thread::sleep(Duration::from_millis(20));
     }
 }
+
+/// The sim robot's latest snapshot (the test connected it).
+pub fn snapshot(h: &Harness<'_, Studio>) -> dynamac_workflows::sim_session::Snapshot {
+    h.state()
+        .record
+        .session
+        .as_ref()
+        .expect("the sim robot is connected")
+        .snapshot()
+}
