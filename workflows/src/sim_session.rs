@@ -141,6 +141,7 @@ impl SimSession {
         let (tx, rx) = mpsc::channel();
         let (otx, outcomes) = mpsc::channel();
         let worker = Worker {
+            streams: stream_names(&live, &dir),
             live,
             dir,
             demos,
@@ -258,6 +259,35 @@ fn open_dataset(path: &Path, live: &LiveSim) -> Result<DatasetDir> {
     Ok(dir)
 }
 
+/// The label of every stream the sim robot records and the topic it is written as.
+fn stream_names(live: &LiveSim, dir: &DatasetDir) -> Vec<(String, String)> {
+    let topics = dir.config().topics;
+    let w = live.world();
+    let mut out = Vec::new();
+    for arm in w.arms.keys() {
+        let a = topics.arms.get(arm);
+        out.push((
+            format!("{arm} · end-effector pose"),
+            a.map(|a| a.ee_pose.clone()).unwrap_or_default(),
+        ));
+        out.push((
+            format!("{arm} · gripper"),
+            a.map(|a| a.gripper.clone()).unwrap_or_default(),
+        ));
+    }
+    for name in w.frames().keys() {
+        out.push((
+            format!("{name} · object pose"),
+            topics
+                .objects
+                .get(name)
+                .map(object_topic)
+                .unwrap_or_default(),
+        ));
+    }
+    out
+}
+
 /// The topic an object is recorded from, with the child frame for `/tf`.
 fn object_topic(source: &dynamac_recorder::ObjectSource) -> String {
     match source {
@@ -273,6 +303,8 @@ fn object_topic(source: &dynamac_recorder::ObjectSource) -> String {
 struct Worker {
     live: LiveSim,
     dir: DatasetDir,
+    /// Every stream's label and the topic it is written as (fixed for the session).
+    streams: Vec<(String, String)>,
     demos: Vec<Demonstration>,
     operator: String,
     teleop: Option<Teleop>,
@@ -367,39 +399,18 @@ impl Worker {
             .stamps
             .back()
             .map_or(f64::INFINITY, |s| s.elapsed().as_secs_f64());
-        let topics = self.dir.config().topics;
-        let mut streams = Vec::new();
-        for arm in w.arms.keys() {
-            let a = topics.arms.get(arm);
-            streams.push(StreamStats {
-                label: format!("{arm} · end-effector pose"),
-                topic: a.map(|a| a.ee_pose.clone()).unwrap_or_default(),
+        let streams = self
+            .streams
+            .iter()
+            .map(|(label, topic)| StreamStats {
+                label: label.clone(),
+                topic: topic.clone(),
                 rate_hz: rate,
                 age_s: age,
                 late_steps: clock.late,
-            });
-            streams.push(StreamStats {
-                label: format!("{arm} · gripper"),
-                topic: a.map(|a| a.gripper.clone()).unwrap_or_default(),
-                rate_hz: rate,
-                age_s: age,
-                late_steps: clock.late,
-            });
-        }
+            })
+            .collect();
         let frames = w.frames();
-        for name in frames.keys() {
-            streams.push(StreamStats {
-                label: format!("{name} · object pose"),
-                topic: topics
-                    .objects
-                    .get(name)
-                    .map(object_topic)
-                    .unwrap_or_default(),
-                rate_hz: rate,
-                age_s: age,
-                late_steps: clock.late,
-            });
-        }
         let now = Instant::now();
         let snap = Snapshot {
             t: w.t,

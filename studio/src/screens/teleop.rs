@@ -81,11 +81,11 @@ fn keyboard_input(i: &egui::InputState) -> TeleopInput {
 
 impl Studio {
     pub(crate) fn teleop_ui(&mut self, ui: &mut egui::Ui) {
-        let arms: Vec<String> = self
-            .record
-            .session
+        // One snapshot of the sim robot for the whole frame.
+        let snap = self.record.session.as_ref().map(|s| s.snapshot());
+        let arms: Vec<String> = snap
             .as_ref()
-            .map(|s| s.snapshot().ee.keys().cloned().collect())
+            .map(|s| s.ee.keys().cloned().collect())
             .unwrap_or_default();
         if !arms.is_empty() && !arms.contains(&self.teleop.arm) {
             self.teleop.arm = arms[0].clone();
@@ -237,11 +237,7 @@ impl Studio {
                         });
                         ui.end_row();
                     });
-                let enabled = self
-                    .record
-                    .session
-                    .as_ref()
-                    .is_some_and(|s| s.snapshot().teleop_enabled);
+                let enabled = snap.as_ref().is_some_and(|s| s.teleop_enabled);
                 if enabled {
                     ui.colored_label(egui::Color32::from_rgb(60, 180, 60), "deadman held: moving");
                 } else {
@@ -253,17 +249,16 @@ impl Studio {
                 );
                 ui.weak(&self.teleop.pad_status);
                 ui.separator();
-                let snap = self.record.session.as_ref().map(|s| s.snapshot());
                 if let Some(snap) = &snap {
                     self.recording_buttons(ui, snap, Driver::Teleop);
                 }
             });
         egui::CentralPanel::default().show(ui, |ui| {
-            let Some(snap) = self.record.session.as_ref().map(|s| s.snapshot()) else {
+            let Some(snap) = &snap else {
                 ui.weak("Connect to the sim robot to drive it.");
                 return;
             };
-            let mut scene = scene_of(&snap);
+            let mut scene = scene_of(snap);
             if let Some(p) = snap.ee.get(&self.teleop.arm) {
                 scene.marker = Some((*p, format!("driving {}", self.teleop.arm)));
             }
