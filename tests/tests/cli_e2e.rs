@@ -19,27 +19,7 @@ use dynamac_recorder::read_episode;
 static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn dynamac_bin() -> PathBuf {
-    let p = match std::env::var_os("DYNAMAC_BIN") {
-        Some(p) => PathBuf::from(p),
-        None => {
-            let exe = std::env::current_exe().expect("the test's own path");
-            let deps = exe.parent().expect("target/<profile>/deps");
-            deps.parent().expect("target/<profile>").join("dynamac")
-        }
-    };
-    let ok = Command::new(&p)
-        .args(["sim-robot", "--help"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    assert!(
-        ok,
-        "no dynamac binary with feature ros2 at {}: build it with `cargo build -p dynamac --features ros2` \
-         (or run `cargo test --workspace --all-features`), or point DYNAMAC_BIN at one",
-        p.display()
-    );
-    p
+    dynamac_e2e::dynamac_bin("sim-robot", "ros2")
 }
 
 /// Kills the child when dropped, so a failing assertion leaves no process behind.

@@ -8,25 +8,7 @@ use std::process::Command;
 use dynamac_sim::DemoOptions;
 
 fn dynamac_bin() -> PathBuf {
-    let p = match std::env::var_os("DYNAMAC_BIN") {
-        Some(p) => PathBuf::from(p),
-        None => {
-            let exe = std::env::current_exe().expect("the test's own path");
-            let deps = exe.parent().expect("target/<profile>/deps");
-            deps.parent().expect("target/<profile>").join("dynamac")
-        }
-    };
-    let ok = Command::new(&p)
-        .args(["studio", "--help"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    assert!(
-        ok,
-        "{} has no `studio` verb: build it with `cargo build -p dynamac --features gui` \
-         (or set DYNAMAC_BIN)",
-        p.display()
-    );
-    p
+    dynamac_e2e::dynamac_bin("studio", "gui")
 }
 
 #[test]
