@@ -53,6 +53,11 @@ enum Command {
     /// (arms 1 kHz, objects 100 Hz): a robot to record from without a robot.
     #[cfg(feature = "ros2")]
     SimRobot(cmd::live::SimRobotArgs),
+    /// Run a model on a robot over ROS 2: subscribe to its frames and end-effectors, step the
+    /// policy, publish targets through the safety layer (limits on, nothing moves until
+    /// started, stops latched); a status line and /dynamac/status tell what it does.
+    #[cfg(feature = "ros2")]
+    Deploy(cmd::deploy::Args),
     /// Rewrite a crashed `.mcap.partial` (or truncated `.mcap`) into a valid episode.
     Recover(cmd::record::RecoverArgs),
     /// Import rosbag2 MCAP bags into a dataset, interpreted with a topic map.
@@ -92,6 +97,8 @@ fn main() -> std::process::ExitCode {
         Command::Record(a) => cmd::live::record(a),
         #[cfg(feature = "ros2")]
         Command::SimRobot(a) => cmd::live::sim_robot(a),
+        #[cfg(feature = "ros2")]
+        Command::Deploy(a) => cmd::deploy::run(a),
         Command::Recover(a) => cmd::record::recover(a),
         Command::Import(a) => cmd::record::import(a),
     };

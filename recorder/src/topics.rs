@@ -380,6 +380,55 @@ pub struct ArmTemplate {
     pub joint_states: Option<String>,
 }
 
+/// The topics one arm is commanded on, by `dynamac deploy` and `dynamac teleop`. Not part of
+/// the [`TopicMap`]: a recording never holds them, and a dataset recorded before they
+/// existed stays valid.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CommandTopics {
+    /// Target end-effector pose in the world (`geometry_msgs/msg/PoseStamped`), the
+    /// equilibrium pose of a Cartesian impedance controller.
+    pub target_pose: String,
+    /// Optional Cartesian velocity command (`geometry_msgs/msg/TwistStamped`, m/s and rad/s
+    /// in the world frame), for MoveIt Servo's `delta_twist_cmds`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub twist: Option<String>,
+    /// Gripper opening command, metres (`std_msgs/msg/Float64`).
+    pub gripper: String,
+    /// Optional fused 6×6 covariance of the target (`std_msgs/msg/Float64MultiArray`,
+    /// row-major, tangent order `[px, py, pz, rx, ry, rz]`), for a controller that sets its
+    /// stiffness from it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub covariance: Option<String>,
+}
+
+impl CommandTopics {
+    /// Every topic with its type.
+    pub fn channels(&self) -> Vec<(String, MsgType)> {
+        let mut out = vec![
+            (self.target_pose.clone(), MsgType::PoseStamped),
+            (self.gripper.clone(), MsgType::Float64),
+        ];
+        if let Some(t) = &self.twist {
+            out.push((t.clone(), MsgType::TwistStamped));
+        }
+        if let Some(t) = &self.covariance {
+            out.push((t.clone(), MsgType::Float64MultiArray));
+        }
+        out
+    }
+
+    fn substitute(&self, arm: &str) -> Self {
+        let sub = |s: &str| s.replace("{arm}", arm);
+        Self {
+            target_pose: sub(&self.target_pose),
+            twist: self.twist.as_deref().map(sub),
+            gripper: sub(&self.gripper),
+            covariance: self.covariance.as_deref().map(sub),
+        }
+    }
+}
+
 /// A topic-map template for a robot setup.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -398,6 +447,10 @@ pub struct Preset {
     pub arm: ArmTemplate,
     /// Per-object source; `{object}` is replaced by the object name.
     pub object: ObjectSource,
+    /// Per-arm command topics; `{arm}` is replaced by the arm name. A preset without them
+    /// can record but not command.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub command: Option<CommandTopics>,
 }
 
 const BUILTIN: &[(&str, &str)] = &[
@@ -441,6 +494,45 @@ impl Preset {
         let text = std::fs::read_to_string(path)
             .map_err(|e| RecorderError::io(path, "reading preset", e))?;
         Self::from_toml_str(&text, path)
+    }
+
+    /// The command topics of these arms (the preset's own when empty), checked against the
+    /// topic map of the same arms so a command never goes out on a state topic.
+    pub fn command_topics(&self, arms: &[&str]) -> Result<BTreeMap<String, CommandTopics>> {
+        let template = self.command.as_ref().ok_or_else(|| {
+            RecorderError::TopicMap(format!(
+                "preset {} has no [command] topics: it can record but not command a robot",
+                self.name
+            ))
+        })?;
+        let names: Vec<String> = if arms.is_empty() {
+            self.arms.clone()
+        } else {
+            arms.iter().map(|s| s.to_string()).collect()
+        };
+        let state = self.topic_map(arms, &[])?;
+        let state_topics: BTreeSet<String> = state.channels().into_iter().map(|(t, _)| t).collect();
+        let mut out = BTreeMap::new();
+        let mut seen = BTreeSet::new();
+        for arm in names {
+            let topics = template.substitute(&arm);
+            for (t, _) in topics.channels() {
+                if state_topics.contains(&t) {
+                    return Err(RecorderError::TopicMap(format!(
+                        "preset {}: command topic {t} of arm {arm} is also a state topic",
+                        self.name
+                    )));
+                }
+                if !seen.insert(t.clone()) {
+                    return Err(RecorderError::TopicMap(format!(
+                        "preset {}: command topic {t} is used twice (does the template lack {{arm}}?)",
+                        self.name
+                    )));
+                }
+            }
+            out.insert(arm, topics);
+        }
+        Ok(out)
     }
 
     /// The topic map for these arms (the preset's own when empty) and objects; fails if the

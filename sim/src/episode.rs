@@ -229,6 +229,18 @@ pub(crate) fn run<A: Agent + ?Sized>(
             break;
         }
     }
+    outcome(task, world, step, max_steps, failure)
+}
+
+/// How an episode that ended after `step` physics steps went: success, or the failure the
+/// task reported, or a timeout / unsolved state described by the task.
+pub(crate) fn outcome(
+    task: &dyn Task,
+    world: &World,
+    step: usize,
+    max_steps: usize,
+    failure: Option<String>,
+) -> EpisodeResult {
     let success = failure.is_none() && task.success(world);
     let failure = if success {
         None

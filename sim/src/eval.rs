@@ -203,6 +203,104 @@ fn summarise(
     }
 }
 
+/// One evaluation episode stepped from outside, one physics step at a time, with commands
+/// applied whenever they arrive: what the closed-loop sim robot runs in real time while a
+/// policy commands it over ROS 2. Seeded, built and ended as [`run_episode`] does, so its
+/// successes mean what DynaBench's mean.
+pub struct SteppedEpisode {
+    task: Box<dyn Task>,
+    world: crate::world::World,
+    dynamics: Dynamics,
+    step: usize,
+    max_steps: usize,
+    result: Option<EpisodeResult>,
+}
+
+impl std::fmt::Debug for SteppedEpisode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SteppedEpisode")
+            .field("task", &self.task.name())
+            .field("step", &self.step)
+            .field("result", &self.result)
+            .finish_non_exhaustive()
+    }
+}
+
+impl SteppedEpisode {
+    /// The scene of `task` under `condition` for episode seed `seed` (see [`episode_seed`]).
+    pub fn new(task: Box<dyn Task>, condition: Condition, seed: u64) -> Result<Self, SimError> {
+        let (world, dynamics) = setup(task.as_ref(), condition, seed)?;
+        let max_steps = (task.time_limit() / crate::world::DT).round() as usize;
+        Ok(Self {
+            task,
+            world,
+            dynamics,
+            step: 0,
+            max_steps,
+            result: None,
+        })
+    }
+
+    /// The world as it is now.
+    pub fn world(&self) -> &crate::world::World {
+        &self.world
+    }
+
+    /// What a policy would see now.
+    pub fn observe(&self) -> Observation {
+        self.world.observe()
+    }
+
+    /// Physics steps simulated so far.
+    pub fn steps(&self) -> usize {
+        self.step
+    }
+
+    /// Applies a command (arms it does not name keep theirs).
+    pub fn command(&mut self, cmd: &Command) {
+        self.world.command(cmd);
+    }
+
+    /// Advances one physics step ([`crate::world::DT`] seconds of simulated time) unless the
+    /// episode is over; the result once it is. Success is checked at the control rate, as
+    /// in [`run_episode`].
+    pub fn step(&mut self) -> Option<&EpisodeResult> {
+        if self.result.is_some() {
+            return self.result.as_ref();
+        }
+        let task = self.task.as_ref();
+        let solved = self.step % crate::world::CONTROL_EVERY == 0 && task.success(&self.world);
+        if solved || self.step >= self.max_steps {
+            self.result = Some(crate::episode::outcome(
+                task,
+                &self.world,
+                self.step,
+                self.max_steps,
+                None,
+            ));
+            return self.result.as_ref();
+        }
+        self.dynamics.apply(&mut self.world);
+        self.world.step();
+        self.step += 1;
+        if let Some(f) = task.failure(&self.world) {
+            self.result = Some(crate::episode::outcome(
+                task,
+                &self.world,
+                self.step,
+                self.max_steps,
+                Some(f),
+            ));
+        }
+        self.result.as_ref()
+    }
+
+    /// The result, once the episode is over.
+    pub fn result(&self) -> Option<&EpisodeResult> {
+        self.result.as_ref()
+    }
+}
+
 /// The task's scripted expert as an [`Agent`]: it re-plans its human-like variation at
 /// every reset from `seed` and the first observation, so it sees only what a policy sees.
 /// In static scenes it solves every task; under dynamics it is a reactive upper baseline.

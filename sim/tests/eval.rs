@@ -96,3 +96,41 @@ fn unknown_task_lists_known_names() {
         assert!(e.contains(n), "{e}");
     }
 }
+
+/// The closed-loop sim robot steps episodes from outside; driven by the same agent at the
+/// control rate it must end exactly where DynaBench's own loop ends.
+#[test]
+fn a_stepped_episode_ends_where_run_episode_ends() {
+    use dynamac_sim::{CONTROL_EVERY, SteppedEpisode, geometry::episode_seed};
+    for (name, condition) in [
+        ("handover", Condition::Teleport),
+        ("place_cup", Condition::Smooth),
+        ("place_cup", Condition::Static),
+    ] {
+        for i in 0..2 {
+            let seed = episode_seed(5, i);
+            let t = task(name).unwrap();
+            let mut agent = ExpertAgent::new(name, 3).unwrap();
+            let expected = dynamac_sim::run_episode(t.as_ref(), condition, seed, &mut agent);
+            let mut agent = ExpertAgent::new(name, 3).unwrap();
+            let mut ep = SteppedEpisode::new(task(name).unwrap(), condition, seed).unwrap();
+            agent.reset(&ep.observe());
+            let got = loop {
+                if ep.steps() % CONTROL_EVERY == 0 && ep.result().is_none() {
+                    let obs = ep.observe();
+                    // The success check comes first in DynaBench's loop; a solved scene
+                    // gets no further command there either.
+                    if t.success(ep.world()) {
+                        break ep.step().cloned().unwrap();
+                    }
+                    let cmd = agent.act(&obs);
+                    ep.command(&cmd);
+                }
+                if let Some(r) = ep.step() {
+                    break r.clone();
+                }
+            };
+            assert_eq!(got, expected, "{name} {condition:?} episode {i}");
+        }
+    }
+}

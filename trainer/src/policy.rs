@@ -350,6 +350,39 @@ impl ArmPolicy {
         self.skills.len()
     }
 
+    /// Steps of skill `skill` (0 for a skill that does not exist or has no frame).
+    pub fn skill_steps(&self, skill: usize) -> usize {
+        self.skills
+            .get(skill)
+            .and_then(|s| s.frames.first())
+            .map_or(0, |f| f.experts.len())
+    }
+
+    /// Whether the arm held its step last period because it lagged the command.
+    pub fn is_waiting(&self) -> bool {
+        self.state.as_ref().is_some_and(|s| s.waited > 0)
+    }
+
+    /// The frames the current skill fuses, as a person reads them: an object's name,
+    /// `world`, `arm <name>` for the other arm, `virtual <k>` for the end-effector's pose
+    /// when skill k started. Empty before [`ArmPolicy::reset`].
+    pub fn active_frames(&self) -> Vec<String> {
+        let Some(st) = &self.state else {
+            return Vec::new();
+        };
+        self.skills.get(st.skill).map_or_else(Vec::new, |sk| {
+            sk.frames
+                .iter()
+                .map(|f| match &f.source {
+                    Source::World => "world".to_string(),
+                    Source::Object(n) => n.clone(),
+                    Source::OtherArm(a) => format!("arm {a}"),
+                    Source::Virtual(k) => format!("virtual {k}"),
+                })
+                .collect()
+        })
+    }
+
     /// One control step: the command for the current step, then advance (holding while the
     /// end-effector lags, if configured).
     ///

@@ -21,8 +21,10 @@
 //! * [`teleop`] — a person's velocity input as an arm's targets, behind a deadman;
 //! * [`sim_session`] — recording from the built-in sim robot on its own thread, driven by
 //!   the expert or by teleoperation;
-//! * `record`, `sim_robot` (feature `ros2`) — a live recording session and the simulated
-//!   robot publishing on ROS 2.
+//! * [`deploy`] — a trained model on a robot behind the safety layer (`dynamac-safety`):
+//!   one control period without ROS, and (feature `ros2`) the fixed-rate node;
+//! * `record`, `sim_robot` (feature `ros2`) — a live recording session, and the simulated
+//!   robot on ROS 2, playing demonstrations or following a deployed policy in closed loop.
 //!
 //! ```no_run
 //! # fn main() -> Result<(), dynamac_workflows::Error> {
@@ -42,6 +44,7 @@ pub mod agent;
 pub mod bench;
 pub mod check;
 pub mod dataset;
+pub mod deploy;
 pub mod describe;
 mod error;
 pub mod evaluate;

@@ -183,19 +183,30 @@ pub struct SimRobotArgs {
     /// Multiplies every publishing rate (1 = arms 1 kHz, objects 100 Hz).
     #[arg(long, default_value_t = 1.0)]
     pub rate_scale: f64,
-    /// Seconds of holding the first pose before each demonstration and the last after.
+    /// Seconds of holding the first pose before each demonstration and the last after
+    /// (open loop only).
     #[arg(long, default_value_t = 1.0)]
     pub hold: f64,
     /// Also publish the simulator's ground truth (grasps, skill changes) as JSON on
     /// /dynamac/ground_truth, for `record --ground-truth`.
     #[arg(long)]
     pub ground_truth: bool,
+    /// Closed loop: run DynaBench episodes in real time, follow the targets on the preset's
+    /// command topics (what `dynamac deploy` publishes), and end with `success K/N`.
+    #[arg(long)]
+    pub closed_loop: bool,
+    /// Scene dynamics of a closed-loop run: static, smooth, teleport or perturb_arm.
+    #[arg(long, default_value = "static", requires = "closed_loop")]
+    pub condition: dynamac_sim::Condition,
     #[command(flatten)]
     pub dds: DdsArgs,
 }
 
 /// Runs `sim-robot`.
 pub fn sim_robot(a: SimRobotArgs) -> Result<()> {
+    if a.closed_loop {
+        return closed_loop(a);
+    }
     let spec = SimRobotSpec {
         task: a.task,
         preset: a.preset,
@@ -226,5 +237,57 @@ pub fn sim_robot(a: SimRobotArgs) -> Result<()> {
         published.total(),
         published.elapsed_s
     );
+    Ok(())
+}
+
+/// Runs `sim-robot --closed-loop`.
+fn closed_loop(a: SimRobotArgs) -> Result<()> {
+    use dynamac_workflows::sim_robot::closed_loop::{self, ClosedLoopSpec};
+    let mut spec = ClosedLoopSpec::new(&a.task, a.condition, a.episodes, a.seed);
+    spec.preset = a.preset;
+    let stop = stop_flag()?;
+    eprintln!(
+        "sim-robot: closed loop, {} × {} {} (seed {}), following {}",
+        spec.episodes,
+        spec.task,
+        spec.condition.as_str(),
+        spec.seed,
+        spec.preset
+    );
+    let summary = closed_loop::run(
+        &spec,
+        &a.dds.options(),
+        Control::none().with_cancel(&stop),
+        &mut |d| {
+            let commanded: Vec<String> = d
+                .commanded
+                .iter()
+                .map(|(arm, n)| format!("{arm} {n}"))
+                .collect();
+            println!(
+                "episode {}/{}: {} after {:.1} s ({:.1} s wall){} (commands applied: {})",
+                d.index + 1,
+                d.of,
+                if d.result.success {
+                    "success"
+                } else {
+                    "failure"
+                },
+                d.sim_s,
+                d.wall_s,
+                d.result
+                    .failure
+                    .as_ref()
+                    .map(|f| format!(": {f}"))
+                    .unwrap_or_default(),
+                if commanded.is_empty() {
+                    "none".to_string()
+                } else {
+                    commanded.join(", ")
+                }
+            );
+        },
+    )?;
+    println!("success {}/{}", summary.successes, summary.episodes.len());
     Ok(())
 }

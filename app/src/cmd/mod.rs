@@ -2,6 +2,8 @@
 
 pub mod bench;
 pub mod demo;
+#[cfg(feature = "ros2")]
+pub mod deploy;
 pub mod evaluate;
 pub mod inspect;
 #[cfg(feature = "ros2")]

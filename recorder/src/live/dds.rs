@@ -15,7 +15,10 @@ use ros2_client::{
 };
 
 use crate::error::{RecorderError, Result};
-use crate::msg::{CompressedImage, Image, JointState, MsgType, PoseStamped, StringMsg, TfMessage};
+use crate::msg::{
+    CompressedImage, Float64, Float64MultiArray, Image, JointState, MsgType, PoseStamped,
+    StringMsg, TfMessage, TwistStamped,
+};
 
 /// Where the DDS participant talks; the default is domain 0 on every interface.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -100,6 +103,9 @@ fn type_name(t: MsgType) -> MessageTypeName {
         MsgType::Image => MessageTypeName::new("sensor_msgs", "Image"),
         MsgType::CompressedImage => MessageTypeName::new("sensor_msgs", "CompressedImage"),
         MsgType::String => MessageTypeName::new("std_msgs", "String"),
+        MsgType::TwistStamped => MessageTypeName::new("geometry_msgs", "TwistStamped"),
+        MsgType::Float64 => MessageTypeName::new("std_msgs", "Float64"),
+        MsgType::Float64MultiArray => MessageTypeName::new("std_msgs", "Float64MultiArray"),
     }
 }
 
@@ -129,6 +135,12 @@ pub enum Payload {
     CompressedImage(CompressedImage),
     /// `std_msgs/msg/String`.
     Text(StringMsg),
+    /// `geometry_msgs/msg/TwistStamped`.
+    Twist(TwistStamped),
+    /// `std_msgs/msg/Float64`.
+    Float(Float64),
+    /// `std_msgs/msg/Float64MultiArray`.
+    FloatArray(Float64MultiArray),
 }
 
 impl Payload {
@@ -143,8 +155,9 @@ impl Payload {
                 .map_or(0, |t| t.header.stamp.as_nanos()),
             Payload::Image(m) => m.header.stamp.as_nanos(),
             Payload::CompressedImage(m) => m.header.stamp.as_nanos(),
+            Payload::Twist(m) => m.header.stamp.as_nanos(),
             // No header: the receive time stands in (see the writer).
-            Payload::Text(_) => 0,
+            Payload::Text(_) | Payload::Float(_) | Payload::FloatArray(_) => 0,
         }
     }
 }
@@ -157,6 +170,9 @@ pub(crate) enum TypedSubscription {
     Image(Subscription<Image>),
     CompressedImage(Subscription<CompressedImage>),
     Text(Subscription<StringMsg>),
+    Twist(Subscription<TwistStamped>),
+    Float(Subscription<Float64>),
+    FloatArray(Subscription<Float64MultiArray>),
 }
 
 impl TypedSubscription {
@@ -177,6 +193,13 @@ impl TypedSubscription {
                 Self::CompressedImage(node.create_subscription(&tp, Some(qos)).map_err(e)?)
             }
             MsgType::String => Self::Text(node.create_subscription(&tp, Some(qos)).map_err(e)?),
+            MsgType::TwistStamped => {
+                Self::Twist(node.create_subscription(&tp, Some(qos)).map_err(e)?)
+            }
+            MsgType::Float64 => Self::Float(node.create_subscription(&tp, Some(qos)).map_err(e)?),
+            MsgType::Float64MultiArray => {
+                Self::FloatArray(node.create_subscription(&tp, Some(qos)).map_err(e)?)
+            }
         })
     }
 
@@ -192,6 +215,9 @@ impl TypedSubscription {
                 .take()
                 .map(|o| o.map(|(m, _)| Payload::CompressedImage(m))),
             Self::Text(s) => s.take().map(|o| o.map(|(m, _)| Payload::Text(m))),
+            Self::Twist(s) => s.take().map(|o| o.map(|(m, _)| Payload::Twist(m))),
+            Self::Float(s) => s.take().map(|o| o.map(|(m, _)| Payload::Float(m))),
+            Self::FloatArray(s) => s.take().map(|o| o.map(|(m, _)| Payload::FloatArray(m))),
         };
         r.map_err(|e| e.to_string())
     }
@@ -209,6 +235,9 @@ impl TypedSubscription {
             Self::Image(s) => s.register(registry, token, Interest::READABLE),
             Self::CompressedImage(s) => s.register(registry, token, Interest::READABLE),
             Self::Text(s) => s.register(registry, token, Interest::READABLE),
+            Self::Twist(s) => s.register(registry, token, Interest::READABLE),
+            Self::Float(s) => s.register(registry, token, Interest::READABLE),
+            Self::FloatArray(s) => s.register(registry, token, Interest::READABLE),
         }
     }
 }
@@ -220,6 +249,9 @@ enum TypedPublisher {
     Image(Publisher<Image>),
     CompressedImage(Publisher<CompressedImage>),
     Text(Publisher<StringMsg>),
+    Twist(Publisher<TwistStamped>),
+    Float(Publisher<Float64>),
+    FloatArray(Publisher<Float64MultiArray>),
 }
 
 /// Publishes the topics of a topic map: what a simulated robot (`dynamac sim-robot`), the
@@ -277,6 +309,15 @@ impl TopicPublisher {
                 MsgType::String => {
                     TypedPublisher::Text(node.create_publisher(&tp, Some(qos)).map_err(e)?)
                 }
+                MsgType::TwistStamped => {
+                    TypedPublisher::Twist(node.create_publisher(&tp, Some(qos)).map_err(e)?)
+                }
+                MsgType::Float64 => {
+                    TypedPublisher::Float(node.create_publisher(&tp, Some(qos)).map_err(e)?)
+                }
+                MsgType::Float64MultiArray => {
+                    TypedPublisher::FloatArray(node.create_publisher(&tp, Some(qos)).map_err(e)?)
+                }
             };
             publishers.insert(name.clone(), p);
         }
@@ -311,7 +352,81 @@ impl TopicPublisher {
             (TypedPublisher::Text(p), Payload::Text(m)) => {
                 p.publish(m).map_err(|x| e(x.to_string()))
             }
+            (TypedPublisher::Twist(p), Payload::Twist(m)) => {
+                p.publish(m).map_err(|x| e(x.to_string()))
+            }
+            (TypedPublisher::Float(p), Payload::Float(m)) => {
+                p.publish(m).map_err(|x| e(x.to_string()))
+            }
+            (TypedPublisher::FloatArray(p), Payload::FloatArray(m)) => {
+                p.publish(m).map_err(|x| e(x.to_string()))
+            }
             _ => Err(e("message type does not match the topic's".into())),
         }
+    }
+}
+
+/// Subscribes to a set of topics and hands out what arrived since the last call, without
+/// blocking: what a fixed-rate control loop (`dynamac deploy`, the closed-loop sim robot)
+/// polls once per period.
+pub struct TopicSubscriber {
+    // Field order: subscriptions before the node before the context, so they drop in that
+    // order.
+    subscriptions: Vec<(String, TypedSubscription)>,
+    _node: Node,
+    _ctx: Context,
+}
+
+impl std::fmt::Debug for TopicSubscriber {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TopicSubscriber")
+            .field(
+                "topics",
+                &self
+                    .subscriptions
+                    .iter()
+                    .map(|(t, _)| t)
+                    .collect::<Vec<_>>(),
+            )
+            .finish_non_exhaustive()
+    }
+}
+
+impl TopicSubscriber {
+    /// A node named `node_name` subscribed (best-effort, so it matches any writer) to each
+    /// `(topic, type)`.
+    pub fn new(opts: &DdsOptions, node_name: &str, topics: &[(String, MsgType)]) -> Result<Self> {
+        let ctx = context(opts)?;
+        let mut node = node(&ctx, node_name)?;
+        let subscriptions = topics
+            .iter()
+            .map(|(t, ty)| Ok((t.clone(), TypedSubscription::new(&mut node, t, *ty)?)))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Self {
+            subscriptions,
+            _node: node,
+            _ctx: ctx,
+        })
+    }
+
+    /// Calls `on_message(topic, payload)` for every sample received since the last call, in
+    /// arrival order per topic; returns how many samples failed to decode (each is logged
+    /// with its topic and skipped).
+    pub fn drain(&self, on_message: &mut dyn FnMut(&str, Payload)) -> usize {
+        let mut bad = 0;
+        for (topic, sub) in &self.subscriptions {
+            loop {
+                match sub.take() {
+                    Ok(Some(m)) => on_message(topic, m),
+                    Ok(None) => break,
+                    Err(e) => {
+                        tracing::warn!(%topic, error = %e, "undecodable sample skipped");
+                        bad += 1;
+                        break;
+                    }
+                }
+            }
+        }
+        bad
     }
 }

@@ -32,7 +32,7 @@ use crate::msg::MsgType;
 use crate::topics::TopicMap;
 use crate::writer::{EpisodeMeta, EpisodeWriter, wall_now_ns};
 
-pub use dds::{DdsOptions, Payload, TopicPublisher};
+pub use dds::{DdsOptions, Payload, TopicPublisher, TopicSubscriber};
 
 /// How the live recorder runs.
 #[derive(Debug, Clone)]
@@ -668,6 +668,9 @@ fn write_sample(w: &mut EpisodeWriter, names: &[String], s: &Sample) -> Result<(
         Payload::Image(m) => w.write_message(topic, s.log_ns, publish, m),
         Payload::CompressedImage(m) => w.write_message(topic, s.log_ns, publish, m),
         Payload::Text(m) => w.write_message(topic, s.log_ns, s.log_ns, m),
+        Payload::Twist(m) => w.write_message(topic, s.log_ns, publish, m),
+        Payload::Float(m) => w.write_message(topic, s.log_ns, s.log_ns, m),
+        Payload::FloatArray(m) => w.write_message(topic, s.log_ns, s.log_ns, m),
     }
 }
 

@@ -118,3 +118,40 @@ pub const STRING: &str = "string data\n";
 /// RIHS01 type hash of `std_msgs/msg/String` (Iron and later; `rosbags` `hash_rihs01`).
 pub const STRING_HASH: &str =
     "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18";
+
+/// Schema text of `geometry_msgs/msg/TwistStamped` (MoveIt Servo's `delta_twist_cmds`).
+pub const TWIST_STAMPED: &str = concat!(
+    "std_msgs/Header header\n",
+    "geometry_msgs/Twist twist\n",
+    header_and_time!(),
+    msg!("geometry_msgs/Twist"),
+    "geometry_msgs/Vector3 linear\n",
+    "geometry_msgs/Vector3 angular\n",
+    msg!("geometry_msgs/Vector3"),
+    xyz!()
+);
+/// RIHS01 type hash of `geometry_msgs/msg/TwistStamped` (`rosbags` `hash_rihs01`).
+pub const TWIST_STAMPED_HASH: &str =
+    "RIHS01_5f0fcd4f81d5d06ad9b4c4c63e3ea51b82d6ae4d0558f1d475229b1121db6f64";
+
+/// Schema text of `std_msgs/msg/Float64` (no dependencies).
+pub const FLOAT64: &str = "float64 data\n";
+/// RIHS01 type hash of `std_msgs/msg/Float64` (`rosbags` `hash_rihs01`).
+pub const FLOAT64_HASH: &str =
+    "RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a";
+
+/// Schema text of `std_msgs/msg/Float64MultiArray`.
+pub const FLOAT64_MULTI_ARRAY: &str = concat!(
+    "std_msgs/MultiArrayLayout layout\n",
+    "float64[] data\n",
+    msg!("std_msgs/MultiArrayLayout"),
+    "std_msgs/MultiArrayDimension[] dim\n",
+    "uint32 data_offset\n",
+    msg!("std_msgs/MultiArrayDimension"),
+    "string label\n",
+    "uint32 size\n",
+    "uint32 stride\n"
+);
+/// RIHS01 type hash of `std_msgs/msg/Float64MultiArray` (`rosbags` `hash_rihs01`).
+pub const FLOAT64_MULTI_ARRAY_HASH: &str =
+    "RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f";

@@ -1,6 +1,6 @@
 //! ROS 2 message types an episode holds, their CDR encoding and their schema texts.
 //!
-//! Hand-written rather than generated: five small, frozen message types do not justify a
+//! Hand-written rather than generated: a few small, frozen message types do not justify a
 //! code generator or a ROS installation at build time, and owning the decoder lets every
 //! malformed byte become an error with an offset instead of a panic.
 
@@ -10,8 +10,9 @@ mod types;
 
 pub use cdr::{CDR_LE_HEADER, CdrError, CdrReader, CdrWriter};
 pub use types::{
-    CompressedImage, Header, Image, JointState, PoseStamped, Quat, RosMessage, RosPose, StringMsg,
-    TfMessage, Time, TransformStamped, Vector3,
+    CompressedImage, Float64, Float64MultiArray, Header, Image, JointState, MultiArrayDimension,
+    MultiArrayLayout, PoseStamped, Quat, RosMessage, RosPose, StringMsg, TfMessage, Time,
+    TransformStamped, TwistStamped, Vector3,
 };
 
 /// Message encoding of every channel we write (rosbag2's name for plain CDR).
@@ -36,6 +37,12 @@ pub enum MsgType {
     CompressedImage,
     /// `std_msgs/msg/String`.
     String,
+    /// `geometry_msgs/msg/TwistStamped`.
+    TwistStamped,
+    /// `std_msgs/msg/Float64`.
+    Float64,
+    /// `std_msgs/msg/Float64MultiArray`.
+    Float64MultiArray,
 }
 
 impl MsgType {
@@ -48,6 +55,9 @@ impl MsgType {
             MsgType::Image => Image::TYPE,
             MsgType::CompressedImage => CompressedImage::TYPE,
             MsgType::String => StringMsg::TYPE,
+            MsgType::TwistStamped => TwistStamped::TYPE,
+            MsgType::Float64 => Float64::TYPE,
+            MsgType::Float64MultiArray => Float64MultiArray::TYPE,
         }
     }
 
@@ -66,6 +76,9 @@ impl MsgType {
             MsgType::Image => Image::DEFINITION,
             MsgType::CompressedImage => CompressedImage::DEFINITION,
             MsgType::String => StringMsg::DEFINITION,
+            MsgType::TwistStamped => TwistStamped::DEFINITION,
+            MsgType::Float64 => Float64::DEFINITION,
+            MsgType::Float64MultiArray => Float64MultiArray::DEFINITION,
         }
     }
 
@@ -78,6 +91,9 @@ impl MsgType {
             MsgType::Image => Image::TYPE_HASH,
             MsgType::CompressedImage => CompressedImage::TYPE_HASH,
             MsgType::String => StringMsg::TYPE_HASH,
+            MsgType::TwistStamped => TwistStamped::TYPE_HASH,
+            MsgType::Float64 => Float64::TYPE_HASH,
+            MsgType::Float64MultiArray => Float64MultiArray::TYPE_HASH,
         }
     }
 
@@ -95,6 +111,13 @@ impl MsgType {
                 Some(MsgType::CompressedImage)
             }
             "std_msgs/msg/String" | "std_msgs/String" => Some(MsgType::String),
+            "geometry_msgs/msg/TwistStamped" | "geometry_msgs/TwistStamped" => {
+                Some(MsgType::TwistStamped)
+            }
+            "std_msgs/msg/Float64" | "std_msgs/Float64" => Some(MsgType::Float64),
+            "std_msgs/msg/Float64MultiArray" | "std_msgs/Float64MultiArray" => {
+                Some(MsgType::Float64MultiArray)
+            }
             _ => None,
         }
     }

@@ -467,6 +467,151 @@ impl RosMessage for StringMsg {
     }
 }
 
+/// `geometry_msgs/msg/TwistStamped`: a Cartesian velocity command (MoveIt Servo takes one).
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct TwistStamped {
+    /// Stamp and the frame the velocities are expressed in.
+    pub header: Header,
+    /// Linear velocity, m/s.
+    pub linear: Vector3,
+    /// Angular velocity, rad/s.
+    pub angular: Vector3,
+}
+
+impl RosMessage for TwistStamped {
+    const TYPE: &'static str = "geometry_msgs/msg/TwistStamped";
+    const DEFINITION: &'static str = defs::TWIST_STAMPED;
+    const TYPE_HASH: &'static str = defs::TWIST_STAMPED_HASH;
+
+    fn write_fields(&self, w: &mut CdrWriter) {
+        self.header.write(w);
+        write_vec3(w, &self.linear);
+        write_vec3(w, &self.angular);
+    }
+
+    fn read_fields(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
+        Ok(Self {
+            header: Header::read(r)?,
+            linear: read_vec3(r, "twist.linear")?,
+            angular: read_vec3(r, "twist.angular")?,
+        })
+    }
+}
+
+/// `std_msgs/msg/Float64`: the gripper opening command, metres.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Float64 {
+    /// The value.
+    pub data: f64,
+}
+
+impl RosMessage for Float64 {
+    const TYPE: &'static str = "std_msgs/msg/Float64";
+    const DEFINITION: &'static str = defs::FLOAT64;
+    const TYPE_HASH: &'static str = defs::FLOAT64_HASH;
+
+    fn write_fields(&self, w: &mut CdrWriter) {
+        w.f64(self.data);
+    }
+
+    fn read_fields(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
+        Ok(Self {
+            data: r.f64("data")?,
+        })
+    }
+}
+
+/// `std_msgs/MultiArrayDimension`.
+#[derive(Debug, Clone, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub struct MultiArrayDimension {
+    /// Name of the dimension.
+    pub label: String,
+    /// Its size.
+    pub size: u32,
+    /// Stride of the dimension (elements).
+    pub stride: u32,
+}
+
+/// `std_msgs/MultiArrayLayout`.
+#[derive(Debug, Clone, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub struct MultiArrayLayout {
+    /// Dimensions, outermost first.
+    pub dim: Vec<MultiArrayDimension>,
+    /// Padding elements at the front of `data`.
+    pub data_offset: u32,
+}
+
+/// `std_msgs/msg/Float64MultiArray`: the fused 6×6 covariance for a compliant controller
+/// (row-major, tangent order `[px, py, pz, rx, ry, rz]`).
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Float64MultiArray {
+    /// Shape.
+    pub layout: MultiArrayLayout,
+    /// Elements.
+    pub data: Vec<f64>,
+}
+
+impl Float64MultiArray {
+    /// A row-major matrix with labelled dimensions.
+    pub fn matrix(rows: u32, cols: u32, data: Vec<f64>) -> Self {
+        Self {
+            layout: MultiArrayLayout {
+                dim: vec![
+                    MultiArrayDimension {
+                        label: "rows".into(),
+                        size: rows,
+                        stride: rows * cols,
+                    },
+                    MultiArrayDimension {
+                        label: "cols".into(),
+                        size: cols,
+                        stride: cols,
+                    },
+                ],
+                data_offset: 0,
+            },
+            data,
+        }
+    }
+}
+
+impl RosMessage for Float64MultiArray {
+    const TYPE: &'static str = "std_msgs/msg/Float64MultiArray";
+    const DEFINITION: &'static str = defs::FLOAT64_MULTI_ARRAY;
+    const TYPE_HASH: &'static str = defs::FLOAT64_MULTI_ARRAY_HASH;
+
+    fn write_fields(&self, w: &mut CdrWriter) {
+        w.seq_len(self.layout.dim.len());
+        for d in &self.layout.dim {
+            w.string(&d.label);
+            w.u32(d.size);
+            w.u32(d.stride);
+        }
+        w.u32(self.layout.data_offset);
+        w.f64_seq(&self.data);
+    }
+
+    fn read_fields(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
+        // A dimension is at least 4 (label length) + 1 (NUL) + 4 + 4 bytes.
+        let n = r.seq_len("layout.dim", 13)?;
+        let mut dim = Vec::with_capacity(n);
+        for _ in 0..n {
+            dim.push(MultiArrayDimension {
+                label: r.string("layout.dim.label")?,
+                size: r.u32("layout.dim.size")?,
+                stride: r.u32("layout.dim.stride")?,
+            });
+        }
+        Ok(Self {
+            layout: MultiArrayLayout {
+                dim,
+                data_offset: r.u32("layout.data_offset")?,
+            },
+            data: r.f64_seq("data")?,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -482,6 +627,41 @@ mod tests {
             assert!(StringMsg::from_cdr(&b[..n]).is_err());
         }
         assert_eq!(serde_decode::<StringMsg>(&b), m);
+    }
+
+    #[test]
+    fn command_messages_round_trip_and_truncation_is_an_error() {
+        let tw = TwistStamped {
+            header: Header::new(11, "left_fr3_hand_tcp"),
+            linear: Vector3 {
+                x: 0.1,
+                y: -0.2,
+                z: 0.3,
+            },
+            angular: Vector3 {
+                x: 0.0,
+                y: 0.5,
+                z: -0.5,
+            },
+        };
+        let f = Float64 { data: 0.04 };
+        let cov = Float64MultiArray::matrix(2, 2, vec![1.0, 0.5, 0.5, 2.0]);
+        let (b1, b2, b3) = (tw.to_cdr(), f.to_cdr(), cov.to_cdr());
+        assert_eq!(TwistStamped::from_cdr(&b1).expect("twist"), tw);
+        assert_eq!(Float64::from_cdr(&b2).expect("float"), f);
+        assert_eq!(Float64MultiArray::from_cdr(&b3).expect("array"), cov);
+        for n in 0..b1.len() {
+            assert!(TwistStamped::from_cdr(&b1[..n]).is_err());
+        }
+        for n in 0..b3.len() {
+            assert!(Float64MultiArray::from_cdr(&b3[..n]).is_err());
+        }
+        #[cfg(feature = "ros2")]
+        {
+            assert_eq!(serde_decode::<TwistStamped>(&b1), tw);
+            assert_eq!(serde_decode::<Float64>(&b2), f);
+            assert_eq!(serde_decode::<Float64MultiArray>(&b3), cov);
+        }
     }
 
     #[test]

@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
-use dynamac_core::{Control, Demonstration};
+use dynamac_core::{Control, Demonstration, Pose};
 use dynamac_recorder::live::{DdsOptions, Payload, TopicPublisher};
 use dynamac_recorder::msg::{
     Header, JointState, MsgType, PoseStamped, RosPose, StringMsg, TfMessage, TransformStamped,
@@ -14,6 +14,8 @@ use dynamac_recorder::writer::wall_now_ns;
 use dynamac_recorder::{GROUND_TRUTH_TOPIC, ObjectSource, TopicMap};
 
 use crate::{Error, Result};
+
+pub mod closed_loop;
 
 /// What the simulated robot plays.
 #[derive(Debug, Clone, PartialEq)]
@@ -152,13 +154,79 @@ pub fn run(
     })
 }
 
-struct Publisher<'a> {
-    publisher: &'a TopicPublisher,
-    per_topic: BTreeMap<String, u64>,
+pub(crate) struct Publisher<'a> {
+    pub(crate) publisher: &'a TopicPublisher,
+    pub(crate) per_topic: BTreeMap<String, u64>,
 }
 
 impl Publisher<'_> {
-    fn send(&mut self, topic: &str, m: Payload) {
+    /// One arm's state as franka_ros2 publishes it: the end-effector pose, the finger joints
+    /// (each half the opening) and placeholder arm joints.
+    pub(crate) fn arm_state(
+        &mut self,
+        topics: &TopicMap,
+        arm: &str,
+        stamp: i64,
+        ee: &Pose,
+        opening: f64,
+    ) {
+        let Some(t) = topics.arms.get(arm) else {
+            return;
+        };
+        let pose = PoseStamped {
+            header: Header::new(stamp, &topics.world_frame),
+            pose: RosPose::from_pose(ee),
+        };
+        self.send(&t.ee_pose, Payload::Pose(pose));
+        let n = t.gripper_joints.len().max(1) as f64;
+        self.send(
+            &t.gripper,
+            joints(
+                stamp,
+                t.gripper_joints.clone(),
+                vec![opening / n; t.gripper_joints.len()],
+            ),
+        );
+        if let Some(js) = &t.joint_states {
+            self.send(
+                js,
+                joints(
+                    stamp,
+                    ARM_JOINTS.iter().map(|s| s.to_string()).collect(),
+                    vec![0.0; ARM_JOINTS.len()],
+                ),
+            );
+        }
+    }
+
+    /// One object's pose, as a pose topic or a transform, as its source says.
+    pub(crate) fn object(&mut self, topics: &TopicMap, name: &str, stamp: i64, pose: &Pose) {
+        let Some(src) = topics.objects.get(name) else {
+            return;
+        };
+        let world = &topics.world_frame;
+        let p = RosPose::from_pose(pose);
+        let m = match src {
+            ObjectSource::Pose { .. } => Payload::Pose(PoseStamped {
+                header: Header::new(stamp, world),
+                pose: p,
+            }),
+            ObjectSource::Tf {
+                child_frame,
+                parent_frame,
+                ..
+            } => Payload::Tf(TfMessage {
+                transforms: vec![TransformStamped {
+                    header: Header::new(stamp, parent_frame.as_deref().unwrap_or(world)),
+                    child_frame_id: child_frame.clone(),
+                    transform: p,
+                }],
+            }),
+        };
+        self.send(src.topic(), m);
+    }
+
+    pub(crate) fn send(&mut self, topic: &str, m: Payload) {
         match self.publisher.publish(topic, m) {
             Ok(()) => *self.per_topic.entry(topic.to_string()).or_insert(0) += 1,
             // A full reliable window is the subscriber's problem, not a reason to stop.
@@ -175,7 +243,6 @@ fn play(
     control: Control<'_>,
     out: &mut Publisher<'_>,
 ) {
-    let world = &topics.world_frame;
     let arm_dt = 1e-3 / spec.rate_scale;
     let object_every = 10usize;
     let (lo, hi) = demo.common_span();
@@ -216,59 +283,17 @@ fn play(
         let td = (lo + i as f64 * arm_dt - spec.hold_s).clamp(lo, hi);
         let stamp = wall0 + (i as f64 * arm_dt * 1e9) as i64;
         for (arm, track) in &demo.arms {
-            let Some(t) = topics.arms.get(arm) else {
-                continue;
-            };
-            let pose = PoseStamped {
-                header: Header::new(stamp, world),
-                pose: RosPose::from_pose(&track.ee.sample(td)),
-            };
-            out.send(&t.ee_pose, Payload::Pose(pose));
-            let w = track.gripper.sample(td);
-            let n = t.gripper_joints.len().max(1) as f64;
-            out.send(
-                &t.gripper,
-                joints(
-                    stamp,
-                    t.gripper_joints.clone(),
-                    vec![w / n; t.gripper_joints.len()],
-                ),
+            out.arm_state(
+                topics,
+                arm,
+                stamp,
+                &track.ee.sample(td),
+                track.gripper.sample(td),
             );
-            if let Some(js) = &t.joint_states {
-                out.send(
-                    js,
-                    joints(
-                        stamp,
-                        ARM_JOINTS.iter().map(|s| s.to_string()).collect(),
-                        vec![0.0; ARM_JOINTS.len()],
-                    ),
-                );
-            }
         }
         if i % object_every == 0 {
             for (name, track) in &demo.frames {
-                let Some(src) = topics.objects.get(name) else {
-                    continue;
-                };
-                let p = RosPose::from_pose(&track.sample(td));
-                let m = match src {
-                    ObjectSource::Pose { .. } => Payload::Pose(PoseStamped {
-                        header: Header::new(stamp, world),
-                        pose: p,
-                    }),
-                    ObjectSource::Tf {
-                        child_frame,
-                        parent_frame,
-                        ..
-                    } => Payload::Tf(TfMessage {
-                        transforms: vec![TransformStamped {
-                            header: Header::new(stamp, parent_frame.as_deref().unwrap_or(world)),
-                            child_frame_id: child_frame.clone(),
-                            transform: p,
-                        }],
-                    }),
-                };
-                out.send(src.topic(), m);
+                out.object(topics, name, stamp, &track.sample(td));
             }
         }
     }

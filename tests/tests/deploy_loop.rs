@@ -1,0 +1,145 @@
+//! The deploy controller (policy at the model's rate behind the safety layer, 100 Hz) driving
+//! DynaBench episodes in simulated time, without ROS: what `dynamac deploy` does against
+//! `dynamac sim-robot --closed-loop`, minus the network. It must solve what DynaBench's own
+//! loop solves, so a closed-loop failure over ROS points at timing, not at the controller.
+
+#![allow(clippy::unwrap_used)]
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use dynamac_core::Control;
+use dynamac_safety::{GateCommand, SafetyConfig};
+use dynamac_sim::{
+    ArmCommand, CONTROL_EVERY, Condition, DT, SteppedEpisode, geometry::episode_seed,
+};
+use dynamac_trainer::{Model, Observation, Policy, PolicyOptions};
+use dynamac_workflows::agent::PolicyAgent;
+use dynamac_workflows::deploy::Controller;
+use dynamac_workflows::deploy::controller::{ee_input, frame_input};
+use dynamac_workflows::{dataset, sim_data, training};
+
+fn handover_model() -> Model {
+    let task = dynamac_sim::task("handover").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let ds = dir.path().join("dataset");
+    sim_data::simulate_dataset(&ds, task.as_ref(), 5, 0, &Default::default()).unwrap();
+    let loaded = dataset::open(&ds).unwrap();
+    training::train(&loaded, &training::TrainOptions::default(), Control::none())
+        .unwrap()
+        .0
+}
+
+fn sim_safety() -> SafetyConfig {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/safety/sim-robot.toml");
+    let mut c = SafetyConfig::load(&path).unwrap();
+    c.watchdog.follow_jumps = true;
+    c
+}
+
+/// One episode under the controller; commands reach the sim one physics step after the
+/// observation they answer (the network's delay), sampled at the control rate.
+fn controlled(
+    ctl: &mut Controller,
+    condition: Condition,
+    seed: u64,
+    t0: f64,
+    last: &mut Observation,
+) -> (bool, usize) {
+    let mut ep =
+        SteppedEpisode::new(dynamac_sim::task("handover").unwrap(), condition, seed).unwrap();
+    let mut pending: BTreeMap<String, ArmCommand> = BTreeMap::new();
+    let mut k = 0usize;
+    loop {
+        let now = t0 + k as f64 * DT;
+        let o = ep.observe();
+        for (arm, p) in &o.ee {
+            ctl.feed_pose(&ee_input(arm), p, now);
+        }
+        for (f, p) in &o.frames {
+            ctl.feed_pose(&frame_input(f), p, now);
+        }
+        if ep.steps() % CONTROL_EVERY == 0 && !pending.is_empty() {
+            ep.command(&pending);
+        }
+        let tick = ctl.tick(
+            now,
+            DT,
+            &Observation {
+                ee: o.ee.clone(),
+                frames: o.frames.clone(),
+            },
+        );
+        pending = tick
+            .output
+            .arms
+            .iter()
+            .map(|(a, out)| {
+                (
+                    a.clone(),
+                    ArmCommand {
+                        target: out.setpoint,
+                        gripper: out.gripper,
+                    },
+                )
+            })
+            .collect();
+        if let Some(r) = ep.step() {
+            let (success, steps) = (r.success, r.steps);
+            let o = ep.observe();
+            *last = Observation {
+                ee: o.ee,
+                frames: o.frames,
+            };
+            return (success, steps);
+        }
+        k += 1;
+    }
+}
+
+#[test]
+fn the_deploy_controller_solves_what_dynabench_solves() {
+    let model = handover_model();
+    for condition in [Condition::Static, Condition::Teleport] {
+        let mut ok = 0;
+        let mut bench_ok = 0;
+        // One controller for every episode, reset between scenes as the node does.
+        let mut ctl = Controller::new(&model, PolicyOptions::default(), sim_safety()).unwrap();
+        ctl.gate(GateCommand::Start, "test").unwrap();
+        let mut t0 = 0.0;
+        let mut last = Observation::default();
+        for i in 0..10u64 {
+            let seed = episode_seed(0, i);
+            if i > 0 {
+                // The last poses of the old scene arrive in the same period as the reset
+                // (the node drains both at once): they must not restart the policy.
+                t0 += DT;
+                let old = std::mem::take(&mut last);
+                for (arm, p) in &old.ee {
+                    ctl.feed_pose(&ee_input(arm), p, t0);
+                }
+                for (f, p) in &old.frames {
+                    ctl.feed_pose(&frame_input(f), p, t0);
+                }
+                ctl.scene_reset(t0);
+                let _ = ctl.tick(t0, DT, &old);
+                assert!(ctl.awaiting_scene(t0), "restarted on the old scene's poses");
+                t0 += 0.2;
+            }
+            let (s, steps) = controlled(&mut ctl, condition, seed, t0, &mut last);
+            t0 += steps as f64 * DT + DT;
+            let mut agent =
+                PolicyAgent::new(Policy::new(&model, PolicyOptions::default()).unwrap());
+            let t = dynamac_sim::task("handover").unwrap();
+            let b = dynamac_sim::run_episode(t.as_ref(), condition, seed, &mut agent);
+            eprintln!(
+                "{condition:?} {i}: controller {s} in {steps} steps, DynaBench {} in {} steps",
+                b.success, b.steps
+            );
+            ok += usize::from(s);
+            bench_ok += usize::from(b.success);
+        }
+        eprintln!("{condition:?}: controller {ok}/10, DynaBench {bench_ok}/10");
+        assert!(ok >= 9, "{condition:?}: the controller solved {ok}/10");
+    }
+}

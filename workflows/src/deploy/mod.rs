@@ -1,0 +1,132 @@
+//! Running a trained model on a robot: `dynamac deploy`.
+//!
+//! [`controller`] is one control period without ROS (policy at its model's rate, the
+//! safety layer every period); [`node`] (feature `ros2`) wires it to a preset's topics at a
+//! fixed rate; [`timing`] measures that loop.
+
+pub mod controller;
+#[cfg(feature = "ros2")]
+pub mod node;
+pub mod timing;
+
+use std::path::PathBuf;
+
+use dynamac_safety::SafetyConfig;
+use dynamac_trainer::PolicyOptions;
+
+pub use controller::{ArmPhase, Controller, Tick};
+pub use timing::{LoopTiming, Percentiles, TimingSummary};
+
+/// Start, pause, stop and restart arrive here as `std_msgs/msg/String` (`start`, `pause`,
+/// `stop`, `restart`), the same words the keyboard sends.
+pub const CONTROL_TOPIC: &str = "/dynamac/control";
+/// The node's status as JSON ([`DeployStatus`]) on a `std_msgs/msg/String`, a few times a
+/// second.
+pub const STATUS_TOPIC: &str = "/dynamac/status";
+/// A scene reset ([`SceneReset`] as JSON on a `std_msgs/msg/String`): the closed-loop sim
+/// robot sends one before each episode; a lab can send one after re-arranging the table.
+pub const SCENE_TOPIC: &str = "/dynamac/scene";
+
+/// The scene was reset: poses stamped before `stamp_ns` are of the previous scene, and the
+/// policy starts again from its first skill once every input is fresh.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct SceneReset {
+    /// Episode number of the new scene (0-based).
+    pub episode: u64,
+    /// Header stamp (ns) from which poses belong to the new scene.
+    pub stamp_ns: i64,
+}
+
+/// What `dynamac deploy` runs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DeploySpec {
+    /// The model file.
+    pub model: PathBuf,
+    /// Topic-map preset (built-in name or a preset file) with `[command]` topics.
+    pub preset: String,
+    /// Loop rate, Hz (default 100; 1 kHz is possible).
+    pub rate_hz: f64,
+    /// Limits, workspace, watchdog.
+    pub safety: SafetyConfig,
+    /// The policy runtime's options.
+    pub policy: PolicyOptions,
+    /// Start at once instead of waiting for a start command (the sim robot, scripts).
+    pub autostart: bool,
+    /// Stop after this many seconds (`None`: until cancelled).
+    pub duration_s: Option<f64>,
+    /// Seconds between status reports.
+    pub status_every_s: f64,
+}
+
+impl DeploySpec {
+    /// Defaults for `model` on `preset`: 100 Hz, the default safety limits, waiting for a
+    /// start, status twice a second.
+    pub fn new(model: PathBuf, preset: &str) -> Self {
+        Self {
+            model,
+            preset: preset.to_string(),
+            rate_hz: 100.0,
+            safety: SafetyConfig::default(),
+            policy: PolicyOptions::default(),
+            autostart: false,
+            duration_s: None,
+            status_every_s: 0.5,
+        }
+    }
+}
+
+/// The node's state, as printed and as published on [`STATUS_TOPIC`].
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct DeployStatus {
+    /// Seconds since the node started.
+    pub t_s: f64,
+    /// The safety layer's state and, when holding or stopped, why.
+    pub state: String,
+    /// Whether the arms may move.
+    pub moving: bool,
+    /// Per arm its skill, step and frames.
+    pub arms: Vec<ArmPhase>,
+    /// Loop timing since the node started.
+    pub timing: TimingSummary,
+    /// Implausible frame jumps followed (configured to follow them).
+    pub jumps_followed: usize,
+    /// Scene resets received.
+    pub scene_resets: u64,
+    /// Input messages refused (bad poses, stamps of a previous scene).
+    pub refused_inputs: u64,
+    /// Every arm finished its last skill.
+    pub finished: bool,
+    /// Arms whose target the workspace box clamped this period.
+    pub clamped: Vec<String>,
+}
+
+impl DeployStatus {
+    /// One terminal line: state, per arm skill/step/phase and frames, loop timing.
+    pub fn line(&self) -> String {
+        let mut s = format!("[{:7.1} s] {}", self.t_s, self.state);
+        for a in &self.arms {
+            s.push_str(&format!(
+                " | {}: skill {}/{} step {}/{} {} [{}]",
+                a.arm,
+                a.skill + 1,
+                a.skills,
+                a.step,
+                a.steps,
+                a.phase,
+                a.frames.join(", ")
+            ));
+        }
+        let t = &self.timing;
+        s.push_str(&format!(
+            " | jitter p50 {:.0} µs p99 {:.0} µs, policy p99 {:.0} µs, {} missed",
+            t.jitter_us.p50, t.jitter_us.p99, t.policy_us.p99, t.missed
+        ));
+        if self.jumps_followed > 0 {
+            s.push_str(&format!(" | {} jumps followed", self.jumps_followed));
+        }
+        if !self.clamped.is_empty() {
+            s.push_str(&format!(" | clamped: {}", self.clamped.join(", ")));
+        }
+        s
+    }
+}

@@ -1,0 +1,420 @@
+//! The deploy node on ROS 2: subscribe to the model's frames and both end-effectors, run
+//! the policy runtime behind the safety layer at a fixed rate, publish the setpoints.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::mpsc::Receiver;
+use std::time::{Duration, Instant};
+
+use dynamac_core::{Control, Pose};
+use dynamac_recorder::live::{DdsOptions, Payload, TopicPublisher, TopicSubscriber};
+use dynamac_recorder::msg::{
+    Float64, Float64MultiArray, Header, MsgType, PoseStamped, RosPose, StringMsg, TwistStamped,
+    Vector3,
+};
+use dynamac_recorder::writer::wall_now_ns;
+use dynamac_recorder::{CommandTopics, ObjectSource, Preset, TopicMap};
+use dynamac_safety::{GateCommand, Status};
+use dynamac_trainer::{Model, Observation};
+
+use super::controller::{Controller, ee_input, frame_input, model_objects};
+use super::timing::LoopTiming;
+use super::{CONTROL_TOPIC, DeploySpec, DeployStatus, SCENE_TOPIC, STATUS_TOPIC, SceneReset};
+use crate::{Error, Result};
+
+/// Everything checked before a single DDS entity exists: the model, the topics that feed
+/// its frames and the topics that command its arms.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// The loaded, validated model.
+    pub model: Model,
+    /// Where each arm's pose and each object frame come from.
+    pub topics: TopicMap,
+    /// Where each arm is commanded.
+    pub commands: BTreeMap<String, CommandTopics>,
+}
+
+/// A preset by built-in name, or a preset file.
+pub fn load_preset(preset: &str) -> Result<Preset> {
+    let path = Path::new(preset);
+    if preset.ends_with(".toml") || path.is_file() {
+        Ok(Preset::load(path)?)
+    } else {
+        Ok(Preset::builtin(preset)?)
+    }
+}
+
+/// Loads the model and resolves its topics, refusing a model the preset cannot serve: an
+/// unknown model-file version, an arm the preset does not have, a frame it does not map,
+/// a preset without command topics.
+pub fn plan(model_path: &Path, preset: &str) -> Result<Plan> {
+    let model = Model::load(model_path)?;
+    let preset = load_preset(preset)?;
+    let arms: Vec<&str> = model.arms.iter().map(|a| a.name.as_str()).collect();
+    for a in &arms {
+        if !preset.arms.iter().any(|p| p == a) {
+            return Err(Error::Invalid {
+                field: "preset",
+                problem: format!(
+                    "{}: model arm {a} is not an arm of preset {} (its arms: {})",
+                    model_path.display(),
+                    preset.name,
+                    preset.arms.join(", ")
+                ),
+            });
+        }
+    }
+    let objects = model_objects(&model);
+    let objs: Vec<&str> = objects.iter().map(String::as_str).collect();
+    let topics = preset.topic_map(&arms, &objs)?;
+    if let Some(f) = objects.iter().find(|f| !topics.objects.contains_key(*f)) {
+        return Err(Error::Invalid {
+            field: "preset",
+            problem: format!(
+                "{}: frame {f} is not mapped by preset {}",
+                model_path.display(),
+                preset.name
+            ),
+        });
+    }
+    let commands = preset.command_topics(&arms)?;
+    Ok(Plan {
+        model,
+        topics,
+        commands,
+    })
+}
+
+/// What a received message is to the node.
+#[derive(Debug, Clone)]
+enum Role {
+    Ee(String),
+    /// An object; for TF, the child frame and required parent.
+    Object(String, Option<(String, Option<String>)>),
+}
+
+fn roles(topics: &TopicMap) -> BTreeMap<String, Vec<Role>> {
+    let mut out: BTreeMap<String, Vec<Role>> = BTreeMap::new();
+    for (arm, t) in &topics.arms {
+        out.entry(t.ee_pose.clone())
+            .or_default()
+            .push(Role::Ee(arm.clone()));
+    }
+    for (name, src) in &topics.objects {
+        let tf = match src {
+            ObjectSource::Pose { .. } => None,
+            ObjectSource::Tf {
+                child_frame,
+                parent_frame,
+                ..
+            } => Some((child_frame.clone(), parent_frame.clone())),
+        };
+        out.entry(src.topic().to_string())
+            .or_default()
+            .push(Role::Object(name.clone(), tf));
+    }
+    out
+}
+
+/// Sleeps until `deadline`: the OS sleep for all but the last stretch, then a short spin,
+/// because a 1 kHz loop cannot afford the scheduler's wake-up slack.
+fn sleep_until(deadline: Instant) {
+    const SPIN: Duration = Duration::from_micros(150);
+    let now = Instant::now();
+    if let Some(d) = deadline.checked_duration_since(now)
+        && d > SPIN
+    {
+        std::thread::sleep(d - SPIN);
+    }
+    while Instant::now() < deadline {
+        std::hint::spin_loop();
+    }
+}
+
+/// The latest observation, filled from received messages.
+#[derive(Debug, Default)]
+struct Inputs {
+    obs: Observation,
+    /// Poses stamped before this (ns) belong to the previous scene.
+    scene_stamp: i64,
+    /// Messages refused: non-finite or non-unit poses, stamps of a previous scene.
+    refused: u64,
+}
+
+impl Inputs {
+    fn take_pose(
+        &mut self,
+        ctl: &mut Controller,
+        input: String,
+        pose: &RosPose,
+        stamp: i64,
+        now: f64,
+    ) -> Option<Pose> {
+        if stamp < self.scene_stamp {
+            self.refused += 1;
+            return None;
+        }
+        let (p, q) = pose.parts();
+        match dynamac_core::pose::from_parts_checked(|| input.clone(), p, q) {
+            Ok(pose) => {
+                ctl.feed_pose(&input, &pose, now);
+                Some(pose)
+            }
+            Err(e) => {
+                tracing::warn!("refused {input}: {e}");
+                self.refused += 1;
+                None
+            }
+        }
+    }
+}
+
+/// Runs the node until cancelled or `spec.duration_s` has passed. Gate commands arrive from
+/// `keys` (the terminal) and from [`CONTROL_TOPIC`]; `on_status` is told every
+/// `spec.status_every_s`.
+pub fn run(
+    spec: &DeploySpec,
+    plan: &Plan,
+    dds: &DdsOptions,
+    control: Control<'_>,
+    keys: Option<&Receiver<GateCommand>>,
+    on_status: &mut dyn FnMut(&DeployStatus),
+) -> Result<DeployStatus> {
+    if !(spec.rate_hz.is_finite() && spec.rate_hz > 0.0 && spec.rate_hz <= 2000.0) {
+        return Err(Error::Invalid {
+            field: "rate_hz",
+            problem: format!("must be in (0, 2000] Hz, got {}", spec.rate_hz),
+        });
+    }
+    let mut ctl = Controller::new(&plan.model, spec.policy, spec.safety.clone())?;
+    let roles = roles(&plan.topics);
+    let mut subs: Vec<(String, MsgType)> = roles
+        .keys()
+        .map(|t| {
+            let ty = plan.topics.topic_type(t).unwrap_or(MsgType::PoseStamped);
+            (t.clone(), ty)
+        })
+        .collect();
+    subs.push((CONTROL_TOPIC.into(), MsgType::String));
+    subs.push((SCENE_TOPIC.into(), MsgType::String));
+    let subscriber = TopicSubscriber::new(dds, "dynamac_deploy_in", &subs)?;
+    let mut pubs: Vec<(String, MsgType, bool)> = Vec::new();
+    for c in plan.commands.values() {
+        for (t, ty) in c.channels() {
+            pubs.push((t, ty, true));
+        }
+    }
+    pubs.push((STATUS_TOPIC.into(), MsgType::String, false));
+    let publisher = TopicPublisher::new(dds, "dynamac_deploy", &pubs)?;
+    let world = plan.topics.world_frame.clone();
+
+    if spec.autostart {
+        ctl.gate(GateCommand::Start, "--autostart")
+            .map_err(|problem| Error::Invalid {
+                field: "autostart",
+                problem,
+            })?;
+    }
+    let period = Duration::from_secs_f64(1.0 / spec.rate_hz);
+    let dt = period.as_secs_f64();
+    let mut inputs = Inputs::default();
+    let mut timing = LoopTiming::default();
+    let mut scene_resets = 0u64;
+    let mut last_setpoint: BTreeMap<String, Pose> = BTreeMap::new();
+    let mut last_status = None;
+    let t0 = Instant::now();
+    let mut next_status = 0.0;
+    let mut k: u64 = 0;
+    loop {
+        k += 1;
+        let deadline = t0 + period.mul_f64(k as f64);
+        sleep_until(deadline);
+        let woke = Instant::now();
+        let now = (woke - t0).as_secs_f64();
+
+        // Inputs.
+        let mut gate_msgs: Vec<(GateCommand, &'static str)> = Vec::new();
+        let mut scene: Option<SceneReset> = None;
+        subscriber.drain(&mut |topic, payload| match (topic, payload) {
+            (CONTROL_TOPIC, Payload::Text(m)) => match m.data.parse::<GateCommand>() {
+                Ok(c) => gate_msgs.push((c, CONTROL_TOPIC)),
+                Err(e) => tracing::warn!("{CONTROL_TOPIC}: {e}"),
+            },
+            (SCENE_TOPIC, Payload::Text(m)) => match serde_json::from_str::<SceneReset>(&m.data) {
+                Ok(s) => scene = Some(s),
+                Err(e) => tracing::warn!("{SCENE_TOPIC}: not a scene reset: {e}"),
+            },
+            (t, Payload::Pose(m)) => {
+                for role in roles.get(t).into_iter().flatten() {
+                    let stamp = m.header.stamp.as_nanos();
+                    match role {
+                        Role::Ee(arm) => {
+                            if let Some(p) =
+                                inputs.take_pose(&mut ctl, ee_input(arm), &m.pose, stamp, now)
+                            {
+                                inputs.obs.ee.insert(arm.clone(), p);
+                            }
+                        }
+                        Role::Object(name, None) => {
+                            if let Some(p) =
+                                inputs.take_pose(&mut ctl, frame_input(name), &m.pose, stamp, now)
+                            {
+                                inputs.obs.frames.insert(name.clone(), p);
+                            }
+                        }
+                        Role::Object(_, Some(_)) => {}
+                    }
+                }
+            }
+            (t, Payload::Tf(m)) => {
+                for role in roles.get(t).into_iter().flatten() {
+                    let Role::Object(name, Some((child, parent))) = role else {
+                        continue;
+                    };
+                    for tr in m.transforms.iter().filter(|tr| {
+                        &tr.child_frame_id == child
+                            && parent.as_ref().is_none_or(|p| &tr.header.frame_id == p)
+                    }) {
+                        let stamp = tr.header.stamp.as_nanos();
+                        if let Some(p) =
+                            inputs.take_pose(&mut ctl, frame_input(name), &tr.transform, stamp, now)
+                        {
+                            inputs.obs.frames.insert(name.clone(), p);
+                        }
+                    }
+                }
+            }
+            _ => {}
+        });
+        if let Some(s) = scene {
+            inputs.scene_stamp = s.stamp_ns;
+            ctl.scene_reset(now);
+            scene_resets += 1;
+            last_setpoint.clear();
+        }
+        if let Some(rx) = keys {
+            while let Ok(c) = rx.try_recv() {
+                gate_msgs.push((c, "the keyboard"));
+            }
+        }
+        for (c, who) in gate_msgs {
+            if let Err(e) = ctl.gate(c, who) {
+                tracing::warn!("{who}: {e}");
+            }
+        }
+
+        // Control.
+        let tick = ctl.tick(now, dt, &inputs.obs);
+        let stamp = wall_now_ns();
+        if !matches!(tick.output.status, Status::Idle) {
+            for (arm, out) in &tick.output.arms {
+                let Some(topics) = plan.commands.get(arm) else {
+                    continue;
+                };
+                let send = |topic: &str, m: Payload| {
+                    if let Err(e) = publisher.publish(topic, m) {
+                        tracing::debug!(%topic, error = %e, "publish failed");
+                    }
+                };
+                send(
+                    &topics.target_pose,
+                    Payload::Pose(PoseStamped {
+                        header: Header::new(stamp, &world),
+                        pose: RosPose::from_pose(&out.setpoint),
+                    }),
+                );
+                send(
+                    &topics.gripper,
+                    Payload::Float(Float64 { data: out.gripper }),
+                );
+                if let Some(t) = &topics.twist {
+                    let (lin, ang) = last_setpoint.get(arm).map_or(
+                        (nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros()),
+                        |prev| {
+                            (
+                                (out.setpoint.translation.vector - prev.translation.vector) / dt,
+                                (out.setpoint.rotation * prev.rotation.inverse()).scaled_axis()
+                                    / dt,
+                            )
+                        },
+                    );
+                    let v = |v: nalgebra::Vector3<f64>| Vector3 {
+                        x: v.x,
+                        y: v.y,
+                        z: v.z,
+                    };
+                    send(
+                        t,
+                        Payload::Twist(TwistStamped {
+                            header: Header::new(stamp, &world),
+                            linear: v(lin),
+                            angular: v(ang),
+                        }),
+                    );
+                }
+                last_setpoint.insert(arm.clone(), out.setpoint);
+            }
+            if let Some(cmds) = &tick.policy {
+                for (arm, c) in cmds {
+                    let Some(t) = plan.commands.get(arm).and_then(|c| c.covariance.as_ref()) else {
+                        continue;
+                    };
+                    let cov = &c.fused.cov;
+                    let data: Vec<f64> = (0..6)
+                        .flat_map(|r| (0..6).map(move |col| cov[(r, col)]))
+                        .collect();
+                    if let Err(e) = publisher.publish(
+                        t,
+                        Payload::FloatArray(Float64MultiArray::matrix(6, 6, data)),
+                    ) {
+                        tracing::debug!(topic = %t, error = %e, "publish failed");
+                    }
+                }
+            }
+        }
+        let missed = Instant::now() > deadline + period;
+        timing.record(woke - deadline, tick.policy_time, period, missed);
+
+        let done = control.is_cancelled() || spec.duration_s.is_some_and(|d| now >= d);
+        if now >= next_status || done {
+            next_status = now + spec.status_every_s;
+            let status = DeployStatus {
+                t_s: now,
+                state: if ctl.awaiting_scene(now) {
+                    format!(
+                        "{} (waiting for every input from the new scene)",
+                        tick.output.status
+                    )
+                } else {
+                    tick.output.status.to_string()
+                },
+                moving: tick.output.status.moving_allowed(),
+                arms: ctl.phases(),
+                timing: timing.summary(),
+                jumps_followed: ctl.safety().jumps_followed(),
+                scene_resets,
+                refused_inputs: inputs.refused,
+                finished: ctl.finished(),
+                clamped: tick
+                    .output
+                    .arms
+                    .iter()
+                    .filter(|(_, o)| o.clamped)
+                    .map(|(a, _)| a.clone())
+                    .collect(),
+            };
+            if let Ok(json) = serde_json::to_string(&status)
+                && let Err(e) =
+                    publisher.publish(STATUS_TOPIC, Payload::Text(StringMsg { data: json }))
+            {
+                tracing::debug!(error = %e, "status publish failed");
+            }
+            on_status(&status);
+            last_status = Some(status);
+        }
+        if done {
+            break;
+        }
+    }
+    last_status.ok_or(Error::Cancelled)
+}
