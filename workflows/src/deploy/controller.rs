@@ -28,8 +28,8 @@ pub struct ArmPhase {
     pub step: usize,
     /// Steps of the current skill.
     pub steps: usize,
-    /// `waiting` (holding its step while the arm catches up), `running`, `finished`, or
-    /// `not started`.
+    /// `waiting` (holding its step while the arm catches up), `running`, `held` (the
+    /// safety layer holds the arms), `finished`, or `not started`.
     pub phase: &'static str,
     /// The frames the current skill fuses.
     pub frames: Vec<String>,
@@ -219,8 +219,9 @@ impl Controller {
         self.started && self.policy.finished()
     }
 
-    /// Each arm's skill, step and frames.
-    pub fn phases(&self) -> Vec<ArmPhase> {
+    /// Each arm's skill, step and frames; `moving` is whether the safety layer lets the arms
+    /// move this period (a held policy says `held`, not `running`).
+    pub fn phases(&self, moving: bool) -> Vec<ArmPhase> {
         self.policy
             .arms()
             .iter()
@@ -237,6 +238,8 @@ impl Controller {
                         "not started"
                     } else if finished {
                         "finished"
+                    } else if !moving {
+                        "held"
                     } else if a.is_waiting() {
                         "waiting"
                     } else {

@@ -389,7 +389,7 @@ pub fn run(
                     tick.output.status.to_string()
                 },
                 moving: tick.output.status.moving_allowed(),
-                arms: ctl.phases(),
+                arms: ctl.phases(tick.output.status.moving_allowed()),
                 timing: timing.summary(),
                 jumps_followed: ctl.safety().jumps_followed(),
                 scene_resets,
