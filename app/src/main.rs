@@ -58,6 +58,10 @@ enum Command {
     /// started, stops latched); a status line and /dynamac/status tell what it does.
     #[cfg(feature = "ros2")]
     Deploy(cmd::deploy::Args),
+    /// Drive arms over ROS 2 from the keyboard (or a script) through the safety layer, Shift
+    /// as the deadman, recording episodes with LeRobot's keys (space, →, ←).
+    #[cfg(feature = "ros2")]
+    Teleop(cmd::teleop::Args),
     /// Rewrite a crashed `.mcap.partial` (or truncated `.mcap`) into a valid episode.
     Recover(cmd::record::RecoverArgs),
     /// Import rosbag2 MCAP bags into a dataset, interpreted with a topic map.
@@ -99,6 +103,8 @@ fn main() -> std::process::ExitCode {
         Command::SimRobot(a) => cmd::live::sim_robot(a),
         #[cfg(feature = "ros2")]
         Command::Deploy(a) => cmd::deploy::run(a),
+        #[cfg(feature = "ros2")]
+        Command::Teleop(a) => cmd::teleop::run(a),
         Command::Recover(a) => cmd::record::recover(a),
         Command::Import(a) => cmd::record::import(a),
     };

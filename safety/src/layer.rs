@@ -207,7 +207,9 @@ pub struct SafetyLayer {
     watchdog: Watchdog,
     gate: Gate,
     jumps_followed: usize,
-    last_status: Option<Status>,
+    /// What was last logged: the state and, when holding, the input at fault (its age
+    /// changes every period and is not news).
+    last_logged: Option<(std::mem::Discriminant<Status>, Option<String>)>,
     last_rejected: usize,
 }
 
@@ -244,7 +246,7 @@ impl SafetyLayer {
             watchdog,
             gate: Gate::new(),
             jumps_followed: 0,
-            last_status: None,
+            last_logged: None,
             last_rejected: 0,
         })
     }
@@ -409,12 +411,19 @@ impl SafetyLayer {
             warn!(rejected, "non-finite proposal: holding those arms");
         }
         self.last_rejected = rejected;
-        if self.last_status.as_ref() != Some(&status) {
+        let key = (
+            std::mem::discriminant(&status),
+            fault.as_ref().map(|f| match f {
+                Fault::Stale { input, .. } | Fault::NonFinite { input } => input.clone(),
+                Fault::Jump(j) => j.input.clone(),
+            }),
+        );
+        if self.last_logged.as_ref() != Some(&key) {
             match &status {
                 Status::Holding { .. } | Status::Stopped { .. } => warn!(%status, "safety"),
                 _ => info!(%status, "safety"),
             }
-            self.last_status = Some(status.clone());
+            self.last_logged = Some(key);
         }
         Output {
             arms,

@@ -241,6 +241,15 @@ impl SteppedEpisode {
         })
     }
 
+    /// The same episode with another time limit (seconds of simulated time): a person
+    /// teleoperating takes longer than the task's limit allows a policy.
+    pub fn with_time_limit(mut self, seconds: f64) -> Self {
+        if seconds.is_finite() && seconds > 0.0 {
+            self.max_steps = (seconds / crate::world::DT).round() as usize;
+        }
+        self
+    }
+
     /// The world as it is now.
     pub fn world(&self) -> &crate::world::World {
         &self.world

@@ -23,8 +23,9 @@
 //!   the expert or by teleoperation;
 //! * [`deploy`] — a trained model on a robot behind the safety layer (`dynamac-safety`):
 //!   one control period without ROS, and (feature `ros2`) the fixed-rate node;
-//! * `record`, `sim_robot` (feature `ros2`) — a live recording session, and the simulated
-//!   robot on ROS 2, playing demonstrations or following a deployed policy in closed loop.
+//! * `record`, `sim_robot`, `teleop_node` (feature `ros2`) — a live recording session; the
+//!   simulated robot on ROS 2, playing demonstrations or following commands in closed loop;
+//!   teleoperation of arms over ROS 2 through the safety layer, recording as it goes.
 //!
 //! ```no_run
 //! # fn main() -> Result<(), dynamac_workflows::Error> {
@@ -58,6 +59,10 @@ pub mod sim_data;
 pub mod sim_robot;
 pub mod sim_session;
 pub mod teleop;
+#[cfg(feature = "ros2")]
+pub mod teleop_node;
+#[cfg(feature = "ros2")]
+pub mod teleop_script;
 pub mod training;
 
 pub use error::{Error, Result};

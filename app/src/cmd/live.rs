@@ -198,6 +198,10 @@ pub struct SimRobotArgs {
     /// Scene dynamics of a closed-loop run: static, smooth, teleport or perturb_arm.
     #[arg(long, default_value = "static", requires = "closed_loop")]
     pub condition: dynamac_sim::Condition,
+    /// Simulated seconds a closed-loop episode may last (default: the task's limit, as in
+    /// DynaBench). Teleoperating (`dynamac teleop`) needs longer.
+    #[arg(long, requires = "closed_loop")]
+    pub time_limit: Option<f64>,
     #[command(flatten)]
     pub dds: DdsArgs,
 }
@@ -245,6 +249,7 @@ fn closed_loop(a: SimRobotArgs) -> Result<()> {
     use dynamac_workflows::sim_robot::closed_loop::{self, ClosedLoopSpec};
     let mut spec = ClosedLoopSpec::new(&a.task, a.condition, a.episodes, a.seed);
     spec.preset = a.preset;
+    spec.time_limit_s = a.time_limit;
     let stop = stop_flag()?;
     eprintln!(
         "sim-robot: closed loop, {} × {} {} (seed {}), following {}",

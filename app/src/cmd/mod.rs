@@ -14,4 +14,6 @@ pub mod record;
 pub mod review;
 #[cfg(feature = "gui")]
 pub mod studio;
+#[cfg(feature = "ros2")]
+pub mod teleop;
 pub mod train;

@@ -118,8 +118,14 @@ impl DeployStatus {
         }
         let t = &self.timing;
         s.push_str(&format!(
-            " | jitter p50 {:.0} µs p99 {:.0} µs, policy p99 {:.0} µs, {} missed",
-            t.jitter_us.p50, t.jitter_us.p99, t.policy_us.p99, t.missed
+            " | jitter p50 {:.0} µs p99 {:.0} µs max {:.0} µs, policy p99 {:.0} µs, {} of {} periods missed ({} by the policy)",
+            t.jitter_us.p50,
+            t.jitter_us.p99,
+            t.jitter_us.max,
+            t.policy_us.p99,
+            t.missed,
+            t.periods,
+            t.missed_by_policy
         ));
         if self.jumps_followed > 0 {
             s.push_str(&format!(" | {} jumps followed", self.jumps_followed));

@@ -37,6 +37,9 @@ pub struct ClosedLoopSpec {
     /// A target older than this (seconds of wall time) is not followed: the arm keeps its
     /// last command, as a robot controller does when its command stream stops.
     pub command_timeout_s: f64,
+    /// Simulated seconds an episode may last (`None`: the task's own limit, as in
+    /// DynaBench); teleoperation needs longer.
+    pub time_limit_s: Option<f64>,
 }
 
 impl ClosedLoopSpec {
@@ -50,6 +53,7 @@ impl ClosedLoopSpec {
             condition,
             settle_s: 0.0,
             command_timeout_s: 0.2,
+            time_limit_s: None,
         }
     }
 }
@@ -100,11 +104,18 @@ pub fn run(
             problem: "no episodes to run".into(),
         });
     }
-    let first = SteppedEpisode::new(
-        dynamac_sim::task(&spec.task)?,
-        spec.condition,
-        dynamac_sim::geometry::episode_seed(spec.seed, 0),
-    )?;
+    let scene = |index: usize| -> Result<SteppedEpisode> {
+        let ep = SteppedEpisode::new(
+            dynamac_sim::task(&spec.task)?,
+            spec.condition,
+            dynamac_sim::geometry::episode_seed(spec.seed, index as u64),
+        )?;
+        Ok(match spec.time_limit_s {
+            Some(s) => ep.with_time_limit(s),
+            None => ep,
+        })
+    };
+    let first = scene(0)?;
     let obs = first.observe();
     let arms: Vec<&str> = obs.ee.keys().map(String::as_str).collect();
     let objects: Vec<&str> = obs.frames.keys().map(String::as_str).collect();
@@ -142,11 +153,7 @@ pub fn run(
         }
         let mut ep = match episode.take() {
             Some(e) => e,
-            None => SteppedEpisode::new(
-                dynamac_sim::task(&spec.task)?,
-                spec.condition,
-                dynamac_sim::geometry::episode_seed(spec.seed, index as u64),
-            )?,
+            None => scene(index)?,
         };
         tracing::info!(episode = index, "new scene");
         // Announce the new scene, then stay silent briefly so nothing of it can arrive
