@@ -1,6 +1,8 @@
 //! `dynamac`: the DynaMAC Studio command line.
 
 mod cmd;
+#[cfg(feature = "ros2")]
+mod printer;
 mod progress;
 
 use clap::{Parser, Subcommand};

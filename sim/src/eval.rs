@@ -278,7 +278,8 @@ impl SteppedEpisode {
             return self.result.as_ref();
         }
         let task = self.task.as_ref();
-        let solved = self.step % crate::world::CONTROL_EVERY == 0 && task.success(&self.world);
+        let solved =
+            self.step.is_multiple_of(crate::world::CONTROL_EVERY) && task.success(&self.world);
         if solved || self.step >= self.max_steps {
             self.result = Some(crate::episode::outcome(
                 task,

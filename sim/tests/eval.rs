@@ -116,7 +116,7 @@ fn a_stepped_episode_ends_where_run_episode_ends() {
             let mut ep = SteppedEpisode::new(task(name).unwrap(), condition, seed).unwrap();
             agent.reset(&ep.observe());
             let got = loop {
-                if ep.steps() % CONTROL_EVERY == 0 && ep.result().is_none() {
+                if ep.steps().is_multiple_of(CONTROL_EVERY) && ep.result().is_none() {
                     let obs = ep.observe();
                     // The success check comes first in DynaBench's loop; a solved scene
                     // gets no further command there either.

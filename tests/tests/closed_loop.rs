@@ -11,11 +11,13 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 
 /// Kills the child when dropped, so a failing assertion leaves no process behind.
-struct Reap(Child);
+struct Reap(Option<Child>);
 impl Drop for Reap {
     fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
+        if let Some(c) = self.0.as_mut() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
     }
 }
 
@@ -44,7 +46,16 @@ fn closed_loop(bin: &Path, model: &Path, condition: &str, domain: u16) -> (Strin
     if condition == "teleport" {
         deploy.arg("--follow-jumps");
     }
-    let deploy = Reap(deploy.spawn().expect("spawn deploy"));
+    let mut child = deploy.spawn().expect("spawn deploy");
+    // Read its status lines as they come: a pipe nobody reads fills up.
+    let err = child.stderr.take().expect("stderr");
+    let log = std::thread::spawn(move || {
+        use std::io::Read;
+        let mut s = String::new();
+        let _ = std::io::BufReader::new(err).read_to_string(&mut s);
+        s
+    });
+    let mut deploy = Reap(Some(child));
     let sim = Command::new(bin)
         .args(["sim-robot", "--closed-loop", "--task", "handover"])
         .args([
@@ -63,13 +74,14 @@ fn closed_loop(bin: &Path, model: &Path, condition: &str, domain: u16) -> (Strin
         String::from_utf8_lossy(&sim.stderr)
     );
     // SIGTERM: deploy finishes its loop and prints its last status.
-    let pid = deploy.0.id().to_string();
-    let _ = Command::new("kill").args(["-TERM", &pid]).status();
-    let Reap(child) = deploy;
+    let child = deploy.0.take().expect("deploy");
+    let _ = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status();
     let out = child.wait_with_output().expect("deploy output");
     (
         String::from_utf8_lossy(&sim.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr),
+        log.join().expect("deploy log") + &String::from_utf8_lossy(&out.stdout),
     )
 }
 
@@ -106,8 +118,8 @@ fn the_demo_model_deployed_over_ros2_solves_static_and_teleport_scenes() {
         (a.join().expect("static"), b.join().expect("teleport"))
     });
     for (name, (sim, deploy)) in [("static", &static_run), ("teleport", &teleport_run)] {
-        eprintln!("== {name}\n{sim}\n-- deploy (last lines):");
-        for l in deploy.lines().rev().take(2) {
+        eprintln!("== {name}\n{sim}\n-- deploy (last line):");
+        if let Some(l) = deploy.lines().rev().find(|l| !l.trim().is_empty()) {
             eprintln!("{l}");
         }
     }

@@ -59,7 +59,7 @@ fn controlled(
         for (f, p) in &o.frames {
             ctl.feed_pose(&frame_input(f), p, now);
         }
-        if ep.steps() % CONTROL_EVERY == 0 && !pending.is_empty() {
+        if ep.steps().is_multiple_of(CONTROL_EVERY) && !pending.is_empty() {
             ep.command(&pending);
         }
         let tick = ctl.tick(

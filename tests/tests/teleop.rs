@@ -137,83 +137,117 @@ fn scripted_teleop_moves_the_sim_arm_within_the_limits_and_records_episodes_that
     assert!(ds.join("models/handover.dynamac.json").is_file());
 }
 
-#[test]
-fn releasing_the_deadman_freezes_the_target_within_one_period() {
-    let domain = 96u16;
-    let dds = DdsOptions {
-        domain_id: domain,
-        loopback_only: true,
-    };
+/// A robot whose end-effectors are where their last targets put them; every left target is
+/// kept with its stamp.
+fn follower_robot(
+    dds: &DdsOptions,
+    stop: &Cancel,
+    targets: &Arc<Mutex<Vec<(i64, Pose)>>>,
+) -> std::thread::JoinHandle<()> {
     let preset = dynamac_recorder::Preset::builtin("franka-bimanual").unwrap();
     let topics = preset.topic_map(&[], &[]).unwrap();
     let commands = preset.command_topics(&[]).unwrap();
+    let (stop, targets, dds) = (stop.clone(), targets.clone(), dds.clone());
+    std::thread::spawn(move || {
+        let pubs: Vec<_> = topics
+            .arms
+            .values()
+            .map(|t| (t.ee_pose.clone(), MsgType::PoseStamped, true))
+            .collect();
+        let publisher = TopicPublisher::new(&dds, "test_robot", &pubs).unwrap();
+        let subs: Vec<_> = commands
+            .values()
+            .map(|c| (c.target_pose.clone(), MsgType::PoseStamped))
+            .collect();
+        let sub = TopicSubscriber::new(&dds, "test_robot_in", &subs).unwrap();
+        let mut ee: std::collections::BTreeMap<String, Pose> = topics
+            .arms
+            .keys()
+            .map(|a| {
+                let y = if a == "left" { 0.3 } else { -0.3 };
+                (a.clone(), Pose::translation(0.4, y, 0.35))
+            })
+            .collect();
+        while !stop.is_cancelled() {
+            sub.drain(&mut |topic, m| {
+                let Payload::Pose(m) = m else { return };
+                let (p, q) = m.pose.parts();
+                let pose = dynamac_core::pose::from_parts_checked(String::new, p, q).unwrap();
+                if topic == commands["left"].target_pose {
+                    targets
+                        .lock()
+                        .unwrap()
+                        .push((m.header.stamp.as_nanos(), pose));
+                    ee.insert("left".into(), pose);
+                }
+            });
+            let stamp = wall_now_ns();
+            for (arm, t) in &topics.arms {
+                let m = PoseStamped {
+                    header: Header::new(stamp, "world"),
+                    pose: RosPose::from_pose(&ee[arm]),
+                };
+                publisher.publish(&t.ee_pose, Payload::Pose(m)).unwrap();
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    })
+}
+
+/// The teleop node on its own thread, driven by `rx`.
+fn teleop_thread(
+    dds: &DdsOptions,
+    stop: &Cancel,
+    rx: mpsc::Receiver<TeleopEvent>,
+) -> std::thread::JoinHandle<()> {
+    let (stop, dds) = (stop.clone(), dds.clone());
+    std::thread::spawn(move || {
+        let mut spec = TeleopSpec::new("franka-bimanual");
+        spec.teleop.max_speed = 0.25;
+        teleop_node::run(
+            &spec,
+            &dds,
+            Control::none().with_cancel(&stop),
+            &rx,
+            &mut |_| {},
+        )
+        .unwrap();
+    })
+}
+
+/// Left targets stamped in `(from, to)`, positions only.
+fn between(
+    targets: &Arc<Mutex<Vec<(i64, Pose)>>>,
+    from: i64,
+    to: i64,
+) -> Vec<nalgebra::Vector3<f64>> {
+    targets
+        .lock()
+        .unwrap()
+        .iter()
+        .filter(|(s, _)| *s > from && *s < to)
+        .map(|(_, p)| p.translation.vector)
+        .collect()
+}
+
+fn assert_frozen(after: &[nalgebra::Vector3<f64>], what: &str) {
+    assert!(after.len() > 20, "{what}: too few targets: {}", after.len());
+    for p in after {
+        assert_eq!(*p, after[0], "{what}: the target moved");
+    }
+}
+
+#[test]
+fn releasing_the_deadman_freezes_the_target_within_one_period() {
+    let dds = DdsOptions {
+        domain_id: 96,
+        loopback_only: true,
+    };
     let stop = Cancel::new();
     let targets: Arc<Mutex<Vec<(i64, Pose)>>> = Arc::default();
-    // A robot whose end-effectors are where their last targets put them.
-    let robot = {
-        let (stop, targets, dds) = (stop.clone(), targets.clone(), dds.clone());
-        let (topics, commands) = (topics.clone(), commands.clone());
-        std::thread::spawn(move || {
-            let pubs: Vec<_> = topics
-                .arms
-                .values()
-                .map(|t| (t.ee_pose.clone(), MsgType::PoseStamped, true))
-                .collect();
-            let publisher = TopicPublisher::new(&dds, "test_robot", &pubs).unwrap();
-            let subs: Vec<_> = commands
-                .values()
-                .map(|c| (c.target_pose.clone(), MsgType::PoseStamped))
-                .collect();
-            let sub = TopicSubscriber::new(&dds, "test_robot_in", &subs).unwrap();
-            let mut ee: std::collections::BTreeMap<String, Pose> = topics
-                .arms
-                .keys()
-                .map(|a| {
-                    let y = if a == "left" { 0.3 } else { -0.3 };
-                    (a.clone(), Pose::translation(0.4, y, 0.35))
-                })
-                .collect();
-            while !stop.is_cancelled() {
-                sub.drain(&mut |topic, m| {
-                    let Payload::Pose(m) = m else { return };
-                    let (p, q) = m.pose.parts();
-                    let pose = dynamac_core::pose::from_parts_checked(String::new, p, q).unwrap();
-                    if topic == commands["left"].target_pose {
-                        targets
-                            .lock()
-                            .unwrap()
-                            .push((m.header.stamp.as_nanos(), pose));
-                        ee.insert("left".into(), pose);
-                    }
-                });
-                let stamp = wall_now_ns();
-                for (arm, t) in &topics.arms {
-                    let m = PoseStamped {
-                        header: Header::new(stamp, "world"),
-                        pose: RosPose::from_pose(&ee[arm]),
-                    };
-                    publisher.publish(&t.ee_pose, Payload::Pose(m)).unwrap();
-                }
-                std::thread::sleep(Duration::from_millis(5));
-            }
-        })
-    };
+    let robot = follower_robot(&dds, &stop, &targets);
     let (tx, rx) = mpsc::channel();
-    let node = {
-        let (stop, dds) = (stop.clone(), dds.clone());
-        std::thread::spawn(move || {
-            let mut spec = TeleopSpec::new("franka-bimanual");
-            spec.teleop.max_speed = 0.25;
-            teleop_node::run(
-                &spec,
-                &dds,
-                Control::none().with_cancel(&stop),
-                &rx,
-                &mut |_| {},
-            )
-            .unwrap()
-        })
-    };
+    let node = teleop_thread(&dds, &stop, rx);
     std::thread::sleep(Duration::from_secs(2));
     tx.send(TeleopEvent::Gate(GateCommand::Start)).unwrap();
     let held = TeleopEvent::Input(TeleopInput {
@@ -232,12 +266,7 @@ fn releasing_the_deadman_freezes_the_target_within_one_period() {
     stop.cancel();
     let _ = node.join();
     let _ = robot.join();
-    let all = targets.lock().unwrap().clone();
-    let moving: Vec<_> = all
-        .iter()
-        .filter(|(s, _)| *s < t_release && *s > t_release - 1_000_000_000)
-        .map(|(_, p)| p.translation.vector)
-        .collect();
+    let moving = between(&targets, t_release - 1_000_000_000, t_release);
     assert!(
         moving.len() > 20,
         "too few targets while moving: {}",
@@ -249,20 +278,95 @@ fn releasing_the_deadman_freezes_the_target_within_one_period() {
         "the target moved only {moved:.3} m in a second"
     );
     // One 10 ms period, plus 5 ms for the event to cross the channel and DDS.
-    let after: Vec<_> = all
-        .iter()
-        .filter(|(s, _)| *s > t_release + 15_000_000)
-        .map(|(_, p)| p.translation.vector)
-        .collect();
-    assert!(
-        after.len() > 20,
-        "too few targets after the release: {}",
-        after.len()
+    assert_frozen(
+        &between(&targets, t_release + 15_000_000, i64::MAX),
+        "after the deadman was released",
     );
-    for p in &after {
-        assert_eq!(
-            *p, after[0],
-            "the target moved after the deadman was released"
-        );
-    }
+}
+
+#[test]
+fn a_spacemouse_moves_the_arm_only_while_its_enable_button_is_held() {
+    use dynamac_recorder::msg::{Joy, Twist, Vector3 as V3};
+    use dynamac_workflows::teleop_input::{self, SPACENAV_JOY, SPACENAV_TWIST};
+    let dds = DdsOptions {
+        domain_id: 97,
+        loopback_only: true,
+    };
+    let stop = Cancel::new();
+    let targets: Arc<Mutex<Vec<(i64, Pose)>>> = Arc::default();
+    let robot = follower_robot(&dds, &stop, &targets);
+    let (tx, rx) = mpsc::channel();
+    tx.send(TeleopEvent::Gate(GateCommand::Start)).unwrap();
+    let _pad = teleop_input::spawn_spacenav(&dds, Default::default(), tx, stop.clone()).unwrap();
+    let node = teleop_thread(&dds, &stop, rx);
+    // spacenav_node stand-in.
+    let nav = TopicPublisher::new(
+        &dds,
+        "spacenav_node",
+        &[
+            (SPACENAV_TWIST.into(), MsgType::Twist, true),
+            (SPACENAV_JOY.into(), MsgType::Joy, false),
+        ],
+    )
+    .unwrap();
+    let cap = |x: f64| {
+        nav.publish(
+            SPACENAV_TWIST,
+            Payload::BareTwist(Twist {
+                linear: V3 { x, y: 0.0, z: 0.0 },
+                angular: V3::default(),
+            }),
+        )
+        .unwrap()
+    };
+    let button = |b: i32| {
+        nav.publish(
+            SPACENAV_JOY,
+            Payload::Joy(Joy {
+                header: Header::new(wall_now_ns(), "spacenav"),
+                axes: vec![0.0; 6],
+                buttons: vec![b, 0],
+            }),
+        )
+        .unwrap()
+    };
+    std::thread::sleep(Duration::from_secs(2));
+    let push = |secs: f64| {
+        let t0 = Instant::now();
+        while t0.elapsed().as_secs_f64() < secs {
+            cap(1.0);
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    };
+    let t_free = wall_now_ns();
+    push(1.0);
+    let t_enable = wall_now_ns();
+    button(1);
+    std::thread::sleep(Duration::from_millis(50));
+    push(1.0);
+    let t_release = wall_now_ns();
+    button(0);
+    push(0.6);
+    stop.cancel();
+    let _ = node.join();
+    let _ = robot.join();
+    assert_frozen(
+        &between(&targets, t_free, t_enable),
+        "the cap pushed without the button",
+    );
+    let moving = between(&targets, t_enable + 100_000_000, t_release);
+    assert!(
+        moving.len() > 20,
+        "too few targets while enabled: {}",
+        moving.len()
+    );
+    let moved = (moving[moving.len() - 1] - moving[0]).norm();
+    assert!(
+        moved > 0.05,
+        "the enabled cap moved the target only {moved:.3} m"
+    );
+    assert_frozen(
+        &between(&targets, t_release + 20_000_000, i64::MAX),
+        "after the enable button was released",
+    );
 }

@@ -61,7 +61,7 @@ fn bench(c: &mut Criterion) {
             now += 0.05;
             steps += 1;
             // Restart before the policy runs out of skills, so every step is a real one.
-            if steps % 100 == 0 {
+            if steps.is_multiple_of(100) {
                 ctl.scene_reset(now - 0.025);
             }
             fresh(&mut ctl, now);

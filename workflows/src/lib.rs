@@ -49,6 +49,7 @@ pub mod deploy;
 pub mod describe;
 mod error;
 pub mod evaluate;
+pub mod gamepad;
 pub mod import;
 pub mod keys;
 #[cfg(feature = "ros2")]
@@ -59,6 +60,8 @@ pub mod sim_data;
 pub mod sim_robot;
 pub mod sim_session;
 pub mod teleop;
+#[cfg(feature = "ros2")]
+pub mod teleop_input;
 #[cfg(feature = "ros2")]
 pub mod teleop_node;
 #[cfg(feature = "ros2")]

@@ -21,6 +21,7 @@ use dynamac_trainer::config::SegmentationConfig;
 use crate::check::{Verdict, check_episode};
 use crate::teleop::{Teleop, TeleopInput};
 use crate::{Error, Result};
+use dynamac_safety::{GateCommand, Proposed, SafetyConfig, SafetyLayer};
 
 /// What to run.
 #[derive(Debug, Clone, PartialEq)]
@@ -147,6 +148,7 @@ impl SimSession {
             demos,
             operator: spec.operator.clone(),
             teleop: None,
+            safety: None,
             shared: Arc::clone(&shared),
             outcomes: otx,
             speed: spec.speed,
@@ -300,6 +302,62 @@ fn object_topic(source: &dynamac_recorder::ObjectSource) -> String {
     }
 }
 
+/// A started safety layer for teleoperating `arm` of the sim (default limits), watching the
+/// arm's end-effector; `None` (and no motion) if it cannot be built.
+fn teleop_safety(arm: &str) -> Option<SafetyLayer> {
+    let mut s = match SafetyLayer::new(SafetyConfig::default(), &[arm.to_string()]) {
+        Ok(s) => s,
+        Err(e) => {
+            tracing::error!("teleoperation safety layer: {e}");
+            return None;
+        }
+    };
+    s.watchdog_mut()
+        .expect(&crate::deploy::controller::ee_input(arm));
+    // Choosing to teleoperate the sim robot is the start; a real arm waits for its own.
+    s.gate_mut().apply(GateCommand::Start, "the studio").ok()?;
+    Some(s)
+}
+
+/// One control period of teleoperation: the person's target (while the deadman is held with
+/// fresh input) through the safety layer; released, the setpoint holds where it is.
+fn through_safety(
+    t: &mut Teleop,
+    safety: &mut SafetyLayer,
+    obs: &dynamac_sim::Observation,
+    now_s: f64,
+    now: Instant,
+) -> dynamac_sim::Command {
+    for (arm, p) in &obs.ee {
+        safety.feed_pose(&crate::deploy::controller::ee_input(arm), p, now_s);
+    }
+    let enabled = t.enabled(now);
+    let cmd = t.command(obs, CONTROL_DT, now);
+    let mut proposed = BTreeMap::new();
+    if enabled && let Some(c) = cmd.get(&t.arm) {
+        proposed.insert(
+            t.arm.clone(),
+            Proposed {
+                target: c.target,
+                gripper: c.gripper,
+            },
+        );
+    }
+    let out = safety.command(now_s, CONTROL_DT, &obs.ee, &proposed);
+    out.arms
+        .into_iter()
+        .map(|(arm, o)| {
+            (
+                arm,
+                dynamac_sim::ArmCommand {
+                    target: o.setpoint,
+                    gripper: o.gripper,
+                },
+            )
+        })
+        .collect()
+}
+
 struct Worker {
     live: LiveSim,
     dir: DatasetDir,
@@ -308,6 +366,10 @@ struct Worker {
     demos: Vec<Demonstration>,
     operator: String,
     teleop: Option<Teleop>,
+    /// The same safety layer a real arm's teleoperation goes through (limits, workspace,
+    /// watchdog), started when teleoperation is chosen: the sim arm is not a robot, but it
+    /// should move as one would.
+    safety: Option<SafetyLayer>,
     shared: Arc<Mutex<Snapshot>>,
     outcomes: Sender<Outcome>,
     speed: f64,
@@ -346,7 +408,10 @@ impl Worker {
                             let _ = self.outcomes.send(Outcome::Discarded);
                         }
                     }
-                    Request::Teleop(t) => self.teleop = Some(*t),
+                    Request::Teleop(t) => {
+                        self.safety = teleop_safety(&t.arm);
+                        self.teleop = Some(*t);
+                    }
                     Request::Input(i) => {
                         if let Some(t) = self.teleop.as_mut() {
                             t.set_input(i, Instant::now());
@@ -372,9 +437,13 @@ impl Worker {
             }
             let teleop_cmd = if steps.is_multiple_of(CONTROL_EVERY as u64) {
                 let obs = self.live.observe();
-                self.teleop
-                    .as_mut()
-                    .map(|t| t.command(&obs, CONTROL_DT, Instant::now()))
+                let now_s = steps as f64 * DT;
+                match (self.teleop.as_mut(), self.safety.as_mut()) {
+                    (Some(t), Some(safety)) => {
+                        Some(through_safety(t, safety, &obs, now_s, Instant::now()))
+                    }
+                    _ => None,
+                }
             } else {
                 None
             };

@@ -1,7 +1,7 @@
 //! `dynamac deploy` (feature `ros2`): a model on a robot through the safety layer, with a
 //! status line and the gate on the keyboard.
 
-use std::io::{IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::Duration;
@@ -13,6 +13,7 @@ use dynamac_safety::{GateCommand, SafetyConfig};
 use dynamac_workflows::deploy::{self, DeploySpec, node};
 
 use super::live::{DdsArgs, stop_flag};
+use crate::printer::{Line, Printer};
 
 /// Arguments of `deploy`.
 #[derive(Debug, clap::Args)]
@@ -142,24 +143,18 @@ pub fn run(a: Args) -> Result<()> {
         );
         None
     };
+    let (printer, printing) = Printer::spawn(interactive);
     let last = node::run(
         &spec,
         &plan,
         &a.dds.options(),
         Control::none().with_cancel(&stop),
         Some(&rx),
-        &mut |s| {
-            let mut e = std::io::stderr();
-            if interactive {
-                let width = crossterm::terminal::size().map_or(120, |(w, _)| usize::from(w));
-                let line: String = s.line().chars().take(width.saturating_sub(1)).collect();
-                let _ = write!(e, "\r\x1b[2K{line}");
-            } else {
-                let _ = writeln!(e, "{}", s.line());
-            }
-            let _ = e.flush();
-        },
-    )?;
+        &mut |s| printer.send(Line::Status(s.line())),
+    );
+    drop(printer);
+    let _ = printing.join();
+    let last = last?;
     drop(_raw);
     eprintln!();
     println!("deploy: finished {}; {}", last.finished, last.line());

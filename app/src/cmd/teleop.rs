@@ -1,7 +1,7 @@
 //! `dynamac teleop` (feature `ros2`): drive arms over ROS 2 from the terminal (or a script)
 //! through the safety layer, recording episodes with LeRobot's keys.
 
-use std::io::{IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::Duration;
@@ -14,10 +14,11 @@ use dynamac_workflows::keys::Key;
 use dynamac_workflows::record::RecordSetup;
 use dynamac_workflows::teleop::TeleopInput;
 use dynamac_workflows::teleop_node::{self, TeleopEvent, TeleopSpec};
-use dynamac_workflows::teleop_script;
+use dynamac_workflows::{teleop_input, teleop_script};
 use nalgebra::Vector3;
 
 use super::live::{DdsArgs, stop_flag};
+use crate::printer::{Line, Printer};
 
 /// Which arms.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -30,6 +31,18 @@ pub enum ArmChoice {
     Both,
 }
 
+/// Where motion input comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Input {
+    /// The terminal: Shift is the deadman (capital letters move).
+    Keyboard,
+    /// A gamepad (feature `gamepad`): LB is the deadman, as teleop_twist_joy's enable button.
+    Gamepad,
+    /// A SpaceMouse through spacenav_node (`/spacenav/twist`, `/spacenav/joy`): the left
+    /// button is the deadman, the right one toggles the gripper.
+    Spacenav,
+}
+
 /// Arguments of `teleop`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -39,6 +52,9 @@ pub struct Args {
     /// The arm(s) to drive.
     #[arg(long, value_enum, default_value = "both")]
     pub arm: ArmChoice,
+    /// Motion input. The terminal's keys (gate, recording, arm, speed) work with every one.
+    #[arg(long, value_enum, default_value = "keyboard")]
+    pub input: Input,
     /// Play a teleop script (timed steps; see `workflows/src/teleop_script.rs`) instead of
     /// reading the keyboard.
     #[arg(long)]
@@ -143,6 +159,50 @@ fn spawn_keys(tx: mpsc::Sender<TeleopEvent>, stop: Cancel) {
     });
 }
 
+/// Reads the first gamepad at 100 Hz on its own thread (gilrs is not `Send`: it lives there).
+#[cfg(feature = "gamepad")]
+fn spawn_gamepad(tx: mpsc::Sender<TeleopEvent>, stop: Cancel) -> Result<()> {
+    use dynamac_workflows::gamepad::{Pad, input_of};
+    let (ready_tx, ready_rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        let mut pad = match Pad::new() {
+            Ok(p) => {
+                let _ = ready_tx.send(Ok(()));
+                p
+            }
+            Err(e) => {
+                let _ = ready_tx.send(Err(e));
+                return;
+            }
+        };
+        let mut named = false;
+        while !stop.is_cancelled() {
+            if let Some((name, state)) = pad.state() {
+                if !named {
+                    eprint!("teleop: gamepad {name}: hold LB to move\r\n");
+                    named = true;
+                }
+                if tx.send(TeleopEvent::Input(input_of(&state))).is_err() {
+                    return;
+                }
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    });
+    match ready_rx.recv() {
+        Ok(Ok(())) => Ok(()),
+        Ok(Err(e)) => bail!("{e}"),
+        Err(_) => bail!("the gamepad thread ended before it started"),
+    }
+}
+
+#[cfg(not(feature = "gamepad"))]
+fn spawn_gamepad(_: mpsc::Sender<TeleopEvent>, _: Cancel) -> Result<()> {
+    bail!(
+        "this dynamac was built without gamepads: cargo build --release -p dynamac --features ros2,gamepad"
+    )
+}
+
 /// Runs `teleop`.
 pub fn run(a: Args) -> Result<()> {
     let safety = match &a.safety {
@@ -174,6 +234,22 @@ pub fn run(a: Args) -> Result<()> {
     let stop = stop_flag()?;
     let (tx, rx) = mpsc::channel();
     let interactive = a.script.is_none() && std::io::stdin().is_terminal();
+    match a.input {
+        Input::Keyboard => {}
+        Input::Spacenav => {
+            teleop_input::spawn_spacenav(
+                &a.dds.options(),
+                teleop_input::SpacenavButtons::default(),
+                tx.clone(),
+                stop.clone(),
+            )?;
+            eprintln!(
+                "teleop: SpaceMouse on {}: hold the left button to move, the right one toggles the gripper",
+                teleop_input::SPACENAV_TWIST
+            );
+        }
+        Input::Gamepad => spawn_gamepad(tx.clone(), stop.clone())?,
+    }
     let _raw = match &a.script {
         Some(path) => {
             let text = std::fs::read_to_string(path)
@@ -196,34 +272,28 @@ pub fn run(a: Args) -> Result<()> {
             );
             Some(RawMode)
         }
-        None => bail!("no terminal on stdin: give --script FILE to drive the arms without one"),
+        None => bail!(
+            "no terminal on stdin: the gate and recording keys need one; give --script FILE to run without"
+        ),
     };
+    let (printer, printing) = Printer::spawn(interactive);
     let summary = teleop_node::run(
         &spec,
         &a.dds.options(),
         Control::none().with_cancel(&stop),
         &rx,
         &mut |s| {
-            let mut e = std::io::stderr();
             if let Some(m) = &s.message
                 && !m.is_empty()
             {
-                if interactive {
-                    let _ = write!(e, "\r\x1b[2K{m}\r\n");
-                } else {
-                    let _ = writeln!(e, "{m}");
-                }
+                printer.send(Line::Message(m.clone()));
             }
-            if interactive {
-                let width = crossterm::terminal::size().map_or(120, |(w, _)| usize::from(w));
-                let line: String = s.line().chars().take(width.saturating_sub(1)).collect();
-                let _ = write!(e, "\r\x1b[2K{line}");
-            } else {
-                let _ = writeln!(e, "{}", s.line());
-            }
-            let _ = e.flush();
+            printer.send(Line::Status(s.line()));
         },
-    )?;
+    );
+    drop(printer);
+    let _ = printing.join();
+    let summary = summary?;
     drop(_raw);
     eprintln!();
     match &summary.dataset {

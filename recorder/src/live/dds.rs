@@ -16,8 +16,8 @@ use ros2_client::{
 
 use crate::error::{RecorderError, Result};
 use crate::msg::{
-    CompressedImage, Float64, Float64MultiArray, Image, JointState, MsgType, PoseStamped,
-    StringMsg, TfMessage, TwistStamped,
+    CompressedImage, Float64, Float64MultiArray, Image, JointState, Joy, MsgType, PoseStamped,
+    StringMsg, TfMessage, Twist, TwistStamped,
 };
 
 /// Where the DDS participant talks; the default is domain 0 on every interface.
@@ -106,6 +106,8 @@ fn type_name(t: MsgType) -> MessageTypeName {
         MsgType::TwistStamped => MessageTypeName::new("geometry_msgs", "TwistStamped"),
         MsgType::Float64 => MessageTypeName::new("std_msgs", "Float64"),
         MsgType::Float64MultiArray => MessageTypeName::new("std_msgs", "Float64MultiArray"),
+        MsgType::Twist => MessageTypeName::new("geometry_msgs", "Twist"),
+        MsgType::Joy => MessageTypeName::new("sensor_msgs", "Joy"),
     }
 }
 
@@ -141,6 +143,10 @@ pub enum Payload {
     Float(Float64),
     /// `std_msgs/msg/Float64MultiArray`.
     FloatArray(Float64MultiArray),
+    /// `geometry_msgs/msg/Twist`.
+    BareTwist(Twist),
+    /// `sensor_msgs/msg/Joy`.
+    Joy(Joy),
 }
 
 impl Payload {
@@ -156,8 +162,12 @@ impl Payload {
             Payload::Image(m) => m.header.stamp.as_nanos(),
             Payload::CompressedImage(m) => m.header.stamp.as_nanos(),
             Payload::Twist(m) => m.header.stamp.as_nanos(),
+            Payload::Joy(m) => m.header.stamp.as_nanos(),
             // No header: the receive time stands in (see the writer).
-            Payload::Text(_) | Payload::Float(_) | Payload::FloatArray(_) => 0,
+            Payload::Text(_)
+            | Payload::Float(_)
+            | Payload::FloatArray(_)
+            | Payload::BareTwist(_) => 0,
         }
     }
 }
@@ -173,6 +183,8 @@ pub(crate) enum TypedSubscription {
     Twist(Subscription<TwistStamped>),
     Float(Subscription<Float64>),
     FloatArray(Subscription<Float64MultiArray>),
+    BareTwist(Subscription<Twist>),
+    Joy(Subscription<Joy>),
 }
 
 impl TypedSubscription {
@@ -200,6 +212,8 @@ impl TypedSubscription {
             MsgType::Float64MultiArray => {
                 Self::FloatArray(node.create_subscription(&tp, Some(qos)).map_err(e)?)
             }
+            MsgType::Twist => Self::BareTwist(node.create_subscription(&tp, Some(qos)).map_err(e)?),
+            MsgType::Joy => Self::Joy(node.create_subscription(&tp, Some(qos)).map_err(e)?),
         })
     }
 
@@ -218,6 +232,8 @@ impl TypedSubscription {
             Self::Twist(s) => s.take().map(|o| o.map(|(m, _)| Payload::Twist(m))),
             Self::Float(s) => s.take().map(|o| o.map(|(m, _)| Payload::Float(m))),
             Self::FloatArray(s) => s.take().map(|o| o.map(|(m, _)| Payload::FloatArray(m))),
+            Self::BareTwist(s) => s.take().map(|o| o.map(|(m, _)| Payload::BareTwist(m))),
+            Self::Joy(s) => s.take().map(|o| o.map(|(m, _)| Payload::Joy(m))),
         };
         r.map_err(|e| e.to_string())
     }
@@ -238,6 +254,8 @@ impl TypedSubscription {
             Self::Twist(s) => s.register(registry, token, Interest::READABLE),
             Self::Float(s) => s.register(registry, token, Interest::READABLE),
             Self::FloatArray(s) => s.register(registry, token, Interest::READABLE),
+            Self::BareTwist(s) => s.register(registry, token, Interest::READABLE),
+            Self::Joy(s) => s.register(registry, token, Interest::READABLE),
         }
     }
 }
@@ -252,6 +270,8 @@ enum TypedPublisher {
     Twist(Publisher<TwistStamped>),
     Float(Publisher<Float64>),
     FloatArray(Publisher<Float64MultiArray>),
+    BareTwist(Publisher<Twist>),
+    Joy(Publisher<Joy>),
 }
 
 /// Publishes the topics of a topic map: what a simulated robot (`dynamac sim-robot`), the
@@ -318,6 +338,12 @@ impl TopicPublisher {
                 MsgType::Float64MultiArray => {
                     TypedPublisher::FloatArray(node.create_publisher(&tp, Some(qos)).map_err(e)?)
                 }
+                MsgType::Twist => {
+                    TypedPublisher::BareTwist(node.create_publisher(&tp, Some(qos)).map_err(e)?)
+                }
+                MsgType::Joy => {
+                    TypedPublisher::Joy(node.create_publisher(&tp, Some(qos)).map_err(e)?)
+                }
             };
             publishers.insert(name.clone(), p);
         }
@@ -361,6 +387,10 @@ impl TopicPublisher {
             (TypedPublisher::FloatArray(p), Payload::FloatArray(m)) => {
                 p.publish(m).map_err(|x| e(x.to_string()))
             }
+            (TypedPublisher::BareTwist(p), Payload::BareTwist(m)) => {
+                p.publish(m).map_err(|x| e(x.to_string()))
+            }
+            (TypedPublisher::Joy(p), Payload::Joy(m)) => p.publish(m).map_err(|x| e(x.to_string())),
             _ => Err(e("message type does not match the topic's".into())),
         }
     }

@@ -671,6 +671,8 @@ fn write_sample(w: &mut EpisodeWriter, names: &[String], s: &Sample) -> Result<(
         Payload::Twist(m) => w.write_message(topic, s.log_ns, publish, m),
         Payload::Float(m) => w.write_message(topic, s.log_ns, s.log_ns, m),
         Payload::FloatArray(m) => w.write_message(topic, s.log_ns, s.log_ns, m),
+        Payload::BareTwist(m) => w.write_message(topic, s.log_ns, s.log_ns, m),
+        Payload::Joy(m) => w.write_message(topic, s.log_ns, publish, m),
     }
 }
 

@@ -91,6 +91,28 @@ impl CdrWriter {
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
 
+    /// A `float32`.
+    pub fn f32(&mut self, v: f32) {
+        self.align(4);
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+
+    /// A `float32[]`.
+    pub fn f32_seq(&mut self, v: &[f32]) {
+        self.seq_len(v.len());
+        for x in v {
+            self.f32(*x);
+        }
+    }
+
+    /// An `int32[]`.
+    pub fn i32_seq(&mut self, v: &[i32]) {
+        self.seq_len(v.len());
+        for x in v {
+            self.i32(*x);
+        }
+    }
+
     /// A `string` (length with NUL, bytes, NUL).
     pub fn string(&mut self, s: &str) {
         self.seq_len(s.len() + 1);
@@ -231,6 +253,28 @@ impl<'a> CdrReader<'a> {
         } else {
             i32::from_be_bytes(b)
         })
+    }
+
+    /// A `float32`.
+    pub fn f32(&mut self, what: &str) -> Result<f32, CdrError> {
+        let b = self.take::<4>(what)?;
+        Ok(if self.little {
+            f32::from_le_bytes(b)
+        } else {
+            f32::from_be_bytes(b)
+        })
+    }
+
+    /// A `float32[]`.
+    pub fn f32_seq(&mut self, what: &str) -> Result<Vec<f32>, CdrError> {
+        let n = self.seq_len(what, 4)?;
+        (0..n).map(|_| self.f32(what)).collect()
+    }
+
+    /// An `int32[]`.
+    pub fn i32_seq(&mut self, what: &str) -> Result<Vec<i32>, CdrError> {
+        let n = self.seq_len(what, 4)?;
+        (0..n).map(|_| self.i32(what)).collect()
     }
 
     /// A `float64`.

@@ -155,3 +155,25 @@ pub const FLOAT64_MULTI_ARRAY: &str = concat!(
 /// RIHS01 type hash of `std_msgs/msg/Float64MultiArray` (`rosbags` `hash_rihs01`).
 pub const FLOAT64_MULTI_ARRAY_HASH: &str =
     "RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f";
+
+/// Schema text of `geometry_msgs/msg/Twist` (spacenav_node's `/spacenav/twist`).
+pub const TWIST: &str = concat!(
+    "geometry_msgs/Vector3 linear\n",
+    "geometry_msgs/Vector3 angular\n",
+    msg!("geometry_msgs/Vector3"),
+    xyz!()
+);
+/// RIHS01 type hash of `geometry_msgs/msg/Twist` (`rosbags` `hash_rihs01`).
+pub const TWIST_HASH: &str =
+    "RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a";
+
+/// Schema text of `sensor_msgs/msg/Joy` (spacenav_node's `/spacenav/joy`, joysticks).
+pub const JOY: &str = concat!(
+    "std_msgs/Header header\n",
+    "float32[] axes\n",
+    "int32[] buttons\n",
+    header_and_time!()
+);
+/// RIHS01 type hash of `sensor_msgs/msg/Joy` (`rosbags` `hash_rihs01`).
+pub const JOY_HASH: &str =
+    "RIHS01_0d356c79cad3401e35ffeb75a96a96e08be3ef896b8b83841d73e890989372c5";

@@ -10,9 +10,9 @@ mod types;
 
 pub use cdr::{CDR_LE_HEADER, CdrError, CdrReader, CdrWriter};
 pub use types::{
-    CompressedImage, Float64, Float64MultiArray, Header, Image, JointState, MultiArrayDimension,
-    MultiArrayLayout, PoseStamped, Quat, RosMessage, RosPose, StringMsg, TfMessage, Time,
-    TransformStamped, TwistStamped, Vector3,
+    CompressedImage, Float64, Float64MultiArray, Header, Image, JointState, Joy,
+    MultiArrayDimension, MultiArrayLayout, PoseStamped, Quat, RosMessage, RosPose, StringMsg,
+    TfMessage, Time, TransformStamped, Twist, TwistStamped, Vector3,
 };
 
 /// Message encoding of every channel we write (rosbag2's name for plain CDR).
@@ -43,6 +43,10 @@ pub enum MsgType {
     Float64,
     /// `std_msgs/msg/Float64MultiArray`.
     Float64MultiArray,
+    /// `geometry_msgs/msg/Twist`.
+    Twist,
+    /// `sensor_msgs/msg/Joy`.
+    Joy,
 }
 
 impl MsgType {
@@ -58,6 +62,8 @@ impl MsgType {
             MsgType::TwistStamped => TwistStamped::TYPE,
             MsgType::Float64 => Float64::TYPE,
             MsgType::Float64MultiArray => Float64MultiArray::TYPE,
+            MsgType::Twist => Twist::TYPE,
+            MsgType::Joy => Joy::TYPE,
         }
     }
 
@@ -79,6 +85,8 @@ impl MsgType {
             MsgType::TwistStamped => TwistStamped::DEFINITION,
             MsgType::Float64 => Float64::DEFINITION,
             MsgType::Float64MultiArray => Float64MultiArray::DEFINITION,
+            MsgType::Twist => Twist::DEFINITION,
+            MsgType::Joy => Joy::DEFINITION,
         }
     }
 
@@ -94,6 +102,8 @@ impl MsgType {
             MsgType::TwistStamped => TwistStamped::TYPE_HASH,
             MsgType::Float64 => Float64::TYPE_HASH,
             MsgType::Float64MultiArray => Float64MultiArray::TYPE_HASH,
+            MsgType::Twist => Twist::TYPE_HASH,
+            MsgType::Joy => Joy::TYPE_HASH,
         }
     }
 
@@ -118,6 +128,8 @@ impl MsgType {
             "std_msgs/msg/Float64MultiArray" | "std_msgs/Float64MultiArray" => {
                 Some(MsgType::Float64MultiArray)
             }
+            "geometry_msgs/msg/Twist" | "geometry_msgs/Twist" => Some(MsgType::Twist),
+            "sensor_msgs/msg/Joy" | "sensor_msgs/Joy" => Some(MsgType::Joy),
             _ => None,
         }
     }

@@ -612,6 +612,64 @@ impl RosMessage for Float64MultiArray {
     }
 }
 
+/// `geometry_msgs/msg/Twist`: a velocity without a stamp (what spacenav_node publishes).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Twist {
+    /// Linear velocity.
+    pub linear: Vector3,
+    /// Angular velocity.
+    pub angular: Vector3,
+}
+
+impl RosMessage for Twist {
+    const TYPE: &'static str = "geometry_msgs/msg/Twist";
+    const DEFINITION: &'static str = defs::TWIST;
+    const TYPE_HASH: &'static str = defs::TWIST_HASH;
+
+    fn write_fields(&self, w: &mut CdrWriter) {
+        write_vec3(w, &self.linear);
+        write_vec3(w, &self.angular);
+    }
+
+    fn read_fields(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
+        Ok(Self {
+            linear: read_vec3(r, "linear")?,
+            angular: read_vec3(r, "angular")?,
+        })
+    }
+}
+
+/// `sensor_msgs/msg/Joy`: axes and buttons of a joystick or a SpaceMouse.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Joy {
+    /// Stamp and frame.
+    pub header: Header,
+    /// Axes, usually in [-1, 1].
+    pub axes: Vec<f32>,
+    /// Buttons, 1 pressed.
+    pub buttons: Vec<i32>,
+}
+
+impl RosMessage for Joy {
+    const TYPE: &'static str = "sensor_msgs/msg/Joy";
+    const DEFINITION: &'static str = defs::JOY;
+    const TYPE_HASH: &'static str = defs::JOY_HASH;
+
+    fn write_fields(&self, w: &mut CdrWriter) {
+        self.header.write(w);
+        w.f32_seq(&self.axes);
+        w.i32_seq(&self.buttons);
+    }
+
+    fn read_fields(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
+        Ok(Self {
+            header: Header::read(r)?,
+            axes: r.f32_seq("axes")?,
+            buttons: r.i32_seq("buttons")?,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -661,6 +719,34 @@ mod tests {
             assert_eq!(serde_decode::<TwistStamped>(&b1), tw);
             assert_eq!(serde_decode::<Float64>(&b2), f);
             assert_eq!(serde_decode::<Float64MultiArray>(&b3), cov);
+        }
+    }
+
+    #[test]
+    fn spacenav_messages_round_trip_and_truncation_is_an_error() {
+        let t = Twist {
+            linear: Vector3 {
+                x: 0.5,
+                y: -0.25,
+                z: 1.0,
+            },
+            angular: Vector3::default(),
+        };
+        let j = Joy {
+            header: Header::new(9, "spacenav"),
+            axes: vec![0.5, -1.0, 0.0, 0.25, 0.0, 0.0],
+            buttons: vec![1, 0],
+        };
+        let (bt, bj) = (t.to_cdr(), j.to_cdr());
+        assert_eq!(Twist::from_cdr(&bt).expect("twist"), t);
+        assert_eq!(Joy::from_cdr(&bj).expect("joy"), j);
+        for n in 0..bj.len() {
+            assert!(Joy::from_cdr(&bj[..n]).is_err());
+        }
+        #[cfg(feature = "ros2")]
+        {
+            assert_eq!(serde_decode::<Twist>(&bt), t);
+            assert_eq!(serde_decode::<Joy>(&bj), j);
         }
     }
 

@@ -213,7 +213,7 @@ pub fn run(
             if k <= settle_steps {
                 continue;
             }
-            if ep.steps() % CONTROL_EVERY == 0 {
+            if ep.steps().is_multiple_of(CONTROL_EVERY) {
                 let now = Instant::now();
                 let mut cmd = dynamac_sim::Command::new();
                 for (arm, l) in &latest {
