@@ -422,3 +422,110 @@ fn teleoperated_episode_moves_within_the_limits_and_saves() {
     assert_eq!(dir.episodes().len(), 3);
     h.state_mut().shut_down();
 }
+
+#[cfg(feature = "ros2")]
+#[test]
+fn teleoperates_ros2_arms_through_the_safety_layer() {
+    use dynamac_recorder::live::{DdsOptions, Payload, TopicSubscriber};
+    use dynamac_recorder::msg::MsgType;
+    use dynamac_workflows::sim_robot::closed_loop::{self, ClosedLoopSpec};
+    let dds = DdsOptions {
+        domain_id: 92,
+        loopback_only: true,
+    };
+    let stop = dynamac_core::Cancel::new();
+    let robot = {
+        let (dds, stop) = (dds.clone(), stop.clone());
+        std::thread::spawn(move || {
+            let mut spec = ClosedLoopSpec::new("handover", dynamac_sim::Condition::Static, 1, 0);
+            spec.time_limit_s = Some(600.0);
+            closed_loop::run(
+                &spec,
+                &dds,
+                dynamac_core::Control::none().with_cancel(&stop),
+                &mut |_| {},
+            )
+        })
+    };
+    let topic = "/left/franka_robot_state_broadcaster/current_pose".to_string();
+    let observer =
+        TopicSubscriber::new(&dds, "observer", &[(topic, MsgType::PoseStamped)]).expect("sub");
+    let mut last = None;
+    let mut left = || {
+        observer.drain(&mut |_, m| {
+            if let Payload::Pose(p) = m {
+                last = Some(nalgebra::Vector3::new(
+                    p.pose.position.x,
+                    p.pose.position.y,
+                    p.pose.position.z,
+                ));
+            }
+        });
+        last
+    };
+    let mut h = studio(None, Screen::Teleoperate);
+    {
+        let s = h.state_mut();
+        s.teleop.ros_domain = 92;
+        s.teleop.ros_loopback = true;
+        s.teleop.arm = "left".into();
+    }
+    h.run_steps(2);
+    h.get_by_label("Connect to ROS 2 arms").click();
+    let state = |h: &Harness<'_, Studio>| {
+        h.state()
+            .teleop
+            .ros
+            .as_ref()
+            .and_then(|r| r.status())
+            .map(|s| s.state)
+            .unwrap_or_default()
+    };
+    let t0 = Instant::now();
+    while !(state(&h).starts_with("idle") && left().is_some()) {
+        h.step();
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "state {:?}",
+            state(&h)
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let start = left().expect("left pose");
+    // Shift+W before Start: nothing moves until started.
+    h.key_down(egui::Key::W);
+    h.event(egui::Event::ModifiersChanged(egui::Modifiers::SHIFT));
+    step_for(&mut h, Duration::from_millis(600));
+    let still = left().expect("left pose");
+    assert!((still - start).norm() < 1e-3, "moved before Start");
+    h.key_up(egui::Key::W);
+    h.event(egui::Event::ModifiersChanged(egui::Modifiers::NONE));
+    h.run_steps(2);
+    h.get_by_label("Start").click();
+    let t0 = Instant::now();
+    while state(&h) != "running" {
+        h.step();
+        assert!(
+            t0.elapsed() < Duration::from_secs(5),
+            "state {:?}",
+            state(&h)
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    h.key_down(egui::Key::W);
+    h.event(egui::Event::ModifiersChanged(egui::Modifiers::SHIFT));
+    step_for(&mut h, Duration::from_millis(1200));
+    h.key_up(egui::Key::W);
+    h.event(egui::Event::ModifiersChanged(egui::Modifiers::NONE));
+    step_for(&mut h, Duration::from_millis(300));
+    let moved = left().expect("left pose");
+    let dx = moved.x - still.x;
+    assert!(dx > 0.02, "the ROS 2 arm moved only {dx:.3} m along x");
+    assert!(
+        dx < 0.125 * 1.5 + 0.03,
+        "{dx:.3} m in 1.2 s: over the limit"
+    );
+    h.state_mut().shut_down();
+    stop.cancel();
+    let _ = robot.join();
+}

@@ -422,3 +422,37 @@ fn an_independent_cyclonedds_subscriber_decodes_the_command_topics() {
     // The node's own count of what it published agrees that it was running meanwhile.
     assert!(rig.status().timing.periods > 500);
 }
+
+#[test]
+fn a_model_the_preset_cannot_serve_is_refused_before_anything_is_published() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = model_file(dir.path());
+    // A newer model-file version.
+    let text = std::fs::read_to_string(&model).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["version"] = serde_json::json!(99);
+    let future = dir.path().join("future.dynamac.json");
+    std::fs::write(&future, v.to_string()).unwrap();
+    let e = node::plan(&future, "franka-bimanual")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("future.dynamac.json") && e.contains("99"), "{e}");
+    // A bimanual model on a one-arm preset.
+    let e = node::plan(&model, "franka-single").unwrap_err().to_string();
+    assert!(
+        e.contains("model arm left is not an arm of preset franka-single"),
+        "{e}"
+    );
+    // A preset that can record but not command.
+    let p = dir.path().join("record-only.toml");
+    let preset = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/presets/franka-bimanual.toml"),
+    )
+    .unwrap();
+    let cut = preset.find("[command]").unwrap();
+    std::fs::write(&p, &preset[..cut]).unwrap();
+    let e = node::plan(&model, p.to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no [command] topics"), "{e}");
+}

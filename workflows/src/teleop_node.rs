@@ -77,6 +77,13 @@ pub enum TeleopEvent {
     Scale(f64),
     /// Toggle world / tool axes.
     ToggleFrame,
+    /// Set the axes and the speed scale (a front end with its own controls for them).
+    Settings {
+        /// World or tool axes.
+        frame: CommandFrame,
+        /// Speed scale, clamped to `[0.05, 1]`.
+        speed_scale: f64,
+    },
     /// End the session (an episode in progress is saved).
     Quit,
 }
@@ -254,6 +261,12 @@ pub fn run(
                 TeleopEvent::Scale(f) => {
                     for t in teleops.values_mut() {
                         t.speed_scale = (t.speed_scale * f).clamp(0.05, 1.0);
+                    }
+                }
+                TeleopEvent::Settings { frame, speed_scale } => {
+                    for t in teleops.values_mut() {
+                        t.frame = frame;
+                        t.speed_scale = speed_scale.clamp(0.05, 1.0);
                     }
                 }
                 TeleopEvent::ToggleFrame => {

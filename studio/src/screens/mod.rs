@@ -7,4 +7,6 @@ pub mod record;
 pub mod record_ros;
 pub mod review;
 pub mod teleop;
+#[cfg(feature = "ros2")]
+pub mod teleop_ros;
 pub mod train;

@@ -3,9 +3,10 @@
 //! kinesthetic ones.
 //!
 //! Input becomes targets in `dynamac_workflows::teleop` on the sim robot's thread, at the
-//! control rate; input older than 100 ms counts as released, so a stalled window stops the
-//! arm. Real arms go through the safety layer of the "Commanding a robot" issue, which is not
-//! built yet; this screen drives the sim robot only.
+//! control rate, through the safety layer (`dynamac-safety`); input older than 100 ms counts
+//! as released, so a stalled window stops the arm. With feature `ros2` the same input drives
+//! real arms (or `dynamac sim-robot --closed-loop`) over ROS 2 through `dynamac teleop`'s
+//! session: nothing moves until Start, stops are latched until Restart.
 
 use dynamac_sim::Driver;
 use dynamac_workflows::teleop::{CommandFrame, Teleop, TeleopInput};
@@ -37,6 +38,21 @@ pub struct TeleopState {
     pad: Option<Result<crate::gamepad::Pad, String>>,
     /// What the gamepad line says.
     pub pad_status: String,
+    /// Real arms over ROS 2 (feature `ros2`), when connected.
+    #[cfg(feature = "ros2")]
+    pub ros: Option<crate::screens::teleop_ros::RosTeleop>,
+    /// Preset of the ROS 2 arms.
+    #[cfg(feature = "ros2")]
+    pub ros_preset: String,
+    /// ROS 2 domain.
+    #[cfg(feature = "ros2")]
+    pub ros_domain: u16,
+    /// Loopback only (a sim robot on this machine).
+    #[cfg(feature = "ros2")]
+    pub ros_loopback: bool,
+    /// The settings the ROS 2 session was last given.
+    #[cfg(feature = "ros2")]
+    ros_sent: Option<(CommandFrame, f64)>,
 }
 
 impl Default for TeleopState {
@@ -56,13 +72,28 @@ impl Default for TeleopState {
             } else {
                 "gamepad: not in this build (feature `gamepad`)".into()
             },
+            #[cfg(feature = "ros2")]
+            ros: None,
+            #[cfg(feature = "ros2")]
+            ros_preset: "franka-bimanual".into(),
+            #[cfg(feature = "ros2")]
+            ros_domain: 0,
+            #[cfg(feature = "ros2")]
+            ros_loopback: false,
+            #[cfg(feature = "ros2")]
+            ros_sent: None,
         }
     }
 }
 
 impl TeleopState {
-    /// Nothing of its own runs in the background (the sim robot belongs to Record).
-    pub fn shut_down(&mut self) {}
+    /// Ends the ROS 2 session, if any (the sim robot belongs to Record).
+    pub fn shut_down(&mut self) {
+        #[cfg(feature = "ros2")]
+        if let Some(mut r) = self.ros.take() {
+            r.shut_down();
+        }
+    }
 }
 
 /// Held keys → input. The deadman is Shift.
@@ -151,7 +182,13 @@ impl Studio {
             self.teleop.drag = Vector3::zeros();
         }
         input.gripper_open = Some(self.teleop.gripper_open);
-        if let Some(s) = &self.record.session {
+        #[cfg(feature = "ros2")]
+        let ros_driving = self.drive_ros(ui, input);
+        #[cfg(not(feature = "ros2"))]
+        let ros_driving = false;
+        if ros_driving {
+            self.teleop.sent = None;
+        } else if let Some(s) = &self.record.session {
             let want = (
                 self.teleop.arm.clone(),
                 self.teleop.frame,
@@ -189,7 +226,10 @@ impl Studio {
                         }
                     }
                 }
-                ui.weak("Real arms: through the safety layer of `dynamac teleop` (not built yet).");
+                #[cfg(feature = "ros2")]
+                self.ros_panel(ui);
+                #[cfg(not(feature = "ros2"))]
+                ui.weak("Real arms: with feature `ros2` (or `dynamac teleop` from a terminal).");
                 ui.separator();
                 ui.heading("Input");
                 egui::Grid::new("teleop-settings")
@@ -275,5 +315,165 @@ impl Studio {
             self.teleop.drag += drag;
             self.discard_dialog(ui, Driver::Teleop);
         });
+    }
+}
+
+#[cfg(feature = "ros2")]
+impl Studio {
+    /// Sends this frame's input to the ROS 2 session; whether one is driving.
+    fn drive_ros(&mut self, ui: &egui::Ui, input: TeleopInput) -> bool {
+        use dynamac_workflows::keys::Key;
+        use dynamac_workflows::teleop_node::TeleopEvent;
+        let Some(r) = self.teleop.ros.as_mut() else {
+            return false;
+        };
+        if r.poll_ended() {
+            let why = r.ended.clone().unwrap_or_default();
+            self.error(format!("ROS 2 teleoperation: {why}"));
+            self.teleop.ros = None;
+            return false;
+        }
+        let want = (self.teleop.frame, self.teleop.speed_scale);
+        if self.teleop.ros_sent != Some(want) {
+            r.send(TeleopEvent::Settings {
+                frame: want.0,
+                speed_scale: want.1,
+            });
+            self.teleop.ros_sent = Some(want);
+        }
+        r.send(TeleopEvent::Input(input));
+        let keys: Vec<Key> = ui.input_mut(|i| {
+            [
+                (egui::Key::Space, Key::Space),
+                (egui::Key::ArrowRight, Key::Right),
+                (egui::Key::ArrowLeft, Key::Left),
+            ]
+            .into_iter()
+            .filter(|(k, _)| i.consume_key(egui::Modifiers::NONE, *k))
+            .map(|(_, key)| key)
+            .collect()
+        });
+        for k in keys {
+            r.send(TeleopEvent::Record(k));
+        }
+        let msgs = r.take_messages();
+        for m in msgs {
+            self.info(m);
+        }
+        true
+    }
+
+    /// The "Real arms (ROS 2)" part of the controls: connect, the gate, the state.
+    fn ros_panel(&mut self, ui: &mut egui::Ui) {
+        use dynamac_safety::GateCommand;
+        use dynamac_workflows::teleop_node::TeleopEvent;
+        ui.separator();
+        ui.heading("Real arms (ROS 2)");
+        match &self.teleop.ros {
+            None => {
+                egui::Grid::new("teleop-ros").num_columns(2).show(ui, |ui| {
+                    let l = ui.label("Preset");
+                    egui::ComboBox::from_id_salt("teleop-ros-preset")
+                        .selected_text(&self.teleop.ros_preset)
+                        .show_ui(ui, |ui| {
+                            for p in dynamac_recorder::Preset::builtin_names() {
+                                ui.selectable_value(&mut self.teleop.ros_preset, p.into(), p);
+                            }
+                        })
+                        .response
+                        .labelled_by(l.id);
+                    ui.end_row();
+                    let l = ui.label("Domain");
+                    ui.add(egui::DragValue::new(&mut self.teleop.ros_domain).range(0..=232))
+                        .labelled_by(l.id);
+                    ui.end_row();
+                    ui.label("Network");
+                    ui.checkbox(&mut self.teleop.ros_loopback, "loopback only");
+                    ui.end_row();
+                });
+                if ui
+                    .button("Connect to ROS 2 arms")
+                    .on_hover_text(
+                        "Drive the selected arm through the safety layer: nothing moves until Start",
+                    )
+                    .clicked()
+                {
+                    let dds = dynamac_recorder::live::DdsOptions {
+                        domain_id: self.teleop.ros_domain,
+                        loopback_only: self.teleop.ros_loopback,
+                    };
+                    self.teleop.ros = Some(crate::screens::teleop_ros::RosTeleop::connect(
+                        &self.teleop.ros_preset,
+                        &self.teleop.arm,
+                        dds,
+                        None,
+                    ));
+                    self.teleop.ros_sent = None;
+                }
+            }
+            Some(r) => {
+                let status = r.status();
+                ui.label(format!("{} · arm {}", r.preset, r.arm));
+                match &status {
+                    Some(s) => {
+                        let color = if s.state.starts_with("running") {
+                            egui::Color32::from_rgb(60, 180, 60)
+                        } else if s.state.starts_with("stopped") || s.state.starts_with("holding") {
+                            egui::Color32::from_rgb(220, 80, 60)
+                        } else {
+                            ui.visuals().text_color()
+                        };
+                        ui.colored_label(color, &s.state);
+                        ui.label(if s.enabled {
+                            "deadman held: moving"
+                        } else {
+                            "deadman released: the arm holds"
+                        });
+                    }
+                    None => {
+                        ui.label("connecting…");
+                    }
+                }
+                let mut gate = None;
+                ui.horizontal(|ui| {
+                    if ui
+                        .button("Start")
+                        .on_hover_text("Let the arm move")
+                        .clicked()
+                    {
+                        gate = Some(GateCommand::Start);
+                    }
+                    if ui
+                        .button("Pause")
+                        .on_hover_text("Hold; Start resumes")
+                        .clicked()
+                    {
+                        gate = Some(GateCommand::Pause);
+                    }
+                    if ui
+                        .button("Stop")
+                        .on_hover_text("Hold, latched until Restart")
+                        .clicked()
+                    {
+                        gate = Some(GateCommand::Stop);
+                    }
+                    if ui
+                        .button("Restart")
+                        .on_hover_text("Clear a latched stop (then Start)")
+                        .clicked()
+                    {
+                        gate = Some(GateCommand::Restart);
+                    }
+                });
+                if let Some(c) = gate {
+                    r.send(TeleopEvent::Gate(c));
+                }
+                if ui.button("Disconnect ROS 2").clicked()
+                    && let Some(mut r) = self.teleop.ros.take()
+                {
+                    r.shut_down();
+                }
+            }
+        }
     }
 }
