@@ -220,13 +220,61 @@ pub fn check_episode(
     }
 }
 
+/// How long a stream may start after the episode's first sample, stop before its last, or
+/// go quiet in between, seconds, before it counts as late or silent. Robot state comes at
+/// 100 Hz–1 kHz and trackers at 30–100 Hz, so half a second is many missed samples.
+pub const LATE_S: f64 = 0.5;
+
+/// The streams of `demo` (named by their topics in `topics`) that started more than
+/// [`LATE_S`] after the episode's first sample, ended more than that before its last, or fell
+/// silent for longer than that in between: what a recorder saw as a late or silent topic,
+/// read back from the episode itself, so every front end gets the same answer.
+pub fn late_topics(demo: &Demonstration, topics: &dynamac_recorder::TopicMap) -> Vec<String> {
+    let mut streams: Vec<(String, &[f64])> = Vec::new();
+    for (arm, track) in &demo.arms {
+        let t = topics.arms.get(arm);
+        let ee = t.map_or_else(|| format!("arm {arm} pose"), |t| t.ee_pose.clone());
+        let grip = t.map_or_else(|| format!("arm {arm} gripper"), |t| t.gripper.clone());
+        streams.push((ee, &track.ee.t));
+        streams.push((grip, &track.gripper.t));
+    }
+    for (name, track) in &demo.frames {
+        let topic = topics
+            .objects
+            .get(name)
+            .map_or_else(|| format!("frame {name}"), |o| o.topic().to_string());
+        streams.push((topic, &track.t));
+    }
+    let first = streams
+        .iter()
+        .filter_map(|(_, t)| t.first())
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    let last = streams
+        .iter()
+        .filter_map(|(_, t)| t.last())
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
+    let mut out: Vec<String> = Vec::new();
+    for (topic, t) in streams {
+        let (Some(a), Some(b)) = (t.first(), t.last()) else {
+            out.push(topic);
+            continue;
+        };
+        let gap = t.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+        if a - first > LATE_S || last - b > LATE_S || gap > LATE_S {
+            out.push(topic);
+        }
+    }
+    out.sort();
+    out.dedup();
+    out
+}
+
 /// Checks episode `file` of the dataset at `dir` against the dataset's other episodes (what
-/// `dynamac record` prints after each saved episode).
-pub fn check_saved(
-    dir: &std::path::Path,
-    file: &str,
-    late_topics: &[String],
-) -> crate::Result<Verdict> {
+/// `dynamac record` prints after each saved episode), including the topics the episode shows
+/// late or silent ([`late_topics`]).
+pub fn check_saved(dir: &std::path::Path, file: &str) -> crate::Result<Verdict> {
     let ds = dynamac_recorder::DatasetDir::open(dir)?;
     let mut new = None;
     let mut others = Vec::new();
@@ -241,11 +289,12 @@ pub fn check_saved(
         field: "episode",
         problem: format!("{file} is not listed in {}", dir.display()),
     })?;
+    let late = late_topics(&new, &ds.config().topics);
     Ok(check_episode(
         file,
         &new,
         &others,
-        late_topics,
+        &late,
         &SegmentationConfig::default(),
     ))
 }
@@ -253,6 +302,43 @@ pub fn check_saved(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_stream_that_starts_late_or_goes_quiet_is_named_by_its_topic() {
+        let mut d = demos(1).remove(0);
+        let topics = crate::sim_data::topic_map(&d, "franka-bimanual").expect("topics");
+        assert!(
+            late_topics(&d, &topics).is_empty(),
+            "a simulated demo is on time"
+        );
+        // The cube's tracker starts a second late.
+        let cube = d.frames.get_mut("cube").expect("cube");
+        let keep = cube
+            .t
+            .iter()
+            .position(|t| *t > cube.t[0] + 1.0)
+            .expect("long demo");
+        cube.t.drain(..keep);
+        cube.poses.drain(..keep);
+        assert_eq!(
+            late_topics(&d, &topics),
+            vec!["/objects/cube/pose".to_string()]
+        );
+        // The left gripper goes quiet for a second in the middle.
+        let mut d = demos(1).remove(0);
+        let g = &mut d.arms.get_mut("left").expect("left").gripper;
+        let mid = g.t.len() / 2;
+        let end =
+            g.t.iter()
+                .position(|t| *t > g.t[mid] + 1.0)
+                .expect("long demo");
+        g.t.drain(mid..end);
+        g.v.drain(mid..end);
+        assert_eq!(
+            late_topics(&d, &topics),
+            vec!["/left/franka_gripper/joint_states".to_string()]
+        );
+    }
 
     fn demos(n: usize) -> Vec<Demonstration> {
         let task = dynamac_sim::task("handover").expect("task");

@@ -513,7 +513,7 @@ impl Worker {
                             &entry.file,
                             &demo,
                             &self.demos,
-                            &[],
+                            &crate::check::late_topics(&demo, &self.dir.config().topics),
                             &SegmentationConfig::default(),
                         );
                         self.demos.push(demo);

@@ -365,7 +365,7 @@ fn record_key(s: &mut Session, key: Key) -> Result<String> {
         Action::Start => format!("recording {}", s.start_episode()?.display()),
         Action::Save => match s.save()? {
             Saved::Episode(e) => {
-                let verdict = crate::check::check_saved(s.root(), &e.entry.file, &[])
+                let verdict = crate::check::check_saved(s.root(), &e.entry.file)
                     .map_or_else(|err| format!("not checked: {err}"), |v| v.to_string());
                 format!(
                     "saved {} ({:.1} s): {verdict}",

@@ -57,7 +57,7 @@ fn status(msg: &str) {
 
 /// The check of a saved episode against the dataset's others, as one line.
 pub fn verdict(dataset: &std::path::Path, file: &str) -> String {
-    match dynamac_workflows::check::check_saved(dataset, file, &[]) {
+    match dynamac_workflows::check::check_saved(dataset, file) {
         Ok(v) => v.to_string(),
         Err(e) => format!("could not check {file}: {e}"),
     }

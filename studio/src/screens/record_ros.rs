@@ -76,7 +76,7 @@ impl Studio {
         match saved {
             Saved::Episode(s) => {
                 self.record.saved += 1;
-                match dynamac_workflows::check::check_saved(dataset, &s.entry.file, &[]) {
+                match dynamac_workflows::check::check_saved(dataset, &s.entry.file) {
                     Ok(v) => {
                         self.info(v.to_string());
                         self.record.verdicts.push(v);
