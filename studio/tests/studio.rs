@@ -313,6 +313,21 @@ fn records_from_a_ros2_robot_on_loopback() {
         std::thread::sleep(Duration::from_millis(50));
     }
     h.get_by_label("Topics");
+    // The live view has both arms and the cube.
+    let live = h
+        .state()
+        .record
+        .ros
+        .as_ref()
+        .expect("connected")
+        .session
+        .latest_poses();
+    assert_eq!(live.ee.len(), 2, "{live:?}");
+    assert!(live.frames.contains_key("cube"), "{live:?}");
+    assert!(
+        live.gripper.values().all(|w| (0.0..=0.081).contains(w)),
+        "{live:?}"
+    );
     h.key_press(egui::Key::Space);
     step_for(&mut h, Duration::from_secs(2));
     // What the operator sees mid-episode (written beside the other screenshots).

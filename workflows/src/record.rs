@@ -124,6 +124,11 @@ impl Session {
         self.rec.health()
     }
 
+    /// The robot as its newest messages show it (poses, grippers, objects).
+    pub fn latest_poses(&self) -> dynamac_recorder::live::LivePoses {
+        self.rec.latest_poses()
+    }
+
     /// Whether an episode is being recorded.
     pub fn is_recording(&self) -> bool {
         self.rec.is_recording()

@@ -15,8 +15,9 @@
 //! `publish_time`, as rosbag2 does.
 
 pub mod dds;
+mod poses;
 
-use std::collections::VecDeque;
+use std::collections::{BTreeMap, VecDeque};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -33,6 +34,7 @@ use crate::topics::TopicMap;
 use crate::writer::{EpisodeMeta, EpisodeWriter, wall_now_ns};
 
 pub use dds::{DdsOptions, Payload, TopicPublisher, TopicSubscriber};
+pub use poses::{LivePoses, live_poses};
 
 /// How the live recorder runs.
 #[derive(Debug, Clone)]
@@ -185,6 +187,8 @@ struct TopicStats {
     episode_drops: u64,
     newest: Option<Instant>,
     recent: VecDeque<Instant>,
+    /// The newest sample, for a live view (not kept for camera frames: megabytes each).
+    latest: Option<Payload>,
 }
 
 struct Shared {
@@ -310,6 +314,7 @@ impl LiveRecorder {
                         episode_drops: 0,
                         newest: None,
                         recent: VecDeque::new(),
+                        latest: None,
                     })
                     .collect(),
             ),
@@ -508,6 +513,18 @@ impl LiveRecorder {
     }
 
     /// A snapshot of every topic's rate, counts, age and drops.
+    /// The newest end-effector poses, gripper openings and object poses, for a live view of
+    /// the robot while it records.
+    pub fn latest_poses(&self) -> LivePoses {
+        let stats = lock(&self.shared.stats);
+        let latest: BTreeMap<&str, &Payload> = stats
+            .iter()
+            .filter_map(|s| s.latest.as_ref().map(|p| (s.topic.as_str(), p)))
+            .collect();
+        live_poses(&self.setup.topics, &latest)
+    }
+
+    /// Health of every topic, for a status line or a panel.
     pub fn health(&self) -> Health {
         self.health_at(self.current.as_ref().map(|c| c.started.elapsed()))
     }
@@ -617,6 +634,9 @@ fn receive_loop(
                 let st = &mut stats[i];
                 st.received += 1;
                 st.newest = Some(now);
+                if !matches!(payload, Payload::Image(_) | Payload::CompressedImage(_)) {
+                    st.latest = Some(payload.clone());
+                }
                 st.recent.push_back(now);
                 while st
                     .recent

@@ -117,18 +117,27 @@ fn recording_key(ui: &egui::Ui) -> Option<Key> {
 
 /// The scene of a snapshot for the 3D view.
 pub fn scene_of(s: &Snapshot) -> Scene {
+    scene_from(&s.ee, &s.gripper, &s.frames)
+}
+
+/// The 3D scene of end-effector poses, gripper openings and object poses (the sim robot's
+/// snapshot, or a ROS 2 robot's newest messages).
+pub fn scene_from(
+    ee: &std::collections::BTreeMap<String, dynamac_core::Pose>,
+    gripper: &std::collections::BTreeMap<String, f64>,
+    frames: &std::collections::BTreeMap<String, dynamac_core::Pose>,
+) -> Scene {
     Scene {
-        grippers: s
-            .ee
+        grippers: ee
             .iter()
             .map(|(n, p)| Gripper {
                 name: n.clone(),
                 pose: *p,
-                opening: s.gripper.get(n).copied().unwrap_or(0.0),
+                opening: gripper.get(n).copied().unwrap_or(0.0),
                 color: arm_color(n),
             })
             .collect(),
-        frames: s.frames.iter().map(|(n, p)| (n.clone(), *p)).collect(),
+        frames: frames.iter().map(|(n, p)| (n.clone(), *p)).collect(),
         paths: Vec::new(),
         marker: None,
     }
@@ -506,6 +515,11 @@ impl Studio {
             if let Some(r) = &self.record.ros {
                 ui.heading("Topics");
                 Self::ros_topics_ui(ui, r);
+                ui.separator();
+                let live = r.session.latest_poses();
+                let scene = scene_from(&live.ee, &live.gripper, &live.frames);
+                let size = ui.available_size();
+                view3d::show(ui, &scene, &mut self.record.camera, size, None);
                 self.discard_dialog(ui, Driver::Expert);
                 return;
             }
