@@ -300,7 +300,7 @@ impl SafetyLayer {
         };
         if self.config.watchdog.follow_jumps {
             self.jumps_followed += 1;
-            warn!(%jump, followed = self.jumps_followed, "input jump followed");
+            info!(%jump, followed = self.jumps_followed, "input jump followed");
         } else {
             error!(%jump, "input jump: stopping");
             self.gate.latch_stop(jump.to_string());
@@ -419,10 +419,9 @@ impl SafetyLayer {
             }),
         );
         if self.last_logged.as_ref() != Some(&key) {
-            match &status {
-                Status::Holding { .. } | Status::Stopped { .. } => warn!(%status, "safety"),
-                _ => info!(%status, "safety"),
-            }
+            // Info, not a warning: every front end shows the state itself (a status line, the
+            // studio), and a warning would write over a terminal's status block.
+            info!(%status, "safety");
             self.last_logged = Some(key);
         }
         Output {

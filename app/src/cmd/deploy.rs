@@ -12,6 +12,7 @@ use dynamac_core::{Cancel, Control};
 use dynamac_safety::{GateCommand, SafetyConfig};
 use dynamac_workflows::deploy::{self, DeploySpec, node};
 
+use super::keys::RawMode;
 use super::live::{DdsArgs, stop_flag};
 use crate::printer::{Line, Printer};
 
@@ -53,15 +54,6 @@ fn gate_key(code: KeyCode) -> Option<GateCommand> {
         KeyCode::Char('x') | KeyCode::Esc => Some(GateCommand::Stop),
         KeyCode::Char('r') => Some(GateCommand::Restart),
         _ => None,
-    }
-}
-
-/// Leaves raw mode however `deploy` ends.
-struct RawMode;
-
-impl Drop for RawMode {
-    fn drop(&mut self) {
-        let _ = crossterm::terminal::disable_raw_mode();
     }
 }
 
@@ -130,12 +122,12 @@ pub fn run(a: Args) -> Result<()> {
     let interactive = std::io::stdin().is_terminal() && std::io::stderr().is_terminal();
     let (tx, rx) = mpsc::channel();
     let _raw = if interactive {
-        crossterm::terminal::enable_raw_mode().context("switching the terminal to raw mode")?;
+        let raw = RawMode::enable()?;
         spawn_keys(tx, stop.clone());
         eprint!(
             "deploy: keys: s/space start · p pause · x/Esc stop (latched) · r restart · q quit\r\n"
         );
-        Some(RawMode)
+        Some(raw)
     } else {
         eprintln!(
             "deploy: send start|pause|stop|restart on {} (std_msgs/msg/String)",
@@ -150,13 +142,26 @@ pub fn run(a: Args) -> Result<()> {
         &a.dds.options(),
         Control::none().with_cancel(&stop),
         Some(&rx),
-        &mut |s| printer.send(Line::Status(s.line())),
+        &mut |s| printer.send(Line::Block(s.lines())),
     );
     drop(printer);
     let _ = printing.join();
     let last = last?;
     drop(_raw);
     eprintln!();
-    println!("deploy: finished {}; {}", last.finished, last.line());
+    println!(
+        "deploy: {}",
+        if last.finished {
+            "every arm finished its last skill"
+        } else {
+            "stopped before the last skill"
+        }
+    );
+    // A terminal still shows the last status block; a log gets it once more on stdout.
+    if !interactive {
+        for l in last.lines() {
+            println!("{l}");
+        }
+    }
     Ok(())
 }

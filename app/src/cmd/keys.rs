@@ -23,10 +23,11 @@ fn key(k: KeyEvent) -> Key {
 }
 
 /// Leaves raw mode however the loop ends (error, panic unwinding, quit).
-struct RawMode;
+pub(crate) struct RawMode;
 
 impl RawMode {
-    fn enable() -> Result<Self> {
+    /// Switches the terminal to raw mode until the value is dropped.
+    pub(crate) fn enable() -> Result<Self> {
         crossterm::terminal::enable_raw_mode().context("switching the terminal to raw mode")?;
         Ok(Self)
     }

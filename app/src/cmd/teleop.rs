@@ -17,6 +17,7 @@ use dynamac_workflows::teleop_node::{self, TeleopEvent, TeleopSpec};
 use dynamac_workflows::{teleop_input, teleop_script};
 use nalgebra::Vector3;
 
+use super::keys::RawMode;
 use super::live::{DdsArgs, stop_flag};
 use crate::printer::{Line, Printer};
 
@@ -127,15 +128,6 @@ fn key_event(code: KeyCode, mods: KeyModifiers) -> Option<TeleopEvent> {
         KeyCode::Char('q') => TeleopEvent::Quit,
         _ => return None,
     })
-}
-
-/// Leaves raw mode however `teleop` ends.
-struct RawMode;
-
-impl Drop for RawMode {
-    fn drop(&mut self) {
-        let _ = crossterm::terminal::disable_raw_mode();
-    }
 }
 
 fn spawn_keys(tx: mpsc::Sender<TeleopEvent>, stop: Cancel) {
@@ -264,13 +256,13 @@ pub fn run(a: Args) -> Result<()> {
             None
         }
         None if interactive => {
-            crossterm::terminal::enable_raw_mode().context("switching the terminal to raw mode")?;
+            let raw = RawMode::enable()?;
             spawn_keys(tx, stop.clone());
             eprint!(
                 "teleop: Enter starts the safety gate; hold Shift to move (W/S A/D R/F, L/J I/K Q/E, O/C gripper)\r\n\
                  teleop: space records, → saves, ← re-records; Tab arm, +/- speed, t axes, Esc stop, Backspace restart, q quit\r\n"
             );
-            Some(RawMode)
+            Some(raw)
         }
         None => bail!(
             "no terminal on stdin: the gate and recording keys need one; give --script FILE to run without"

@@ -101,24 +101,14 @@ pub struct DeployStatus {
 }
 
 impl DeployStatus {
-    /// One terminal line: state, per arm skill/step/phase and frames, loop timing.
-    pub fn line(&self) -> String {
-        let mut s = format!("[{:7.1} s] {}", self.t_s, self.state);
-        for a in &self.arms {
-            s.push_str(&format!(
-                " | {}: skill {}/{} step {}/{} {} [{}]",
-                a.arm,
-                a.skill + 1,
-                a.skills,
-                a.step,
-                a.steps,
-                a.phase,
-                a.frames.join(", ")
-            ));
-        }
+    /// The status as a few terminal lines: the state, the loop timing, then one line per arm
+    /// with its skill, step, phase and frames (each short enough for an 80-column terminal
+    /// with two arms of four frames).
+    pub fn lines(&self) -> Vec<String> {
         let t = &self.timing;
-        s.push_str(&format!(
-            " | jitter p50 {:.0} µs p99 {:.0} µs max {:.0} µs, policy p99 {:.0} µs, {} of {} periods missed ({} by the policy)",
+        let mut head = format!("[{:6.1} s] {}", self.t_s, self.state);
+        let timing = format!(
+            "  loop: jitter p50 {:.0} p99 {:.0} max {:.0} µs · policy p99 {:.0} µs · missed {} of {} ({} by the policy)",
             t.jitter_us.p50,
             t.jitter_us.p99,
             t.jitter_us.max,
@@ -126,13 +116,39 @@ impl DeployStatus {
             t.missed,
             t.periods,
             t.missed_by_policy
-        ));
+        );
         if self.jumps_followed > 0 {
-            s.push_str(&format!(" | {} jumps followed", self.jumps_followed));
+            head.push_str(&format!(" | {} jumps followed", self.jumps_followed));
         }
         if !self.clamped.is_empty() {
-            s.push_str(&format!(" | clamped: {}", self.clamped.join(", ")));
+            head.push_str(&format!(" | clamped: {}", self.clamped.join(", ")));
         }
-        s
+        let mut out = vec![head, timing];
+        for a in &self.arms {
+            out.push(format!(
+                "  {}: skill {}/{} step {}/{} {} · frames {}",
+                a.arm,
+                a.skill + 1,
+                a.skills,
+                a.step,
+                a.steps,
+                a.phase,
+                if a.frames.is_empty() {
+                    "—".to_string()
+                } else {
+                    a.frames.join(", ")
+                }
+            ));
+        }
+        out
+    }
+
+    /// [`DeployStatus::lines`] on one line, for logs.
+    pub fn line(&self) -> String {
+        self.lines()
+            .iter()
+            .map(|l| l.trim())
+            .collect::<Vec<_>>()
+            .join(" | ")
     }
 }

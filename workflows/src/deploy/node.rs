@@ -116,15 +116,14 @@ fn roles(topics: &TopicMap) -> BTreeMap<String, Vec<Role>> {
     out
 }
 
-/// Sleeps until `deadline`: the OS sleep for all but the last stretch, then a short spin,
-/// because a 1 kHz loop cannot afford the scheduler's wake-up slack.
-fn sleep_until(deadline: Instant) {
-    const SPIN: Duration = Duration::from_micros(150);
+/// Sleeps until `deadline`: the OS sleep for all but the last `spin`, then a busy wait,
+/// because a control loop cannot afford the scheduler's wake-up slack.
+fn sleep_until(deadline: Instant, spin: Duration) {
     let now = Instant::now();
     if let Some(d) = deadline.checked_duration_since(now)
-        && d > SPIN
+        && d > spin
     {
-        std::thread::sleep(d - SPIN);
+        std::thread::sleep(d - spin);
     }
     while Instant::now() < deadline {
         std::hint::spin_loop();
@@ -217,6 +216,11 @@ pub fn run(
     }
     let period = Duration::from_secs_f64(1.0 / spec.rate_hz);
     let dt = period.as_secs_f64();
+    // How long to busy-wait before each deadline. A core idle for most of a long period
+    // wakes late (measured here: p99 0.5 ms at 100 Hz with 150 µs of spin, 3 µs at 1 kHz),
+    // so a tenth of the period, between 150 µs and 1 ms: 10 % of a core at 100 Hz, 15 % at
+    // 1 kHz.
+    let spin = (period / 10).clamp(Duration::from_micros(150), Duration::from_millis(1));
     let mut inputs = Inputs::default();
     let mut timing = LoopTiming::default();
     let mut scene_resets = 0u64;
@@ -228,7 +232,7 @@ pub fn run(
     loop {
         k += 1;
         let deadline = t0 + period.mul_f64(k as f64);
-        sleep_until(deadline);
+        sleep_until(deadline, spin);
         let woke = Instant::now();
         let now = (woke - t0).as_secs_f64();
 
