@@ -708,45 +708,82 @@ impl DatasetDir {
         Ok(out)
     }
 
-    /// Every listed episode resampled at `rate_hz`, in list order, decoded in parallel. A
+    /// Every listed episode resampled at `rate_hz`, in list order, decoded in parallel (the
+    /// first error in list order is returned). A
     /// full-rate episode is held only while it is resampled, so memory follows the resampled
     /// size and not the recording rate (a 90 s episode at 1 kHz is 40 MB decoded, 0.3 MB at
     /// 20 Hz).
     pub fn load_resampled(&self, rate_hz: f64) -> Result<Vec<ResampledEpisode>> {
-        use rayon::prelude::*;
-        self.file
-            .episodes
-            .par_iter()
-            .map(|e| {
-                let path = self.episodes_dir().join(&e.file);
-                let cache = self.cache_path(&e.file, rate_hz);
-                let key = CacheKey::of(&path, rate_hz);
-                if let Some((demo, raw_span)) = key.as_ref().and_then(|k| read_cache(&cache, k)) {
-                    return Ok(ResampledEpisode {
-                        path,
-                        demo,
-                        raw_span,
-                    });
+        let n = self.file.episodes.len();
+        let threads = std::thread::available_parallelism()
+            .map_or(1, usize::from)
+            .min(n.max(1));
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let work = || {
+            let mut done = Vec::new();
+            loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(e) = self.file.episodes.get(i) else {
+                    return done;
+                };
+                let r = self.load_resampled_one(&e.file, rate_hz);
+                if r.is_err() {
+                    // The first error is the answer; the others need not decode theirs.
+                    next.store(n, std::sync::atomic::Ordering::Relaxed);
                 }
-                let ep = reader::read_episode(&path)?;
-                let raw_span = ep.demo.common_span();
-                let demo = ep
-                    .demo
-                    .resample(rate_hz)
-                    .map_err(|err| RecorderError::Config {
-                        path: path.clone(),
-                        problem: format!("resampling at {rate_hz} Hz: {err}"),
-                    })?;
-                if let Some(k) = key {
-                    write_cache(&cache, k, raw_span, &demo);
+                done.push((i, r));
+            }
+        };
+        // The calling thread decodes too, not only helpers: the ~100 MB an episode's decode
+        // frees stays in the allocator arena of the thread that freed it, and what the caller
+        // does next (training, the studio's review) reuses it there instead of growing the
+        // process (a lab-scale first open peaked at 301 MB with pool threads only, 227 MB so;
+        // docs/perf.md).
+        let mut all = std::thread::scope(|s| {
+            let helpers: Vec<_> = (1..threads).map(|_| s.spawn(work)).collect();
+            let mut all = work();
+            for h in helpers {
+                match h.join() {
+                    Ok(d) => all.extend(d),
+                    Err(p) => std::panic::resume_unwind(p),
                 }
-                Ok(ResampledEpisode {
-                    path,
-                    demo,
-                    raw_span,
-                })
-            })
-            .collect()
+            }
+            all
+        });
+        all.sort_by_key(|(i, _)| *i);
+        // An episode after a failed one may be missing; the failure comes first in order.
+        all.into_iter().map(|(_, r)| r).collect()
+    }
+
+    /// One episode resampled at `rate_hz`, from its cached copy when that is current.
+    fn load_resampled_one(&self, file: &str, rate_hz: f64) -> Result<ResampledEpisode> {
+        let path = self.episodes_dir().join(file);
+        let cache = self.cache_path(file, rate_hz);
+        let key = CacheKey::of(&path, rate_hz);
+        if let Some((demo, raw_span)) = key.as_ref().and_then(|k| read_cache(&cache, k)) {
+            return Ok(ResampledEpisode {
+                path,
+                demo,
+                raw_span,
+            });
+        }
+        let ep = reader::read_episode(&path)?;
+        let raw_span = ep.demo.common_span();
+        let demo = ep
+            .demo
+            .resample(rate_hz)
+            .map_err(|err| RecorderError::Config {
+                path: path.clone(),
+                problem: format!("resampling at {rate_hz} Hz: {err}"),
+            })?;
+        if let Some(k) = key {
+            write_cache(&cache, k, raw_span, &demo);
+        }
+        Ok(ResampledEpisode {
+            path,
+            demo,
+            raw_span,
+        })
     }
 
     /// Where the resampled copy of episode `file` at `rate_hz` is kept.

@@ -98,8 +98,8 @@ pub enum CameraImage {
 /// [`read_episode`] and every camera frame of the episode, in file order, for review. (The
 /// demonstration reader skips image payloads so a demonstration stays as small as its poses.)
 pub fn read_episode_with_cameras(path: &Path) -> Result<(Episode, Vec<CameraFrame>)> {
-    let scan = scan::scan_file(path, scan::Payloads::All)?;
-    let ep = episode_from_scan(path, &scan)?;
+    let mut scan = scan::scan_file(path, scan::Payloads::All)?;
+    let ep = episode_from_scan(path, &mut scan)?;
     let frames = camera_frames(path, &scan, &ep.topics, ep.time_origin_ns)?;
     Ok((ep, frames))
 }
@@ -160,11 +160,11 @@ fn camera_frames(
 /// Reads an episode written by this crate, interpreting it with the topic map stored in its
 /// `dynamac_episode` metadata.
 pub fn read_episode(path: &Path) -> Result<Episode> {
-    let scan = scan::scan_file(path, scan::Payloads::SkipImages)?;
-    episode_from_scan(path, &scan)
+    let mut scan = scan::scan_file(path, scan::Payloads::SkipImages)?;
+    episode_from_scan(path, &mut scan)
 }
 
-fn episode_from_scan(path: &Path, scan: &Scan) -> Result<Episode> {
+fn episode_from_scan(path: &Path, scan: &mut Scan) -> Result<Episode> {
     let (meta, topics, status) =
         episode_meta(path, scan)?.ok_or_else(|| RecorderError::Metadata {
             path: path.to_path_buf(),
@@ -179,7 +179,7 @@ fn episode_from_scan(path: &Path, scan: &Scan) -> Result<Episode> {
 
 /// Reads an episode (or any rosbag2 MCAP) with an explicit topic map.
 pub fn read_episode_with(path: &Path, topics: &TopicMap) -> Result<Episode> {
-    let scan = scan::scan_file(path, scan::Payloads::SkipImages)?;
+    let mut scan = scan::scan_file(path, scan::Payloads::SkipImages)?;
     let (meta, status) = match episode_meta(path, &scan) {
         Ok(Some((m, _, st))) => (Some(m), Some(st)),
         Ok(None) => (None, None),
@@ -188,7 +188,7 @@ pub fn read_episode_with(path: &Path, topics: &TopicMap) -> Result<Episode> {
             (None, None)
         }
     };
-    let mut ep = interpret(path, &scan, topics, meta)?;
+    let mut ep = interpret(path, &mut scan, topics, meta)?;
     ep.status = status;
     Ok(ep)
 }
@@ -280,9 +280,37 @@ struct ByTopic<'a> {
     topics: BTreeMap<String, (MsgType, Vec<&'a ScannedMessage>)>,
 }
 
+/// How [`ByTopic::decode_in_file_order`] reads a topic.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Reading {
+    /// `PoseStamped`: stamp and pose.
+    Pose,
+    /// `JointState`: stamp and the sum of the arm's gripper joints.
+    GripperSum,
+}
+
+/// The samples of one topic read as a [`Reading`]: (header stamp, or log time when the
+/// stamp is zero, in ns; value).
+enum Samples {
+    Poses(Vec<(i64, RosPose)>),
+    Gripper {
+        samples: Vec<(i64, f64)>,
+        /// Messages without every gripper joint.
+        lacking: usize,
+    },
+}
+
+type Decoded = Result<Samples>;
+
 impl<'a> ByTopic<'a> {
-    fn new(path: &'a Path, scan: &'a Scan, map: &TopicMap) -> Result<(Self, Vec<String>)> {
-        let mut wanted: BTreeMap<String, MsgType> = map.channels().into_iter().collect();
+    /// The channels of the map's topics (id to topic), each checked for its type and
+    /// encoding, and the topics the map does not use.
+    fn check(
+        path: &Path,
+        scan: &Scan,
+        map: &TopicMap,
+    ) -> Result<(BTreeMap<u16, String>, Vec<String>)> {
+        let wanted: BTreeMap<String, MsgType> = map.channels().into_iter().collect();
         let mut channel_topic: BTreeMap<u16, String> = BTreeMap::new();
         let mut ignored = Vec::new();
         for (id, c) in &scan.channels {
@@ -314,22 +342,43 @@ impl<'a> ByTopic<'a> {
             }
             channel_topic.insert(*id, c.topic.clone());
         }
-        let mut topics: BTreeMap<String, (MsgType, Vec<&ScannedMessage>)> = wanted
-            .iter_mut()
-            .map(|(t, ty)| (t.clone(), (*ty, Vec::new())))
+        ignored.sort();
+        Ok((channel_topic, ignored))
+    }
+
+    fn new(path: &'a Path, scan: &'a Scan, map: &TopicMap) -> Result<Self> {
+        let (channel_topic, _) = Self::check(path, scan, map)?;
+        let names: Vec<(String, MsgType)> = map
+            .channels()
+            .into_iter()
+            .collect::<BTreeMap<_, _>>()
+            .into_iter()
             .collect();
+        // Messages are sorted into per-topic lists through a table indexed by channel id:
+        // a map keyed by topic name cost a string comparison per message.
+        let slot_of = slot_table(&channel_topic, |t| names.iter().position(|(n, _)| n == t));
+        let mut counts = vec![0usize; names.len()];
         for m in &scan.messages {
-            if let Some(t) = channel_topic.get(&m.channel_id)
-                && let Some((_, v)) = topics.get_mut(t)
-            {
+            if let Some(c) = counts.get_mut(slot_of[usize::from(m.channel_id)]) {
+                *c += 1;
+            }
+        }
+        let mut lists: Vec<Vec<&ScannedMessage>> =
+            counts.into_iter().map(Vec::with_capacity).collect();
+        for m in &scan.messages {
+            if let Some(v) = lists.get_mut(slot_of[usize::from(m.channel_id)]) {
                 v.push(m);
             }
         }
-        for (_, v) in topics.values_mut() {
+        for v in &mut lists {
             v.sort_by_key(|m| m.log_time);
         }
-        ignored.sort();
-        Ok((Self { path, scan, topics }, ignored))
+        let topics = names
+            .into_iter()
+            .zip(lists)
+            .map(|((t, ty), v)| (t, (ty, v)))
+            .collect();
+        Ok(Self { path, scan, topics })
     }
 
     fn present(&self, topic: &str) -> bool {
@@ -340,22 +389,188 @@ impl<'a> ByTopic<'a> {
         self.topics.get(topic).map_or(&[], |(_, v)| v.as_slice())
     }
 
-    fn decode<M: RosMessage>(&self, topic: &str) -> Result<Vec<(&'a ScannedMessage, M)>> {
-        self.messages(topic)
+    /// The messages of `topic` decoded one at a time: a caller that keeps a few numbers of
+    /// each (a gripper's joint sum of a `JointState`) never holds every decoded message.
+    fn decode<'s, M: RosMessage + 's>(
+        &'s self,
+        topic: &'s str,
+    ) -> impl Iterator<Item = Result<(&'a ScannedMessage, M)>> + 's {
+        self.decode_with(topic, M::from_cdr)
+    }
+
+    /// [`Self::decode`] with a decoder of the caller's.
+    fn decode_with<'s, T>(
+        &'s self,
+        topic: &'s str,
+        decode: impl Fn(&[u8]) -> std::result::Result<T, crate::msg::CdrError> + 's,
+    ) -> impl Iterator<Item = Result<(&'a ScannedMessage, T)>> + 's {
+        self.messages(topic).iter().enumerate().map(move |(i, m)| {
+            decode(&m.data)
+                .map(|d| (*m, d))
+                .map_err(|source| RecorderError::Cdr {
+                    path: self.path.to_path_buf(),
+                    topic: topic.to_string(),
+                    index: i,
+                    log_time_ns: m.log_time,
+                    source,
+                })
+        })
+    }
+}
+
+/// Per channel id, the slot `slot` gives its topic (`usize::MAX` for none): a table
+/// indexed by id, since a map keyed by topic name cost a string comparison per message.
+fn slot_table(
+    channel_topic: &BTreeMap<u16, String>,
+    slot: impl Fn(&str) -> Option<usize>,
+) -> Vec<usize> {
+    let mut slot_of = vec![usize::MAX; usize::from(u16::MAX) + 1];
+    for (id, t) in channel_topic {
+        if let Some(i) = slot(t) {
+            slot_of[usize::from(*id)] = i;
+        }
+    }
+    slot_of
+}
+
+/// Several topics decoded in one pass over the messages in file order, each into the
+/// samples it is read for, in log-time order; the payloads decoded are taken out of the scan.
+///
+/// File order walks the payloads front to back; decoding one topic at a time jumped through
+/// ~50 MB of them per topic, and the cache misses were a third of the decode time. Taking
+/// each payload frees a chunk's buffer as soon as its last message is read, so an episode
+/// never holds its payloads and its samples whole at once. A topic's first error is kept
+/// for it, so each caller still sees the error of its own topic when it asks for it.
+fn decode_in_file_order(
+    path: &Path,
+    scan: &mut Scan,
+    channel_topic: &BTreeMap<u16, String>,
+    wants: &[(String, Reading, &[String])],
+    zero_stamps: &mut usize,
+) -> BTreeMap<(String, Reading), Decoded> {
+    // Slots are distinct topics; each want reads one slot.
+    let mut topics: Vec<&String> = wants.iter().map(|(t, _, _)| t).collect();
+    topics.sort();
+    topics.dedup();
+    let slot_of = slot_table(channel_topic, |t| topics.iter().position(|n| *n == t));
+    let want_slot: Vec<usize> = wants
+        .iter()
+        .map(|(t, _, _)| topics.iter().position(|n| *n == t).unwrap_or(usize::MAX))
+        .collect();
+    let mut count = vec![0usize; topics.len()];
+    let mut in_order = vec![true; topics.len()];
+    let mut last = vec![0u64; topics.len()];
+    for m in &scan.messages {
+        let s = slot_of[usize::from(m.channel_id)];
+        if s != usize::MAX {
+            count[s] += 1;
+            in_order[s] &= m.log_time >= last[s];
+            last[s] = m.log_time;
+        }
+    }
+    struct Out {
+        index: usize,
+        samples: Decoded,
+        /// Log times of the samples, kept only for a topic out of log-time order in the file.
+        log_times: Option<Vec<u64>>,
+    }
+    let mut out: Vec<Out> = wants
+        .iter()
+        .zip(&want_slot)
+        .map(|((_, reading, _), s)| {
+            let n = count.get(*s).copied().unwrap_or(0);
+            let samples = match reading {
+                Reading::Pose => Samples::Poses(Vec::with_capacity(n)),
+                Reading::GripperSum => Samples::Gripper {
+                    samples: Vec::with_capacity(n),
+                    lacking: 0,
+                },
+            };
+            let log_times = (!in_order.get(*s).copied().unwrap_or(true)).then(Vec::new);
+            Out {
+                index: 0,
+                samples: Ok(samples),
+                log_times,
+            }
+        })
+        .collect();
+    for m in &mut scan.messages {
+        let s = slot_of[usize::from(m.channel_id)];
+        if s == usize::MAX {
+            continue;
+        }
+        for (((topic, _, joints), o), _) in wants
             .iter()
-            .enumerate()
-            .map(|(i, m)| {
-                M::from_cdr(&m.data)
-                    .map(|d| (*m, d))
-                    .map_err(|source| RecorderError::Cdr {
-                        path: self.path.to_path_buf(),
-                        topic: topic.to_string(),
-                        index: i,
+            .zip(out.iter_mut())
+            .zip(&want_slot)
+            .filter(|(_, ws)| **ws == s)
+        {
+            let Ok(samples) = &mut o.samples else {
+                continue;
+            };
+            let r = match samples {
+                Samples::Poses(v) => PoseStamped::stamp_and_pose(&m.data).map(|(st, p)| {
+                    v.push((stamp_or_log(st.as_nanos(), m.log_time, zero_stamps), p));
+                    true
+                }),
+                Samples::Gripper { samples, lacking } => {
+                    JointState::stamp_and_position_sum(&m.data, joints).map(|(st, sum)| match sum {
+                        Some(x) => {
+                            samples.push((stamp_or_log(st.as_nanos(), m.log_time, zero_stamps), x));
+                            true
+                        }
+                        None => {
+                            *lacking += 1;
+                            false
+                        }
+                    })
+                }
+            };
+            match r {
+                Ok(kept) => {
+                    if kept && let Some(l) = &mut o.log_times {
+                        l.push(m.log_time);
+                    }
+                }
+                Err(source) => {
+                    o.samples = Err(RecorderError::Cdr {
+                        path: path.to_path_buf(),
+                        topic: topic.clone(),
+                        index: o.index,
                         log_time_ns: m.log_time,
                         source,
                     })
-            })
-            .collect()
+                }
+            }
+            o.index += 1;
+        }
+        m.data = bytes::Bytes::new();
+    }
+    wants
+        .iter()
+        .zip(out)
+        .map(|((t, r, _), o)| {
+            let mut samples = o.samples;
+            if let (Ok(s), Some(l)) = (&mut samples, o.log_times) {
+                s.sort_by_log_time(&l);
+            }
+            ((t.clone(), *r), samples)
+        })
+        .collect()
+}
+
+impl Samples {
+    /// Puts samples in the order of their log times `l` (stable, as the per-topic lists).
+    fn sort_by_log_time(&mut self, l: &[u64]) {
+        fn permute<T: Clone>(v: &mut Vec<T>, l: &[u64]) {
+            let mut order: Vec<usize> = (0..v.len()).collect();
+            order.sort_by_key(|i| l.get(*i).copied().unwrap_or(u64::MAX));
+            *v = order.iter().map(|i| v[*i].clone()).collect();
+        }
+        match self {
+            Samples::Poses(v) => permute(v, l),
+            Samples::Gripper { samples, .. } => permute(samples, l),
+        }
     }
 }
 
@@ -396,19 +611,24 @@ impl Ctx<'_> {
     }
 
     /// Drops non-increasing stamps, rebases to seconds.
-    fn finish_raw<T: Clone>(&mut self, raw: &Raw<T>, origin: i64) -> (Vec<f64>, Vec<T>) {
-        let mut t = Vec::with_capacity(raw.samples.len());
-        let mut v = Vec::with_capacity(raw.samples.len());
+    ///
+    /// The raw samples are taken out of `raw` (freed as the tracks are built: at 1 kHz they
+    /// are ~7 MB per topic).
+    fn finish_raw<T: Clone>(&mut self, raw: &mut Raw<T>, origin: i64) -> (Vec<f64>, Vec<T>) {
+        let samples = std::mem::take(&mut raw.samples);
+        let n = samples.len();
+        let mut t = Vec::with_capacity(n);
+        let mut v = Vec::with_capacity(n);
         let mut last: Option<i64> = None;
         let mut dropped = 0usize;
-        for (s, x) in &raw.samples {
-            if last.is_some_and(|l| *s <= l) {
+        for (s, x) in samples {
+            if last.is_some_and(|l| s <= l) {
                 dropped += 1;
                 continue;
             }
-            last = Some(*s);
+            last = Some(s);
             t.push(s.saturating_sub(origin) as f64 * 1e-9);
-            v.push(x.clone());
+            v.push(x);
         }
         if dropped > 0 {
             *self
@@ -420,7 +640,7 @@ impl Ctx<'_> {
                 "{}: topic {}: dropped {dropped} of {} messages whose header stamp did not increase",
                 raw.what,
                 raw.topic,
-                raw.samples.len()
+                n
             ));
         }
         self.warn_gaps(raw, &t);
@@ -456,7 +676,7 @@ impl Ctx<'_> {
         }
     }
 
-    fn pose_track(&mut self, raw: &Raw<RosPose>, origin: i64) -> Result<PoseTrack> {
+    fn pose_track(&mut self, raw: &mut Raw<RosPose>, origin: i64) -> Result<PoseTrack> {
         let (t, v) = self.finish_raw(raw, origin);
         let invalid = |source| RecorderError::InvalidData {
             path: self.path.to_path_buf(),
@@ -480,10 +700,20 @@ impl Ctx<'_> {
     }
 }
 
+/// The (stamp, pose) samples of a topic read as [`Reading::Pose`].
+fn poses(decoded: Samples) -> Vec<(i64, RosPose)> {
+    match decoded {
+        Samples::Poses(v) => v,
+        Samples::Gripper { .. } => Vec::new(),
+    }
+}
+
 /// Builds the demonstration from a scan.
+///
+/// The payloads of the pose and gripper topics are taken out of `scan` as they are decoded.
 pub(crate) fn interpret(
     path: &Path,
-    scan: &Scan,
+    scan: &mut Scan,
     map: &TopicMap,
     meta: Option<EpisodeMeta>,
 ) -> Result<Episode> {
@@ -505,9 +735,26 @@ pub(crate) fn interpret(
             scan.chunks_kept
         ));
     }
-    let (by, ignored) = ByTopic::new(path, scan, map)?;
+    let (channel_topic, ignored) = ByTopic::check(path, scan, map)?;
     cx.report.ignored_topics = ignored;
     let mut zero_stamps = 0usize;
+    let mut wants: Vec<(String, Reading, &[String])> = Vec::new();
+    for t in map.arms.values() {
+        wants.push((t.ee_pose.clone(), Reading::Pose, &[]));
+        wants.push((t.gripper.clone(), Reading::GripperSum, &t.gripper_joints));
+    }
+    for src in map.objects.values() {
+        if let ObjectSource::Pose { topic } = src {
+            wants.push((topic.clone(), Reading::Pose, &[]));
+        }
+    }
+    let mut decoded = decode_in_file_order(path, scan, &channel_topic, &wants, &mut zero_stamps);
+    let by = ByTopic::new(path, scan, map)?;
+    let mut take = |topic: &str, reading: Reading| -> Decoded {
+        decoded
+            .remove(&(topic.to_string(), reading))
+            .unwrap_or_else(|| Ok(Samples::Poses(Vec::new())))
+    };
 
     let mut arm_raw = Vec::new();
     for (arm, t) in &map.arms {
@@ -518,16 +765,7 @@ pub(crate) fn interpret(
         let ee = Raw {
             what: ee_what.clone(),
             topic: t.ee_pose.clone(),
-            samples: by
-                .decode::<PoseStamped>(&t.ee_pose)?
-                .into_iter()
-                .map(|(m, p)| {
-                    (
-                        stamp_or_log(p.header.stamp.as_nanos(), m.log_time, &mut zero_stamps),
-                        p.pose,
-                    )
-                })
-                .collect(),
+            samples: poses(take(&t.ee_pose, Reading::Pose)?),
         };
         if ee.samples.is_empty() {
             return Err(cx.missing(&t.ee_pose, &ee_what, "has no messages"));
@@ -538,16 +776,13 @@ pub(crate) fn interpret(
         }
         let mut lacking = 0usize;
         let mut samples = Vec::new();
-        for (m, js) in by.decode::<JointState>(&t.gripper)? {
-            let vals: Option<Vec<f64>> =
-                t.gripper_joints.iter().map(|j| js.position_of(j)).collect();
-            match vals {
-                Some(v) => samples.push((
-                    stamp_or_log(js.header.stamp.as_nanos(), m.log_time, &mut zero_stamps),
-                    v.iter().sum(),
-                )),
-                None => lacking += 1,
-            }
+        if let Samples::Gripper {
+            samples: s,
+            lacking: l,
+        } = take(&t.gripper, Reading::GripperSum)?
+        {
+            samples = s;
+            lacking = l;
         }
         if samples.is_empty() {
             let problem = format!(
@@ -582,23 +817,17 @@ pub(crate) fn interpret(
             return Err(cx.missing(topic, &what, "is not in the file"));
         }
         let samples: Vec<(i64, RosPose)> = match src {
-            ObjectSource::Pose { topic } => by
-                .decode::<PoseStamped>(topic)?
-                .into_iter()
-                .map(|(m, p)| {
-                    (
-                        stamp_or_log(p.header.stamp.as_nanos(), m.log_time, &mut zero_stamps),
-                        p.pose,
-                    )
-                })
-                .collect(),
+            ObjectSource::Pose { topic } => poses(take(topic, Reading::Pose)?),
             ObjectSource::Tf {
                 topic,
                 child_frame,
                 parent_frame,
             } => {
                 if !tf_cache.contains_key(topic) {
-                    tf_cache.insert(topic.clone(), by.decode::<TfMessage>(topic)?);
+                    tf_cache.insert(
+                        topic.clone(),
+                        by.decode::<TfMessage>(topic).collect::<Result<_>>()?,
+                    );
                 }
                 let msgs = tf_cache.get(topic).map_or(&[][..], |v| v.as_slice());
                 let mut out = Vec::new();
@@ -669,7 +898,7 @@ pub(crate) fn interpret(
         });
 
     let mut arms = BTreeMap::new();
-    for (arm, ee, g) in &arm_raw {
+    for (arm, ee, g) in &mut arm_raw {
         let ee_track = cx.pose_track(ee, origin)?;
         let (t, v) = cx.finish_raw(g, origin);
         let gripper = ScalarTrack { t, v };
@@ -689,7 +918,7 @@ pub(crate) fn interpret(
         );
     }
     let mut frames = BTreeMap::new();
-    for (name, raw) in &frame_raw {
+    for (name, raw) in &mut frame_raw {
         frames.insert(name.clone(), cx.pose_track(raw, origin)?);
     }
     let demo = Demonstration {

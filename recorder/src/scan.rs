@@ -9,6 +9,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use bytes::Bytes;
 use mcap::records::{self, Record};
 
 use crate::error::{RecorderError, Result};
@@ -37,7 +38,9 @@ pub(crate) struct ScannedMessage {
     pub sequence: u32,
     pub log_time: u64,
     pub publish_time: u64,
-    pub data: Vec<u8>,
+    /// A slice of one buffer per chunk: a lab-scale episode holds ~450k messages, and one
+    /// allocation each was a fifth of the time it took to open.
+    pub data: Bytes,
 }
 
 /// What a pass over the file found.
@@ -57,12 +60,79 @@ pub(crate) struct Scan {
     pub damage: Option<String>,
     /// What of message payloads is kept.
     pub payloads: Payloads,
+    /// Per channel, whether its payloads are dropped (decided once, not per message).
+    skipped_channels: BTreeMap<u16, bool>,
 }
 
 impl Scan {
     /// The last metadata record called `name`.
     pub fn last_metadata(&self, name: &str) -> Option<&records::Metadata> {
         self.metadata.iter().rev().find(|m| m.name == name)
+    }
+
+    /// Whether payloads of `channel_id` are dropped under [`Payloads::SkipImages`].
+    fn skips(&mut self, channel_id: u16) -> bool {
+        if self.payloads != Payloads::SkipImages {
+            return false;
+        }
+        if let Some(s) = self.skipped_channels.get(&channel_id) {
+            return *s;
+        }
+        let Some(schema) = self.channels.get(&channel_id).map(|c| c.schema_id) else {
+            // Not known yet (a message before its channel): decide again later.
+            return false;
+        };
+        let skip = self
+            .schemas
+            .get(&schema)
+            .and_then(|sc| crate::msg::MsgType::from_name(&sc.name))
+            .is_some_and(|t| t.is_image());
+        self.skipped_channels.insert(channel_id, skip);
+        skip
+    }
+
+    /// Applies one decompressed chunk, or nothing of it if any record inside is damaged.
+    ///
+    /// The kept payloads are copied into one buffer per chunk that its messages slice: a
+    /// lab-scale episode holds ~500k messages, and an allocation each was a fifth of the time
+    /// it took to open. Slicing the decompressed chunk itself would save the copy but keep
+    /// record framing, unused topics and dropped images alive (measured: 240 -> 390 MB).
+    fn apply_chunk(&mut self, buf: &[u8]) -> std::result::Result<(), String> {
+        let records = chunk_records(buf)?;
+        let mut kept = Vec::with_capacity(buf.len());
+        let mut spans = Vec::with_capacity(records.len());
+        for r in records {
+            match r {
+                InChunk::Message { header, body } => {
+                    let data = &buf[body];
+                    let span = (!self.skips(header.channel_id)).then(|| {
+                        let start = kept.len();
+                        kept.extend_from_slice(data);
+                        start..kept.len()
+                    });
+                    spans.push((header, span));
+                }
+                InChunk::Other(other) => self.apply(other),
+            }
+        }
+        kept.shrink_to_fit();
+        let kept = Bytes::from(kept);
+        self.messages.reserve(spans.len());
+        for (header, span) in spans {
+            let data = span.map_or_else(Bytes::new, |r| kept.slice(r));
+            self.push_message(header, data);
+        }
+        Ok(())
+    }
+
+    fn push_message(&mut self, header: records::MessageHeader, data: Bytes) {
+        self.messages.push(ScannedMessage {
+            channel_id: header.channel_id,
+            sequence: header.sequence,
+            log_time: header.log_time,
+            publish_time: header.publish_time,
+            data,
+        })
     }
 
     fn apply(&mut self, rec: Record<'_>) {
@@ -87,20 +157,12 @@ impl Scan {
                 });
             }
             Record::Message { header, data } => {
-                let skip = self.payloads == Payloads::SkipImages
-                    && self
-                        .channels
-                        .get(&header.channel_id)
-                        .and_then(|c| self.schemas.get(&c.schema_id))
-                        .and_then(|sc| crate::msg::MsgType::from_name(&sc.name))
-                        .is_some_and(|t| t.is_image());
-                self.messages.push(ScannedMessage {
-                    channel_id: header.channel_id,
-                    sequence: header.sequence,
-                    log_time: header.log_time,
-                    publish_time: header.publish_time,
-                    data: if skip { Vec::new() } else { data.into_owned() },
-                })
+                let data = if self.skips(header.channel_id) {
+                    Bytes::new()
+                } else {
+                    Bytes::copy_from_slice(&data)
+                };
+                self.push_message(header, data);
             }
             Record::Metadata(m) => self.metadata.push(m),
             _ => {}
@@ -129,15 +191,19 @@ fn decompress_chunk(
             "chunk header claims {size} uncompressed bytes (limit {MAX_CHUNK_BYTES})"
         ));
     }
-    let mut out = Vec::new();
+    // Sized up front (bounded by the check above): grown by doubling, the copies were a
+    // tenth of reading a file.
+    let mut out = Vec::with_capacity(usize::try_from(size).unwrap_or(0));
     let limit = size + 1;
     let res = match header.compression.as_str() {
         "" => {
             out.extend_from_slice(data);
             Ok(0)
         }
+        // One-shot into the sized buffer: the streaming decoder's window copies cost a fifth
+        // of the decompression. Output beyond `size` is an error, not an allocation.
         "zstd" => {
-            zstd::stream::read::Decoder::new(data).and_then(|d| d.take(limit).read_to_end(&mut out))
+            zstd::bulk::Decompressor::new().and_then(|mut d| d.decompress_to_buffer(data, &mut out))
         }
         "lz4" => lz4::Decoder::new(data).and_then(|d| d.take(limit).read_to_end(&mut out)),
         other => return Err(format!("unsupported chunk compression {other:?}")),
@@ -161,12 +227,23 @@ fn decompress_chunk(
     Ok(out)
 }
 
-/// The schema, channel and message records inside a chunk; any damage rejects the chunk.
-fn chunk_records(
-    header: &records::ChunkHeader,
-    data: &[u8],
-) -> std::result::Result<Vec<Record<'static>>, String> {
-    let buf = decompress_chunk(header, data)?;
+/// A record inside a chunk: messages as their header and where their payload lies (a
+/// `Record` each, ~150 bytes, made the list a second copy of the chunk).
+enum InChunk<'a> {
+    Message {
+        header: records::MessageHeader,
+        body: std::ops::Range<usize>,
+    },
+    Other(Record<'a>),
+}
+
+/// Bytes of a message record's header (channel id, sequence, log and publish time) before
+/// its payload.
+const MESSAGE_HEADER_LEN: usize = 2 + 4 + 8 + 8;
+
+/// The schema, channel and message records inside a decompressed chunk, borrowed from it;
+/// any damage rejects the chunk.
+fn chunk_records(buf: &[u8]) -> std::result::Result<Vec<InChunk<'_>>, String> {
     let mut out = Vec::new();
     let mut pos = 0usize;
     while pos < buf.len() {
@@ -190,7 +267,17 @@ fn chunk_records(
             let rec = mcap::parse_record(op, body).map_err(|e| {
                 format!("record at chunk offset {pos} (opcode 0x{op:02x}) does not parse: {e}")
             })?;
-            out.push(rec.into_owned());
+            out.push(match rec {
+                Record::Message { header, data } => {
+                    debug_assert_eq!(data.len(), body.len() - MESSAGE_HEADER_LEN);
+                    let start = pos + 9 + MESSAGE_HEADER_LEN;
+                    InChunk::Message {
+                        header,
+                        body: start..pos + 9 + len as usize,
+                    }
+                }
+                other => InChunk::Other(other),
+            });
         }
         pos += 9 + len as usize;
     }
@@ -215,12 +302,62 @@ pub(crate) enum Payloads {
 /// Scans a file record by record from disk: memory holds one record (at most one chunk,
 /// bounded by [`MAX_CHUNK_BYTES`] uncompressed) plus what is kept, never the whole file.
 pub(crate) fn scan_file(path: &Path, payloads: Payloads) -> Result<Scan> {
-    let file = std::fs::File::open(path).map_err(|e| RecorderError::io(path, "opening", e))?;
+    let mut file = std::fs::File::open(path).map_err(|e| RecorderError::io(path, "opening", e))?;
     let len = file
         .metadata()
         .map_err(|e| RecorderError::io(path, "reading", e))?
         .len();
-    scan_reader(path, std::io::BufReader::new(file), len, payloads)
+    let count = stated_message_count(&mut file, len);
+    let mut r = std::io::BufReader::new(file);
+    std::io::Seek::rewind(&mut r).map_err(|e| RecorderError::io(path, "reading", e))?;
+    scan_reader(path, r, len, payloads, count)
+}
+
+/// The message count a complete file states in its summary's statistics record, if it has
+/// one; a hint only (the scan trusts what it reads, not this).
+///
+/// With it the message list is allocated once: grown by doubling, a 550k-message episode's
+/// list reached room for 1M (30 MB more per episode being read).
+fn stated_message_count<R: std::io::Read + std::io::Seek>(r: &mut R, len: u64) -> Option<u64> {
+    use std::io::SeekFrom;
+    /// Footer record (opcode, length, two offsets and a CRC) and the closing magic.
+    const TAIL: u64 = 1 + 8 + 8 + 8 + 4 + 8;
+    /// Summaries larger than this are not read for a hint.
+    const MAX_SUMMARY: u64 = 16 * 1024 * 1024;
+    let footer_at = len.checked_sub(TAIL)?;
+    r.seek(SeekFrom::Start(footer_at)).ok()?;
+    let mut tail = [0u8; TAIL as usize];
+    r.read_exact(&mut tail).ok()?;
+    if tail[0] != 0x02 || tail[TAIL as usize - 8..] != mcap::MAGIC[..] {
+        return None;
+    }
+    let Ok(Record::Footer(footer)) = mcap::parse_record(0x02, &tail[9..29]) else {
+        return None;
+    };
+    let start = footer.summary_start;
+    if start == 0 || start >= footer_at || footer_at - start > MAX_SUMMARY {
+        return None;
+    }
+    r.seek(SeekFrom::Start(start)).ok()?;
+    let mut summary = vec![0u8; usize::try_from(footer_at - start).ok()?];
+    r.read_exact(&mut summary).ok()?;
+    let mut pos = 0usize;
+    while pos + 9 <= summary.len() {
+        let op = summary[pos];
+        let mut l = [0u8; 8];
+        l.copy_from_slice(&summary[pos + 1..pos + 9]);
+        let end = usize::try_from(u64::from_le_bytes(l))
+            .ok()
+            .and_then(|n| (pos + 9).checked_add(n))
+            .filter(|e| *e <= summary.len())?;
+        if op == 0x0B
+            && let Ok(Record::Statistics(st)) = mcap::parse_record(op, &summary[pos + 9..end])
+        {
+            return Some(st.message_count);
+        }
+        pos = end;
+    }
+    None
 }
 
 fn scan_reader<R: std::io::Read + std::io::Seek>(
@@ -228,6 +365,7 @@ fn scan_reader<R: std::io::Read + std::io::Seek>(
     mut r: R,
     len: u64,
     payloads: Payloads,
+    stated_messages: Option<u64>,
 ) -> Result<Scan> {
     use std::io::{Read, SeekFrom};
     let io = |e| RecorderError::io(path, "reading", e);
@@ -242,6 +380,15 @@ fn scan_reader<R: std::io::Read + std::io::Seek>(
         payloads,
         ..Scan::default()
     };
+    // A damaged file may state anything: the hint is capped (a message record is at least
+    // 31 bytes before compression) and only tried, so a wrong one costs nothing but the
+    // growth it was meant to save. Reserved pages are not touched until used.
+    if let Some(n) = stated_messages
+        .filter(|n| *n <= len / 4)
+        .and_then(|n| usize::try_from(n).ok())
+    {
+        let _ = s.messages.try_reserve_exact(n);
+    }
     let mut pos = magic_len;
     let mut saw_footer = false;
     let mut body = Vec::new();
@@ -320,18 +467,15 @@ fn scan_reader<R: std::io::Read + std::io::Seek>(
             }
         };
         match rec {
-            Record::Chunk { header, data } => match chunk_records(&header, &data) {
-                Ok(records) => {
-                    for r in records {
-                        s.apply(r);
+            Record::Chunk { header, data } => {
+                match decompress_chunk(&header, &data).and_then(|buf| s.apply_chunk(&buf)) {
+                    Ok(()) => s.chunks_kept += 1,
+                    Err(e) => {
+                        s.damage = Some(format!("chunk at offset {pos} is damaged: {e}"));
+                        break;
                     }
-                    s.chunks_kept += 1;
                 }
-                Err(e) => {
-                    s.damage = Some(format!("chunk at offset {pos} is damaged: {e}"));
-                    break;
-                }
-            },
+            }
             Record::Footer(_) => saw_footer = true,
             other => s.apply(other),
         }

@@ -261,3 +261,78 @@ fn forward_clock_jumps_are_kept_with_a_warning() {
     assert_eq!(w.len(), 1, "{:?}", ep.report.warnings);
     assert!(w[0].contains("/ee") && w[0].contains("3.000 s"), "{}", w[0]);
 }
+
+/// A bag whose file order is not log-time order (some rosbag2 writers): `order` lists the
+/// message indices in the order they are written; message `i` has log time and stamp `i`.
+fn shuffled_bag(path: &Path, order: &[usize]) {
+    use dynamac_recorder::msg::JointState;
+    let f = std::io::BufWriter::new(std::fs::File::create(path).expect("create"));
+    let mut w = mcap::WriteOptions::new()
+        .profile("ros2")
+        .create(f)
+        .expect("writer");
+    let ps = w
+        .add_schema(
+            MsgType::PoseStamped.name(),
+            "ros2msg",
+            MsgType::PoseStamped.definition().as_bytes(),
+        )
+        .expect("schema");
+    let js = w
+        .add_schema(
+            MsgType::JointState.name(),
+            "ros2msg",
+            MsgType::JointState.definition().as_bytes(),
+        )
+        .expect("schema");
+    let ee = w
+        .add_channel(ps, "/ee", "cdr", &BTreeMap::new())
+        .expect("channel");
+    let g = w
+        .add_channel(js, "/g", "cdr", &BTreeMap::new())
+        .expect("channel");
+    for &i in order {
+        let t = 1_000_000_000 + 10_000_000 * i as u64;
+        let pose = pose_msg(
+            t as i64,
+            [(0.1 * i as f64).cos(), 0.0, 0.0, (0.1 * i as f64).sin()],
+        );
+        let joint = JointState {
+            header: Header::new(t as i64, ""),
+            name: vec!["f".into()],
+            position: vec![0.001 * i as f64],
+            ..Default::default()
+        }
+        .to_cdr();
+        for (channel_id, data) in [(ee, pose), (g, joint)] {
+            let h = mcap::records::MessageHeader {
+                channel_id,
+                sequence: i as u32,
+                log_time: t,
+                publish_time: t,
+            };
+            w.write_to_known_channel(&h, &data).expect("msg");
+        }
+    }
+    w.finish().expect("finish");
+}
+
+#[test]
+fn messages_out_of_log_time_order_in_the_file_are_read_in_log_time_order() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let (a, b) = (dir.path().join("a.mcap"), dir.path().join("b.mcap"));
+    let n = 40;
+    shuffled_bag(&a, &(0..n).collect::<Vec<_>>());
+    // A fixed shuffle: every 7th index first, then the rest backwards.
+    let mut order: Vec<usize> = (0..n).step_by(7).collect();
+    order.extend((0..n).rev().filter(|i| i % 7 != 0));
+    shuffled_bag(&b, &order);
+    let map = single_arm_map("/ee");
+    let ea = read_episode_with(&a, &map).expect("in order");
+    let eb = read_episode_with(&b, &map).expect("shuffled");
+    assert_eq!(ea.demo.arms["arm"].ee.t.len(), n);
+    assert_eq!(eb.report.dropped_out_of_order.len(), 0, "{:?}", eb.report);
+    assert_eq!(ea.demo.arms["arm"].ee.t, eb.demo.arms["arm"].ee.t);
+    assert_eq!(ea.demo.arms["arm"].ee.poses, eb.demo.arms["arm"].ee.poses);
+    assert_eq!(ea.demo.arms["arm"].gripper.v, eb.demo.arms["arm"].gripper.v);
+}

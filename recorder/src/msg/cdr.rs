@@ -50,6 +50,7 @@ impl CdrWriter {
         self.buf
     }
 
+    #[inline]
     fn align(&mut self, n: usize) {
         let pos = self.buf.len() - 4;
         let pad = (n - pos % n) % n;
@@ -74,6 +75,7 @@ impl CdrWriter {
     }
 
     /// A `uint32`.
+    #[inline]
     pub fn u32(&mut self, v: u32) {
         self.align(4);
         self.buf.extend_from_slice(&v.to_le_bytes());
@@ -86,6 +88,7 @@ impl CdrWriter {
     }
 
     /// A `float64`.
+    #[inline]
     pub fn f64(&mut self, v: f64) {
         self.align(8);
         self.buf.extend_from_slice(&v.to_le_bytes());
@@ -124,6 +127,7 @@ impl CdrWriter {
     ///
     /// ROS messages cannot hold more than `u32::MAX` elements; a longer slice is a programming
     /// error upstream, so the count saturates rather than wraps.
+    #[inline]
     pub fn seq_len(&mut self, n: usize) {
         self.u32(u32::try_from(n).unwrap_or(u32::MAX));
     }
@@ -202,6 +206,7 @@ impl<'a> CdrReader<'a> {
         Ok(())
     }
 
+    #[inline]
     fn take<const N: usize>(&mut self, what: &str) -> Result<[u8; N], CdrError> {
         self.align(N)?;
         let end = self.pos + N;
@@ -287,6 +292,32 @@ impl<'a> CdrReader<'a> {
         })
     }
 
+    /// `N` consecutive `float64`s (a point, a quaternion), with one bounds check.
+    #[inline]
+    pub fn f64s<const N: usize>(&mut self, what: &str) -> Result<[f64; N], CdrError> {
+        self.align(8)?;
+        let end = self.pos + 8 * N;
+        let bytes = self.data.get(self.pos..end).ok_or_else(|| {
+            self.err(format!(
+                "message ends inside {what} ({} bytes left, need {})",
+                self.remaining(),
+                8 * N
+            ))
+        })?;
+        let mut out = [0.0; N];
+        for (o, b) in out.iter_mut().zip(bytes.chunks_exact(8)) {
+            let mut a = [0u8; 8];
+            a.copy_from_slice(b);
+            *o = if self.little {
+                f64::from_le_bytes(a)
+            } else {
+                f64::from_be_bytes(a)
+            };
+        }
+        self.pos = end;
+        Ok(out)
+    }
+
     /// A sequence count, checked against the bytes left given each element's minimum size.
     pub fn seq_len(&mut self, what: &str, min_elem_size: usize) -> Result<usize, CdrError> {
         let n = self.u32(what)? as usize;
@@ -302,21 +333,26 @@ impl<'a> CdrReader<'a> {
 
     /// A `string`: length with NUL, UTF-8 bytes, NUL.
     pub fn string(&mut self, what: &str) -> Result<String, CdrError> {
+        self.str(what).map(str::to_string)
+    }
+
+    /// A `string` borrowed from the message, for readers that only compare it.
+    pub fn str(&mut self, what: &str) -> Result<&'a str, CdrError> {
         let n = self.seq_len(what, 1)?;
         if n == 0 {
             // Some writers encode the empty string as length 0 without the NUL.
-            return Ok(String::new());
+            return Ok("");
         }
         let start = self.pos;
-        let bytes = &self.data[start..start + n];
+        let data: &'a [u8] = self.data;
+        let bytes = &data[start..start + n];
         if bytes[n - 1] != 0 {
             return Err(self.err(format!(
                 "{what}: string of length {n} is not NUL-terminated"
             )));
         }
         let s = std::str::from_utf8(&bytes[..n - 1])
-            .map_err(|e| self.err(format!("{what}: string is not UTF-8: {e}")))?
-            .to_string();
+            .map_err(|e| self.err(format!("{what}: string is not UTF-8: {e}")))?;
         self.pos += n;
         Ok(s)
     }

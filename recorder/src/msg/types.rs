@@ -150,11 +150,8 @@ fn write_vec3(w: &mut CdrWriter, v: &Vector3) {
 }
 
 fn read_vec3(r: &mut CdrReader<'_>, what: &str) -> Result<Vector3, CdrError> {
-    Ok(Vector3 {
-        x: r.f64(what)?,
-        y: r.f64(what)?,
-        z: r.f64(what)?,
-    })
+    let [x, y, z] = r.f64s(what)?;
+    Ok(Vector3 { x, y, z })
 }
 
 fn write_quat(w: &mut CdrWriter, q: &Quat) {
@@ -165,12 +162,8 @@ fn write_quat(w: &mut CdrWriter, q: &Quat) {
 }
 
 fn read_quat(r: &mut CdrReader<'_>, what: &str) -> Result<Quat, CdrError> {
-    Ok(Quat {
-        x: r.f64(what)?,
-        y: r.f64(what)?,
-        z: r.f64(what)?,
-        w: r.f64(what)?,
-    })
+    let [x, y, z, w] = r.f64s(what)?;
+    Ok(Quat { x, y, z, w })
 }
 
 /// `geometry_msgs/Pose` (also the layout of `geometry_msgs/Transform`).
@@ -233,6 +226,26 @@ pub struct PoseStamped {
     pub pose: RosPose,
 }
 
+impl PoseStamped {
+    /// The stamp and pose of a serialized message, without allocating its frame id: the
+    /// demonstration reader decodes ~100k of these per topic at 1 kHz. It accepts and rejects
+    /// exactly the messages [`RosMessage::from_cdr`] does.
+    pub fn stamp_and_pose(data: &[u8]) -> Result<(Time, RosPose), CdrError> {
+        let mut r = CdrReader::new(data)?;
+        let stamp = Time::read(&mut r)?;
+        r.str("header.frame_id")?;
+        let position = read_vec3(&mut r, "pose.position")?;
+        let orientation = read_quat(&mut r, "pose.orientation")?;
+        Ok((
+            stamp,
+            RosPose {
+                position,
+                orientation,
+            },
+        ))
+    }
+}
+
 impl RosMessage for PoseStamped {
     const TYPE: &'static str = "geometry_msgs/msg/PoseStamped";
     const DEFINITION: &'static str = defs::POSE_STAMPED;
@@ -280,6 +293,56 @@ impl JointState {
             .iter()
             .position(|n| n == joint)
             .and_then(|i| self.position.get(i).copied())
+    }
+}
+
+impl JointState {
+    /// The stamp and the summed positions of `joints` (`None` when one is missing), read
+    /// straight from a serialized message: a demonstration at 1 kHz holds ~100k gripper
+    /// states per arm, and decoding each into names and vectors was a sixth of opening it.
+    /// It accepts and rejects exactly the messages [`RosMessage::from_cdr`] does.
+    pub fn stamp_and_position_sum(
+        data: &[u8],
+        joints: &[String],
+    ) -> Result<(Time, Option<f64>), CdrError> {
+        /// More wanted joints than this take the allocating path (a gripper has one or two).
+        const MAX: usize = 8;
+        if joints.len() > MAX {
+            let js = Self::from_cdr(data)?;
+            let vals: Option<Vec<f64>> = joints.iter().map(|j| js.position_of(j)).collect();
+            return Ok((js.header.stamp, vals.map(|v| v.iter().sum())));
+        }
+        let mut r = CdrReader::new(data)?;
+        let stamp = Time::read(&mut r)?;
+        r.str("header.frame_id")?;
+        let n = r.seq_len("name", 4)?;
+        // Index in `name` of each wanted joint: the first match, as `position_of`.
+        let mut index = [usize::MAX; MAX];
+        for i in 0..n {
+            let name = r.str("name")?;
+            for (ix, j) in index.iter_mut().zip(joints) {
+                if *ix == usize::MAX && j == name {
+                    *ix = i;
+                }
+            }
+        }
+        let m = r.seq_len("position", 8)?;
+        let mut value = [None; MAX];
+        for i in 0..m {
+            let p = r.f64("position")?;
+            for (v, ix) in value.iter_mut().zip(&index[..joints.len()]) {
+                if *ix == i {
+                    *v = Some(p);
+                }
+            }
+        }
+        for what in ["velocity", "effort"] {
+            for _ in 0..r.seq_len(what, 8)? {
+                r.f64(what)?;
+            }
+        }
+        // Summed in joint order like `position_of`'s callers, so the result is bit-identical.
+        Ok((stamp, value[..joints.len()].iter().copied().sum()))
     }
 }
 
@@ -684,6 +747,7 @@ mod tests {
         for n in 0..b.len() {
             assert!(StringMsg::from_cdr(&b[..n]).is_err());
         }
+        #[cfg(feature = "ros2")]
         assert_eq!(serde_decode::<StringMsg>(&b), m);
     }
 
@@ -944,5 +1008,83 @@ mod tests {
             c[i] ^= 0xff;
             let _ = JointState::from_cdr(&c);
         }
+    }
+
+    /// The reader's allocation-free paths against the full decode: on every prefix, every
+    /// flipped byte and every byte pair set to extremes, the same messages are accepted with
+    /// the same values, and the same are rejected.
+    #[test]
+    fn fast_paths_decode_exactly_what_from_cdr_does() {
+        let joints = vec![
+            "fr3_finger_joint2".to_string(),
+            "fr3_finger_joint1".to_string(),
+        ];
+        let js = JointState {
+            header: Header::new(1_700_000_000_123_456_789, "fr3_hand"),
+            name: vec!["fr3_finger_joint1".into(), "fr3_finger_joint2".into()],
+            position: vec![0.0123456789, 0.04],
+            velocity: vec![0.5, -0.5],
+            effort: vec![],
+        };
+        let full = |b: &[u8]| {
+            JointState::from_cdr(b).map(|m| {
+                let v: Option<Vec<f64>> = joints.iter().map(|j| m.position_of(j)).collect();
+                (m.header.stamp, v.map(|v| v.iter().sum::<f64>().to_bits()))
+            })
+        };
+        let fast = |b: &[u8]| {
+            JointState::stamp_and_position_sum(b, &joints).map(|(t, s)| (t, s.map(f64::to_bits)))
+        };
+        let ps = PoseStamped {
+            header: Header::new(-5, "world"),
+            pose: RosPose {
+                position: Vector3 {
+                    x: 1.0,
+                    y: -2.0,
+                    z: 3.5,
+                },
+                orientation: Quat {
+                    x: 0.0,
+                    y: 0.6,
+                    z: 0.0,
+                    w: 0.8,
+                },
+            },
+        };
+        let full_p = |b: &[u8]| PoseStamped::from_cdr(b).map(|m| (m.header.stamp, m.pose));
+        let fast_p = |b: &[u8]| PoseStamped::stamp_and_pose(b);
+        let variants = |b: Vec<u8>| {
+            let mut out = vec![b.clone()];
+            out.extend((0..b.len()).map(|n| b[..n].to_vec()));
+            for i in 0..b.len() {
+                for v in [0x00, 0xff, b[i] ^ 0x01] {
+                    let mut c = b.clone();
+                    c[i] = v;
+                    out.push(c);
+                }
+            }
+            out
+        };
+        for b in variants(js.to_cdr()) {
+            assert_eq!(full(&b).is_ok(), fast(&b).is_ok(), "{b:?}");
+            if let (Ok(a), Ok(f)) = (full(&b), fast(&b)) {
+                assert_eq!(a, f, "{b:?}");
+            }
+        }
+        for b in variants(ps.to_cdr()) {
+            assert_eq!(full_p(&b).is_ok(), fast_p(&b).is_ok(), "{b:?}");
+            if let (Ok(a), Ok(f)) = (full_p(&b), fast_p(&b)) {
+                assert_eq!(a.0, f.0);
+                assert_eq!(format!("{:?}", a.1), format!("{:?}", f.1));
+            }
+        }
+        // A message lacking a wanted joint is a sample of neither path.
+        let lacking = JointState {
+            name: vec!["fr3_finger_joint1".into()],
+            position: vec![0.01],
+            ..js.clone()
+        };
+        assert_eq!(fast(&lacking.to_cdr()).unwrap().1, None);
+        assert_eq!(full(&lacking.to_cdr()).unwrap().1, None);
     }
 }
