@@ -7,7 +7,7 @@
 use dynamac_core::{Control, Dataset, Demonstration};
 use dynamac_trainer::FitCache;
 use dynamac_trainer::segment::BoundaryCause;
-use dynamac_trainer::stream::{MiDiGaP, StepGaussians};
+use dynamac_trainer::stream::{ConfiguredBase, ConfiguredStream};
 use dynamac_trainer::{Overrides, TrainConfig, TrainError, TrainReport};
 use serde::{Deserialize, Serialize};
 
@@ -100,7 +100,7 @@ pub fn review(
 /// reusing the resampled demos and every stream whose local poses did not change.
 #[derive(Debug, Default)]
 pub struct Reviewer {
-    cache: FitCache<StepGaussians>,
+    cache: FitCache<ConfiguredStream>,
 }
 
 impl Reviewer {
@@ -120,7 +120,7 @@ impl Reviewer {
     ) -> Result<(Review, TrainReport), TrainError> {
         let declared = overrides.declared(config);
         let (_, report) = dynamac_trainer::train_cached(
-            &MiDiGaP::from(&declared),
+            &ConfiguredBase::from(&declared),
             dataset,
             config,
             overrides,

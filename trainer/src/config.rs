@@ -238,8 +238,12 @@ pub struct TrainConfig {
     pub links: LinkConfig,
     /// τ_ω: keep frames whose relative precision exceeds it.
     pub tau_omega: f64,
-    /// Per-step covariance estimation (diagonal with a floor by default).
+    /// Per-step covariance estimation (diagonal with a floor by default; MiDiGaP).
     pub estimation: Estimation,
+    /// The base policy the streams are fitted with (MiDiGaP unless told otherwise; absent
+    /// in version-1 model files, which are all MiDiGaP).
+    #[serde(default)]
+    pub base: crate::stream::BaseConfig,
     /// Offer the `world` frame as a static candidate.
     pub world_frame: bool,
     /// Minimum number of demonstrations.
@@ -273,6 +277,7 @@ impl Default for TrainConfig {
             // are what they are": τ_ω).
             tau_omega: 0.1,
             estimation: Estimation::default(),
+            base: crate::stream::BaseConfig::Midigap,
             world_frame: true,
             min_demos: 2,
             symmetries: Default::default(),

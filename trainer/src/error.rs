@@ -66,6 +66,9 @@ pub enum TrainError {
     /// The caller cancelled training.
     #[error("training cancelled")]
     Cancelled,
+    /// A Gaussian mixture (TAPAS-GMM) could not be fitted or evaluated.
+    #[error("Gaussian mixture: {0}")]
+    Gmm(String),
 }
 
 /// An override (`annotations.toml`) that names something the data does not have, or asks

@@ -3,7 +3,8 @@
 //!
 //! * [`segment`] — skill segmentation and time normalisation;
 //! * [`stream`] — the seam: a per-step Gaussian marginal per frame ([`stream::StreamModel`]),
-//!   with MiDiGaP's per-step Gaussians as the first base policy;
+//!   with two base policies behind it: MiDiGaP's per-step Gaussians and TAPAS-GMM
+//!   ([`gmm`]: mixtures on R × R3 × S3, EM and regression on time);
 //! * [`links`], [`select`] — kinematic links and relative-precision selection, generic over
 //!   the stream; [`stale`] — other arms' frames that only copy the past;
 //! * [`fit`] — Algorithm 1 per arm, virtual frames, bimanual coupling (the other arm's
@@ -71,6 +72,7 @@
 pub mod config;
 pub mod error;
 pub mod fit;
+pub mod gmm;
 pub mod hand;
 pub mod links;
 pub mod model;

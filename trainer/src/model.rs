@@ -15,11 +15,19 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::TrainConfig;
 use crate::error::ModelError;
+use crate::gmm::{Component, Mixture, TP, TimedPose};
+use nalgebra::SMatrix;
 
 /// Value of the `format` field.
 pub const FORMAT: &str = "dynamac-model";
-/// Version this build writes and reads.
-pub const VERSION: u32 = 1;
+/// Version this build writes.
+///
+/// 2 added TAPAS-GMM: `config.base`, and per selected frame of a TAPAS-GMM model the mixture
+/// its steps are regressed from (`gmm`). Version 1 (MiDiGaP only) still loads, unchanged.
+pub const VERSION: u32 = 2;
+
+/// Versions this build reads.
+pub const READS: [u32; 2] = [1, 2];
 
 /// What a frame is, which decides where its pose comes from at run time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Hash)]
@@ -94,6 +102,87 @@ pub struct FrameModel {
     /// Per-step local Gaussians (selected frames only; empty otherwise).
     #[serde(default)]
     pub steps: Vec<StepGaussian>,
+    /// TAPAS-GMM: the mixture `steps` are its regression of (selected frames only). Loading
+    /// checks that they are.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gmm: Option<GmmModel>,
+}
+
+/// One component of a TAPAS-GMM mixture as written in the file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GmmComponent {
+    /// Mixing weight.
+    pub weight: f64,
+    /// Mean normalised time (0 at the skill's start, 1 at its end).
+    pub t: f64,
+    /// Mean local pose.
+    pub mean: PoseRepr,
+    /// Covariance rows, `[t,px,py,pz,rx,ry,rz]`.
+    pub cov: [[f64; 7]; 7],
+}
+
+/// A TAPAS-GMM mixture over (normalised time, local pose).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GmmModel {
+    /// Components.
+    pub components: Vec<GmmComponent>,
+}
+
+impl GmmModel {
+    /// From a fitted mixture.
+    pub fn from_mixture(m: &Mixture<TimedPose, TP>) -> Self {
+        GmmModel {
+            components: m
+                .components
+                .iter()
+                .map(|c| GmmComponent {
+                    weight: c.weight,
+                    t: c.mean.t,
+                    mean: PoseRepr::from(&c.mean.pose),
+                    cov: std::array::from_fn(|i| std::array::from_fn(|j| c.cov[(i, j)])),
+                })
+                .collect(),
+        }
+    }
+
+    /// To a mixture, checked; `field` names it in errors.
+    pub fn to_mixture(&self) -> Result<Mixture<TimedPose, TP>, String> {
+        if self.components.is_empty() {
+            return Err("no components".into());
+        }
+        let mut components = Vec::with_capacity(self.components.len());
+        for (k, c) in self.components.iter().enumerate() {
+            if !(c.weight.is_finite() && c.weight > 0.0) {
+                return Err(format!(
+                    "components[{k}].weight must be positive, is {}",
+                    c.weight
+                ));
+            }
+            if !c.t.is_finite() {
+                return Err(format!("components[{k}].t is not finite"));
+            }
+            let pose = Pose::try_from(c.mean).map_err(|e| format!("components[{k}].mean: {e}"))?;
+            let cov = SMatrix::<f64, TP, TP>::from_fn(|i, j| c.cov[i][j]);
+            if cov.iter().any(|v| !v.is_finite())
+                || (cov - cov.transpose()).amax() > 1e-9 * cov.amax().max(1.0)
+                || cov.cholesky().is_none()
+            {
+                return Err(format!(
+                    "components[{k}].cov is not a symmetric positive-definite 7×7 matrix"
+                ));
+            }
+            components.push(Component {
+                weight: c.weight,
+                mean: TimedPose { t: c.t, pose },
+                cov,
+            });
+        }
+        let total: f64 = components.iter().map(|c| c.weight).sum();
+        if (total - 1.0).abs() > 1e-6 {
+            return Err(format!("weights sum to {total}, not 1"));
+        }
+        Ok(Mixture { components })
+    }
 }
 
 /// One skill of one arm.
@@ -184,7 +273,7 @@ impl Model {
             });
         }
         let version = value.get("version").and_then(|v| v.as_u64()).unwrap_or(0) as u32;
-        if version != VERSION {
+        if !READS.contains(&version) {
             return Err(ModelError::Version {
                 path: origin.into(),
                 found: version,
@@ -336,6 +425,10 @@ impl Model {
                         g.to_gaussian()
                             .map_err(|e| bad(format!("{fp}.steps[{t}]"), e.to_string()))?;
                     }
+                    if let Some(gmm) = &frame.gmm {
+                        check_regression(gmm, &frame.steps)
+                            .map_err(|problem| bad(format!("{fp}.gmm"), problem))?;
+                    }
                 }
             }
         }
@@ -346,4 +439,23 @@ impl Model {
     pub fn arm_names(&self) -> Vec<String> {
         self.arms.iter().map(|a| a.name.clone()).collect()
     }
+}
+
+/// The steps of a TAPAS-GMM frame are its mixture's regression (to 1e-9): a file edited or
+/// truncated by hand does not run a policy other than the one it describes.
+fn check_regression(gmm: &GmmModel, steps: &[StepGaussian]) -> Result<(), String> {
+    let mixture = gmm.to_mixture()?;
+    let regressed =
+        crate::stream::regress_steps(&mixture, steps.len()).map_err(|e| e.to_string())?;
+    for (t, (r, s)) in regressed.iter().zip(steps).enumerate() {
+        let s = s.to_gaussian().map_err(|e| e.to_string())?;
+        let (dp, dr) = dynamac_core::pose::distance(&r.mean, &s.mean);
+        let dc = (r.cov - s.cov).amax();
+        if dp > 1e-9 || dr > 1e-9 || dc > 1e-9 * r.cov.amax().max(1e-12) {
+            return Err(format!(
+                "steps[{t}] is not the mixture's regression at that step (mean off by {dp:.1e} m, {dr:.1e} rad; covariance by {dc:.1e})"
+            ));
+        }
+    }
+    Ok(())
 }

@@ -197,6 +197,9 @@ fn title(spec: &BenchSpec) -> String {
         "DynaBench: {} demos per task, {} episodes per cell, seed {}",
         spec.demos, spec.episodes, spec.seed
     );
+    if spec.study.base != dynamac_trainer::stream::BaseConfig::Midigap {
+        let _ = write!(s, ", base policy {}", spec.study.base.name());
+    }
     if spec.grasp_noise_scale != 1.0 {
         let _ = write!(s, ", grasp noise × {}", spec.grasp_noise_scale);
     }

@@ -3,6 +3,7 @@
 
 use dynamac_core::{Control, Dataset, Demonstration};
 use dynamac_sim::{Agent, Condition, EvalSummary, Task};
+use dynamac_trainer::stream::BaseConfig;
 use dynamac_trainer::{Method, Model, Overrides, Policy, PolicyOptions, TrainConfig, TrainReport};
 
 use crate::Result;
@@ -19,6 +20,8 @@ pub struct Study {
     pub end_effector_streams: bool,
     /// Also split skills at pauses of the end-effector.
     pub split_at_pauses: bool,
+    /// The base policy (MiDiGaP unless told otherwise).
+    pub base: BaseConfig,
 }
 
 /// The training configuration of `method` on a sim task: the task's declared symmetries,
@@ -29,6 +32,7 @@ pub fn sim_config(task: &dyn Task, method: Method, rate_hz: f64, study: Study) -
         symmetries: task.symmetries(),
         jaw_symmetry: study.jaw_symmetry.unwrap_or_else(|| task.jaw_symmetry()),
         carried_object: !study.end_effector_streams,
+        base: study.base,
         ..TrainConfig::for_method(method)
     };
     cfg.segmentation.speed_minima |= study.split_at_pauses;

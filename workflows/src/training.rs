@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use dynamac_core::Control;
-use dynamac_trainer::stream::MiDiGaP;
+use dynamac_trainer::stream::ConfiguredBase;
 use dynamac_trainer::{Method, Model, TrainConfig, TrainError, TrainReport};
 
 use crate::dataset::Loaded;
@@ -17,6 +17,8 @@ pub struct TrainOptions {
     pub config: Option<TrainConfig>,
     /// The method or ablation, replacing the configuration's.
     pub method: Option<Method>,
+    /// The base policy, replacing the configuration's.
+    pub base: Option<dynamac_trainer::stream::BaseConfig>,
 }
 
 impl TrainOptions {
@@ -28,6 +30,9 @@ impl TrainOptions {
         });
         if let Some(m) = self.method {
             cfg.method = m;
+        }
+        if let Some(b) = self.base {
+            cfg.base = b;
         }
         cfg
     }
@@ -43,7 +48,7 @@ pub fn load_config(path: &Path) -> Result<TrainConfig> {
     })
 }
 
-/// Trains a loaded dataset with MiDiGaP streams. `control` receives `(skills done, skills)`.
+/// Trains a loaded dataset with the configured base policy (MiDiGaP by default). `control` receives `(skills done, skills)`.
 pub fn train(
     loaded: &Loaded,
     options: &TrainOptions,
@@ -52,7 +57,7 @@ pub fn train(
     let cfg = options.config_for(loaded.dataset.rate_hz);
     check_rate(loaded, &cfg)?;
     dynamac_trainer::train_with(
-        &MiDiGaP::from(&cfg),
+        &ConfiguredBase::from(&cfg),
         &loaded.dataset,
         &cfg,
         &loaded.overrides,

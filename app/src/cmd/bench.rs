@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use dynamac_core::Control;
 use dynamac_trainer::Method;
+use dynamac_trainer::stream::BaseConfig;
 use dynamac_workflows::bench::{self, BenchSpec};
 use dynamac_workflows::evaluate::Study;
 
@@ -28,6 +29,10 @@ pub struct Args {
     /// Comma-separated methods (default: the paper's five, every one but vanilla_dynamic).
     #[arg(long, value_delimiter = ',', value_enum)]
     pub methods: Vec<Method>,
+    /// Base policy behind every method: midigap (per-step Gaussians) or tapas-gmm (a mixture
+    /// over time and pose, regressed on time); static_frames is then vanilla TAPAS-GMM.
+    #[arg(long, value_parser = crate::cmd::parse_base, default_value = "midigap")]
+    pub base: BaseConfig,
     /// Hold the policy's step while an end-effector lags the command by more than this many
     /// metres (TAPAS-style waiting; all arms hold together).
     #[arg(long, default_value_t = 0.02)]
@@ -78,6 +83,7 @@ impl Args {
                 jaw_symmetry: self.jaw_symmetry,
                 end_effector_streams: self.end_effector_streams,
                 split_at_pauses: self.split_at_pauses,
+                base: self.base,
             },
         }
     }

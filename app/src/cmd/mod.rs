@@ -17,3 +17,10 @@ pub mod studio;
 #[cfg(feature = "ros2")]
 pub mod teleop;
 pub mod train;
+
+/// `--base` values: `midigap` or `tapas-gmm` (with TAPAS-GMM's default settings; a
+/// configuration file sets the others).
+pub fn parse_base(s: &str) -> Result<dynamac_trainer::stream::BaseConfig, String> {
+    dynamac_trainer::stream::BaseConfig::parse(s)
+        .ok_or_else(|| format!("unknown base policy `{s}`: use midigap or tapas-gmm"))
+}

@@ -43,6 +43,7 @@ pub fn run(a: Args) -> Result<()> {
     let options = training::TrainOptions {
         config,
         method: None,
+        base: None,
     };
     let (rev, _) = review::review(&loaded, &options, Control::none())?;
     print!("{rev}");

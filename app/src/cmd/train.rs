@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use dynamac_core::Control;
 use dynamac_trainer::Method;
+use dynamac_trainer::stream::BaseConfig;
 use dynamac_workflows::{dataset, training};
 
 use crate::progress;
@@ -23,6 +24,10 @@ pub struct Args {
     /// Method or ablation (default: the configuration's, dynamac).
     #[arg(long, value_enum)]
     pub method: Option<Method>,
+    /// Base policy behind DynaMAC's layer: midigap (per-step Gaussians) or tapas-gmm (a
+    /// mixture over time and pose, regressed on time). Default: the configuration's, midigap.
+    #[arg(long, value_parser = crate::cmd::parse_base)]
+    pub base: Option<BaseConfig>,
     /// Also write the full training report (M curves, ω, links) as JSON here.
     #[arg(long)]
     pub report: Option<PathBuf>,
@@ -33,6 +38,7 @@ pub fn run(a: Args) -> Result<()> {
     let options = training::TrainOptions {
         config: a.config.as_deref().map(training::load_config).transpose()?,
         method: a.method,
+        base: a.base,
     };
     // A configuration may train at another rate than the dataset's: read the demos at it.
     let loaded = dataset::open_at(&a.dataset, options.config.as_ref().map(|c| c.rate_hz))?;

@@ -54,6 +54,7 @@ impl Studio {
         let options = TrainOptions {
             config: Some(self.review.config_for(o.loaded.dataset.rate_hz)),
             method: None,
+            base: None,
         };
         // A copy of the demos: the window keeps showing (and editing) the dataset meanwhile.
         let dataset = o.loaded.dataset.clone();
@@ -65,7 +66,7 @@ impl Studio {
             move |control| {
                 let cfg = options.config_for(dataset.rate_hz);
                 dynamac_trainer::train_with(
-                    &dynamac_trainer::stream::MiDiGaP::from(&cfg),
+                    &dynamac_trainer::stream::ConfiguredBase::from(&cfg),
                     &dataset,
                     &cfg,
                     &overrides,

@@ -26,6 +26,9 @@ type Streams<S> = HashMap<u64, Vec<(Arc<Vec<Vec<Pose>>>, S)>>;
 pub struct FitCache<S> {
     resampled: Mutex<Option<Resampled>>,
     streams: Mutex<Streams<S>>,
+    /// The base policy the held streams were fitted by: a training with another base starts
+    /// from no streams.
+    base: Mutex<Option<crate::stream::BaseConfig>>,
 }
 
 impl<S> std::fmt::Debug for FitCache<S> {
@@ -44,6 +47,7 @@ impl<S> Default for FitCache<S> {
         Self {
             resampled: Mutex::new(None),
             streams: Mutex::new(HashMap::new()),
+            base: Mutex::new(None),
         }
     }
 }
@@ -106,6 +110,15 @@ impl<S: Clone> FitCache<S> {
     /// Whether no stream is held.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
+    }
+
+    /// Drops the held streams unless they were fitted by `base`.
+    pub(super) fn use_base(&self, base: &crate::stream::BaseConfig) {
+        let mut held = lock(&self.base);
+        if held.as_ref() != Some(base) {
+            lock(&self.streams).clear();
+            *held = Some(*base);
+        }
     }
 
     /// The demos as the last training resampled them.

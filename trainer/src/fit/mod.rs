@@ -14,7 +14,8 @@
 //! ```
 //!
 //! Bimanual: each arm's candidates include the other arm's end-effector; no leader anywhere.
-//! Generic over the base policy through [`BasePolicy`]; [`train`] uses MiDiGaP-style streams.
+//! Generic over the base policy through [`BasePolicy`]; [`train`] uses the one the
+//! configuration names ([`ConfiguredBase`]).
 
 mod cache;
 mod candidates;
@@ -35,19 +36,20 @@ use crate::model::{FORMAT, Model, VERSION};
 use crate::overrides::Overrides;
 use crate::report::{ArmReport, TrainReport};
 use crate::segment::{self, Boundaries, BoundaryCause};
-use crate::stream::{BasePolicy, MiDiGaP};
+use crate::stream::{BasePolicy, ConfiguredBase};
 
 /// Per arm: its skill boundaries per demo and, per skill and demo, the turn of its jaws.
 type Hands = BTreeMap<String, (Boundaries, Vec<Vec<Pose>>)>;
 
-/// Trains DynaMAC (or the configured ablation) with MiDiGaP-style streams.
+/// Trains DynaMAC (or the configured ablation) with the configured base policy (MiDiGaP
+/// unless `config.base` says otherwise).
 pub fn train(
     dataset: &Dataset,
     config: &TrainConfig,
     overrides: &Overrides,
 ) -> Result<(Model, TrainReport), TrainError> {
     train_with(
-        &MiDiGaP::from(config),
+        &ConfiguredBase::from(config),
         dataset,
         config,
         overrides,
@@ -109,6 +111,9 @@ fn fit<B: BasePolicy>(
             source,
         })
     };
+    if let Some(c) = cache {
+        c.use_base(&config.base);
+    }
     let resampled = match cache {
         Some(c) => c.resampled(dataset, config.rate_hz, resample)?,
         None => std::sync::Arc::new(resample()?),

@@ -506,6 +506,11 @@ fn assemble_skill<B: BasePolicy, S: StreamModel>(
             selected,
             symmetry: object_symmetry(ctx.cfg, c),
             steps,
+            gmm: s
+                .stream
+                .mixture()
+                .filter(|_| selected)
+                .map(crate::model::GmmModel::from_mixture),
         });
     }
     let spans = ctx
