@@ -1,7 +1,8 @@
 //! Trainer hot paths (issue 3 targets, one core):
 //! * full bimanual fit, 5 demos × ~400 steps × 6 candidate frames per arm: median < 100 ms;
 //! * `Policy::step` for both arms with 6 frames each: median < 10 µs, p99 < 50 µs
-//!   (with symmetric jaws declared, as the sim does).
+//!   (with symmetric jaws declared, as the sim does);
+//! * the same fit and step with TAPAS-GMM streams (issue 13): fit ≤ 100 ms, step ≤ 10 µs.
 #![allow(clippy::unwrap_used)]
 
 #[path = "../tests/common/mod.rs"]
@@ -13,6 +14,7 @@ use std::hint::black_box;
 use common::*;
 use criterion::{Criterion, criterion_group, criterion_main};
 use dynamac_core::PoseTrack;
+use dynamac_trainer::stream::BaseConfig;
 use dynamac_trainer::{Method, Observation, Overrides, Policy, PolicyOptions, TrainConfig, train};
 use nalgebra::UnitQuaternion;
 
@@ -58,21 +60,38 @@ fn bench(c: &mut Criterion) {
     c.bench_function("bimanual fit, jaw symmetry 2", |b| {
         b.iter(|| train(black_box(&ds), &jaws, &Overrides::default()).unwrap())
     });
+    let tapas = TrainConfig {
+        base: BaseConfig::TapasGmm(Default::default()),
+        ..cfg.clone()
+    };
+    c.bench_function("bimanual fit, TAPAS-GMM", |b| {
+        b.iter(|| train(black_box(&ds), &tapas, &Overrides::default()).unwrap())
+    });
 
-    // Step with every unlinked candidate kept (no selection) so each arm fuses ≥ 6 streams;
-    // symmetric jaws, so each skill start also chooses the jaw turn.
+    for (name, base) in [
+        ("", BaseConfig::Midigap),
+        (", TAPAS-GMM", BaseConfig::TapasGmm(Default::default())),
+    ] {
+        step(c, &ds, name, base);
+    }
+}
+
+/// `Policy::step` of both arms with every unlinked candidate kept (no selection) so each arm
+/// fuses ≥ 6 streams; symmetric jaws, so each skill start also chooses the jaw turn.
+fn step(c: &mut Criterion, ds: &dynamac_core::Dataset, name: &str, base: BaseConfig) {
     let cfg = TrainConfig {
         rate_hz: 40.0,
         jaw_symmetry: 2,
+        base,
         ..TrainConfig::for_method(Method::NoSelection)
     };
-    let (model, _) = train(&ds, &cfg, &Overrides::default()).unwrap();
+    let (model, _) = train(ds, &cfg, &Overrides::default()).unwrap();
     let frames_per_arm: Vec<usize> = model
         .arms
         .iter()
         .map(|a| a.skills[0].frames.iter().filter(|f| f.selected).count())
         .collect();
-    eprintln!("selected frames in skill 0 per arm: {frames_per_arm:?}");
+    eprintln!("selected frames in skill 0 per arm{name}: {frames_per_arm:?}");
     let obs = Observation {
         ee: BTreeMap::from([
             ("left".into(), p(0.3, 0.3, 0.4, down(0.0))),
@@ -87,15 +106,18 @@ fn bench(c: &mut Criterion) {
     let mut policy = Policy::new(&model, PolicyOptions::default()).unwrap();
     policy.reset(&obs).unwrap();
     let mut out = Vec::new();
-    c.bench_function("Policy::step, both arms, >= 6 frames each", |b| {
-        b.iter(|| {
-            // Stay in skill 0 so every iteration fuses the same number of streams.
-            if policy.arms()[0].progress().is_some_and(|(s, _)| s > 0) {
-                policy.reset(&obs).unwrap();
-            }
-            policy.step_into(black_box(&obs), &mut out).unwrap();
-        })
-    });
+    c.bench_function(
+        &format!("Policy::step, both arms, >= 6 frames each{name}"),
+        |b| {
+            b.iter(|| {
+                // Stay in skill 0 so every iteration fuses the same number of streams.
+                if policy.arms()[0].progress().is_some_and(|(s, _)| s > 0) {
+                    policy.reset(&obs).unwrap();
+                }
+                policy.step_into(black_box(&obs), &mut out).unwrap();
+            })
+        },
+    );
 
     // p99 by direct timing of individual steps (criterion reports means/medians of batches).
     let mut times = Vec::with_capacity(20000);
@@ -110,7 +132,7 @@ fn bench(c: &mut Criterion) {
     }
     times.sort_by(f64::total_cmp);
     eprintln!(
-        "Policy::step both arms: median {:.2} µs, p99 {:.2} µs, max {:.2} µs over {} steps",
+        "Policy::step both arms{name}: median {:.2} µs, p99 {:.2} µs, max {:.2} µs over {} steps",
         times[times.len() / 2],
         times[times.len() * 99 / 100],
         times[times.len() - 1],

@@ -13,7 +13,7 @@ use dynamac_core::pose::Pose;
 use serde::{Deserialize, Serialize};
 
 use crate::error::TrainError;
-use crate::gmm::{EmOptions, Mixture, TP, TimePose, TimedPose};
+use crate::gmm::{EmOptions, Mixture, Shape, TP, TimePose, TimedPose};
 
 /// Per-step Gaussian marginals of the end-effector pose in one frame, for one skill.
 pub trait StreamModel {
@@ -124,13 +124,15 @@ pub struct GmmConfig {
     pub steps_per_component: usize,
     /// The most components of one stream.
     pub max_components: usize,
-    /// EM iterations at most.
+    /// EM iterations at most, after the k-bins initialisation.
     pub max_iter: usize,
     /// EM stops when the mean log-likelihood per datum rises by less than this.
     pub tol: f64,
     /// Added to the diagonal of every covariance (time² and m², rad²): far below τ_M² so it
     /// cannot create or hide a link.
     pub floor: f64,
+    /// Which covariances EM estimates (diagonal residuals given time unless told otherwise).
+    pub shape: Shape,
 }
 
 impl Default for GmmConfig {
@@ -138,9 +140,15 @@ impl Default for GmmConfig {
         Self {
             steps_per_component: 4,
             max_components: 24,
-            max_iter: 20,
+            // TAPAS's time-based configurations run one EM step after k-bins (`em_steps=1`).
+            // More let components drift across time towards clusters of similar poses (a
+            // wipe that comes back to a spot): measured on DynaBench, seed 0, 50 episodes,
+            // DynaMAC dynamic/static 0.987/1.000 with 1 step, 0.981/1.000 with 6, 0.84/0.86
+            // with up to 20 (docs/benchmark.md, "TAPAS-GMM").
+            max_iter: 1,
             tol: 1e-4,
             floor: 1e-8,
+            shape: Shape::DiagonalGivenFirst,
         }
     }
 }
@@ -216,11 +224,12 @@ impl BasePolicy for TapasGmm {
             })
             .collect();
         let c = &self.config;
-        let init = Mixture::k_bins(&data, c.components(n_steps), c.floor)?;
+        let init = Mixture::k_bins(&data, c.components(n_steps), c.floor, c.shape)?;
         let opts = EmOptions {
             max_iter: c.max_iter,
             tol: c.tol,
             floor: c.floor,
+            shape: c.shape,
             ..EmOptions::default()
         };
         let (mixture, _) = init.em(&TimePose, &data, &opts)?;

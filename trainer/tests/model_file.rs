@@ -170,3 +170,55 @@ fn missing_frames_in_observations_are_named() {
     let e = p.step(&o).unwrap_err();
     assert!(e.to_string().contains("left"), "{e}");
 }
+
+fn tapas_model() -> Model {
+    let ds = dataset("handover", 5, 9, |r| handover(r, 0.003));
+    let cfg = TrainConfig {
+        base: dynamac_trainer::stream::BaseConfig::parse("tapas-gmm").expect("base"),
+        ..TrainConfig::for_method(Method::Dynamac)
+    };
+    train(&ds, &cfg, &Overrides::default()).expect("train").0
+}
+
+/// A TAPAS-GMM model stores each selected frame's mixture; loading regresses it again and
+/// refuses steps that are not its regression, naming the frame.
+#[test]
+fn tapas_gmm_files_round_trip_and_their_steps_are_checked() {
+    let m = tapas_model();
+    assert_eq!(m.version, 2);
+    let selected: Vec<_> = m
+        .arms
+        .iter()
+        .flat_map(|a| &a.skills)
+        .flat_map(|s| &s.frames)
+        .filter(|f| f.selected)
+        .collect();
+    assert!(!selected.is_empty() && selected.iter().all(|f| f.gmm.is_some()));
+    let dir = tempfile::tempdir().expect("tmp");
+    let path = dir.path().join("t.dynamac.json");
+    m.save(&path).expect("save");
+    assert_eq!(Model::load(&path).expect("load"), m);
+
+    let mut v = serde_json::to_value(&m).expect("json");
+    let f = first_selected(&v);
+    v["arms"][0]["skills"][0]["frames"][f]["steps"][3]["mean"]["p"][0] = serde_json::json!(
+        v["arms"][0]["skills"][0]["frames"][f]["steps"][3]["mean"]["p"][0]
+            .as_f64()
+            .expect("p")
+            + 1e-3
+    );
+    let e = Model::from_json("t.json", &v.to_string()).expect_err("edited step");
+    let s = e.to_string();
+    assert!(
+        s.contains("frames[") && s.contains(".gmm") && s.contains("steps[3]"),
+        "{s}"
+    );
+
+    let mut v = serde_json::to_value(&m).expect("json");
+    v["arms"][0]["skills"][0]["frames"][f]["gmm"]["components"][0]["weight"] =
+        serde_json::json!(-0.5);
+    let s = Model::from_json("t.json", &v.to_string())
+        .expect_err("negative weight")
+        .to_string();
+    assert!(s.contains(".gmm") && s.contains("weight"), "{s}");
+}

@@ -8,7 +8,7 @@ use std::process::Command;
 use dynamac_core::gaussian::{Estimation, Gaussian};
 use dynamac_core::pose::{self, Pose};
 use dynamac_trainer::gmm::{
-    Component, EmOptions, Euclidean, Manifold, Mixture, TimePose, TimedPose,
+    Component, EmOptions, Euclidean, Manifold, Mixture, Shape, TimePose, TimedPose,
 };
 use dynamac_trainer::stream::{BasePolicy, StreamModel, TapasGmm};
 use nalgebra::{Matrix6, SMatrix, SVector, Translation3, UnitQuaternion, Vector3, Vector6};
@@ -103,6 +103,7 @@ fn em_matches_scikit_learn_on_euclidean_data() {
         tol: 0.0,
         floor: 1e-6,
         mean_iter: 1,
+        shape: Shape::Full,
     };
     let (ours, trace) = init.clone().em(&Euclidean, &data, &opts).unwrap();
     assert_eq!(trace.log_likelihood.len(), iterations);
@@ -146,7 +147,9 @@ fn em_matches_scikit_learn_on_euclidean_data() {
 }
 
 /// A rigid change of the world (turn and shift) applied to every datum moves every mean by
-/// it, turns the position block of every covariance, and leaves the weights alone.
+/// it, turns the position block of every covariance, and leaves the weights alone (with full
+/// covariances; the default diagonal residuals are equivariant only to axis permutations, as
+/// MiDiGaP's diagonal covariances are).
 #[test]
 fn turning_every_datum_turns_the_means() {
     let mut rng = ChaCha8Rng::seed_from_u64(11);
@@ -163,9 +166,13 @@ fn turning_every_datum_turns_the_means() {
             pose: g * x.pose,
         })
         .collect();
-    let opts = EmOptions::default();
+    // Full covariances: a diagonal residual is diagonal only in the frame it was fitted in.
+    let opts = EmOptions {
+        shape: Shape::Full,
+        ..EmOptions::default()
+    };
     let fit = |d: &[TimedPose]| {
-        Mixture::k_bins(d, 6, opts.floor)
+        Mixture::k_bins(d, 6, opts.floor, opts.shape)
             .unwrap()
             .em(&TimePose, d, &opts)
             .unwrap()
@@ -223,7 +230,7 @@ fn concentrated_rotations_agree_with_tangent_space_euclidean_em() {
         tol: 0.0,
         ..EmOptions::default()
     };
-    let init = Mixture::k_bins(&data, 3, opts.floor).unwrap();
+    let init = Mixture::k_bins(&data, 3, opts.floor, opts.shape).unwrap();
     let init_flat = Mixture {
         components: init
             .components
@@ -253,12 +260,19 @@ fn concentrated_rotations_agree_with_tangent_space_euclidean_em() {
 
 /// EM never lowers the likelihood, on curved data with large rotations.
 ///
-/// Up to rounding (1e-9 of itself) without a regularisation floor (1e-16 here): the floor
-/// makes each M step maximise a slightly different function, and with the default 1e-8 the
-/// likelihood can dip near convergence, by less than 1e-6 of itself.
+/// With full covariances and no regularisation floor (1e-16 here), up to rounding (1e-9 of
+/// itself). On S3 this is not guaranteed (the M step's Karcher mean and tangent covariance
+/// are not the exact maximiser of a density on the sphere), and the floor makes each M step
+/// maximise a slightly different function; with the default floor, and with the default
+/// diagonal residuals, the likelihood may dip near convergence by less than 1e-6 of itself.
 #[test]
 fn em_never_lowers_the_log_likelihood() {
-    for (floor, slack) in [(1e-16, 1e-9), (EmOptions::default().floor, 1e-6)] {
+    let floor = EmOptions::default().floor;
+    for (shape, floor, slack) in [
+        (Shape::Full, 1e-16, 1e-9),
+        (Shape::Full, floor, 1e-6),
+        (Shape::DiagonalGivenFirst, floor, 1e-6),
+    ] {
         for seed in 0..12 {
             let mut rng = ChaCha8Rng::seed_from_u64(100 + seed);
             let noise = [0.001, 0.01, 0.05][seed as usize % 3];
@@ -273,10 +287,11 @@ fn em_never_lowers_the_log_likelihood() {
                 max_iter: 25,
                 tol: 0.0,
                 floor,
+                shape,
                 ..EmOptions::default()
             };
             let k = 2 + seed as usize % 5;
-            let (m, trace) = Mixture::k_bins(&data, k, opts.floor)
+            let (m, trace) = Mixture::k_bins(&data, k, opts.floor, opts.shape)
                 .unwrap()
                 .em(&TimePose, &data, &opts)
                 .unwrap();
@@ -284,7 +299,7 @@ fn em_never_lowers_the_log_likelihood() {
             for w in ll.windows(2) {
                 assert!(
                     w[1] >= w[0] - slack * w[0].abs().max(1.0),
-                    "floor {floor:e}, seed {seed}: log-likelihood fell from {} to {}",
+                    "{shape:?}, floor {floor:e}, seed {seed}: log-likelihood fell from {} to {}",
                     w[0],
                     w[1]
                 );
