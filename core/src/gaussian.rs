@@ -46,6 +46,24 @@ pub struct Estimation {
     pub floor: f64,
     /// Use the unbiased 1/(N−1) (for weights: 1/(1−Σw²)) correction.
     pub unbiased: bool,
+    /// From fewer samples than this, a diagonal covariance has one variance per block
+    /// (position, rotation), the mean of its three axes'.
+    ///
+    /// Two demos differ by one vector per step, and how its length splits among the axes is
+    /// only the direction it happens to point: where the two demos cross in one axis, that
+    /// axis looks as precise as the floor, and the frame takes over the product there. On
+    /// DynaBench (seed 0, 50 episodes) DynaMAC from two demos scores 0.59 / 0.60 dynamic /
+    /// static with per-axis variances and 0.98 / 1.00 with per-block ones
+    /// (docs/benchmark.md, "Two demonstrations"); from three, per-axis variances do as well
+    /// (0.98 / 1.00) and keep what the demos say about the axes.
+    #[serde(default = "Estimation::default_isotropic_below")]
+    pub isotropic_below: usize,
+}
+
+impl Estimation {
+    fn default_isotropic_below() -> usize {
+        3
+    }
 }
 
 impl Default for Estimation {
@@ -54,6 +72,7 @@ impl Default for Estimation {
             kind: CovarianceKind::Diagonal,
             floor: 1e-10,
             unbiased: true,
+            isotropic_below: Self::default_isotropic_below(),
         }
     }
 }
@@ -282,6 +301,14 @@ impl Gaussian {
             let sw2: f64 = w.iter().map(|v| v * v).sum();
             if sw2 < 1.0 {
                 cov /= 1.0 - sw2;
+            }
+        }
+        if opts.kind == CovarianceKind::Diagonal && n < opts.isotropic_below {
+            for b in [0, 3] {
+                let mean = (cov[(b, b)] + cov[(b + 1, b + 1)] + cov[(b + 2, b + 2)]) / 3.0;
+                for k in b..b + 3 {
+                    cov[(k, k)] = mean;
+                }
             }
         }
         for k in 0..6 {
