@@ -243,12 +243,13 @@ impl Studio {
         let Some(result) = job.poll() else {
             return;
         };
+        let took = job.elapsed_s();
         self.opening = None;
         let path = self.datasets.opening_path.take().unwrap_or_default();
         match result {
             Ok(loaded) => {
                 self.info(format!(
-                    "opened {} ({} episodes, {} trained on)",
+                    "opened {} in {took:.1} s ({} episodes, {} trained on)",
                     path.display(),
                     loaded.dir.episodes().len(),
                     loaded.dataset.demos.len()
@@ -343,8 +344,12 @@ impl Studio {
     fn status(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
             if let Some(job) = &self.opening {
-                ui.spinner();
-                ui.label(format!("{} {:.1} s", job.what, job.elapsed_s()));
+                // A ticking clock rather than a spinner: a spinner repaints every frame, and
+                // on a software renderer that took a core from the decode (a lab-scale first
+                // open: 5.8 s with it, docs/perf.md).
+                ui.label(format!("{} … {:.1} s", job.what, job.elapsed_s()));
+                ui.ctx()
+                    .request_repaint_after(std::time::Duration::from_millis(250));
             }
             match self.messages.last() {
                 Some(m) if m.error => {
