@@ -347,7 +347,11 @@ impl Studio {
                 // A ticking clock rather than a spinner: a spinner repaints every frame, and
                 // on a software renderer that took a core from the decode (a lab-scale first
                 // open: 5.8 s with it, docs/perf.md).
-                ui.label(format!("{} … {:.1} s", job.what, job.elapsed_s()));
+                let what = match &self.datasets.opening_path {
+                    Some(p) => format!("{} {}", job.what, p.display()),
+                    None => job.what.to_string(),
+                };
+                ui.label(format!("{what} … {:.1} s", job.elapsed_s()));
                 ui.ctx()
                     .request_repaint_after(std::time::Duration::from_millis(250));
             }
