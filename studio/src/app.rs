@@ -417,8 +417,14 @@ impl Studio {
         if self.help_open {
             self.help(&ctx);
         }
-        if self.busy() || self.record.session.is_some() || self.ros_connected() {
+        if self.record.session.is_some() || self.ros_connected() {
+            // Live data: redraw at ~30 fps.
             ctx.request_repaint_after(std::time::Duration::from_millis(30));
+        } else if self.busy() {
+            // A background job: its clock and progress need a few frames a second, and each
+            // job asks for a frame when it finishes. At 30 fps a software renderer took a core
+            // from the job itself (a lab-scale first open: 4.8 s at 30 fps, docs/perf.md).
+            ctx.request_repaint_after(std::time::Duration::from_millis(250));
         }
     }
 
