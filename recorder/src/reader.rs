@@ -346,8 +346,13 @@ impl<'a> ByTopic<'a> {
         Ok((channel_topic, ignored))
     }
 
-    fn new(path: &'a Path, scan: &'a Scan, map: &TopicMap) -> Result<Self> {
-        let (channel_topic, _) = Self::check(path, scan, map)?;
+    /// The per-topic lists of the channels [`Self::check`] returned.
+    fn new(
+        path: &'a Path,
+        scan: &'a Scan,
+        map: &TopicMap,
+        channel_topic: &BTreeMap<u16, String>,
+    ) -> Self {
         let names: Vec<(String, MsgType)> = map
             .channels()
             .into_iter()
@@ -356,7 +361,7 @@ impl<'a> ByTopic<'a> {
             .collect();
         // Messages are sorted into per-topic lists through a table indexed by channel id:
         // a map keyed by topic name cost a string comparison per message.
-        let slot_of = slot_table(&channel_topic, |t| names.iter().position(|(n, _)| n == t));
+        let slot_of = slot_table(channel_topic, |t| names.iter().position(|(n, _)| n == t));
         let mut counts = vec![0usize; names.len()];
         for m in &scan.messages {
             if let Some(c) = counts.get_mut(slot_of[usize::from(m.channel_id)]) {
@@ -378,7 +383,7 @@ impl<'a> ByTopic<'a> {
             .zip(lists)
             .map(|((t, ty), v)| (t, (ty, v)))
             .collect();
-        Ok(Self { path, scan, topics })
+        Self { path, scan, topics }
     }
 
     fn present(&self, topic: &str) -> bool {
@@ -749,7 +754,7 @@ pub(crate) fn interpret(
         }
     }
     let mut decoded = decode_in_file_order(path, scan, &channel_topic, &wants, &mut zero_stamps);
-    let by = ByTopic::new(path, scan, map)?;
+    let by = ByTopic::new(path, scan, map, &channel_topic);
     let mut take = |topic: &str, reading: Reading| -> Decoded {
         decoded
             .remove(&(topic.to_string(), reading))
