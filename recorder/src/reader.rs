@@ -346,16 +346,19 @@ impl<'a> ByTopic<'a> {
         Ok((channel_topic, ignored))
     }
 
-    /// The per-topic lists of the channels [`Self::check`] returned.
+    /// The per-topic lists, in log-time order, of the `listed` topics among the channels
+    /// [`Self::check`] returned (the topics [`decode_in_file_order`] does not read).
     fn new(
         path: &'a Path,
         scan: &'a Scan,
         map: &TopicMap,
         channel_topic: &BTreeMap<u16, String>,
+        listed: &[&str],
     ) -> Self {
         let names: Vec<(String, MsgType)> = map
             .channels()
             .into_iter()
+            .filter(|(t, _)| listed.contains(&t.as_str()))
             .collect::<BTreeMap<_, _>>()
             .into_iter()
             .collect();
@@ -754,7 +757,13 @@ pub(crate) fn interpret(
         }
     }
     let mut decoded = decode_in_file_order(path, scan, &channel_topic, &wants, &mut zero_stamps);
-    let by = ByTopic::new(path, scan, map, &channel_topic);
+    let tf_topics: Vec<&str> = map
+        .objects
+        .values()
+        .filter(|src| matches!(src, ObjectSource::Tf { .. }))
+        .map(|src| src.topic())
+        .collect();
+    let by = ByTopic::new(path, scan, map, &channel_topic, &tf_topics);
     let mut take = |topic: &str, reading: Reading| -> Decoded {
         decoded
             .remove(&(topic.to_string(), reading))
