@@ -18,6 +18,7 @@ pub mod import;
 #[cfg(feature = "ros2")]
 pub mod live;
 pub mod msg;
+mod predecode;
 pub mod reader;
 pub mod recover;
 mod rosbag2;

@@ -28,10 +28,9 @@ use dynamac_core::pose::from_parts_checked;
 use dynamac_core::{ArmTrack, Demonstration, GroundTruth, Pose, PoseTrack, ScalarTrack};
 
 use crate::error::{RecorderError, Result};
-use crate::msg::{
-    JointState, MESSAGE_ENCODING, MsgType, PoseStamped, RosMessage, RosPose, StringMsg, TfMessage,
-};
-use crate::scan::{self, Scan, ScannedMessage};
+use crate::msg::{MESSAGE_ENCODING, MsgType, RosMessage, RosPose, StringMsg, TfMessage};
+use crate::predecode::{Decoded, Reading, Samples, TopicDecoders, Want, stamp_or_log, wants_of};
+use crate::scan::{self, Decoding, Predecode, Scan, ScannedMessage};
 use crate::topics::{ObjectSource, TopicMap};
 use crate::writer::{EPISODE_METADATA, EpisodeMeta, GROUND_TRUTH_METADATA};
 
@@ -98,10 +97,18 @@ pub enum CameraImage {
 /// [`read_episode`] and every camera frame of the episode, in file order, for review. (The
 /// demonstration reader skips image payloads so a demonstration stays as small as its poses.)
 pub fn read_episode_with_cameras(path: &Path) -> Result<(Episode, Vec<CameraFrame>)> {
-    let mut scan = scan::scan_file(path, scan::Payloads::All)?;
-    let ep = episode_from_scan(path, &mut scan)?;
+    let mut scan = scan::scan_file(path, scan::Payloads::All, Predecode::Off)?;
+    let ep = episode_from_scan(path, &mut scan)?.ok_or_else(|| unread(path))?;
     let frames = camera_frames(path, &scan, &ep.topics, ep.time_origin_ns)?;
     Ok((ep, frames))
+}
+
+/// A scan that kept every payload cannot need reading again; this names the file if it did.
+fn unread(path: &Path) -> RecorderError {
+    RecorderError::Metadata {
+        path: path.to_path_buf(),
+        problem: "the file's messages could not be read in one pass".to_string(),
+    }
 }
 
 fn camera_frames(
@@ -159,12 +166,23 @@ fn camera_frames(
 
 /// Reads an episode written by this crate, interpreting it with the topic map stored in its
 /// `dynamac_episode` metadata.
+///
+/// The pose and gripper topics are decoded while the file is scanned, with the topic map of
+/// the episode record our writer puts before the first message; a file whose final record
+/// maps other topics (or whose topics the scan could not decode whole) is read again
+/// keeping every payload.
 pub fn read_episode(path: &Path) -> Result<Episode> {
-    let mut scan = scan::scan_file(path, scan::Payloads::SkipImages)?;
-    episode_from_scan(path, &mut scan)
+    let mut scan = scan::scan_file(path, scan::Payloads::SkipImages, Predecode::EpisodeRecord)?;
+    if let Some(ep) = episode_from_scan(path, &mut scan)? {
+        return Ok(ep);
+    }
+    tracing::debug!(path = %path.display(), "reading again, keeping payloads");
+    let mut scan = scan::scan_file(path, scan::Payloads::SkipImages, Predecode::Off)?;
+    episode_from_scan(path, &mut scan)?.ok_or_else(|| unread(path))
 }
 
-fn episode_from_scan(path: &Path, scan: &mut Scan) -> Result<Episode> {
+/// The episode of a scan, or `None` when what it decoded is not what the map reads.
+fn episode_from_scan(path: &Path, scan: &mut Scan) -> Result<Option<Episode>> {
     let (meta, topics, status) =
         episode_meta(path, scan)?.ok_or_else(|| RecorderError::Metadata {
             path: path.to_path_buf(),
@@ -172,14 +190,17 @@ fn episode_from_scan(path: &Path, scan: &mut Scan) -> Result<Episode> {
                 "no {EPISODE_METADATA} record (not written by dynamac; import it with a topic map)"
             ),
         })?;
-    let mut ep = interpret(path, scan, &topics, Some(meta))?;
-    ep.status = Some(status);
-    Ok(ep)
+    let ep = interpret(path, scan, &topics, Some(meta))?;
+    Ok(ep.map(|mut ep| {
+        ep.status = Some(status);
+        ep
+    }))
 }
 
 /// Reads an episode (or any rosbag2 MCAP) with an explicit topic map.
 pub fn read_episode_with(path: &Path, topics: &TopicMap) -> Result<Episode> {
-    let mut scan = scan::scan_file(path, scan::Payloads::SkipImages)?;
+    let wants = Predecode::Wants(wants_of(topics));
+    let mut scan = scan::scan_file(path, scan::Payloads::SkipImages, wants)?;
     let (meta, status) = match episode_meta(path, &scan) {
         Ok(Some((m, _, st))) => (Some(m), Some(st)),
         Ok(None) => (None, None),
@@ -188,9 +209,15 @@ pub fn read_episode_with(path: &Path, topics: &TopicMap) -> Result<Episode> {
             (None, None)
         }
     };
-    let mut ep = interpret(path, &mut scan, topics, meta)?;
-    ep.status = status;
-    Ok(ep)
+    let ep = match interpret(path, &mut scan, topics, meta.clone())? {
+        Some(ep) => ep,
+        None => {
+            tracing::debug!(path = %path.display(), "reading again, keeping payloads");
+            let mut scan = scan::scan_file(path, scan::Payloads::SkipImages, Predecode::Off)?;
+            interpret(path, &mut scan, topics, meta)?.ok_or_else(|| unread(path))?
+        }
+    };
+    Ok(Episode { status, ..ep })
 }
 
 /// A simulator's ground truth stored in the episode, if any.
@@ -279,28 +306,6 @@ struct ByTopic<'a> {
     scan: &'a Scan,
     topics: BTreeMap<String, (MsgType, Vec<&'a ScannedMessage>)>,
 }
-
-/// How [`ByTopic::decode_in_file_order`] reads a topic.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-enum Reading {
-    /// `PoseStamped`: stamp and pose.
-    Pose,
-    /// `JointState`: stamp and the sum of the arm's gripper joints.
-    GripperSum,
-}
-
-/// The samples of one topic read as a [`Reading`]: (header stamp, or log time when the
-/// stamp is zero, in ns; value).
-enum Samples {
-    Poses(Vec<(i64, RosPose)>),
-    Gripper {
-        samples: Vec<(i64, f64)>,
-        /// Messages without every gripper joint.
-        lacking: usize,
-    },
-}
-
-type Decoded = Result<Samples>;
 
 impl<'a> ByTopic<'a> {
     /// The channels of the map's topics (id to topic), each checked for its type and
@@ -441,145 +446,39 @@ fn slot_table(
     slot_of
 }
 
-/// Several topics decoded in one pass over the messages in file order, each into the
-/// samples it is read for, in log-time order; the payloads decoded are taken out of the scan.
+/// The `wants` decoded from the messages a scan kept, in one pass in file order; the
+/// payloads decoded are taken out of the scan.
 ///
 /// File order walks the payloads front to back; decoding one topic at a time jumped through
 /// ~50 MB of them per topic, and the cache misses were a third of the decode time. Taking
-/// each payload frees a chunk's buffer as soon as its last message is read, so an episode
-/// never holds its payloads and its samples whole at once. A topic's first error is kept
-/// for it, so each caller still sees the error of its own topic when it asks for it.
+/// each payload frees a chunk's buffer as soon as its last message is read.
 fn decode_in_file_order(
     path: &Path,
     scan: &mut Scan,
     channel_topic: &BTreeMap<u16, String>,
-    wants: &[(String, Reading, &[String])],
-    zero_stamps: &mut usize,
-) -> BTreeMap<(String, Reading), Decoded> {
-    // Slots are distinct topics; each want reads one slot.
-    let mut topics: Vec<&String> = wants.iter().map(|(t, _, _)| t).collect();
-    topics.sort();
-    topics.dedup();
-    let slot_of = slot_table(channel_topic, |t| topics.iter().position(|n| *n == t));
-    let want_slot: Vec<usize> = wants
-        .iter()
-        .map(|(t, _, _)| topics.iter().position(|n| *n == t).unwrap_or(usize::MAX))
-        .collect();
-    let mut count = vec![0usize; topics.len()];
-    let mut in_order = vec![true; topics.len()];
-    let mut last = vec![0u64; topics.len()];
+    wants: Vec<Want>,
+) -> TopicDecoders {
+    let mut dec = TopicDecoders::new(path, wants);
+    let slot_of = slot_table(channel_topic, |t| dec.slot(t));
+    let mut count = BTreeMap::<usize, usize>::new();
     for m in &scan.messages {
         let s = slot_of[usize::from(m.channel_id)];
         if s != usize::MAX {
-            count[s] += 1;
-            in_order[s] &= m.log_time >= last[s];
-            last[s] = m.log_time;
+            *count.entry(s).or_insert(0) += 1;
         }
     }
-    struct Out {
-        index: usize,
-        samples: Decoded,
-        /// Log times of the samples, kept only for a topic out of log-time order in the file.
-        log_times: Option<Vec<u64>>,
+    for (s, n) in count {
+        dec.reserve(s, n);
     }
-    let mut out: Vec<Out> = wants
-        .iter()
-        .zip(&want_slot)
-        .map(|((_, reading, _), s)| {
-            let n = count.get(*s).copied().unwrap_or(0);
-            let samples = match reading {
-                Reading::Pose => Samples::Poses(Vec::with_capacity(n)),
-                Reading::GripperSum => Samples::Gripper {
-                    samples: Vec::with_capacity(n),
-                    lacking: 0,
-                },
-            };
-            let log_times = (!in_order.get(*s).copied().unwrap_or(true)).then(Vec::new);
-            Out {
-                index: 0,
-                samples: Ok(samples),
-                log_times,
-            }
-        })
-        .collect();
     for m in &mut scan.messages {
         let s = slot_of[usize::from(m.channel_id)];
         if s == usize::MAX {
             continue;
         }
-        for (((topic, _, joints), o), _) in wants
-            .iter()
-            .zip(out.iter_mut())
-            .zip(&want_slot)
-            .filter(|(_, ws)| **ws == s)
-        {
-            let Ok(samples) = &mut o.samples else {
-                continue;
-            };
-            let r = match samples {
-                Samples::Poses(v) => PoseStamped::stamp_and_pose(&m.data).map(|(st, p)| {
-                    v.push((stamp_or_log(st.as_nanos(), m.log_time, zero_stamps), p));
-                    true
-                }),
-                Samples::Gripper { samples, lacking } => {
-                    JointState::stamp_and_position_sum(&m.data, joints).map(|(st, sum)| match sum {
-                        Some(x) => {
-                            samples.push((stamp_or_log(st.as_nanos(), m.log_time, zero_stamps), x));
-                            true
-                        }
-                        None => {
-                            *lacking += 1;
-                            false
-                        }
-                    })
-                }
-            };
-            match r {
-                Ok(kept) => {
-                    if kept && let Some(l) = &mut o.log_times {
-                        l.push(m.log_time);
-                    }
-                }
-                Err(source) => {
-                    o.samples = Err(RecorderError::Cdr {
-                        path: path.to_path_buf(),
-                        topic: topic.clone(),
-                        index: o.index,
-                        log_time_ns: m.log_time,
-                        source,
-                    })
-                }
-            }
-            o.index += 1;
-        }
+        dec.feed(s, m.log_time, &m.data);
         m.data = bytes::Bytes::new();
     }
-    wants
-        .iter()
-        .zip(out)
-        .map(|((t, r, _), o)| {
-            let mut samples = o.samples;
-            if let (Ok(s), Some(l)) = (&mut samples, o.log_times) {
-                s.sort_by_log_time(&l);
-            }
-            ((t.clone(), *r), samples)
-        })
-        .collect()
-}
-
-impl Samples {
-    /// Puts samples in the order of their log times `l` (stable, as the per-topic lists).
-    fn sort_by_log_time(&mut self, l: &[u64]) {
-        fn permute<T: Clone>(v: &mut Vec<T>, l: &[u64]) {
-            let mut order: Vec<usize> = (0..v.len()).collect();
-            order.sort_by_key(|i| l.get(*i).copied().unwrap_or(u64::MAX));
-            *v = order.iter().map(|i| v[*i].clone()).collect();
-        }
-        match self {
-            Samples::Poses(v) => permute(v, l),
-            Samples::Gripper { samples, .. } => permute(samples, l),
-        }
-    }
+    dec
 }
 
 /// Raw samples of one track before rebasing: (stamp ns, value).
@@ -587,15 +486,6 @@ struct Raw<T> {
     what: String,
     topic: String,
     samples: Vec<(i64, T)>,
-}
-
-fn stamp_or_log(stamp_ns: i64, log_time: u64, zero_stamps: &mut usize) -> i64 {
-    if stamp_ns == 0 {
-        *zero_stamps += 1;
-        i64::try_from(log_time).unwrap_or(i64::MAX)
-    } else {
-        stamp_ns
-    }
 }
 
 struct Ctx<'a> {
@@ -724,14 +614,14 @@ pub(crate) fn interpret(
     scan: &mut Scan,
     map: &TopicMap,
     meta: Option<EpisodeMeta>,
-) -> Result<Episode> {
+) -> Result<Option<Episode>> {
     let mut cx = Ctx {
         path,
         report: ReadReport {
             complete: scan.complete,
             damage: scan.damage.clone(),
             chunks: scan.chunks_kept,
-            messages_total: scan.messages.len(),
+            messages_total: scan.message_count(),
             ..Default::default()
         },
     };
@@ -739,24 +629,19 @@ pub(crate) fn interpret(
         let d = scan.damage.clone().unwrap_or_default();
         cx.warn(format!(
             "damaged or unfinished file recovered: kept {} messages from {} complete chunks ({d})",
-            scan.messages.len(),
+            scan.message_count(),
             scan.chunks_kept
         ));
     }
     let (channel_topic, ignored) = ByTopic::check(path, scan, map)?;
     cx.report.ignored_topics = ignored;
-    let mut zero_stamps = 0usize;
-    let mut wants: Vec<(String, Reading, &[String])> = Vec::new();
-    for t in map.arms.values() {
-        wants.push((t.ee_pose.clone(), Reading::Pose, &[]));
-        wants.push((t.gripper.clone(), Reading::GripperSum, &t.gripper_joints));
-    }
-    for src in map.objects.values() {
-        if let ObjectSource::Pose { topic } = src {
-            wants.push((topic.clone(), Reading::Pose, &[]));
-        }
-    }
-    let mut decoded = decode_in_file_order(path, scan, &channel_topic, &wants, &mut zero_stamps);
+    let wants = wants_of(map);
+    let decoders = match scan.take_decoded(&wants) {
+        Decoding::Done(d) => d,
+        Decoding::Kept => decode_in_file_order(path, scan, &channel_topic, wants),
+        Decoding::Unusable => return Ok(None),
+    };
+    let (mut decoded, mut zero_stamps) = decoders.finish();
     let tf_topics: Vec<&str> = map
         .objects
         .values()
@@ -943,7 +828,7 @@ pub(crate) fn interpret(
             None => ground_truth_topic(path, scan, map, origin)?,
         },
     };
-    Ok(Episode {
+    Ok(Some(Episode {
         path: path.to_path_buf(),
         demo,
         meta,
@@ -951,5 +836,258 @@ pub(crate) fn interpret(
         topics: map.clone(),
         time_origin_ns: origin,
         report: cx.report,
-    })
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    //! Decoding while scanning ([`crate::predecode`]) against decoding the kept payloads
+    //! afterwards: the same episode, report and errors, on files that exercise each way out.
+
+    use std::collections::BTreeMap;
+    use std::path::Path;
+
+    use super::*;
+    use crate::msg::{Header, JointState, PoseStamped, RosMessage};
+
+    fn map(ee: &str) -> TopicMap {
+        let text = format!(
+            "[arms.arm]\nee_pose = \"{ee}\"\ngripper = \"/g\"\ngripper_joints = [\"f\"]\n\
+             [objects.cup]\nkind = \"pose\"\ntopic = \"/cup\"\n"
+        );
+        TopicMap::from_toml_str(&text, Path::new("map.toml")).expect("map")
+    }
+
+    /// What a file's messages are like.
+    #[derive(Default)]
+    struct Bag {
+        /// Message order (indices of the 1 kHz samples).
+        order: Vec<usize>,
+        /// Episode records written before and after the messages: (map, status).
+        records: Vec<(TopicMap, &'static str, bool)>,
+        /// A pose message whose payload is cut short.
+        bad_at: Option<usize>,
+        /// Gripper messages without the gripper joint.
+        lacking_every: Option<usize>,
+    }
+
+    fn write(path: &Path, bag: &Bag) {
+        let f = std::io::BufWriter::new(std::fs::File::create(path).expect("create"));
+        let mut w = mcap::WriteOptions::new()
+            .profile("ros2")
+            .chunk_size(Some(4096))
+            .create(f)
+            .expect("writer");
+        let ps = w
+            .add_schema(
+                MsgType::PoseStamped.name(),
+                "ros2msg",
+                MsgType::PoseStamped.definition().as_bytes(),
+            )
+            .expect("schema");
+        let js = w
+            .add_schema(
+                MsgType::JointState.name(),
+                "ros2msg",
+                MsgType::JointState.definition().as_bytes(),
+            )
+            .expect("schema");
+        let none = BTreeMap::new();
+        let ch: Vec<u16> = ["/ee", "/ee2", "/cup"]
+            .iter()
+            .map(|t| w.add_channel(ps, t, "cdr", &none).expect("channel"))
+            .collect();
+        let g = w.add_channel(js, "/g", "cdr", &none).expect("channel");
+        let record = |w: &mut mcap::Writer<_>, (m, status, _): &(TopicMap, &str, bool)| {
+            let meta = EpisodeMeta::new("t", m);
+            w.write_metadata(&mcap::records::Metadata {
+                name: EPISODE_METADATA.into(),
+                metadata: meta.to_record(m, status),
+            })
+            .expect("metadata");
+        };
+        for r in bag.records.iter().filter(|r| r.2) {
+            record(&mut w, r);
+        }
+        for &i in &bag.order {
+            let t = 1_000_000_000 + 1_000_000 * i as u64;
+            let a = 0.01 * i as f64;
+            let mut p = PoseStamped {
+                header: Header::new(t as i64, "world"),
+                pose: RosPose::default(),
+            };
+            p.pose.position.x = a;
+            p.pose.orientation.w = a.cos();
+            p.pose.orientation.z = a.sin();
+            let mut pose = p.to_cdr();
+            if bag.bad_at == Some(i) {
+                pose.truncate(pose.len() / 2);
+            }
+            let joint = JointState {
+                header: Header::new(t as i64, ""),
+                name: if bag.lacking_every.is_some_and(|k| i % k == 0) {
+                    vec!["other".into()]
+                } else {
+                    vec!["f".into()]
+                },
+                position: vec![0.001 * i as f64],
+                ..Default::default()
+            }
+            .to_cdr();
+            let msgs = [(ch[0], &pose), (ch[1], &pose), (ch[2], &pose), (g, &joint)];
+            for (channel_id, data) in msgs {
+                let h = mcap::records::MessageHeader {
+                    channel_id,
+                    sequence: i as u32,
+                    log_time: t,
+                    publish_time: t,
+                };
+                w.write_to_known_channel(&h, data).expect("msg");
+            }
+        }
+        for r in bag.records.iter().filter(|r| !r.2) {
+            record(&mut w, r);
+        }
+        w.finish().expect("finish");
+    }
+
+    /// The episode as `Debug` text, or its error.
+    fn shown(r: Result<Episode>) -> String {
+        match r {
+            Ok(e) => format!("{:?}\n{:?}\n{:?}", e.demo, e.report, e.topics),
+            Err(e) => format!("error: {e}"),
+        }
+    }
+
+    /// (decoded while scanning, from kept payloads, whether the scan decoded anything).
+    fn both(path: &Path, with: Option<&TopicMap>) -> (String, String, bool) {
+        let kept = || -> Result<Episode> {
+            let mut scan = scan::scan_file(path, scan::Payloads::SkipImages, Predecode::Off)?;
+            assert_eq!(scan.message_count(), scan.messages.len());
+            let ep = match with {
+                Some(m) => interpret(path, &mut scan, m, None)?,
+                None => episode_from_scan(path, &mut scan)?,
+            };
+            Ok(ep.expect("a scan that kept payloads decodes"))
+        };
+        let plan = match with {
+            Some(m) => Predecode::Wants(wants_of(m)),
+            None => Predecode::EpisodeRecord,
+        };
+        let scan = scan::scan_file(path, scan::Payloads::SkipImages, plan).expect("scan");
+        let decoded = scan.message_count() > scan.messages.len();
+        let streamed = match with {
+            Some(m) => read_episode_with(path, m).map(|e| Episode { status: None, ..e }),
+            None => read_episode(path),
+        };
+        (shown(streamed), shown(kept()), decoded)
+    }
+
+    fn in_order(n: usize) -> Vec<usize> {
+        (0..n).collect()
+    }
+
+    #[test]
+    fn an_episode_decoded_while_scanned_is_the_one_decoded_afterwards() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let p = dir.path().join("e.mcap");
+        let m = map("/ee");
+        write(
+            &p,
+            &Bag {
+                order: in_order(600),
+                records: vec![(m.clone(), "recording", true), (m, "complete", false)],
+                ..Bag::default()
+            },
+        );
+        let (a, b, decoded) = both(&p, None);
+        assert!(decoded, "the episode record precedes the messages");
+        assert!(!a.starts_with("error"), "{a}");
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn out_of_order_files_errors_and_lacking_joints_read_the_same_both_ways() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let m = map("/ee");
+        let mut shuffled: Vec<usize> = (0..300).step_by(7).collect();
+        shuffled.extend((0..300).rev().filter(|i| i % 7 != 0));
+        let cases = [
+            (
+                "shuffled",
+                Bag {
+                    order: shuffled,
+                    ..Bag::default()
+                },
+            ),
+            (
+                "bad",
+                Bag {
+                    order: in_order(300),
+                    bad_at: Some(123),
+                    ..Bag::default()
+                },
+            ),
+            (
+                "lacking",
+                Bag {
+                    order: in_order(300),
+                    lacking_every: Some(10),
+                    ..Bag::default()
+                },
+            ),
+        ];
+        for (name, bag) in cases {
+            let p = dir.path().join(format!("{name}.mcap"));
+            write(&p, &bag);
+            let (a, b, decoded) = both(&p, Some(&m));
+            assert!(decoded, "{name}");
+            assert_eq!(a, b, "{name}");
+            if name == "bad" {
+                assert!(a.contains("message 123"), "{a}");
+            } else {
+                assert!(!a.starts_with("error"), "{name}: {a}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_file_whose_last_episode_record_maps_other_topics_is_read_again() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let p = dir.path().join("e.mcap");
+        write(
+            &p,
+            &Bag {
+                order: in_order(300),
+                records: vec![
+                    (map("/ee"), "recording", true),
+                    (map("/ee2"), "complete", false),
+                ],
+                ..Bag::default()
+            },
+        );
+        let (a, b, decoded) = both(&p, None);
+        assert!(decoded, "decoded with the first record's map");
+        assert!(a.contains("/ee2"), "{a}");
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn a_file_without_an_episode_record_before_its_messages_keeps_payloads() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let p = dir.path().join("e.mcap");
+        let m = map("/ee");
+        write(
+            &p,
+            &Bag {
+                order: in_order(300),
+                records: vec![(m, "complete", false)],
+                ..Bag::default()
+            },
+        );
+        let (a, b, decoded) = both(&p, None);
+        assert!(!decoded);
+        assert!(!a.starts_with("error"), "{a}");
+        assert_eq!(a, b);
+    }
 }

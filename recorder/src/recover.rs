@@ -54,7 +54,7 @@ pub fn recover(path: &Path) -> Result<RecoveryReport> {
 
 /// Recovers `path` into `output`; refuses to overwrite an existing file.
 pub fn recover_to(path: &Path, output: &Path) -> Result<RecoveryReport> {
-    let s = scan::scan_file(path, scan::Payloads::All)?;
+    let s = scan::scan_file(path, scan::Payloads::All, scan::Predecode::Off)?;
     if s.channels.is_empty() {
         return Err(RecorderError::Unrecoverable {
             path: path.to_path_buf(),

@@ -13,6 +13,7 @@ use bytes::Bytes;
 use mcap::records::{self, Record};
 
 use crate::error::{RecorderError, Result};
+use crate::predecode::{TopicDecoders, Want};
 
 /// A schema record.
 #[derive(Debug, Clone)]
@@ -62,9 +63,152 @@ pub(crate) struct Scan {
     pub payloads: Payloads,
     /// Per channel, whether its payloads are dropped (decided once, not per message).
     skipped_channels: BTreeMap<u16, bool>,
+    /// Whether pose and gripper topics are decoded as they are read.
+    predecode: Predecode,
+    /// Messages per channel as the file's statistics state them (a capacity hint).
+    stated_counts: BTreeMap<u16, u64>,
+    /// The file, for the errors decoding names.
+    path: std::path::PathBuf,
+}
+
+/// Whether and how a scan decodes the pose and gripper topics as it reads them
+/// ([`crate::predecode`]), instead of keeping their payloads.
+#[derive(Default)]
+pub(crate) enum Predecode {
+    /// Every payload is kept.
+    #[default]
+    Off,
+    /// With the topic map of the episode record that precedes the first message, as our
+    /// writer puts it (a file without one keeps every payload).
+    EpisodeRecord,
+    /// With these topics.
+    Wants(Vec<Want>),
+    /// Decoding since the first message.
+    Active {
+        decoders: TopicDecoders,
+        /// Per channel, the decoders' slot or `None` (kept), decided at its first message.
+        slots: BTreeMap<u16, Option<usize>>,
+        /// A message of a decoded topic was kept (a channel of the wrong type, or a message
+        /// before its channel): the decoded samples are not the whole topic.
+        spoiled: bool,
+    },
+    /// No topic map was known at the first message: every payload was kept.
+    Unavailable,
+}
+
+impl std::fmt::Debug for Predecode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Predecode::Off => "Off",
+            Predecode::EpisodeRecord => "EpisodeRecord",
+            Predecode::Wants(_) => "Wants",
+            Predecode::Active { .. } => "Active",
+            Predecode::Unavailable => "Unavailable",
+        })
+    }
+}
+
+/// What a scan's decoding gives the reader ([`Scan::take_decoded`]).
+pub(crate) enum Decoding {
+    /// Nothing was decoded while scanning: the payloads are in [`Scan::messages`].
+    Kept,
+    /// The wanted topics, decoded.
+    Done(TopicDecoders),
+    /// Decoded for other topics than wanted, or incompletely: the file must be read again
+    /// keeping payloads.
+    Unusable,
 }
 
 impl Scan {
+    /// Messages read, whether kept or decoded.
+    pub fn message_count(&self) -> usize {
+        let fed = match &self.predecode {
+            Predecode::Active { decoders, .. } => decoders.fed(),
+            _ => 0,
+        };
+        self.messages.len() + fed
+    }
+
+    /// What was decoded while scanning, for a reader that wants `wants`.
+    pub fn take_decoded(&mut self, wants: &[Want]) -> Decoding {
+        match std::mem::take(&mut self.predecode) {
+            Predecode::Active {
+                decoders, spoiled, ..
+            } => {
+                if spoiled || decoders.wants() != wants {
+                    Decoding::Unusable
+                } else {
+                    Decoding::Done(decoders)
+                }
+            }
+            _ => Decoding::Kept,
+        }
+    }
+
+    /// Where a message of `channel_id` goes: `Some(slot)` to the decoders, `None` kept.
+    /// The first message starts the decoding.
+    fn route(&mut self, channel_id: u16) -> Option<usize> {
+        if matches!(
+            self.predecode,
+            Predecode::EpisodeRecord | Predecode::Wants(_)
+        ) {
+            self.start_decoding();
+        }
+        let Predecode::Active {
+            decoders,
+            slots,
+            spoiled,
+        } = &mut self.predecode
+        else {
+            return None;
+        };
+        if let Some(s) = slots.get(&channel_id) {
+            return *s;
+        }
+        let Some(c) = self.channels.get(&channel_id) else {
+            // A message before its channel: its topic is unknown, so no decoded topic can be
+            // trusted to be whole.
+            *spoiled = true;
+            return None;
+        };
+        let schema = self
+            .schemas
+            .get(&c.schema_id)
+            .map_or("", |s| s.name.as_str());
+        let slot = decoders.accepts(&c.topic, schema, &c.message_encoding);
+        if slot.is_none() && decoders.slot(&c.topic).is_some() {
+            *spoiled = true;
+        }
+        if let Some(s) = slot {
+            let n = self.stated_counts.get(&channel_id).copied().unwrap_or(0);
+            decoders.reserve(s, usize::try_from(n).unwrap_or(0));
+        }
+        slots.insert(channel_id, slot);
+        slot
+    }
+
+    fn start_decoding(&mut self) {
+        let wants = match std::mem::take(&mut self.predecode) {
+            Predecode::Wants(w) => Some(w),
+            Predecode::EpisodeRecord => self
+                .last_metadata(crate::writer::EPISODE_METADATA)
+                .and_then(|m| crate::writer::EpisodeMeta::from_record(&self.path, &m.metadata).ok())
+                .map(|(_, map, _)| crate::predecode::wants_of(&map)),
+            other => {
+                self.predecode = other;
+                return;
+            }
+        };
+        self.predecode = match wants {
+            Some(w) => Predecode::Active {
+                decoders: TopicDecoders::new(&self.path, w),
+                slots: BTreeMap::new(),
+                spoiled: false,
+            },
+            None => Predecode::Unavailable,
+        };
+    }
+
     /// The last metadata record called `name`.
     pub fn last_metadata(&self, name: &str) -> Option<&records::Metadata> {
         self.metadata.iter().rev().find(|m| m.name == name)
@@ -105,6 +249,12 @@ impl Scan {
             match r {
                 InChunk::Message { header, body } => {
                     let data = &buf[body];
+                    if let Some(slot) = self.route(header.channel_id) {
+                        if let Predecode::Active { decoders, .. } = &mut self.predecode {
+                            decoders.feed(slot, header.log_time, data);
+                        }
+                        continue;
+                    }
                     let span = (!self.skips(header.channel_id)).then(|| {
                         let start = kept.len();
                         kept.extend_from_slice(data);
@@ -157,6 +307,12 @@ impl Scan {
                 });
             }
             Record::Message { header, data } => {
+                if let Some(slot) = self.route(header.channel_id) {
+                    if let Predecode::Active { decoders, .. } = &mut self.predecode {
+                        decoders.feed(slot, header.log_time, &data);
+                    }
+                    return;
+                }
                 let data = if self.skips(header.channel_id) {
                     Bytes::new()
                 } else {
@@ -301,24 +457,28 @@ pub(crate) enum Payloads {
 
 /// Scans a file record by record from disk: memory holds one record (at most one chunk,
 /// bounded by [`MAX_CHUNK_BYTES`] uncompressed) plus what is kept, never the whole file.
-pub(crate) fn scan_file(path: &Path, payloads: Payloads) -> Result<Scan> {
+pub(crate) fn scan_file(path: &Path, payloads: Payloads, predecode: Predecode) -> Result<Scan> {
     let mut file = std::fs::File::open(path).map_err(|e| RecorderError::io(path, "opening", e))?;
     let len = file
         .metadata()
         .map_err(|e| RecorderError::io(path, "reading", e))?
         .len();
-    let count = stated_message_count(&mut file, len);
+    let stated = stated_statistics(&mut file, len);
     let mut r = std::io::BufReader::new(file);
     std::io::Seek::rewind(&mut r).map_err(|e| RecorderError::io(path, "reading", e))?;
-    scan_reader(path, r, len, payloads, count)
+    scan_reader(path, r, len, payloads, predecode, stated)
 }
 
-/// The message count a complete file states in its summary's statistics record, if it has
-/// one; a hint only (the scan trusts what it reads, not this).
+/// The statistics record a complete file states in its summary, if it has one; a hint only
+/// (the scan trusts what it reads, not this).
 ///
-/// With it the message list is allocated once: grown by doubling, a 550k-message episode's
-/// list reached room for 1M (30 MB more per episode being read).
-fn stated_message_count<R: std::io::Read + std::io::Seek>(r: &mut R, len: u64) -> Option<u64> {
+/// With it the message list (or a decoded topic's samples) is allocated once: grown by
+/// doubling, a 550k-message episode's list reached room for 1M (30 MB more per episode
+/// being read).
+fn stated_statistics<R: std::io::Read + std::io::Seek>(
+    r: &mut R,
+    len: u64,
+) -> Option<records::Statistics> {
     use std::io::SeekFrom;
     /// Footer record (opcode, length, two offsets and a CRC) and the closing magic.
     const TAIL: u64 = 1 + 8 + 8 + 8 + 4 + 8;
@@ -353,7 +513,7 @@ fn stated_message_count<R: std::io::Read + std::io::Seek>(r: &mut R, len: u64) -
         if op == 0x0B
             && let Ok(Record::Statistics(st)) = mcap::parse_record(op, &summary[pos + 9..end])
         {
-            return Some(st.message_count);
+            return Some(st);
         }
         pos = end;
     }
@@ -365,7 +525,8 @@ fn scan_reader<R: std::io::Read + std::io::Seek>(
     mut r: R,
     len: u64,
     payloads: Payloads,
-    stated_messages: Option<u64>,
+    predecode: Predecode,
+    stated: Option<records::Statistics>,
 ) -> Result<Scan> {
     use std::io::{Read, SeekFrom};
     let io = |e| RecorderError::io(path, "reading", e);
@@ -378,16 +539,27 @@ fn scan_reader<R: std::io::Read + std::io::Seek>(
     }
     let mut s = Scan {
         payloads,
+        predecode,
+        path: path.to_path_buf(),
         ..Scan::default()
     };
-    // A damaged file may state anything: the hint is capped (a message record is at least
+    // A damaged file may state anything: the hints are capped (a message record is at least
     // 31 bytes before compression) and only tried, so a wrong one costs nothing but the
-    // growth it was meant to save. Reserved pages are not touched until used.
-    if let Some(n) = stated_messages
-        .filter(|n| *n <= len / 4)
-        .and_then(|n| usize::try_from(n).ok())
-    {
-        let _ = s.messages.try_reserve_exact(n);
+    // growth it was meant to save. Reserved pages are not touched until used. Decoded
+    // topics reserve their own samples, so the list is then only for the others.
+    let cap = len / 4;
+    if let Some(st) = stated {
+        if matches!(s.predecode, Predecode::Off)
+            && st.message_count <= cap
+            && let Ok(n) = usize::try_from(st.message_count)
+        {
+            let _ = s.messages.try_reserve_exact(n);
+        }
+        s.stated_counts = st
+            .channel_message_counts
+            .into_iter()
+            .filter(|(_, n)| *n <= cap)
+            .collect();
     }
     let mut pos = magic_len;
     let mut saw_footer = false;
