@@ -183,9 +183,22 @@ impl OtherHands<'_> {
     }
 }
 
+/// Wrist turns that differ by less than this (radians) are a tie at a skill start.
+const TURN_TIE: f64 = 1e-9;
+
+/// Disagreements (summed squared Mahalanobis distances) within this of the least are a tie at
+/// a skill start: the 95 % quantile of χ² with 6 degrees of freedom, one expert's pose.
+const DISAGREEMENT_TIE: f64 = 12.59;
+
 /// At a skill's start: the turns of its symmetric frames — the ones under which the skill's
 /// streams agree best where it ends (see `symmetry`) — and, among the hand's `offsets`, the one
-/// that ends the skill with the least wrist rotation (see `hand`).
+/// under which they agree as well as under any and that ends the skill with the least wrist
+/// rotation (see `hand`), the first on a tie.
+///
+/// Why agreement first: the hand's offset turns this skill's own virtual frame, and nothing
+/// else. Where another stream pins the end orientation as tightly (two demos of a microwave at
+/// the same yaw: the world frame), the offset that turns least can set the virtual frame
+/// against it, and the product then lands between the two, 55° off the handle.
 fn choose_at_skill_start(
     skill: &RtSkill,
     poses: &[Option<Pose>],
@@ -216,16 +229,28 @@ fn choose_at_skill_start(
         }
         variants[i] = best.1;
     }
-    let mut best = (f64::INFINITY, first);
-    if offsets.len() > 1 {
-        for c in offsets {
+    if offsets.len() <= 1 {
+        return first;
+    }
+    // Per offset: how much the streams disagree where the skill ends, and the wrist turn.
+    let scored: Vec<(f64, f64, Pose)> = offsets
+        .iter()
+        .filter_map(|c| {
             end_experts(skill, poses, variants, &(ee * c), buf);
-            if let Ok(end) = fuse(buf, product) {
-                let turn = (end.mean * c.inverse()).rotation.angle_to(&ee.rotation);
-                if turn < best.0 {
-                    best = (turn, *c);
-                }
-            }
+            let end = fuse(buf, product).ok()?;
+            let turn = (end.mean * c.inverse()).rotation.angle_to(&ee.rotation);
+            Some((disagreement(buf, &end.mean), turn, *c))
+        })
+        .collect();
+    let least = scored.iter().map(|s| s.0).fold(f64::INFINITY, f64::min);
+    let mut best = (f64::INFINITY, first);
+    for (d, turn, c) in scored {
+        // Only a real difference decides: where nothing but the skill's own virtual frame
+        // is followed, every offset gives the same disagreement and the same turn
+        // (conjugating a rotation keeps its angle), and rounding would pick one at random;
+        // the jaws then stay as they are.
+        if d <= least + DISAGREEMENT_TIE && turn < best.0 - TURN_TIE {
+            best = (turn, c);
         }
     }
     best.1
