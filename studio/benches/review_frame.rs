@@ -56,6 +56,7 @@ fn review() -> Review {
                         selected: f < 3,
                         overridden: false,
                         stale: false,
+                        shared_by: 1,
                     })
                     .collect(),
                 hand: Default::default(),

@@ -68,16 +68,37 @@ fn version_1_files_load_and_step_as_before() {
     let (now, _) =
         training::train(&loaded, &training::TrainOptions::default(), Control::none()).unwrap();
     assert_eq!(now.version, dynamac_trainer::model::VERSION);
-    let mut as_v1 = now.clone();
+    // Version 3 added `shared_by`: these demos all start at the home pose, so in the first
+    // skills the world and the start pose are one frame to them, which version 1 could not
+    // say. Everything else is as the version-1 trainer wrote it.
+    let shared = |m: &Model| {
+        m.arms
+            .iter()
+            .flat_map(|a| &a.skills)
+            .flat_map(|s| &s.frames)
+            .filter(|f| f.shared_by > 1)
+            .count()
+    };
+    assert!(shared(&now) > 0, "the sample's first skills share");
+    let mut unshared = now.clone();
+    for f in unshared
+        .arms
+        .iter_mut()
+        .flat_map(|a| &mut a.skills)
+        .flat_map(|s| &mut s.frames)
+    {
+        f.shared_by = 1;
+    }
+    let mut as_v1 = unshared.clone();
     as_v1.version = 1;
     assert_eq!(
         as_v1, v1,
         "today's MiDiGaP model differs from the version-1 file"
     );
 
-    // Written and read back, today's file steps exactly as the old one.
+    // Written and read back, today's file with nothing shared steps exactly as the old one.
     let path = dir.path().join("now.dynamac.json");
-    now.save(&path).unwrap();
+    unshared.save(&path).unwrap();
     let reloaded = Model::load(&path).unwrap();
     let mut a = Policy::new(&v1, PolicyOptions::default()).unwrap();
     let mut b = Policy::new(&reloaded, PolicyOptions::default()).unwrap();

@@ -23,11 +23,13 @@ pub const FORMAT: &str = "dynamac-model";
 /// Version this build writes.
 ///
 /// 2 added TAPAS-GMM: `config.base`, and per selected frame of a TAPAS-GMM model the mixture
-/// its steps are regressed from (`gmm`). Version 1 (MiDiGaP only) still loads, unchanged.
-pub const VERSION: u32 = 2;
+/// its steps are regressed from (`gmm`). 3 added `shared_by` (frames that carry the same
+/// information share its precision), which a version-2 reader would ignore and step
+/// differently. Versions 1 and 2 still load, unchanged.
+pub const VERSION: u32 = 3;
 
 /// Versions this build reads.
-pub const READS: [u32; 2] = [1, 2];
+pub const READS: [u32; 3] = [1, 2, 3];
 
 /// What a frame is, which decides where its pose comes from at run time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Hash)]
@@ -102,10 +104,25 @@ pub struct FrameModel {
     /// Per-step local Gaussians (selected frames only; empty otherwise).
     #[serde(default)]
     pub steps: Vec<StepGaussian>,
+    /// How many selected frames of the skill carry this frame's information, this one
+    /// included: their poses differ by one fixed transform in every demo and step (the
+    /// world, the start pose and the other arm at rest, in a skill that starts where every
+    /// demo started). The policy gives each `1/shared_by` of its precision, so the same
+    /// evidence counts once in the product and does not outvote the frame that varied.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub shared_by: u32,
     /// TAPAS-GMM: the mixture `steps` are its regression of (selected frames only). Loading
     /// checks that they are.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gmm: Option<GmmModel>,
+}
+
+fn one() -> u32 {
+    1
+}
+
+fn is_one(n: &u32) -> bool {
+    *n == 1
 }
 
 /// One component of a TAPAS-GMM mixture as written in the file.
@@ -325,6 +342,19 @@ impl Model {
                 }
                 if !skill.frames.iter().any(|f| f.selected) {
                     return Err(bad(format!("{sp}.frames"), "no frame is selected".into()));
+                }
+                let n_selected = skill.frames.iter().filter(|f| f.selected).count();
+                for (f, frame) in skill.frames.iter().enumerate() {
+                    let n = usize::try_from(frame.shared_by).unwrap_or(usize::MAX);
+                    if n == 0 || n > n_selected || (n > 1 && !frame.selected) {
+                        return Err(bad(
+                            format!("{sp}.frames[{f}].shared_by"),
+                            format!(
+                                "must be 1, or at most the {n_selected} selected frames on a selected frame, is {}",
+                                frame.shared_by
+                            ),
+                        ));
+                    }
                 }
                 match &skill.hand {
                     crate::hand::Hand::Jaws { fold } if *fold < 2 => {

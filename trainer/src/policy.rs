@@ -297,12 +297,14 @@ impl ArmPolicy {
                     .iter()
                     .enumerate()
                     .map(|(t, g)| {
-                        let g = g.to_gaussian().map_err(|e| {
+                        let mut g = g.to_gaussian().map_err(|e| {
                             bad(
                                 format!("arms[{arm}].skills[{s}].frames[{f}].steps[{t}]"),
                                 e.to_string(),
                             )
                         })?;
+                        // Frames that carry the same information share its precision.
+                        g.cov *= f64::from(fr.shared_by.max(1));
                         g.expert().map_err(|e| {
                             bad(
                                 format!("arms[{arm}].skills[{s}].frames[{f}].steps[{t}]"),

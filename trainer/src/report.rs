@@ -9,6 +9,10 @@ use crate::config::Method;
 use crate::links::LinkEvidence;
 use crate::model::FrameKind;
 
+fn one() -> u32 {
+    1
+}
+
 /// One candidate frame in one skill.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FrameReport {
@@ -38,6 +42,10 @@ pub struct FrameReport {
     /// where this skill ends (see `stale`).
     #[serde(default)]
     pub stale: bool,
+    /// How many selected frames carry this frame's information, itself included (see
+    /// `FrameModel::shared_by`).
+    #[serde(default = "one")]
+    pub shared_by: u32,
 }
 
 /// One skill of one arm.

@@ -185,7 +185,7 @@ fn tapas_model() -> Model {
 #[test]
 fn tapas_gmm_files_round_trip_and_their_steps_are_checked() {
     let m = tapas_model();
-    assert_eq!(m.version, 2);
+    assert_eq!(m.version, dynamac_trainer::model::VERSION);
     let selected: Vec<_> = m
         .arms
         .iter()

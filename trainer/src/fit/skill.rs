@@ -471,6 +471,7 @@ fn assemble_skill<B: BasePolicy, S: StreamModel>(
     hand: Hand,
 ) -> (SkillModel, SkillReport) {
     let k = skill.k;
+    let shared = shared_by(&streams, &selection.selected);
     let mut frames = Vec::with_capacity(candidates.len());
     let mut frame_reports = Vec::with_capacity(candidates.len());
     for (i, ((c, s), l)) in candidates.iter().zip(streams).zip(links).enumerate() {
@@ -495,6 +496,7 @@ fn assemble_skill<B: BasePolicy, S: StreamModel>(
             selected,
             overridden: l.overridden || selection.overridden[i],
             stale: false,
+            shared_by: shared[i],
         });
         frames.push(FrameModel {
             name: c.name.clone(),
@@ -506,6 +508,7 @@ fn assemble_skill<B: BasePolicy, S: StreamModel>(
             selected,
             symmetry: object_symmetry(ctx.cfg, c),
             steps,
+            shared_by: shared[i],
             gmm: s
                 .stream
                 .mixture()
@@ -622,6 +625,52 @@ fn gripper_command(
                 .filter(|(c, ix)| c[(ix[s].round() as usize).min(c.len() - 1)])
                 .count();
             if 2 * n > demos.len() { 0.0 } else { open }
+        })
+        .collect()
+}
+
+/// Selected frames whose poses differ by less than this (metres, radians) from one fixed
+/// transform, in every demo and step, carry the same information.
+const SAME_POSITION: f64 = 1e-4;
+const SAME_ROTATION: f64 = 1e-3;
+
+/// Per candidate, how many selected frames carry its information, itself included (1 for
+/// frames not selected).
+///
+/// Why: frames that are the same pose up to a constant transform in every demo and step of
+/// the skill are one frame to the data, and their streams are copies. In the first skill of
+/// demos that all start at the same pose, the world, the start pose (this arm's virtual
+/// frame) and a resting other arm are such copies; each claimed the full precision, and
+/// from two demos whose cubes happened to give the same grasp yaw the three outvoted the
+/// cube three to one (handover, 0.68 of episodes). Sharing the precision keeps the evidence
+/// counted once; the frames stay, since they may differ when the policy runs.
+fn shared_by<S>(streams: &[FrameStream<S>], selected: &[bool]) -> Vec<u32> {
+    let same = |a: &FrameStream<S>, b: &FrameStream<S>| -> bool {
+        let Some(r0) = a
+            .frame_world
+            .first()
+            .and_then(|d| d.first())
+            .zip(b.frame_world.first().and_then(|d| d.first()))
+            .map(|(x, y)| x.inv_mul(y))
+        else {
+            return false;
+        };
+        a.frame_world.iter().zip(&b.frame_world).all(|(fa, fb)| {
+            fa.iter().zip(fb).all(|(x, y)| {
+                let (dp, dr) = pose::distance(&x.inv_mul(y), &r0);
+                dp < SAME_POSITION && dr < SAME_ROTATION
+            })
+        })
+    };
+    (0..streams.len())
+        .map(|i| {
+            if !selected[i] {
+                return 1;
+            }
+            let n = (0..streams.len())
+                .filter(|j| selected[*j] && (*j == i || same(&streams[i], &streams[*j])))
+                .count();
+            u32::try_from(n).unwrap_or(u32::MAX)
         })
         .collect()
 }

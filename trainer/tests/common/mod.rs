@@ -116,6 +116,19 @@ pub fn pick_place_yaw(
     grasp_yaw: f64,
 ) -> Demonstration {
     let start = p(0.35 + gauss(rng, 0.01), gauss(rng, 0.01), 0.45, down(0.0));
+    pick_place_from(rng, start, cube, goal, grasp_noise, grasp_yaw)
+}
+
+/// As [`pick_place_yaw`], starting exactly at `start` (a robot that starts every demo at its
+/// home pose).
+pub fn pick_place_from(
+    rng: &mut ChaCha8Rng,
+    start: Pose,
+    cube: Pose,
+    goal: Pose,
+    grasp_noise: f64,
+    grasp_yaw: f64,
+) -> Demonstration {
     // Grasp: top-down in the cube's frame, with a small human-like offset.
     let rel = p(0.0, 0.0, 0.0, down(grasp_yaw)) * jitter(rng, grasp_noise, grasp_noise * 5.0);
     let grasp = cube * rel;

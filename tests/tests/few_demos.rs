@@ -1,0 +1,62 @@
+//! DynaMAC from two demonstrations on the DynaBench cells whose failures were diagnosed
+//! (docs/benchmark.md, "Two demonstrations"): each case names the cause it guards against.
+#![allow(clippy::unwrap_used)]
+use dynamac_core::Control;
+use dynamac_sim::Condition;
+use dynamac_trainer::{Method, PolicyOptions};
+use dynamac_workflows::evaluate::{self, Study};
+
+/// Success rate of DynaMAC trained on the first two demos of `seed`, over `episodes`
+/// episodes of `condition` (episodes from `seed + 1`, as `dynamac bench`).
+fn two_demo_rate(task: &str, seed: u64, condition: Condition, episodes: usize) -> f64 {
+    let task = dynamac_sim::task(task).unwrap();
+    let demos = dynamac_sim::demonstrations(task.as_ref(), 2, seed).unwrap();
+    let (model, _) = evaluate::fit(
+        task.as_ref(),
+        &demos,
+        Method::Dynamac,
+        20.0,
+        Study::default(),
+    )
+    .unwrap();
+    evaluate::evaluate(
+        task.as_ref(),
+        &model,
+        condition,
+        episodes,
+        seed.wrapping_add(1),
+        PolicyOptions::default(),
+        Control::none(),
+    )
+    .unwrap()
+    .rate
+}
+
+/// Both demos' microwaves stood at the same yaw, so the world frame pins the grasp's
+/// orientation as tightly as the handle does. Choosing the jaws' half turn by the least wrist
+/// turn alone set the start pose against the world, and the product landed 55° off the
+/// handle: 0.00 of episodes. The offset under which the streams agree: 0.88 (50 episodes).
+#[test]
+fn the_jaws_turn_under_which_the_streams_agree() {
+    let r = two_demo_rate("open_microwave", 21, Condition::Static, 40);
+    assert!(r >= 0.75, "open_microwave seed 21 from 2 demos: {r}");
+}
+
+/// The world, the start pose and the resting right arm are one frame to demos that start at
+/// home; each claimed full precision and three outvoted the cube, so the left arm closed 20°
+/// off the cube's yaw: 0.68. Sharing their precision: 0.96 (50 episodes).
+#[test]
+fn copies_of_one_frame_count_once() {
+    let r = two_demo_rate("handover", 21, Condition::Static, 40);
+    assert!(r >= 0.85, "handover seed 21 from 2 demos: {r}");
+}
+
+/// The retreat after the handover follows only the arm's own start pose, and every half turn
+/// of the jaws asked for the same wrist turn; rounding picked one, and the flipped retreat
+/// ran into the other arm: 0.28. Keeping the jaws as they are on a tie: 0.66; with the
+/// agreement rule, above 0.93 (50 episodes).
+#[test]
+fn a_tie_keeps_the_jaws_as_they_are() {
+    let r = two_demo_rate("handover", 7, Condition::Static, 40);
+    assert!(r >= 0.8, "handover seed 7 from 2 demos: {r}");
+}
