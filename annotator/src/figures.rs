@@ -378,7 +378,7 @@ fn draw_selection<DB: DrawingBackend>(
     title
         .draw_text(
             &format!(
-                "blue bars: selected (ω > τ_ω = {}, red line, or pinned) · grey: not selected · linked: moves with the end-effector, not a candidate · stale: another arm that only copies the past · ✎: a human decided",
+                "blue bars: selected (ω > τ_ω = {}, red line, or pinned) · grey: not selected · linked: moves with the end-effector, not a candidate · stale: another arm that only copies the past or relays an object followed here · ✎: a human decided",
                 review.tau_omega
             ),
             &(FAMILY, 14).into_text_style(&title),

@@ -56,6 +56,8 @@ fn review() -> Review {
                         selected: f < 3,
                         overridden: false,
                         stale: false,
+                        relays: None,
+                        same_as: Vec::new(),
                         shared_by: 1,
                     })
                     .collect(),

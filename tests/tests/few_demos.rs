@@ -60,3 +60,29 @@ fn a_tie_keeps_the_jaws_as_they_are() {
     let r = two_demo_rate("handover", 7, Condition::Static, 40);
     assert!(r >= 0.8, "handover seed 7 from 2 demos: {r}");
 }
+
+/// Each arm's approach to its handle followed the other hand, which was reaching for the
+/// tray too: a relay of the tray through that hand's grasp, levered by the tray's width.
+/// From two demos whose grasps erred alike it claimed the tray's precision and pulled the
+/// right hand 17 mm off its handle: 0.27–0.44. The relay goes (the tray is followed
+/// directly): 1.00 (50 episodes).
+#[test]
+fn an_arm_that_reaches_for_the_same_object_is_not_followed() {
+    let task = dynamac_sim::task("lift_tray").unwrap();
+    let demos = dynamac_sim::demonstrations(task.as_ref(), 2, 7).unwrap();
+    let (_, report) = evaluate::fit(
+        task.as_ref(),
+        &demos,
+        Method::Dynamac,
+        20.0,
+        Study::default(),
+    )
+    .unwrap();
+    let summary = report.summary();
+    assert!(
+        summary.contains("that arm reaches for tray here"),
+        "{summary}"
+    );
+    let r = two_demo_rate("lift_tray", 7, Condition::Static, 40);
+    assert!(r >= 0.85, "lift_tray seed 7 from 2 demos: {r}");
+}

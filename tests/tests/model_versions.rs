@@ -3,8 +3,8 @@
 //! `tests/data/sample-v1.dynamac.json` was written by the trainer of version 1 (the commit
 //! before `config.base`), from `assets/sample/`: `dynamac train assets/sample -o …`, then
 //! re-serialised without whitespace. Training the same dataset today (MiDiGaP, the default
-//! base) must give the same model, version aside, and both must drive a policy to the same
-//! bits.
+//! base) must give the same model but for the documented changes since, and the file must
+//! drive a policy to the same bits after today's writer has rewritten it.
 #![allow(clippy::unwrap_used)]
 
 use std::collections::BTreeMap;
@@ -65,40 +65,43 @@ fn version_1_files_load_and_step_as_before() {
     let dir = tempfile::tempdir().unwrap();
     copy_dir(&here.join("../assets/sample"), &dir.path().join("sample"));
     let loaded = dataset::open(&dir.path().join("sample")).unwrap();
-    let (now, _) =
+    let (now, report) =
         training::train(&loaded, &training::TrainOptions::default(), Control::none()).unwrap();
     assert_eq!(now.version, dynamac_trainer::model::VERSION);
-    // Version 3 added `shared_by`: these demos all start at the home pose, so in the first
-    // skills the world and the start pose are one frame to them, which version 1 could not
-    // say. Everything else is as the version-1 trainer wrote it.
-    let shared = |m: &Model| {
-        m.arms
-            .iter()
-            .flat_map(|a| &a.skills)
-            .flat_map(|s| &s.frames)
-            .filter(|f| f.shared_by > 1)
-            .count()
-    };
-    assert!(shared(&now) > 0, "the sample's first skills share");
-    let mut unshared = now.clone();
-    for f in unshared
-        .arms
-        .iter_mut()
-        .flat_map(|a| &mut a.skills)
-        .flat_map(|s| &mut s.frames)
-    {
-        f.shared_by = 1;
+    // What changed since version 1, and only that:
+    // - version 3's `shared_by`: these demos all start at the home pose, so in the first
+    //   skills the world and the start pose are one frame to them;
+    // - another arm reaching for an object a skill follows itself is no longer followed
+    //   there (`stale::deselect_derived`).
+    let mut expected = v1.clone();
+    expected.version = now.version;
+    let mut changes = (0, 0);
+    for ((e, n), r) in expected.arms.iter_mut().zip(&now.arms).zip(&report.arms) {
+        for ((es, ns), rs) in e.skills.iter_mut().zip(&n.skills).zip(&r.skills) {
+            for ((ef, nf), rf) in es.frames.iter_mut().zip(&ns.frames).zip(&rs.frames) {
+                if nf.shared_by > 1 {
+                    ef.shared_by = nf.shared_by;
+                    changes.0 += 1;
+                }
+                if rf.relays.is_some() && ef.selected {
+                    ef.selected = false;
+                    ef.steps.clear();
+                    changes.1 += 1;
+                }
+            }
+        }
     }
-    let mut as_v1 = unshared.clone();
-    as_v1.version = 1;
+    assert!(changes.0 > 0, "the sample's first skills share");
     assert_eq!(
-        as_v1, v1,
-        "today's MiDiGaP model differs from the version-1 file"
+        now, expected,
+        "today's MiDiGaP model differs from the version-1 file beyond {changes:?} documented changes"
     );
 
-    // Written and read back, today's file with nothing shared steps exactly as the old one.
+    // The version-1 file, written by today's writer and read back, steps exactly as loaded.
     let path = dir.path().join("now.dynamac.json");
-    unshared.save(&path).unwrap();
+    let mut rewritten = v1.clone();
+    rewritten.version = now.version;
+    rewritten.save(&path).unwrap();
     let reloaded = Model::load(&path).unwrap();
     let mut a = Policy::new(&v1, PolicyOptions::default()).unwrap();
     let mut b = Policy::new(&reloaded, PolicyOptions::default()).unwrap();

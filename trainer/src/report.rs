@@ -42,6 +42,14 @@ pub struct FrameReport {
     /// where this skill ends (see `stale`).
     #[serde(default)]
     pub stale: bool,
+    /// For a stale other-arm frame that relayed an object: that object, which this skill
+    /// follows itself (see `stale::deselect_derived`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relays: Option<String>,
+    /// The other candidates that are the same frame to the data in this skill (one fixed
+    /// transform apart in every demo and step).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub same_as: Vec<String>,
     /// How many selected frames carry this frame's information, itself included (see
     /// `FrameModel::shared_by`).
     #[serde(default = "one")]
@@ -193,11 +201,18 @@ impl TrainReport {
                     .collect();
                 let _ = writeln!(s, "    selected {}", sel.join(", "));
                 for f in sk.frames.iter().filter(|f| f.stale) {
-                    let _ = writeln!(
-                        s,
-                        "    stale    {:<18} (ω {:.2}): that arm follows only its own virtual frames here",
-                        f.name, f.omega
-                    );
+                    let _ = match &f.relays {
+                        Some(o) => writeln!(
+                            s,
+                            "    stale    {:<18} (ω {:.2}): that arm reaches for {o} here, which this skill follows itself",
+                            f.name, f.omega
+                        ),
+                        None => writeln!(
+                            s,
+                            "    stale    {:<18} (ω {:.2}): that arm follows only its own virtual frames here",
+                            f.name, f.omega
+                        ),
+                    };
                 }
             }
         }

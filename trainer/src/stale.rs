@@ -12,6 +12,10 @@
 //! that is not a virtual frame of its own (the live source of the same information). When
 //! the other arm is the only scene information left (a handover to a point tied to nothing
 //! else), it stays.
+//!
+//! Derived frames are the same mistake the other way round: an arm that, where the skill
+//! ends, reaches for an object the skill also follows relays that object through its own
+//! grasp (see [`deselect_derived`]).
 
 use crate::model::{ArmModel, FrameKind};
 use crate::report::ArmReport;
@@ -79,6 +83,7 @@ pub fn deselect(models: &mut [ArmModel], reports: &mut [ArmReport]) -> usize {
         let f = &mut models[*a].skills[*k].frames[*j];
         f.selected = false;
         f.steps.clear();
+        f.gmm = None;
         if let Some(r) = reports[*a]
             .skills
             .get_mut(*k)
@@ -86,6 +91,95 @@ pub fn deselect(models: &mut [ArmModel], reports: &mut [ArmReport]) -> usize {
         {
             r.selected = false;
             r.stale = true;
+        }
+    }
+    drops.len()
+}
+
+/// Whether `arm`'s skill at sample `x` of demo `n` reaches for object frame `object`: follows
+/// it, not holding it.
+fn reaches_for(model: &ArmModel, report: &ArmReport, n: usize, x: usize, object: &str) -> bool {
+    let skill = skill_at(&report.boundaries[n], x as f64);
+    model.skills.get(skill).is_some_and(|s| {
+        s.frames
+            .iter()
+            .any(|f| f.kind == FrameKind::Object && f.name == object && f.selected)
+    })
+}
+
+/// Deselects other-arm frames that only relay an object this skill follows itself (see
+/// the module docs on derived frames); returns how many were deselected.
+///
+/// Another arm that, where this skill ends, is reaching for an object this skill also
+/// follows carries that object's pose through its own approach: its end-effector is the
+/// object plus that arm's grasp error, levered by the distance between the hands. From two
+/// demos whose grasps happened to err alike it looked as precise as the object, and pulled
+/// the right hand 17 mm off the tray's handle (lift_tray, 0.27 of episodes). The object is
+/// the live source; the relay goes. An arm that holds the object stays: it moves the object,
+/// so its hand is where the object is going (the handover, where the receiving arm meets
+/// the giving hand).
+pub fn deselect_derived(models: &mut [ArmModel], reports: &mut [ArmReport]) -> usize {
+    let mut drops = Vec::new();
+    for (a, (model, report)) in models.iter().zip(reports.iter()).enumerate() {
+        for (k, skill) in model.skills.iter().enumerate() {
+            let objects: Vec<&str> = skill
+                .frames
+                .iter()
+                .filter(|f| f.selected && f.kind == FrameKind::Object)
+                .map(|f| f.name.as_str())
+                .collect();
+            if objects.is_empty() {
+                continue;
+            }
+            for (j, frame) in skill.frames.iter().enumerate() {
+                let pinned = report
+                    .skills
+                    .get(k)
+                    .and_then(|s| s.frames.get(j))
+                    .is_some_and(|r| r.overridden);
+                if !(frame.selected && frame.kind == FrameKind::OtherArm) || pinned {
+                    continue;
+                }
+                let Some(b) = frame.arm.as_deref().and_then(|name| {
+                    models
+                        .iter()
+                        .zip(reports.iter())
+                        .find(|(m, _)| m.name == name)
+                }) else {
+                    continue;
+                };
+                let demos = report.boundaries.len();
+                let relayed = objects.iter().find(|o| {
+                    let n_relayed = (0..demos)
+                        .filter(|n| {
+                            let (s, e) = (report.boundaries[*n][k], report.boundaries[*n][k + 1]);
+                            let goal = s + goal_start(e - s);
+                            (goal..e.max(goal + 1)).all(|x| {
+                                b.1.boundaries.len() > *n && reaches_for(b.0, b.1, *n, x, o)
+                            })
+                        })
+                        .count();
+                    2 * n_relayed > demos
+                });
+                if let Some(o) = relayed {
+                    drops.push((a, k, j, (*o).to_string()));
+                }
+            }
+        }
+    }
+    for (a, k, j, o) in &drops {
+        let f = &mut models[*a].skills[*k].frames[*j];
+        f.selected = false;
+        f.steps.clear();
+        f.gmm = None;
+        if let Some(r) = reports[*a]
+            .skills
+            .get_mut(*k)
+            .and_then(|s| s.frames.get_mut(*j))
+        {
+            r.selected = false;
+            r.stale = true;
+            r.relays = Some(o.clone());
         }
     }
     drops.len()

@@ -32,7 +32,7 @@ use dynamac_core::{ArmTrack, Control, Dataset};
 
 use crate::config::TrainConfig;
 use crate::error::{OverrideError, TrainError};
-use crate::model::{FORMAT, Model, VERSION};
+use crate::model::{ArmModel, FORMAT, Model, VERSION};
 use crate::overrides::Overrides;
 use crate::report::{ArmReport, TrainReport};
 use crate::segment::{self, Boundaries, BoundaryCause};
@@ -185,7 +185,9 @@ fn fit<B: BasePolicy>(
     };
     if config.method.selection() && config.method.virtual_frames() {
         crate::stale::deselect(&mut arms, &mut reports);
+        crate::stale::deselect_derived(&mut arms, &mut reports);
     }
+    share_evidence(&mut arms, &mut reports);
     for o in &overrides.links {
         check_override_target(&reports, &o.arm, o.skill, &o.frame)?;
     }
@@ -379,4 +381,46 @@ fn check_override_target(
         .into());
     }
     Ok(())
+}
+
+/// Sets every selected frame's `shared_by` from the frames its report names `same_as` that
+/// are selected too, once nothing more is deselected (a stale other-arm frame no longer
+/// shares).
+pub(crate) fn share_evidence(models: &mut [ArmModel], reports: &mut [ArmReport]) {
+    for (model, report) in models.iter_mut().zip(reports.iter_mut()) {
+        for (skill, sr) in model.skills.iter_mut().zip(report.skills.iter_mut()) {
+            let selected: Vec<&str> = skill
+                .frames
+                .iter()
+                .filter(|f| f.selected)
+                .map(|f| f.name.as_str())
+                .collect();
+            let shares: Vec<u32> = skill
+                .frames
+                .iter()
+                .zip(&sr.frames)
+                .map(|(f, r)| {
+                    let copies = r
+                        .same_as
+                        .iter()
+                        .filter(|n| selected.contains(&n.as_str()))
+                        .count();
+                    if f.selected {
+                        u32::try_from(copies + 1).unwrap_or(u32::MAX)
+                    } else {
+                        1
+                    }
+                })
+                .collect();
+            for ((f, r), n) in skill
+                .frames
+                .iter_mut()
+                .zip(sr.frames.iter_mut())
+                .zip(shares)
+            {
+                f.shared_by = n;
+                r.shared_by = n;
+            }
+        }
+    }
 }

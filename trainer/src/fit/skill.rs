@@ -471,7 +471,7 @@ fn assemble_skill<B: BasePolicy, S: StreamModel>(
     hand: Hand,
 ) -> (SkillModel, SkillReport) {
     let k = skill.k;
-    let shared = shared_by(&streams, &selection.selected);
+    let same = same_frames(&streams);
     let mut frames = Vec::with_capacity(candidates.len());
     let mut frame_reports = Vec::with_capacity(candidates.len());
     for (i, ((c, s), l)) in candidates.iter().zip(streams).zip(links).enumerate() {
@@ -496,7 +496,12 @@ fn assemble_skill<B: BasePolicy, S: StreamModel>(
             selected,
             overridden: l.overridden || selection.overridden[i],
             stale: false,
-            shared_by: shared[i],
+            relays: None,
+            same_as: same[i]
+                .iter()
+                .map(|j| candidates[*j].name.clone())
+                .collect(),
+            shared_by: 1,
         });
         frames.push(FrameModel {
             name: c.name.clone(),
@@ -508,7 +513,7 @@ fn assemble_skill<B: BasePolicy, S: StreamModel>(
             selected,
             symmetry: object_symmetry(ctx.cfg, c),
             steps,
-            shared_by: shared[i],
+            shared_by: 1,
             gmm: s
                 .stream
                 .mixture()
@@ -634,17 +639,16 @@ fn gripper_command(
 const SAME_POSITION: f64 = 1e-4;
 const SAME_ROTATION: f64 = 1e-3;
 
-/// Per candidate, how many selected frames carry its information, itself included (1 for
-/// frames not selected).
+/// Per candidate, the other candidates that are the same frame to the data: one fixed
+/// transform apart in every demo and step of the skill (see `FrameModel::shared_by`, which
+/// [`super::share_evidence`] sets from this once the selection is final).
 ///
-/// Why: frames that are the same pose up to a constant transform in every demo and step of
-/// the skill are one frame to the data, and their streams are copies. In the first skill of
-/// demos that all start at the same pose, the world, the start pose (this arm's virtual
-/// frame) and a resting other arm are such copies; each claimed the full precision, and
-/// from two demos whose cubes happened to give the same grasp yaw the three outvoted the
-/// cube three to one (handover, 0.68 of episodes). Sharing the precision keeps the evidence
-/// counted once; the frames stay, since they may differ when the policy runs.
-fn shared_by<S>(streams: &[FrameStream<S>], selected: &[bool]) -> Vec<u32> {
+/// Why: such frames' streams are copies. In the first skill of demos that all start at the
+/// same pose, the world, the start pose (this arm's virtual frame) and a resting other arm are
+/// one frame; each claimed the full precision, and from two demos whose cubes happened to
+/// give the same grasp yaw the three outvoted the cube three to one (handover, 0.68 of
+/// episodes).
+fn same_frames<S>(streams: &[FrameStream<S>]) -> Vec<Vec<usize>> {
     let same = |a: &FrameStream<S>, b: &FrameStream<S>| -> bool {
         let Some(r0) = a
             .frame_world
@@ -664,13 +668,9 @@ fn shared_by<S>(streams: &[FrameStream<S>], selected: &[bool]) -> Vec<u32> {
     };
     (0..streams.len())
         .map(|i| {
-            if !selected[i] {
-                return 1;
-            }
-            let n = (0..streams.len())
-                .filter(|j| selected[*j] && (*j == i || same(&streams[i], &streams[*j])))
-                .count();
-            u32::try_from(n).unwrap_or(u32::MAX)
+            (0..streams.len())
+                .filter(|j| *j != i && same(&streams[i], &streams[*j]))
+                .collect()
         })
         .collect()
 }
