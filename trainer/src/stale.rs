@@ -97,21 +97,25 @@ pub fn deselect(models: &mut [ArmModel], reports: &mut [ArmReport]) -> usize {
 }
 
 /// Whether `arm`'s skill at sample `x` of demo `n` reaches for object frame `object`: follows
-/// it, not holding it.
+/// it, and grasps it where the skill ends (it is linked in the next skill).
 fn reaches_for(model: &ArmModel, report: &ArmReport, n: usize, x: usize, object: &str) -> bool {
-    let skill = skill_at(&report.boundaries[n], x as f64);
-    model.skills.get(skill).is_some_and(|s| {
-        s.frames
-            .iter()
-            .any(|f| f.kind == FrameKind::Object && f.name == object && f.selected)
-    })
+    let k = skill_at(&report.boundaries[n], x as f64);
+    let has = |k: usize, pick: fn(&crate::model::FrameModel) -> bool| {
+        model.skills.get(k).is_some_and(|s| {
+            s.frames
+                .iter()
+                .any(|f| f.kind == FrameKind::Object && f.name == object && pick(f))
+        })
+    };
+    has(k, |f| f.selected) && has(k + 1, |f| f.linked)
 }
 
 /// Deselects other-arm frames that only relay an object this skill follows itself (see
 /// the module docs on derived frames); returns how many were deselected.
 ///
 /// Another arm that, where this skill ends, is reaching for an object this skill also
-/// follows carries that object's pose through its own approach: its end-effector is the
+/// follows (following it in a skill that ends grasping it) carries that object's pose
+/// through its own approach: its end-effector is the
 /// object plus that arm's grasp error, levered by the distance between the hands. From two
 /// demos whose grasps happened to err alike it looked as precise as the object, and pulled
 /// the right hand 17 mm off the tray's handle (lift_tray, 0.27 of episodes). The object is
