@@ -96,10 +96,17 @@ pub fn deselect(models: &mut [ArmModel], reports: &mut [ArmReport]) -> usize {
     drops.len()
 }
 
-/// Whether `arm`'s skill at sample `x` of demo `n` reaches for object frame `object`: follows
-/// it, and grasps it where the skill ends (it is linked in the next skill).
+/// Whether `arm`'s skill at sample `x` of demo `n` reaches for object frame `object`: `x` is in
+/// the second half of a skill that follows the object and ends grasping it (it is linked in
+/// the next skill). In the first half the arm may still be waiting (the handover's receiving
+/// arm rests at home for most of its first skill).
 fn reaches_for(model: &ArmModel, report: &ArmReport, n: usize, x: usize, object: &str) -> bool {
-    let k = skill_at(&report.boundaries[n], x as f64);
+    let b = &report.boundaries[n];
+    let k = skill_at(b, x as f64);
+    let (start, end) = (b[k], b.get(k + 1).copied().unwrap_or(b[k]));
+    if 2 * (x.saturating_sub(start)) < end.saturating_sub(start) {
+        return false;
+    }
     let has = |k: usize, pick: fn(&crate::model::FrameModel) -> bool| {
         model.skills.get(k).is_some_and(|s| {
             s.frames
