@@ -51,18 +51,22 @@ pub struct Estimation {
     ///
     /// Two demos differ by one vector per step, and how its length splits among the axes is
     /// only the direction it happens to point: where the two demos cross in one axis, that
-    /// axis looks as precise as the floor, and the frame takes over the product there. On
-    /// DynaBench (seed 0, 50 episodes) DynaMAC from two demos scores 0.59 / 0.60 dynamic /
-    /// static with per-axis variances and 0.98 / 1.00 with per-block ones
-    /// (docs/benchmark.md, "Two demonstrations"); from three, per-axis variances do as well
-    /// (0.98 / 1.00) and keep what the demos say about the axes.
+    /// axis looks as precise as the floor, and the frame takes over the product there. From
+    /// three, an axis's variance has two degrees of freedom and falls below a tenth of the
+    /// truth one time in ten (χ²₂); a block's has six (one time in 500). On DynaBench
+    /// (200 episodes per cell) DynaMAC from two demos scored 0.59 / 0.60 dynamic / static with
+    /// per-axis variances and 0.98 / 1.00 with per-block ones (seed 0); from three, per-block
+    /// variances give 0.988 / 0.983 / 0.952 dynamic on seeds 0 / 7 / 21 against 0.973 / 0.956
+    /// / 0.919 per axis (a dust frame that happened to agree in x across three demos pulled
+    /// the brush grasp 16 mm off its handle). Five demos keep per-axis variances
+    /// (docs/benchmark.md, "Two demonstrations").
     #[serde(default = "Estimation::default_isotropic_below")]
     pub isotropic_below: usize,
 }
 
 impl Estimation {
     fn default_isotropic_below() -> usize {
-        3
+        4
     }
 }
 

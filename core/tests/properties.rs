@@ -138,26 +138,30 @@ proptest! {
 }
 
 proptest! {
-    /// Two samples give one variance per block (their difference says nothing about how the
-    /// axes compare); three give one per axis.
+    /// Two and three samples give one variance per block (their differences say little about
+    /// how the axes compare); four give one per axis.
     #[test]
-    fn two_samples_give_isotropic_blocks_three_give_axes(m in arb_pose(), u in arb_vec3(0.05), v in arb_vec3(0.05)) {
+    fn fewer_than_four_samples_give_isotropic_blocks_four_give_axes(m in arb_pose(), u in arb_vec3(0.05), v in arb_vec3(0.05)) {
         let opts = dynamac_core::gaussian::Estimation::default();
         let d = Vector6::new(u.x, u.y, u.z, v.x, v.y, v.z);
         let two = [pose::exp_at(&m, &d), pose::exp_at(&m, &-d)];
-        let g = Gaussian::estimate(&two, None, &opts).unwrap();
-        for b in [0, 3] {
-            let axes = [g.cov[(b, b)], g.cov[(b + 1, b + 1)], g.cov[(b + 2, b + 2)]];
-            prop_assert!((axes[0] - axes[1]).abs() <= 1e-12 * axes[0].abs().max(1e-12));
-            prop_assert!((axes[0] - axes[2]).abs() <= 1e-12 * axes[0].abs().max(1e-12));
+        let three = [pose::exp_at(&m, &d), m, pose::exp_at(&m, &-d)];
+        for samples in [&two[..], &three[..]] {
+            let g = Gaussian::estimate(samples, None, &opts).unwrap();
+            for b in [0, 3] {
+                let axes = [g.cov[(b, b)], g.cov[(b + 1, b + 1)], g.cov[(b + 2, b + 2)]];
+                prop_assert!((axes[0] - axes[1]).abs() <= 1e-12 * axes[0].abs().max(1e-12));
+                prop_assert!((axes[0] - axes[2]).abs() <= 1e-12 * axes[0].abs().max(1e-12));
+            }
         }
         // Position: the unbiased variance of ±d is 2|d|², shared by three axes.
+        let g = Gaussian::estimate(&two, None, &opts).unwrap();
         let want = 2.0 * u.norm_squared() / 3.0 + opts.floor;
         prop_assert!((g.cov[(0, 0)] - want).abs() < 1e-9 * want.max(1e-12), "{} vs {want}", g.cov[(0, 0)]);
-        // Three samples along x only: y and z keep the floor.
+        // Four samples along x only: y and z keep the floor.
         let x = Vector6::new(u.norm() + 1e-3, 0.0, 0.0, 0.0, 0.0, 0.0);
-        let three = [pose::exp_at(&m, &x), m, pose::exp_at(&m, &-x)];
-        let g = Gaussian::estimate(&three, None, &opts).unwrap();
+        let four = [pose::exp_at(&m, &x), m, pose::exp_at(&m, &-x), m];
+        let g = Gaussian::estimate(&four, None, &opts).unwrap();
         prop_assert!(g.cov[(0, 0)] > 1e3 * g.cov[(1, 1)]);
         prop_assert!((g.cov[(1, 1)] - opts.floor).abs() < 1e-15);
     }
