@@ -17,7 +17,7 @@
 //! ends, reaches for an object the skill also follows relays that object through its own
 //! grasp (see [`deselect_derived`]).
 
-use crate::model::{ArmModel, FrameKind};
+use crate::model::{ArmModel, FrameKind, SkillModel};
 use crate::report::ArmReport;
 use crate::segment::skill_at;
 use crate::symmetry::goal_start;
@@ -33,20 +33,26 @@ fn follows_itself(model: &ArmModel, report: &ArmReport, n: usize, x: usize) -> b
     })
 }
 
-/// Deselects stale other-arm frames in every arm's skills (see the module docs); returns how
-/// many were deselected. `models` and `reports` are index-aligned.
-pub fn deselect(models: &mut [ArmModel], reports: &mut [ArmReport]) -> usize {
-    // Decide on the selection as fitted, then apply, so the order of arms does not matter.
-    let mut drops = Vec::new();
-    for (a, (model, report)) in models.iter().zip(reports.iter()).enumerate() {
+/// A selected other-arm frame that no human pinned: arm `a`'s skill `k`, frame `j`, and the
+/// model and report of the arm whose end-effector it is.
+struct OtherArmFrame<'a> {
+    a: usize,
+    k: usize,
+    j: usize,
+    skill: &'a SkillModel,
+    report: &'a ArmReport,
+    other: (&'a ArmModel, &'a ArmReport),
+}
+
+/// Every [`OtherArmFrame`] of every arm's skills, decided on the selection as fitted, so the
+/// order of arms does not matter.
+fn other_arm_frames<'a>(
+    models: &'a [ArmModel],
+    reports: &'a [ArmReport],
+) -> Vec<OtherArmFrame<'a>> {
+    let mut out = Vec::new();
+    for (a, (model, report)) in models.iter().zip(reports).enumerate() {
         for (k, skill) in model.skills.iter().enumerate() {
-            let has_live_source = skill
-                .frames
-                .iter()
-                .any(|f| f.selected && !matches!(f.kind, FrameKind::Virtual | FrameKind::OtherArm));
-            if !has_live_source {
-                continue;
-            }
             for (j, frame) in skill.frames.iter().enumerate() {
                 let pinned = report
                     .skills
@@ -56,30 +62,52 @@ pub fn deselect(models: &mut [ArmModel], reports: &mut [ArmReport]) -> usize {
                 if !(frame.selected && frame.kind == FrameKind::OtherArm) || pinned {
                     continue;
                 }
-                let Some(b) = frame.arm.as_deref().and_then(|name| {
-                    models
-                        .iter()
-                        .zip(reports.iter())
-                        .find(|(m, _)| m.name == name)
-                }) else {
-                    continue;
-                };
-                let demos = report.boundaries.len();
-                let stale = (0..demos)
-                    .filter(|n| {
-                        let (s, e) = (report.boundaries[*n][k], report.boundaries[*n][k + 1]);
-                        let goal = s + goal_start(e - s);
-                        (goal..e.max(goal + 1))
-                            .all(|x| b.1.boundaries.len() > *n && follows_itself(b.0, b.1, *n, x))
-                    })
-                    .count();
-                if 2 * stale > demos {
-                    drops.push((a, k, j));
+                let other = frame
+                    .arm
+                    .as_deref()
+                    .and_then(|name| models.iter().zip(reports).find(|(m, _)| m.name == name));
+                if let Some(other) = other {
+                    out.push(OtherArmFrame {
+                        a,
+                        k,
+                        j,
+                        skill,
+                        report,
+                        other,
+                    });
                 }
             }
         }
     }
-    for (a, k, j) in &drops {
+    out
+}
+
+impl OtherArmFrame<'_> {
+    /// Whether, in most demos, `other_arm(n, x)` holds of the other arm at every sample `x` of
+    /// this skill's goal (where it ends) in demo `n`.
+    fn at_goal_in_most_demos(&self, other_arm: impl Fn(usize, usize) -> bool) -> bool {
+        let demos = self.report.boundaries.len();
+        let agree = (0..demos)
+            .filter(|n| {
+                let b = &self.report.boundaries[*n];
+                let (s, e) = (b[self.k], b[self.k + 1]);
+                let goal = s + goal_start(e - s);
+                (goal..e.max(goal + 1))
+                    .all(|x| self.other.1.boundaries.len() > *n && other_arm(*n, x))
+            })
+            .count();
+        2 * agree > demos
+    }
+}
+
+/// Deselects the frames `drops` names (arm, skill, frame, the object a relay relayed) and
+/// marks them stale in the reports; returns how many.
+fn drop_frames(
+    models: &mut [ArmModel],
+    reports: &mut [ArmReport],
+    drops: Vec<(usize, usize, usize, Option<String>)>,
+) -> usize {
+    for (a, k, j, relays) in &drops {
         let f = &mut models[*a].skills[*k].frames[*j];
         f.selected = false;
         f.steps.clear();
@@ -91,9 +119,28 @@ pub fn deselect(models: &mut [ArmModel], reports: &mut [ArmReport]) -> usize {
         {
             r.selected = false;
             r.stale = true;
+            r.relays.clone_from(relays);
         }
     }
     drops.len()
+}
+
+/// Deselects stale other-arm frames in every arm's skills (see the module docs); returns how
+/// many were deselected. `models` and `reports` are index-aligned.
+pub fn deselect(models: &mut [ArmModel], reports: &mut [ArmReport]) -> usize {
+    let drops = other_arm_frames(models, reports)
+        .into_iter()
+        .filter(|f| {
+            let has_live_source =
+                f.skill.frames.iter().any(|g| {
+                    g.selected && !matches!(g.kind, FrameKind::Virtual | FrameKind::OtherArm)
+                });
+            has_live_source
+                && f.at_goal_in_most_demos(|n, x| follows_itself(f.other.0, f.other.1, n, x))
+        })
+        .map(|f| (f.a, f.k, f.j, None))
+        .collect();
+    drop_frames(models, reports, drops)
 }
 
 /// Whether `arm`'s skill at sample `x` of demo `n` reaches for object frame `object`: `x` is in
@@ -122,76 +169,27 @@ fn reaches_for(model: &ArmModel, report: &ArmReport, n: usize, x: usize, object:
 ///
 /// Another arm that, where this skill ends, is reaching for an object this skill also
 /// follows (following it in a skill that ends grasping it) carries that object's pose
-/// through its own approach: its end-effector is the
-/// object plus that arm's grasp error, levered by the distance between the hands. From two
-/// demos whose grasps happened to err alike it looked as precise as the object, and pulled
-/// the right hand 17 mm off the tray's handle (lift_tray, 0.27 of episodes). The object is
+/// through its own approach: its end-effector is the object plus that arm's grasp error,
+/// levered by the distance between the hands. From two demos whose grasps happened to err
+/// alike it looked as precise as the object, and pulled the right hand 17 mm off the tray's
+/// handle (lift_tray, 0.27 of episodes). The object is
 /// the live source; the relay goes. An arm that holds the object stays: it moves the object,
 /// so its hand is where the object is going (the handover, where the receiving arm meets
 /// the giving hand).
 pub fn deselect_derived(models: &mut [ArmModel], reports: &mut [ArmReport]) -> usize {
-    let mut drops = Vec::new();
-    for (a, (model, report)) in models.iter().zip(reports.iter()).enumerate() {
-        for (k, skill) in model.skills.iter().enumerate() {
-            let objects: Vec<&str> = skill
+    let drops = other_arm_frames(models, reports)
+        .into_iter()
+        .filter_map(|f| {
+            let relayed = f
+                .skill
                 .frames
                 .iter()
-                .filter(|f| f.selected && f.kind == FrameKind::Object)
-                .map(|f| f.name.as_str())
-                .collect();
-            if objects.is_empty() {
-                continue;
-            }
-            for (j, frame) in skill.frames.iter().enumerate() {
-                let pinned = report
-                    .skills
-                    .get(k)
-                    .and_then(|s| s.frames.get(j))
-                    .is_some_and(|r| r.overridden);
-                if !(frame.selected && frame.kind == FrameKind::OtherArm) || pinned {
-                    continue;
-                }
-                let Some(b) = frame.arm.as_deref().and_then(|name| {
-                    models
-                        .iter()
-                        .zip(reports.iter())
-                        .find(|(m, _)| m.name == name)
-                }) else {
-                    continue;
-                };
-                let demos = report.boundaries.len();
-                let relayed = objects.iter().find(|o| {
-                    let n_relayed = (0..demos)
-                        .filter(|n| {
-                            let (s, e) = (report.boundaries[*n][k], report.boundaries[*n][k + 1]);
-                            let goal = s + goal_start(e - s);
-                            (goal..e.max(goal + 1)).all(|x| {
-                                b.1.boundaries.len() > *n && reaches_for(b.0, b.1, *n, x, o)
-                            })
-                        })
-                        .count();
-                    2 * n_relayed > demos
-                });
-                if let Some(o) = relayed {
-                    drops.push((a, k, j, (*o).to_string()));
-                }
-            }
-        }
-    }
-    for (a, k, j, o) in &drops {
-        let f = &mut models[*a].skills[*k].frames[*j];
-        f.selected = false;
-        f.steps.clear();
-        f.gmm = None;
-        if let Some(r) = reports[*a]
-            .skills
-            .get_mut(*k)
-            .and_then(|s| s.frames.get_mut(*j))
-        {
-            r.selected = false;
-            r.stale = true;
-            r.relays = Some(o.clone());
-        }
-    }
-    drops.len()
+                .filter(|g| g.selected && g.kind == FrameKind::Object)
+                .find(|o| {
+                    f.at_goal_in_most_demos(|n, x| reaches_for(f.other.0, f.other.1, n, x, &o.name))
+                })?;
+            Some((f.a, f.k, f.j, Some(relayed.name.clone())))
+        })
+        .collect();
+    drop_frames(models, reports, drops)
 }
