@@ -7,11 +7,17 @@ use dynamac_trainer::{Method, PolicyOptions};
 use dynamac_workflows::evaluate::{self, Study};
 
 /// Success rate of DynaMAC trained on the first two demos of `seed`, over `episodes`
-/// episodes of `condition` (episodes from `seed + 1`, as `dynamac bench`).
-fn two_demo_rate(task: &str, seed: u64, condition: Condition, episodes: usize) -> f64 {
+/// episodes of `condition` (episodes from `seed + 1`, as `dynamac bench`), and the training
+/// report.
+fn two_demo_rate(
+    task: &str,
+    seed: u64,
+    condition: Condition,
+    episodes: usize,
+) -> (f64, dynamac_trainer::TrainReport) {
     let task = dynamac_sim::task(task).unwrap();
     let demos = dynamac_sim::demonstrations(task.as_ref(), 2, seed).unwrap();
-    let (model, _) = evaluate::fit(
+    let (model, report) = evaluate::fit(
         task.as_ref(),
         &demos,
         Method::Dynamac,
@@ -19,7 +25,7 @@ fn two_demo_rate(task: &str, seed: u64, condition: Condition, episodes: usize) -
         Study::default(),
     )
     .unwrap();
-    evaluate::evaluate(
+    let s = evaluate::evaluate(
         task.as_ref(),
         &model,
         condition,
@@ -28,8 +34,8 @@ fn two_demo_rate(task: &str, seed: u64, condition: Condition, episodes: usize) -
         PolicyOptions::default(),
         Control::none(),
     )
-    .unwrap()
-    .rate
+    .unwrap();
+    (s.rate, report)
 }
 
 /// Both demos' microwaves stood at the same yaw, so the world frame pins the grasp's
@@ -38,7 +44,7 @@ fn two_demo_rate(task: &str, seed: u64, condition: Condition, episodes: usize) -
 /// handle: 0.00 of episodes. The offset under which the streams agree: 0.88 (50 episodes).
 #[test]
 fn the_jaws_turn_under_which_the_streams_agree() {
-    let r = two_demo_rate("open_microwave", 21, Condition::Static, 40);
+    let (r, _) = two_demo_rate("open_microwave", 21, Condition::Static, 40);
     assert!(r >= 0.75, "open_microwave seed 21 from 2 demos: {r}");
 }
 
@@ -47,7 +53,7 @@ fn the_jaws_turn_under_which_the_streams_agree() {
 /// off the cube's yaw: 0.68. Sharing their precision: 0.96 (50 episodes).
 #[test]
 fn copies_of_one_frame_count_once() {
-    let r = two_demo_rate("handover", 21, Condition::Static, 40);
+    let (r, _) = two_demo_rate("handover", 21, Condition::Static, 40);
     assert!(r >= 0.85, "handover seed 21 from 2 demos: {r}");
 }
 
@@ -57,7 +63,7 @@ fn copies_of_one_frame_count_once() {
 /// agreement rule, above 0.93 (50 episodes).
 #[test]
 fn a_tie_keeps_the_jaws_as_they_are() {
-    let r = two_demo_rate("handover", 7, Condition::Static, 40);
+    let (r, _) = two_demo_rate("handover", 7, Condition::Static, 40);
     assert!(r >= 0.8, "handover seed 7 from 2 demos: {r}");
 }
 
@@ -68,21 +74,11 @@ fn a_tie_keeps_the_jaws_as_they_are() {
 /// directly): 1.00 (50 episodes).
 #[test]
 fn an_arm_that_reaches_for_the_same_object_is_not_followed() {
-    let task = dynamac_sim::task("lift_tray").unwrap();
-    let demos = dynamac_sim::demonstrations(task.as_ref(), 2, 7).unwrap();
-    let (_, report) = evaluate::fit(
-        task.as_ref(),
-        &demos,
-        Method::Dynamac,
-        20.0,
-        Study::default(),
-    )
-    .unwrap();
+    let (r, report) = two_demo_rate("lift_tray", 7, Condition::Static, 40);
     let summary = report.summary();
     assert!(
         summary.contains("that arm reaches for tray here"),
         "{summary}"
     );
-    let r = two_demo_rate("lift_tray", 7, Condition::Static, 40);
     assert!(r >= 0.85, "lift_tray seed 7 from 2 demos: {r}");
 }
