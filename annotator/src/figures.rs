@@ -375,16 +375,23 @@ fn draw_selection<DB: DrawingBackend>(
             (FAMILY, 24),
         )
         .map_err(err)?;
-    title
-        .draw_text(
-            &format!(
-                "blue bars: selected (ω > τ_ω = {}, red line, or pinned) · grey: not selected · linked: moves with the end-effector, not a candidate · stale: another arm that only copies the past or relays an object followed here · ✎: a human decided",
-                review.tau_omega
-            ),
-            &(FAMILY, 14).into_text_style(&title),
-            (12, 44),
-        )
-        .map_err(err)?;
+    // Two lines, so the legend fits the narrowest figure (three skills, 900 px).
+    let legend = [
+        format!(
+            "blue bars: selected (ω > τ_ω = {}, red line, or pinned) · grey: not selected · linked: moves with the end-effector, not a candidate",
+            review.tau_omega
+        ),
+        "stale: another arm that only copies the past, or relays an object this skill follows itself · ✎: a human decided".to_string(),
+    ];
+    for (i, line) in legend.iter().enumerate() {
+        title
+            .draw_text(
+                line,
+                &(FAMILY, 14).into_text_style(&title),
+                (12, 38 + 18 * i as i32),
+            )
+            .map_err(err)?;
+    }
     let cols = review
         .arms
         .iter()
