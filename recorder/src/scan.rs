@@ -86,14 +86,13 @@ pub(crate) enum Predecode {
     /// Decoding since the first message.
     Active {
         decoders: TopicDecoders,
-        /// Per channel, the decoders' slot or `None` (kept), decided at its first message.
-        slots: BTreeMap<u16, Option<usize>>,
+        /// Indexed by channel id: the decoders' slot or `None` (kept), decided at the
+        /// channel's first message (a table, not a map: it is read for every message).
+        slots: Vec<Option<Option<usize>>>,
         /// A message of a decoded topic was kept (a channel of the wrong type, or a message
         /// before its channel): the decoded samples are not the whole topic.
         spoiled: bool,
     },
-    /// No topic map was known at the first message: every payload was kept.
-    Unavailable,
 }
 
 impl std::fmt::Debug for Predecode {
@@ -103,7 +102,6 @@ impl std::fmt::Debug for Predecode {
             Predecode::EpisodeRecord => "EpisodeRecord",
             Predecode::Wants(_) => "Wants",
             Predecode::Active { .. } => "Active",
-            Predecode::Unavailable => "Unavailable",
         })
     }
 }
@@ -145,6 +143,17 @@ impl Scan {
         }
     }
 
+    /// Decodes the message if its topic is decoded while scanning; `false`: keep it.
+    fn decode(&mut self, header: &records::MessageHeader, data: &[u8]) -> bool {
+        let Some(slot) = self.route(header.channel_id) else {
+            return false;
+        };
+        if let Predecode::Active { decoders, .. } = &mut self.predecode {
+            decoders.feed(slot, header.log_time, data);
+        }
+        true
+    }
+
     /// Where a message of `channel_id` goes: `Some(slot)` to the decoders, `None` kept.
     /// The first message starts the decoding.
     fn route(&mut self, channel_id: u16) -> Option<usize> {
@@ -162,7 +171,8 @@ impl Scan {
         else {
             return None;
         };
-        if let Some(s) = slots.get(&channel_id) {
+        let id = usize::from(channel_id);
+        if let Some(Some(s)) = slots.get(id) {
             return *s;
         }
         let Some(c) = self.channels.get(&channel_id) else {
@@ -183,7 +193,10 @@ impl Scan {
             let n = self.stated_counts.get(&channel_id).copied().unwrap_or(0);
             decoders.reserve(s, usize::try_from(n).unwrap_or(0));
         }
-        slots.insert(channel_id, slot);
+        if slots.len() <= id {
+            slots.resize(id + 1, None);
+        }
+        slots[id] = Some(slot);
         slot
     }
 
@@ -202,10 +215,11 @@ impl Scan {
         self.predecode = match wants {
             Some(w) => Predecode::Active {
                 decoders: TopicDecoders::new(&self.path, w),
-                slots: BTreeMap::new(),
+                slots: Vec::new(),
                 spoiled: false,
             },
-            None => Predecode::Unavailable,
+            // No topic map before the first message: every payload is kept.
+            None => Predecode::Off,
         };
     }
 
@@ -249,10 +263,7 @@ impl Scan {
             match r {
                 InChunk::Message { header, body } => {
                     let data = &buf[body];
-                    if let Some(slot) = self.route(header.channel_id) {
-                        if let Predecode::Active { decoders, .. } = &mut self.predecode {
-                            decoders.feed(slot, header.log_time, data);
-                        }
+                    if self.decode(&header, data) {
                         continue;
                     }
                     let span = (!self.skips(header.channel_id)).then(|| {
@@ -307,10 +318,7 @@ impl Scan {
                 });
             }
             Record::Message { header, data } => {
-                if let Some(slot) = self.route(header.channel_id) {
-                    if let Predecode::Active { decoders, .. } = &mut self.predecode {
-                        decoders.feed(slot, header.log_time, &data);
-                    }
+                if self.decode(&header, &data) {
                     return;
                 }
                 let data = if self.skips(header.channel_id) {
