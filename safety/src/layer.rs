@@ -16,7 +16,7 @@ use dynamac_core::Pose;
 
 use crate::error::SafetyError;
 use crate::gate::{Gate, GateState};
-use crate::limits::{Limits, RateLimiter, pose_is_finite};
+use crate::limits::{Limits, RateLimiter, Velocity, pose_is_finite};
 use crate::watchdog::{Fault, Watchdog, WatchdogConfig};
 use crate::workspace::Workspace;
 
@@ -123,6 +123,20 @@ pub struct Proposed {
     pub target: Pose,
     /// Target gripper opening, metres.
     pub gripper: f64,
+    /// How the target moves (a policy's interpolated reference); zero for a target that
+    /// stands still, as a teleoperator's does between periods.
+    pub velocity: Velocity,
+}
+
+impl Proposed {
+    /// A target that stands still.
+    pub fn at(target: Pose, gripper: f64) -> Self {
+        Self {
+            target,
+            gripper,
+            velocity: Velocity::default(),
+        }
+    }
 }
 
 /// What may be sent to one arm this period.
@@ -389,7 +403,14 @@ impl SafetyLayer {
                         .unwrap_or_default()
                         .clamp(&p.target);
                     clamped = was_clamped;
-                    limiter.step(&target, dt, &self.config.limits);
+                    // A target held on the workspace's wall does not move with the
+                    // reference that left it.
+                    let velocity = if was_clamped {
+                        Velocity::default()
+                    } else {
+                        p.velocity
+                    };
+                    limiter.follow(&target, &velocity, dt, &self.config.limits);
                     *gripper = p.gripper.clamp(gmin, gmax);
                 }
                 _ => limiter.hold(),

@@ -35,6 +35,7 @@ pub use gate::{Gate, GateCommand, GateRefusal, GateState, ParseGateCommandError}
 pub use layer::{ArmOutput, Output, Proposed, SafetyConfig, SafetyLayer, Status};
 pub use limits::{
     FR3_MAX_ACCEL, FR3_MAX_ANG_ACCEL, FR3_MAX_ANG_SPEED, FR3_MAX_SPEED, Limits, RateLimiter,
+    Velocity,
 };
 pub use watchdog::{Fault, Jump, Watchdog, WatchdogConfig};
 pub use workspace::Workspace;

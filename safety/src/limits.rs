@@ -137,6 +137,17 @@ pub(crate) fn pose_is_finite(pose: &Pose) -> bool {
         && pose.rotation.coords.iter().all(|v| v.is_finite())
 }
 
+/// How a target moves, world frame: linear m/s and angular rad/s (a rotation vector per
+/// second, applied on the left like the limiter's own angular velocity). Zero for a target
+/// that stands still.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Velocity {
+    /// Linear velocity, m/s.
+    pub linear: Vector3<f64>,
+    /// Angular velocity, rad/s.
+    pub angular: Vector3<f64>,
+}
+
 /// The commanded setpoint of one arm, moving toward a target within [`Limits`].
 ///
 /// See the [module documentation](self) for the profile. The limiter keeps its own velocity
@@ -189,6 +200,23 @@ impl RateLimiter {
     /// A `dt` that is not finite and positive, a non-finite target, unusable limits or a
     /// non-finite setpoint all [`hold`](Self::hold) instead: the output is never NaN.
     pub fn step(&mut self, target: &Pose, dt: f64, limits: &Limits) -> Pose {
+        self.follow(target, &Velocity::default(), dt, limits)
+    }
+
+    /// Advances the setpoint by one period toward a *moving* target: `target` is where it is
+    /// at the end of this period and `velocity` how it moves then.
+    ///
+    /// A policy's targets come at 20 Hz and a loop interpolates them into a reference that
+    /// moves. Approaching each sample as if it stood still would brake toward it every
+    /// period, and the setpoint would trail a reference that is well within the limits by
+    /// centimetres; two arms that follow each other's measured poses then oscillate. Here
+    /// the profile of [`step`](Self::step) runs in the frame moving with the target, so a
+    /// reference within the limits is tracked exactly once caught up, and the speed and
+    /// acceleration limits still hold in the world frame. A zero velocity is `step`.
+    ///
+    /// A non-finite velocity counts as zero; a velocity above the speed limit is followed at
+    /// the limit.
+    pub fn follow(&mut self, target: &Pose, velocity: &Velocity, dt: f64, limits: &Limits) -> Pose {
         if !(dt > 0.0 && dt.is_finite()) {
             debug!(dt, "rate limiter: invalid period, holding");
             self.hold();
@@ -199,19 +227,32 @@ impl RateLimiter {
             self.hold();
             return self.setpoint;
         }
+        let finite = |v: &Vector3<f64>| v.iter().all(|x| x.is_finite());
+        let (v_lin, v_ang) = if finite(&velocity.linear) && finite(&velocity.angular) {
+            (
+                cap(velocity.linear, limits.max_speed),
+                cap(velocity.angular, limits.max_ang_speed),
+            )
+        } else {
+            debug!("rate limiter: non-finite target velocity, taken as zero");
+            (Vector3::zeros(), Vector3::zeros())
+        };
 
         // Translation.
         let e = target.translation.vector - self.setpoint.translation.vector;
-        let lin = approach(&e, &self.lin_vel, dt, limits.max_speed, limits.max_accel);
-        let p = match lin {
-            Approach::Snap(v) => {
-                self.lin_vel = v;
-                target.translation.vector
-            }
-            Approach::Move(v) => {
-                self.lin_vel = v;
-                self.setpoint.translation.vector + v * dt
-            }
+        let (v, snap) = moving_approach(
+            &e,
+            &self.lin_vel,
+            &v_lin,
+            dt,
+            limits.max_speed,
+            limits.max_accel,
+        );
+        self.lin_vel = v;
+        let p = if snap {
+            target.translation.vector
+        } else {
+            self.setpoint.translation.vector + v * dt
         };
 
         // Rotation, as a world-frame rotation vector.
@@ -222,24 +263,21 @@ impl RateLimiter {
         } else {
             rotation_vector(&(target.rotation * self.setpoint.rotation.inverse()))
         };
-        let rot = approach(
+        let (w, snap) = moving_approach(
             &err,
             &self.ang_vel,
+            &v_ang,
             dt,
             limits.max_ang_speed,
             limits.max_ang_accel,
         );
-        let q = match rot {
-            Approach::Snap(w) => {
-                self.ang_vel = w;
-                target.rotation
-            }
-            Approach::Move(w) => {
-                self.ang_vel = w;
-                let q = exp_rotation_vector(&(w * dt)) * self.setpoint.rotation;
-                // Renormalise: thousands of products per minute would otherwise drift off S3.
-                UnitQuaternion::new_normalize(q.into_inner())
-            }
+        self.ang_vel = w;
+        let q = if snap {
+            target.rotation
+        } else {
+            let q = exp_rotation_vector(&(w * dt)) * self.setpoint.rotation;
+            // Renormalise: thousands of products per minute would otherwise drift off S3.
+            UnitQuaternion::new_normalize(q.into_inner())
         };
 
         self.setpoint = Pose::from_parts(p.into(), q);
@@ -310,6 +348,49 @@ fn approach(e: &Vector3<f64>, v: &Vector3<f64>, dt: f64, vmax: f64, amax: f64) -
         next *= vmax / speed;
     }
     Approach::Move(next)
+}
+
+/// One period of [`approach`] in the frame moving with the target at `v_target`: the error
+/// to close is what is left at the end of the period once the target's own motion is taken
+/// out. Returns the world-frame velocity and whether the setpoint lands on the target. The
+/// world-frame limits are then enforced on top (the target's velocity may change from one
+/// period to the next by more than the acceleration limit), and a capped velocity no longer
+/// lands.
+fn moving_approach(
+    e: &Vector3<f64>,
+    v: &Vector3<f64>,
+    v_target: &Vector3<f64>,
+    dt: f64,
+    vmax: f64,
+    amax: f64,
+) -> (Vector3<f64>, bool) {
+    if *v_target == Vector3::zeros() {
+        return match approach(e, v, dt, vmax, amax) {
+            Approach::Snap(w) => (w, true),
+            Approach::Move(w) => (w, false),
+        };
+    }
+    let relative = approach(&(e - v_target * dt), &(v - v_target), dt, vmax, amax);
+    let (u, snap) = match relative {
+        Approach::Snap(u) => (u, true),
+        Approach::Move(u) => (u, false),
+    };
+    let wanted = v_target + u;
+    let mut next = wanted;
+    let change = next - v;
+    let h = amax * dt;
+    if change.norm() > h {
+        next = v + change * (h / change.norm());
+    }
+    next = cap(next, vmax);
+    let kept = (next - wanted).norm() <= 1e-12 * (1.0 + wanted.norm());
+    (if snap && kept { e / dt } else { next }, snap && kept)
+}
+
+/// `v`, shortened to length `max` if it is longer.
+fn cap(v: Vector3<f64>, max: f64) -> Vector3<f64> {
+    let n = v.norm();
+    if n > max && n > 0.0 { v * (max / n) } else { v }
 }
 
 /// Distance covered (in units of `dt`, i.e. the sum of speeds) by the discrete deceleration

@@ -5,9 +5,10 @@ use std::collections::BTreeMap;
 
 use dynamac_core::Pose;
 use dynamac_safety::{
-    GateCommand, GateState, Proposed, SafetyConfig, SafetyError, SafetyLayer, Status, Workspace,
+    GateCommand, GateState, Proposed, SafetyConfig, SafetyError, SafetyLayer, Status, Velocity,
+    Workspace,
 };
-use nalgebra::{Translation3, UnitQuaternion};
+use nalgebra::{Translation3, UnitQuaternion, Vector3};
 
 const DT: f64 = 0.01;
 
@@ -24,7 +25,7 @@ fn one(arm: &str, pose: Pose) -> BTreeMap<String, Pose> {
 }
 
 fn propose(arm: &str, target: Pose, gripper: f64) -> BTreeMap<String, Proposed> {
-    BTreeMap::from([(arm.to_string(), Proposed { target, gripper })])
+    BTreeMap::from([(arm.to_string(), Proposed::at(target, gripper))])
 }
 
 /// A layer for one arm "left" that expects "frame cube", fed at t = 0.
@@ -248,20 +249,18 @@ fn workspace_clamps_the_target_and_gripper_is_clamped() {
         ("right".to_string(), at(0.3, 0.5, 0.4)),
     ]);
     let proposed = BTreeMap::from([
+        // A reference moving out of the box: held on its wall, its motion is not followed.
         (
             "left".to_string(),
             Proposed {
-                target: at(0.9, 0.0, 0.0),
-                gripper: 0.2,
+                velocity: Velocity {
+                    linear: Vector3::new(0.1, 0.0, -0.1),
+                    angular: Vector3::zeros(),
+                },
+                ..Proposed::at(at(0.9, 0.0, 0.0), 0.2)
             },
         ),
-        (
-            "right".to_string(),
-            Proposed {
-                target: at(0.9, 0.5, 0.4),
-                gripper: -1.0,
-            },
-        ),
+        ("right".to_string(), Proposed::at(at(0.9, 0.5, 0.4), -1.0)),
     ]);
     let mut out = None;
     for k in 0..500 {
@@ -271,6 +270,7 @@ fn workspace_clamps_the_target_and_gripper_is_clamped() {
     let left = out.arms["left"];
     assert!(left.clamped);
     assert_eq!(left.setpoint, at(0.6, 0.0, 0.1), "the clamped target");
+    assert_eq!(left.speed, 0.0, "at rest on the wall");
     assert_eq!(left.gripper, 0.08);
     // "right" has the default box, which contains its target.
     let right = out.arms["right"];
@@ -314,17 +314,11 @@ fn non_finite_proposals_are_rejected_and_that_arm_holds() {
     let proposed = BTreeMap::from([
         (
             "left".to_string(),
-            Proposed {
-                target: at(f64::NAN, 0.0, 0.4),
-                gripper: 0.0,
-            },
+            Proposed::at(at(f64::NAN, 0.0, 0.4), 0.0),
         ),
         (
             "right".to_string(),
-            Proposed {
-                target: at(0.5, 0.5, 0.4),
-                gripper: f64::NAN,
-            },
+            Proposed::at(at(0.5, 0.5, 0.4), f64::NAN),
         ),
     ]);
     let out = l.command(0.0, DT, &measured, &proposed);
@@ -335,13 +329,7 @@ fn non_finite_proposals_are_rejected_and_that_arm_holds() {
     assert_eq!(out.arms["right"].gripper, 0.08);
     // One good proposal: only that arm moves.
     let mut good = proposed.clone();
-    good.insert(
-        "right".into(),
-        Proposed {
-            target: at(0.5, 0.5, 0.4),
-            gripper: 0.01,
-        },
-    );
+    good.insert("right".into(), Proposed::at(at(0.5, 0.5, 0.4), 0.01));
     let out = l.command(0.01, DT, &measured, &good);
     assert_eq!(out.rejected, 1);
     assert_eq!(out.arms["left"].setpoint, measured["left"]);

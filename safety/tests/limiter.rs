@@ -3,7 +3,7 @@
 //! overshoot, and holding on invalid input.
 
 use dynamac_core::Pose;
-use dynamac_safety::{Limits, RateLimiter};
+use dynamac_safety::{Limits, RateLimiter, Velocity};
 use nalgebra::{Translation3, UnitQuaternion, Vector3};
 
 /// Deterministic SplitMix64, so a failure reproduces exactly.
@@ -152,6 +152,123 @@ fn never_exceeds_speed_or_acceleration_over_random_targets_and_periods() {
         at_accel_limit > 10_000,
         "only {at_accel_limit} steps at the accel limit"
     );
+}
+
+#[test]
+fn a_moving_target_never_makes_it_exceed_speed_or_acceleration() {
+    let mut rng = Rng(0x00F0_11A5);
+    let mut arrivals = 0usize;
+    for trial in 0..200 {
+        let limits = random_limits(&mut rng);
+        let mut lim = RateLimiter::new(rng.pose());
+        let mut target = rng.pose();
+        // Velocities up to twice the limits, changing abruptly now and then (the corners of
+        // a first-order hold, a policy that changes its mind), and sometimes not finite.
+        let mut velocity = Velocity::default();
+        let (mut v_prev, mut w_prev) = (Vector3::zeros(), Vector3::zeros());
+        let mut prev = lim.setpoint();
+        for step in 0..1500 {
+            let r = rng.uniform(0.0, 1.0);
+            if r < 0.002 {
+                target = rng.pose();
+            } else if r < 0.006 {
+                velocity = Velocity {
+                    linear: rng.vector(2.0 * limits.max_speed / 3f64.sqrt()),
+                    angular: rng.vector(2.0 * limits.max_ang_speed / 3f64.sqrt()),
+                };
+            } else if r < 0.007 {
+                velocity = Velocity::default();
+            } else if r < 0.0072 {
+                velocity.linear.x = f64::NAN;
+            }
+            let dt = if trial % 3 == 0 {
+                0.001
+            } else {
+                rng.uniform(0.0005, 0.02)
+            };
+            // The target moves on by its velocity (a non-finite one stands still).
+            if velocity
+                .linear
+                .iter()
+                .chain(velocity.angular.iter())
+                .all(|x| x.is_finite())
+            {
+                target = Pose::from_parts(
+                    Translation3::from(target.translation.vector + velocity.linear * dt),
+                    UnitQuaternion::from_scaled_axis(velocity.angular * dt) * target.rotation,
+                );
+            }
+            let sp = lim.follow(&target, &velocity, dt, &limits);
+            let ctx = format!("trial {trial} step {step} dt {dt} limits {limits:?}");
+            assert!(
+                sp.translation.vector.iter().all(|x| x.is_finite())
+                    && sp.rotation.coords.iter().all(|x| x.is_finite()),
+                "{ctx}: non-finite setpoint"
+            );
+            let (v, w) = velocities(&prev, &sp, dt);
+            assert!(
+                within(v.norm(), limits.max_speed),
+                "{ctx}: speed {}",
+                v.norm()
+            );
+            assert!(
+                within(w.norm(), limits.max_ang_speed),
+                "{ctx}: angular speed {}",
+                w.norm()
+            );
+            let dv = (v - v_prev).norm();
+            let dw = (w - w_prev).norm();
+            assert!(within(dv, limits.max_accel * dt), "{ctx}: Δv {dv}");
+            assert!(within(dw, limits.max_ang_accel * dt), "{ctx}: Δω {dw}");
+            if sp == target {
+                arrivals += 1;
+            }
+            prev = sp;
+            v_prev = v;
+            w_prev = w;
+        }
+    }
+    assert!(
+        arrivals > 10_000,
+        "only {arrivals} steps on the moving target"
+    );
+}
+
+#[test]
+fn a_reference_within_the_limits_is_tracked_exactly_once_caught_up() {
+    // The closed-loop sim robot's limits, a 100 Hz loop, and a reference moving at 0.2 m/s
+    // and 1 rad/s, as a policy's interpolated targets do.
+    let limits = Limits {
+        max_speed: 0.5,
+        max_ang_speed: 2.0,
+        max_accel: 2.0,
+        max_ang_accel: 8.0,
+    };
+    let dt = 0.01;
+    let velocity = Velocity {
+        linear: Vector3::new(0.2, 0.0, 0.0),
+        angular: Vector3::new(0.0, 0.0, 1.0),
+    };
+    let reference = |t: f64| {
+        Pose::from_parts(
+            Translation3::new(0.2 * t, 0.0, 0.3),
+            UnitQuaternion::from_scaled_axis(velocity.angular * t),
+        )
+    };
+    let mut following = RateLimiter::new(reference(0.0));
+    let mut stepping = RateLimiter::new(reference(0.0));
+    for k in 1..=200 {
+        let r = reference(k as f64 * dt);
+        let f = following.follow(&r, &velocity, dt, &limits);
+        let s = stepping.step(&r, dt, &limits);
+        if k > 50 {
+            let (pf, af) = dynamac_core::pose::distance(&f, &r);
+            assert!(pf < 1e-9 && af < 1e-9, "step {k}: {pf} m, {af} rad behind");
+            // Braking toward every sample as if it stood still trails it.
+            let (ps, _) = dynamac_core::pose::distance(&s, &r);
+            assert!(ps > 1e-3, "step {k}: stepping {ps} m behind");
+        }
+    }
 }
 
 /// Time of the continuous trapezoid (or triangle) profile over distance `d` from rest to rest.

@@ -270,6 +270,12 @@ impl SteppedEpisode {
         self.world.command(cmd);
     }
 
+    /// Applies one setpoint of a stream that arrives every physics step (a deploy loop's
+    /// output): each is reached within the step, not interpolated over a control period.
+    pub fn stream(&mut self, cmd: &Command) {
+        self.world.command_over(cmd, crate::world::DT);
+    }
+
     /// Advances one physics step ([`crate::world::DT`] seconds of simulated time) unless the
     /// episode is over; the result once it is. Success is checked at the control rate, as
     /// in [`run_episode`].

@@ -86,6 +86,8 @@ pub struct Arm {
     ref_from: Pose,
     ref_to: Pose,
     ref_elapsed: f64,
+    /// Seconds over which the current command is interpolated.
+    ref_period: f64,
     ff_lin: Vector3<f64>,
     ff_ang: Vector3<f64>,
 }
@@ -106,6 +108,7 @@ impl Arm {
             ref_from: home,
             ref_to: home,
             ref_elapsed: CONTROL_DT,
+            ref_period: CONTROL_DT,
             ff_lin: Vector3::zeros(),
             ff_ang: Vector3::zeros(),
         }
@@ -114,27 +117,28 @@ impl Arm {
     /// The reference the controller tracks now: commands are interpolated over one control
     /// period (first-order hold), so the arm moves smoothly between 20 Hz commands.
     fn reference(&self) -> Pose {
-        let s = (self.ref_elapsed / CONTROL_DT).min(1.0);
+        let s = (self.ref_elapsed / self.ref_period).min(1.0);
         interpolate(&self.ref_from, &self.ref_to, s)
     }
 
-    fn set_command(&mut self, cmd: &ArmCommand, limits: &Limits) {
+    fn set_command(&mut self, cmd: &ArmCommand, limits: &Limits, period: f64) {
         let mut target = cmd.target;
         target.translation.vector = self.bounds.clamp(&target.translation.vector);
         let from = self.reference();
-        let ff_lin = (target.translation.vector - from.translation.vector) / CONTROL_DT;
-        let ff_ang = (target.rotation * from.rotation.inverse()).scaled_axis() / CONTROL_DT;
+        let ff_lin = (target.translation.vector - from.translation.vector) / period;
+        let ff_ang = (target.rotation * from.rotation.inverse()).scaled_axis() / period;
         self.ff_lin = cap(ff_lin, limits.max_speed);
         self.ff_ang = cap(ff_ang, limits.max_ang_speed);
         self.ref_from = from;
         self.ref_to = target;
         self.ref_elapsed = 0.0;
+        self.ref_period = period;
         self.gripper_cmd = cmd.gripper.clamp(0.0, GRIPPER_OPEN);
     }
 
     fn control(&mut self, limits: &Limits) {
         let reference = self.reference();
-        let moving = self.ref_elapsed < CONTROL_DT;
+        let moving = self.ref_elapsed < self.ref_period;
         self.ref_elapsed += DT;
         let (ff_lin, ff_ang) = if moving {
             (self.ff_lin, self.ff_ang)
@@ -477,12 +481,25 @@ impl World {
     /// Applies an agent's command; non-finite or unknown-arm commands are ignored (logged),
     /// so a misbehaving policy cannot poison the state.
     pub fn command(&mut self, cmd: &Command) {
+        self.command_over(cmd, CONTROL_DT);
+    }
+
+    /// Applies a command that is reached over `period` seconds instead of one control
+    /// period: a robot's controller fed a setpoint stream (every physics step, `DT`) tracks
+    /// each setpoint at once rather than over 50 ms. A period that is not positive and
+    /// finite is one control period.
+    pub fn command_over(&mut self, cmd: &Command, period: f64) {
+        let period = if period > 0.0 && period.is_finite() {
+            period
+        } else {
+            CONTROL_DT
+        };
         for (name, c) in cmd {
             let finite = c.gripper.is_finite()
                 && c.target.translation.vector.iter().all(|v| v.is_finite())
                 && c.target.rotation.coords.iter().all(|v| v.is_finite());
             match self.arms.get_mut(name) {
-                Some(arm) if finite => arm.set_command(c, &self.limits),
+                Some(arm) if finite => arm.set_command(c, &self.limits, period),
                 Some(_) => tracing::warn!(arm = %name, "ignoring non-finite command"),
                 None => tracing::warn!(arm = %name, "ignoring command for unknown arm"),
             }

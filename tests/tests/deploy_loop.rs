@@ -10,9 +10,7 @@ use std::path::Path;
 
 use dynamac_core::Control;
 use dynamac_safety::{GateCommand, SafetyConfig};
-use dynamac_sim::{
-    ArmCommand, CONTROL_EVERY, Condition, DT, SteppedEpisode, geometry::episode_seed,
-};
+use dynamac_sim::{ArmCommand, Condition, DT, SteppedEpisode, geometry::episode_seed};
 use dynamac_trainer::{Model, Observation, Policy, PolicyOptions};
 use dynamac_workflows::agent::PolicyAgent;
 use dynamac_workflows::deploy::Controller;
@@ -37,8 +35,9 @@ fn sim_safety() -> SafetyConfig {
     c
 }
 
-/// One episode under the controller; commands reach the sim one physics step after the
-/// observation they answer (the network's delay), sampled at the control rate.
+/// One episode under the controller; its setpoints reach the sim one physics step after the
+/// observation they answer (the network's delay) and are streamed, one per physics step, as
+/// the closed-loop sim robot applies them.
 fn controlled(
     ctl: &mut Controller,
     condition: Condition,
@@ -59,8 +58,8 @@ fn controlled(
         for (f, p) in &o.frames {
             ctl.feed_pose(&frame_input(f), p, now);
         }
-        if ep.steps().is_multiple_of(CONTROL_EVERY) && !pending.is_empty() {
-            ep.command(&pending);
+        if !pending.is_empty() {
+            ep.stream(&pending);
         }
         let tick = ctl.tick(
             now,
@@ -103,6 +102,8 @@ fn the_deploy_controller_solves_what_dynabench_solves() {
     for condition in [Condition::Static, Condition::Teleport] {
         let mut ok = 0;
         let mut bench_ok = 0;
+        // Simulated seconds of the episodes both solved, deployed and in DynaBench.
+        let (mut deployed_steps, mut bench_steps) = (0usize, 0usize);
         // One controller for every episode, reset between scenes as the node does.
         let mut ctl = Controller::new(&model, PolicyOptions::default(), sim_safety()).unwrap();
         ctl.gate(GateCommand::Start, "test").unwrap();
@@ -138,8 +139,25 @@ fn the_deploy_controller_solves_what_dynabench_solves() {
             );
             ok += usize::from(s);
             bench_ok += usize::from(b.success);
+            if s && b.success {
+                deployed_steps += steps;
+                bench_steps += b.steps;
+            }
         }
-        eprintln!("{condition:?}: controller {ok}/10, DynaBench {bench_ok}/10");
-        assert!(ok >= 9, "{condition:?}: the controller solved {ok}/10");
+        let slower = deployed_steps as f64 / bench_steps as f64;
+        eprintln!(
+            "{condition:?}: controller {ok}/10, DynaBench {bench_ok}/10, {slower:.3}× DynaBench's time"
+        );
+        assert!(
+            ok >= bench_ok,
+            "{condition:?}: the controller solved {ok}/10, DynaBench {bench_ok}/10"
+        );
+        // The safety layer within its limits and the setpoint stream add no lag the policy
+        // did not meet in evaluation (braking toward each 20 Hz target made it 1.2×, and two
+        // arms following each other then oscillated until a grasp timed out).
+        assert!(
+            slower < 1.05,
+            "{condition:?}: the deployed loop took {slower:.3}× DynaBench's time"
+        );
     }
 }

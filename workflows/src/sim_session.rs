@@ -335,13 +335,7 @@ fn through_safety(
     let cmd = t.command(obs, CONTROL_DT, now);
     let mut proposed = BTreeMap::new();
     if enabled && let Some(c) = cmd.get(&t.arm) {
-        proposed.insert(
-            t.arm.clone(),
-            Proposed {
-                target: c.target,
-                gripper: c.gripper,
-            },
-        );
+        proposed.insert(t.arm.clone(), Proposed::at(c.target, c.gripper));
     }
     let out = safety.command(now_s, CONTROL_DT, &obs.ee, &proposed);
     out.arms

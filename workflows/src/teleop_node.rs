@@ -304,13 +304,7 @@ pub fn run(
             let enabled = t.enabled(wall);
             let cmd = t.command(&obs, dt, wall);
             if let (true, Some(c)) = (enabled, cmd.get(arm)) {
-                proposed.insert(
-                    arm.clone(),
-                    Proposed {
-                        target: c.target,
-                        gripper: c.gripper,
-                    },
-                );
+                proposed.insert(arm.clone(), Proposed::at(c.target, c.gripper));
             }
         }
         let out = safety.command(now, dt, &ee, &proposed);

@@ -3,7 +3,8 @@
 //! The policy runs at its model's rate (20 Hz for a dataset resampled at 20 Hz) while the
 //! loop runs faster (100 Hz to 1 kHz): the safety layer moves each arm's setpoint toward the
 //! latest policy target within the speed and acceleration limits every period, so the
-//! controller gets a smooth stream. The policy's clock only advances while the layer lets
+//! controller gets a smooth stream. Each target is reached over one model period by a
+//! [first-order hold](super::reference), which the limiter follows as a moving target. The policy's clock only advances while the layer lets
 //! the arms move: a paused, holding or stopped robot resumes the skill where it was.
 
 use std::collections::BTreeMap;
@@ -13,6 +14,7 @@ use dynamac_core::Pose;
 use dynamac_safety::{GateCommand, GateState, Output, Proposed, SafetyConfig, SafetyLayer};
 use dynamac_trainer::{Command, Model, Observation, Policy, PolicyOptions};
 
+use super::reference::FirstOrderHold;
 use crate::{Error, Result};
 
 /// What one arm's policy is doing, for the status line and topic.
@@ -47,6 +49,13 @@ pub struct Tick {
     pub policy_time: Option<Duration>,
 }
 
+/// One arm's latest policy command.
+#[derive(Debug, Clone, Copy)]
+struct Target {
+    reference: FirstOrderHold,
+    gripper: f64,
+}
+
 /// A deployed policy behind the safety layer.
 #[derive(Debug)]
 pub struct Controller {
@@ -57,7 +66,10 @@ pub struct Controller {
     policy_dt: f64,
     /// Seconds of running since the last policy step.
     since_policy: f64,
-    targets: BTreeMap<String, Proposed>,
+    /// Each arm's reference: the policy's targets, held first-order.
+    targets: BTreeMap<String, Target>,
+    /// What this period proposes to the safety layer, from `targets`.
+    proposed: BTreeMap<String, Proposed>,
     /// The policy must restart from its first skill at the next period it may move (after
     /// a start from idle, or a scene reset).
     needs_reset: bool,
@@ -90,6 +102,7 @@ impl Controller {
             policy_dt: 1.0 / rate,
             since_policy: 0.0,
             targets: BTreeMap::new(),
+            proposed: BTreeMap::new(),
             needs_reset: true,
             scene_at: None,
             started: false,
@@ -190,13 +203,23 @@ impl Controller {
                         let cmds: Vec<(String, Command)> =
                             self.arms.iter().cloned().zip(self.buf.drain(..)).collect();
                         for (arm, c) in &cmds {
-                            self.targets.insert(
-                                arm.clone(),
-                                Proposed {
-                                    target: c.target,
-                                    gripper: c.gripper,
-                                },
-                            );
+                            match self.targets.get_mut(arm) {
+                                Some(t) => {
+                                    t.reference.retarget(c.target, now);
+                                    t.gripper = c.gripper;
+                                }
+                                None => {
+                                    let reference =
+                                        FirstOrderHold::at(c.target, now, self.policy_dt);
+                                    self.targets.insert(
+                                        arm.clone(),
+                                        Target {
+                                            reference,
+                                            gripper: c.gripper,
+                                        },
+                                    );
+                                }
+                            }
                         }
                         policy = Some(cmds);
                     }
@@ -206,7 +229,25 @@ impl Controller {
                 }
             }
         }
-        let output = self.safety.command(now, dt, &obs.ee, &self.targets);
+        // Where each reference is at the end of this period, and how it moves (updated in
+        // place: this runs every period of a 1 kHz loop).
+        self.proposed
+            .retain(|arm, _| self.targets.contains_key(arm));
+        for (arm, t) in &self.targets {
+            let (target, velocity) = t.reference.sample(now + dt);
+            let p = Proposed {
+                target,
+                gripper: t.gripper,
+                velocity,
+            };
+            match self.proposed.get_mut(arm) {
+                Some(slot) => *slot = p,
+                None => {
+                    self.proposed.insert(arm.clone(), p);
+                }
+            }
+        }
+        let output = self.safety.command(now, dt, &obs.ee, &self.proposed);
         Tick {
             output,
             policy,

@@ -2,11 +2,13 @@
 //!
 //! [`controller`] is one control period without ROS (policy at its model's rate, the
 //! safety layer every period); [`node`] (feature `ros2`) wires it to a preset's topics at a
-//! fixed rate; [`timing`] measures that loop.
+//! fixed rate; [`reference`] turns the policy's targets into the moving reference the
+//! safety layer follows; [`timing`] measures that loop.
 
 pub mod controller;
 #[cfg(feature = "ros2")]
 pub mod node;
+pub mod reference;
 pub mod timing;
 
 use std::path::PathBuf;

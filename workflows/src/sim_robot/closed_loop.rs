@@ -2,6 +2,12 @@
 //! on a preset's state topics, the arms following the targets that arrive on the preset's
 //! command topics. With `dynamac deploy` on the other end, record → train → export → deploy
 //! runs on one machine, with moving objects.
+//!
+//! The targets are a setpoint stream (the deploy node's safety layer sends one every loop
+//! period), so each new one is tracked within the physics step it arrives in, as a robot's
+//! streaming controller does; sampling them at the 20 Hz control rate and interpolating
+//! again, as DynaBench does for a policy's own commands, would add a second 50 ms of delay
+//! that the deployed policy never met in evaluation.
 
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
@@ -10,7 +16,7 @@ use dynamac_core::{Control, Pose};
 use dynamac_recorder::live::{DdsOptions, Payload, TopicPublisher, TopicSubscriber};
 use dynamac_recorder::msg::{MsgType, StringMsg};
 use dynamac_recorder::writer::wall_now_ns;
-use dynamac_sim::{ArmCommand, CONTROL_EVERY, Condition, DT, EpisodeResult, SteppedEpisode};
+use dynamac_sim::{ArmCommand, Condition, DT, EpisodeResult, SteppedEpisode};
 
 use super::Publisher;
 use crate::deploy::{SCENE_TOPIC, SceneReset, node::load_preset};
@@ -71,7 +77,7 @@ pub struct EpisodeDone {
     pub sim_s: f64,
     /// Wall-clock seconds the episode took (equal to `sim_s` when the loop kept real time).
     pub wall_s: f64,
-    /// Control steps at which a fresh target was applied, per arm.
+    /// Setpoints applied, per arm (each new one that arrived in time).
     pub commanded: BTreeMap<String, u64>,
 }
 
@@ -84,11 +90,12 @@ pub struct ClosedLoopSummary {
     pub successes: usize,
 }
 
-/// The latest target of one arm and when it arrived.
+/// The latest target of one arm, when it arrived, and whether it is yet to be applied.
 #[derive(Debug, Clone, Copy)]
 struct Latest {
     target: Option<(Pose, Instant)>,
     gripper: Option<f64>,
+    fresh: bool,
 }
 
 /// Runs the episodes in real time; `on_done` is told as each one ends.
@@ -188,12 +195,16 @@ pub fn run(
                 let l = latest.entry(arm.clone()).or_insert(Latest {
                     target: None,
                     gripper: None,
+                    fresh: false,
                 });
                 match (payload, is_pose) {
                     (Payload::Pose(m), true) => {
                         let (p, q) = m.pose.parts();
                         match dynamac_core::pose::from_parts_checked(|| topic.to_string(), p, q) {
-                            Ok(pose) => l.target = Some((pose, Instant::now())),
+                            Ok(pose) => {
+                                l.target = Some((pose, Instant::now()));
+                                l.fresh = true;
+                            }
                             Err(e) => tracing::warn!("refused target: {e}"),
                         }
                     }
@@ -213,24 +224,25 @@ pub fn run(
             if k <= settle_steps {
                 continue;
             }
-            if ep.steps().is_multiple_of(CONTROL_EVERY) {
-                let now = Instant::now();
-                let mut cmd = dynamac_sim::Command::new();
-                for (arm, l) in &latest {
-                    let Some((target, at)) = l.target else {
-                        continue;
-                    };
-                    if now.duration_since(at) > timeout {
-                        continue;
-                    }
-                    let gripper = l
-                        .gripper
-                        .or_else(|| ep.world().arms.get(arm).map(|a| a.gripper_cmd))
-                        .unwrap_or(dynamac_sim::GRIPPER_OPEN);
-                    cmd.insert(arm.clone(), ArmCommand { target, gripper });
-                    *commanded.entry(arm.clone()).or_insert(0) += 1;
+            let now = Instant::now();
+            let mut cmd = dynamac_sim::Command::new();
+            for (arm, l) in latest.iter_mut() {
+                let Some((target, at)) = l.target else {
+                    continue;
+                };
+                // A stream that stopped: the arm stays at its last setpoint.
+                if !std::mem::take(&mut l.fresh) || now.duration_since(at) > timeout {
+                    continue;
                 }
-                ep.command(&cmd);
+                let gripper = l
+                    .gripper
+                    .or_else(|| ep.world().arms.get(arm).map(|a| a.gripper_cmd))
+                    .unwrap_or(dynamac_sim::GRIPPER_OPEN);
+                cmd.insert(arm.clone(), ArmCommand { target, gripper });
+                *commanded.entry(arm.clone()).or_insert(0) += 1;
+            }
+            if !cmd.is_empty() {
+                ep.stream(&cmd);
             }
             if let Some(r) = ep.step() {
                 break Some(r.clone());
