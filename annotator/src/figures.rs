@@ -381,7 +381,7 @@ fn draw_selection<DB: DrawingBackend>(
             "blue bars: selected (ω > τ_ω = {}, red line, or pinned) · grey: not selected · linked: moves with the end-effector, not a candidate",
             review.tau_omega
         ),
-        "stale: another arm that only copies the past, or relays an object this skill follows itself · ✎: a human decided".to_string(),
+        "stale: another arm that copies the past, relays an object this skill follows, or follows it on its way · ✎: a human decided".to_string(),
     ];
     for (i, line) in legend.iter().enumerate() {
         title

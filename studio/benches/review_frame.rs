@@ -57,6 +57,7 @@ fn review() -> Review {
                         overridden: false,
                         stale: false,
                         relays: None,
+                        follows: None,
                         same_as: Vec::new(),
                         shared_by: 1,
                     })

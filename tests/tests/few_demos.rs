@@ -1,5 +1,6 @@
-//! DynaMAC from two demonstrations on the DynaBench cells whose failures were diagnosed
-//! (docs/benchmark.md, "Two demonstrations"): each case names the cause it guards against.
+//! DynaMAC from two and three demonstrations on the DynaBench cells whose failures were
+//! diagnosed (docs/benchmark.md, "Two demonstrations"): each case names the cause it guards
+//! against.
 #![allow(clippy::unwrap_used)]
 use dynamac_core::Control;
 use dynamac_sim::Condition;
@@ -15,8 +16,19 @@ fn two_demo_rate(
     condition: Condition,
     episodes: usize,
 ) -> (f64, dynamac_trainer::TrainReport) {
+    few_demo_rate(task, seed, 2, condition, episodes)
+}
+
+/// [`two_demo_rate`] with `n` demos.
+fn few_demo_rate(
+    task: &str,
+    seed: u64,
+    n: usize,
+    condition: Condition,
+    episodes: usize,
+) -> (f64, dynamac_trainer::TrainReport) {
     let task = dynamac_sim::task(task).unwrap();
-    let demos = dynamac_sim::demonstrations(task.as_ref(), 2, seed).unwrap();
+    let demos = dynamac_sim::demonstrations(task.as_ref(), n, seed).unwrap();
     let (model, report) = evaluate::fit(
         task.as_ref(),
         &demos,
@@ -53,8 +65,21 @@ fn the_jaws_turn_under_which_the_streams_agree() {
 /// off the cube's yaw: 0.68. Sharing their precision: 0.96 (50 episodes).
 #[test]
 fn copies_of_one_frame_count_once() {
-    let (r, _) = two_demo_rate("handover", 21, Condition::Static, 40);
+    let (r, report) = two_demo_rate("handover", 21, Condition::Static, 40);
     assert!(r >= 0.85, "handover seed 21 from 2 demos: {r}");
+    // Both hands wait at the handover point for each other: each stays the other's frame
+    // where they meet (the giver's carry, the receiver's reach).
+    let selected = |arm: &str, skill: usize, frame: &str| {
+        report
+            .arms
+            .iter()
+            .find(|a| a.arm == arm)
+            .and_then(|a| a.skills.get(skill))
+            .and_then(|s| s.frames.iter().find(|f| f.name == frame))
+            .is_some_and(|f| f.selected)
+    };
+    assert!(selected("left", 1, "right_ee"), "{}", report.summary());
+    assert!(selected("right", 0, "left_ee"), "{}", report.summary());
 }
 
 /// The retreat after the handover follows only the arm's own start pose, and every half turn
@@ -81,4 +106,22 @@ fn an_arm_that_reaches_for_the_same_object_is_not_followed() {
         "{summary}"
     );
     assert!(r >= 0.85, "lift_tray seed 7 from 2 demos: {r}");
+}
+
+/// The brush waits behind the dust, turned along the line to the pan's lip, until the pan is
+/// down, so three demos found it as precise for placing the pan as the dust, and the pan
+/// followed the brush while the brush followed the pan. A push on the left arm moved the
+/// brush after it and the pan's target after the brush, until the pan stood 3.6 cm under the
+/// table: 0.27 of perturbed episodes (seed 21). An arm on its way to a later goal that
+/// follows this one is not followed back: 0.78 (200 episodes).
+#[test]
+fn an_arm_on_its_way_that_follows_this_one_is_not_followed_back() {
+    let (r, report) = few_demo_rate("sweep_dust", 21, 3, Condition::PerturbArm, 40);
+    let summary = report.summary();
+    assert!(
+        summary.contains("brush")
+            && summary.contains("follows pan here, on its way to a later goal"),
+        "{summary}"
+    );
+    assert!(r >= 0.6, "sweep_dust perturb_arm seed 21 from 3 demos: {r}");
 }

@@ -46,6 +46,11 @@ pub struct FrameReport {
     /// follows itself (see `stale::deselect_derived`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub relays: Option<String>,
+    /// For a stale frame that another arm moves while following this skill's own motion
+    /// (see `stale::deselect_followers`): what of this arm it follows (its end-effector, or
+    /// the object it carries).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub follows: Option<String>,
     /// The other candidates that are the same frame to the data in this skill (one fixed
     /// transform apart in every demo and step).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -201,13 +206,18 @@ impl TrainReport {
                     .collect();
                 let _ = writeln!(s, "    selected {}", sel.join(", "));
                 for f in sk.frames.iter().filter(|f| f.stale) {
-                    let _ = match &f.relays {
-                        Some(o) => writeln!(
+                    let _ = match (&f.relays, &f.follows) {
+                        (_, Some(o)) => writeln!(
+                            s,
+                            "    stale    {:<18} (ω {:.2}): the arm moving it follows {o} here, on its way to a later goal",
+                            f.name, f.omega
+                        ),
+                        (Some(o), None) => writeln!(
                             s,
                             "    stale    {:<18} (ω {:.2}): that arm reaches for {o} here, which this skill follows itself",
                             f.name, f.omega
                         ),
-                        None => writeln!(
+                        (None, None) => writeln!(
                             s,
                             "    stale    {:<18} (ω {:.2}): that arm follows only its own virtual frames here",
                             f.name, f.omega

@@ -16,6 +16,12 @@
 //! Derived frames are the same mistake the other way round: an arm that, where the skill
 //! ends, reaches for an object the skill also follows relays that object through its own
 //! grasp (see [`deselect_derived`]).
+//!
+//! Followers close a loop: an arm on its way to a later goal that, where this skill ends,
+//! follows this arm (its end-effector or the object it carries) is placed by *us*; following
+//! it back makes the two targets chase each other (see [`deselect_followers`]).
+
+use dynamac_core::Demonstration;
 
 use crate::model::{ArmModel, FrameKind, SkillModel};
 use crate::report::ArmReport;
@@ -100,14 +106,21 @@ impl OtherArmFrame<'_> {
     }
 }
 
-/// Deselects the frames `drops` names (arm, skill, frame, the object a relay relayed) and
-/// marks them stale in the reports; returns how many.
+/// Why a frame goes: the object a relay relayed, or what of ours a follower follows.
+#[derive(Debug, Clone, Default)]
+struct Why {
+    relays: Option<String>,
+    follows: Option<String>,
+}
+
+/// Deselects the frames `drops` names (arm, skill, frame, why) and marks them stale in the
+/// reports; returns how many.
 fn drop_frames(
     models: &mut [ArmModel],
     reports: &mut [ArmReport],
-    drops: Vec<(usize, usize, usize, Option<String>)>,
+    drops: Vec<(usize, usize, usize, Why)>,
 ) -> usize {
-    for (a, k, j, relays) in &drops {
+    for (a, k, j, why) in &drops {
         let f = &mut models[*a].skills[*k].frames[*j];
         f.selected = false;
         f.steps.clear();
@@ -119,7 +132,8 @@ fn drop_frames(
         {
             r.selected = false;
             r.stale = true;
-            r.relays.clone_from(relays);
+            r.relays.clone_from(&why.relays);
+            r.follows.clone_from(&why.follows);
         }
     }
     drops.len()
@@ -138,7 +152,7 @@ pub fn deselect(models: &mut [ArmModel], reports: &mut [ArmReport]) -> usize {
             has_live_source
                 && f.at_goal_in_most_demos(|n, x| follows_itself(f.other.0, f.other.1, n, x))
         })
-        .map(|f| (f.a, f.k, f.j, None))
+        .map(|f| (f.a, f.k, f.j, Why::default()))
         .collect();
     drop_frames(models, reports, drops)
 }
@@ -188,8 +202,146 @@ pub fn deselect_derived(models: &mut [ArmModel], reports: &mut [ArmReport]) -> u
                 .find(|o| {
                     f.at_goal_in_most_demos(|n, x| reaches_for(f.other.0, f.other.1, n, x, &o.name))
                 })?;
-            Some((f.a, f.k, f.j, Some(relayed.name.clone())))
+            let why = Why {
+                relays: Some(relayed.name.clone()),
+                follows: None,
+            };
+            Some((f.a, f.k, f.j, why))
         })
         .collect();
+    drop_frames(models, reports, drops)
+}
+
+/// How far (metres) the other arm's end-effector must still be from where its skill ends for
+/// that arm to be on its way: well beyond how far an arm trails a moving target (about 1 cm,
+/// `policy::SETTLE`'s reason) and the 2 cm at which the policy waits for a lagging arm.
+const ON_ITS_WAY: f64 = 0.03;
+
+/// Whether `other`'s skill at sample `x` of demo `n` follows what arm `arm` moves in its
+/// skill (`arm`'s end-effector, or an object in `carried`) while its own end-effector is
+/// still more than [`ON_ITS_WAY`] from where that skill ends.
+fn follows_on_its_way(
+    other: (&ArmModel, &ArmReport),
+    demo: &Demonstration,
+    n: usize,
+    x: usize,
+    arm: &str,
+    carried: &[&str],
+) -> bool {
+    let (model, report) = other;
+    let Some(b) = report.boundaries.get(n) else {
+        return false;
+    };
+    let kb = skill_at(b, x as f64);
+    let Some(skill) = model.skills.get(kb) else {
+        return false;
+    };
+    let follows = skill.frames.iter().any(|f| {
+        f.selected
+            && match f.kind {
+                FrameKind::OtherArm => f.arm.as_deref() == Some(arm),
+                FrameKind::Object => carried.contains(&f.name.as_str()),
+                _ => false,
+            }
+    });
+    let Some(ee) = demo.arms.get(&model.name).map(|t| &t.ee.poses) else {
+        return false;
+    };
+    let end = b.get(kb + 1).copied().unwrap_or(ee.len()).min(ee.len());
+    match (ee.get(x), end.checked_sub(1).and_then(|e| ee.get(e))) {
+        (Some(now), Some(last)) => {
+            follows && dynamac_core::pose::distance(now, last).0 > ON_ITS_WAY
+        }
+        _ => false,
+    }
+}
+
+/// Deselects frames another arm moves while it follows this skill (see the module docs);
+/// returns how many were deselected.
+///
+/// A frame the other arm moves (its end-effector, or the object it carries in its skill at
+/// the time) is a follower of this skill when, where this skill ends in most demos, that
+/// arm's skill selects this arm's end-effector or the object this skill carries, and that
+/// arm is still on its way to its own goal. Its pose there was set from ours: in
+/// sweep_dust the brush waits behind the dust, turned along the line to the pan's lip,
+/// until the pan is down. In static demos that makes the brush as precise for placing the pan
+/// as the dust is (more, when the few demos' pans happened to be turned alike), so the pan
+/// followed the brush while the brush followed the pan; a push on the left arm moved the
+/// brush after it, and the pan's target after the brush, until the pan stood 3.6 cm under
+/// the table (seed 21, three demos: 0.23 of perturbed episodes). An arm that has arrived
+/// where its skill ends stays a frame: two arms meeting at a handover point both wait there,
+/// and each is where the other must go.
+pub fn deselect_followers(
+    models: &mut [ArmModel],
+    reports: &mut [ArmReport],
+    demos: &[Demonstration],
+) -> usize {
+    let mut drops = Vec::new();
+    for (a, (model, report)) in models.iter().zip(reports.iter()).enumerate() {
+        for (k, skill) in model.skills.iter().enumerate() {
+            let carried: Vec<&str> = skill
+                .frames
+                .iter()
+                .filter(|f| f.linked && f.kind == FrameKind::Object)
+                .map(|f| f.name.as_str())
+                .collect();
+            for (j, frame) in skill.frames.iter().enumerate() {
+                let pinned = report
+                    .skills
+                    .get(k)
+                    .and_then(|s| s.frames.get(j))
+                    .is_some_and(|r| r.overridden);
+                if !frame.selected || pinned {
+                    continue;
+                }
+                for (b, other) in models.iter().zip(reports.iter()).enumerate() {
+                    if b == a {
+                        continue;
+                    }
+                    // Who moves this frame at sample `x` of demo `n`: the other arm, when it
+                    // is that arm's end-effector or an object it carries then.
+                    let moved_by_other = |n: usize, x: usize| match frame.kind {
+                        FrameKind::OtherArm => frame.arm.as_deref() == Some(other.0.name.as_str()),
+                        FrameKind::Object => other.1.boundaries.get(n).is_some_and(|bo| {
+                            other.0.skills.get(skill_at(bo, x as f64)).is_some_and(|s| {
+                                s.frames.iter().any(|f| f.linked && f.name == frame.name)
+                            })
+                        }),
+                        _ => false,
+                    };
+                    let agree = (0..report.boundaries.len().min(demos.len()))
+                        .filter(|n| {
+                            let bd = &report.boundaries[*n];
+                            let (s, e) = (bd[k], bd[k + 1]);
+                            let goal = s + goal_start(e - s);
+                            (goal..e.max(goal + 1)).all(|x| {
+                                moved_by_other(*n, x)
+                                    && follows_on_its_way(
+                                        other,
+                                        &demos[*n],
+                                        *n,
+                                        x,
+                                        &model.name,
+                                        &carried,
+                                    )
+                            })
+                        })
+                        .count();
+                    if 2 * agree > report.boundaries.len() {
+                        let follows = match carried.first() {
+                            Some(o) => (*o).to_string(),
+                            None => format!("{}_ee", model.name),
+                        };
+                        let why = Why {
+                            relays: None,
+                            follows: Some(follows),
+                        };
+                        drops.push((a, k, j, why));
+                        break;
+                    }
+                }
+            }
+        }
+    }
     drop_frames(models, reports, drops)
 }

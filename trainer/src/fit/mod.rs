@@ -186,6 +186,7 @@ fn fit<B: BasePolicy>(
     if config.method.selection() && config.method.virtual_frames() {
         crate::stale::deselect(&mut arms, &mut reports);
         crate::stale::deselect_derived(&mut arms, &mut reports);
+        crate::stale::deselect_followers(&mut arms, &mut reports, demos);
     }
     share_evidence(&mut arms, &mut reports);
     for o in &overrides.links {

@@ -497,6 +497,7 @@ fn assemble_skill<B: BasePolicy, S: StreamModel>(
             overridden: l.overridden || selection.overridden[i],
             stale: false,
             relays: None,
+            follows: None,
             same_as: same[i]
                 .iter()
                 .map(|j| candidates[*j].name.clone())
