@@ -56,6 +56,34 @@ fn within(x: f64, limit: f64) -> bool {
     x <= limit * (1.0 + 1e-9) + 1e-10
 }
 
+/// Asserts that the step `prev → sp` over `dt` keeps speed and acceleration (against the
+/// previous step's velocities) within `limits`, and returns its velocities for the next step.
+fn assert_within_limits(
+    prev: &Pose,
+    sp: &Pose,
+    (v_prev, w_prev): (Vector3<f64>, Vector3<f64>),
+    dt: f64,
+    limits: &Limits,
+    ctx: &str,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let (v, w) = velocities(prev, sp, dt);
+    assert!(
+        within(v.norm(), limits.max_speed),
+        "{ctx}: speed {}",
+        v.norm()
+    );
+    assert!(
+        within(w.norm(), limits.max_ang_speed),
+        "{ctx}: angular speed {}",
+        w.norm()
+    );
+    let dv = (v - v_prev).norm();
+    let dw = (w - w_prev).norm();
+    assert!(within(dv, limits.max_accel * dt), "{ctx}: Δv {dv}");
+    assert!(within(dw, limits.max_ang_accel * dt), "{ctx}: Δω {dw}");
+    (v, w)
+}
+
 fn random_limits(rng: &mut Rng) -> Limits {
     Limits {
         max_speed: rng.uniform(0.02, 3.0),
@@ -106,22 +134,8 @@ fn never_exceeds_speed_or_acceleration_over_random_targets_and_periods() {
                     && sp.rotation.coords.iter().all(|x| x.is_finite()),
                 "trial {trial} step {step}: non-finite setpoint"
             );
-            let (v, w) = velocities(&prev, &sp, dt);
             let ctx = format!("trial {trial} step {step} dt {dt} limits {limits:?}");
-            assert!(
-                within(v.norm(), limits.max_speed),
-                "{ctx}: speed {}",
-                v.norm()
-            );
-            assert!(
-                within(w.norm(), limits.max_ang_speed),
-                "{ctx}: angular speed {}",
-                w.norm()
-            );
-            let dv = (v - v_prev).norm();
-            let dw = (w - w_prev).norm();
-            assert!(within(dv, limits.max_accel * dt), "{ctx}: Δv {dv}");
-            assert!(within(dw, limits.max_ang_accel * dt), "{ctx}: Δω {dw}");
+            let (v, w) = assert_within_limits(&prev, &sp, (v_prev, w_prev), dt, &limits, &ctx);
             // The limiter's own velocity is the one the robot sees.
             let (s, a) = lim.velocity();
             assert!(
@@ -134,7 +148,7 @@ fn never_exceeds_speed_or_acceleration_over_random_targets_and_periods() {
             if v.norm() > limits.max_speed * (1.0 - 1e-6) {
                 at_speed_limit += 1;
             }
-            if dv > limits.max_accel * dt * (1.0 - 1e-6) {
+            if (v - v_prev).norm() > limits.max_accel * dt * (1.0 - 1e-6) {
                 at_accel_limit += 1;
             }
             prev = sp;
@@ -205,21 +219,7 @@ fn a_moving_target_never_makes_it_exceed_speed_or_acceleration() {
                     && sp.rotation.coords.iter().all(|x| x.is_finite()),
                 "{ctx}: non-finite setpoint"
             );
-            let (v, w) = velocities(&prev, &sp, dt);
-            assert!(
-                within(v.norm(), limits.max_speed),
-                "{ctx}: speed {}",
-                v.norm()
-            );
-            assert!(
-                within(w.norm(), limits.max_ang_speed),
-                "{ctx}: angular speed {}",
-                w.norm()
-            );
-            let dv = (v - v_prev).norm();
-            let dw = (w - w_prev).norm();
-            assert!(within(dv, limits.max_accel * dt), "{ctx}: Δv {dv}");
-            assert!(within(dw, limits.max_ang_accel * dt), "{ctx}: Δω {dw}");
+            let (v, w) = assert_within_limits(&prev, &sp, (v_prev, w_prev), dt, &limits, &ctx);
             if sp == target {
                 arrivals += 1;
             }

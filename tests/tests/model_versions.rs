@@ -72,7 +72,9 @@ fn version_1_files_load_and_step_as_before() {
     // - version 3's `shared_by`: these demos all start at the home pose, so in the first
     //   skills the world and the start pose are one frame to them;
     // - another arm reaching for an object a skill follows itself is no longer followed
-    //   there (`stale::deselect_derived`).
+    //   there (`stale::deselect_derived`);
+    // - an arm on its way to a later goal that follows this one is no longer followed back
+    //   (`stale::deselect_followers`).
     let mut expected = v1.clone();
     expected.version = now.version;
     let mut changes = (0, 0);
@@ -83,7 +85,7 @@ fn version_1_files_load_and_step_as_before() {
                     ef.shared_by = nf.shared_by;
                     changes.0 += 1;
                 }
-                if rf.relays.is_some() && ef.selected {
+                if (rf.relays.is_some() || rf.follows.is_some()) && ef.selected {
                     ef.selected = false;
                     ef.steps.clear();
                     changes.1 += 1;

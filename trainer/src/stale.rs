@@ -50,6 +50,15 @@ struct OtherArmFrame<'a> {
     other: (&'a ArmModel, &'a ArmReport),
 }
 
+/// A human's decision on frame `j` of skill `k` outranks every stale rule.
+fn pinned(report: &ArmReport, k: usize, j: usize) -> bool {
+    report
+        .skills
+        .get(k)
+        .and_then(|s| s.frames.get(j))
+        .is_some_and(|r| r.overridden)
+}
+
 /// Every [`OtherArmFrame`] of every arm's skills, decided on the selection as fitted, so the
 /// order of arms does not matter.
 fn other_arm_frames<'a>(
@@ -60,12 +69,7 @@ fn other_arm_frames<'a>(
     for (a, (model, report)) in models.iter().zip(reports).enumerate() {
         for (k, skill) in model.skills.iter().enumerate() {
             for (j, frame) in skill.frames.iter().enumerate() {
-                let pinned = report
-                    .skills
-                    .get(k)
-                    .and_then(|s| s.frames.get(j))
-                    .is_some_and(|r| r.overridden);
-                if !(frame.selected && frame.kind == FrameKind::OtherArm) || pinned {
+                if !(frame.selected && frame.kind == FrameKind::OtherArm) || pinned(report, k, j) {
                     continue;
                 }
                 let other = frame
@@ -286,12 +290,7 @@ pub fn deselect_followers(
                 .map(|f| f.name.as_str())
                 .collect();
             for (j, frame) in skill.frames.iter().enumerate() {
-                let pinned = report
-                    .skills
-                    .get(k)
-                    .and_then(|s| s.frames.get(j))
-                    .is_some_and(|r| r.overridden);
-                if !frame.selected || pinned {
+                if !frame.selected || pinned(report, k, j) {
                     continue;
                 }
                 for (b, other) in models.iter().zip(reports.iter()).enumerate() {
