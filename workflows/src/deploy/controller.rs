@@ -4,8 +4,9 @@
 //! loop runs faster (100 Hz to 1 kHz): the safety layer moves each arm's setpoint toward the
 //! latest policy target within the speed and acceleration limits every period, so the
 //! controller gets a smooth stream. Each target is reached over one model period by a
-//! [first-order hold](super::reference), which the limiter follows as a moving target. The policy's clock only advances while the layer lets
-//! the arms move: a paused, holding or stopped robot resumes the skill where it was.
+//! [first-order hold](super::reference), which the limiter follows as a moving target. The
+//! policy's clock only advances while the layer lets the arms move: a paused, holding or
+//! stopped robot resumes the skill where it was.
 
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};

@@ -42,11 +42,6 @@ impl FirstOrderHold {
         self.since = now;
     }
 
-    /// The newest target.
-    pub fn target(&self) -> Pose {
-        self.to
-    }
-
     /// The reference at time `t` and its velocity there (zero once it has reached the
     /// newest target, and for a period that is not positive).
     pub fn sample(&self, t: f64) -> (Pose, Velocity) {
