@@ -230,8 +230,8 @@ impl RateLimiter {
         let finite = |v: &Vector3<f64>| v.iter().all(|x| x.is_finite());
         let (v_lin, v_ang) = if finite(&velocity.linear) && finite(&velocity.angular) {
             (
-                cap(velocity.linear, limits.max_speed),
-                cap(velocity.angular, limits.max_ang_speed),
+                velocity.linear.cap_magnitude(limits.max_speed),
+                velocity.angular.cap_magnitude(limits.max_ang_speed),
             )
         } else {
             debug!("rate limiter: non-finite target velocity, taken as zero");
@@ -382,15 +382,9 @@ fn moving_approach(
     if change.norm() > h {
         next = v + change * (h / change.norm());
     }
-    next = cap(next, vmax);
+    next = next.cap_magnitude(vmax);
     let kept = (next - wanted).norm() <= 1e-12 * (1.0 + wanted.norm());
     (if snap && kept { e / dt } else { next }, snap && kept)
-}
-
-/// `v`, shortened to length `max` if it is longer.
-fn cap(v: Vector3<f64>, max: f64) -> Vector3<f64> {
-    let n = v.norm();
-    if n > max && n > 0.0 { v * (max / n) } else { v }
 }
 
 /// Distance covered (in units of `dt`, i.e. the sum of speeds) by the discrete deceleration
