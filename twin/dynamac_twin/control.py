@@ -1,0 +1,383 @@
+"""What runs on each arm: the Cartesian impedance controller that franka_ros2's example
+controller is, libfranka's saturation and reflexes around it, and the Franka Hand.
+
+The impedance law F = -K (x - x_d) - D (v - v_d) runs inside MuJoCo at every physics step:
+six actuators per arm with a site transmission from the TCP to a reference site that the
+equilibrium pose moves (MuJoCo computes J^T F itself, with the TCP Jacobian of that step).
+Each joint's total actuator torque is clamped to the FR3's limits by `actuatorfrcrange`.
+Python only moves the equilibrium (a first-order hold of the stream, every step), the
+null-space pull toward the rest posture, and the reflex checks; a Python torque loop per
+step ran the twin at 3 000 steps/s, below the 8x real time the benchmarks need.
+
+Gravity is compensated the way the robot does it, for the arm and hand only (the bodies'
+`gravcomp`): a held object is payload the controller does not know about, so it sags by
+m g / K, as on the robot.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+
+import mujoco
+import numpy as np
+
+from . import fr3
+
+AXES = ("x", "y", "z", "rx", "ry", "rz")
+
+
+@dataclass
+class Gains:
+    """Cartesian impedance, as a lab sets it.
+
+    franka's example uses 150 N/m and 10 Nm/rad, which leaves centimetres of error against
+    the joints' Coulomb friction; labs that track a policy raise the translational stiffness.
+    `docs/twin.md` measures the tracking error these defaults leave. Damping is franka's
+    2 sqrt(K).
+    """
+
+    translational: float = 1000.0
+    rotational: float = 60.0
+    nullspace: float = 2.0
+    #: Use the equilibrium stream's own motion (finite differences) as the damping term's
+    #: velocity feed-forward, so a moving equilibrium is tracked without a D v / K lag.
+    feedforward: bool = True
+
+
+class Mode(Enum):
+    """What the arm's torque loop does."""
+
+    #: Zero stiffness: gravity is compensated and a person (the teacher) moves the arm.
+    GRAVITY = "gravity"
+    #: Cartesian impedance toward the equilibrium pose.
+    IMPEDANCE = "impedance"
+    #: A reflex fired: the brakes hold the joints until an explicit recovery.
+    REFLEX = "reflex"
+
+
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of (w, x, y, z) quaternions."""
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array([
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+    ])
+
+
+def quat_conj(q: np.ndarray) -> np.ndarray:
+    return np.array([q[0], -q[1], -q[2], -q[3]])
+
+
+def quat_to_mat(q: np.ndarray) -> np.ndarray:
+    r = np.empty(9)
+    mujoco.mju_quat2Mat(r, np.asarray(q, dtype=float))
+    return r.reshape(3, 3)
+
+
+def mat_to_quat(mat: np.ndarray) -> np.ndarray:
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.asarray(mat, dtype=float).reshape(-1))
+    return q
+
+
+@dataclass
+class Reflex:
+    """Why an arm stopped, as libfranka names its reflexes."""
+
+    reason: str
+    joint: int
+    value: float
+    limit: float
+
+    def describe(self) -> str:
+        return f"{self.reason}: joint {self.joint + 1} at {self.value:.3g} (limit {self.limit:.3g})"
+
+
+class Arm:
+    """One FR3: its indices in the model and its controller state."""
+
+    def __init__(self, m: mujoco.MjModel, name: str, gains: Gains | None = None):
+        self.name = name
+        self.gains = gains or Gains()
+        jid = [m.joint(f"{name}/{j}").id for j in fr3.JOINT_NAMES]
+        self.qadr = np.array([m.jnt_qposadr[j] for j in jid])
+        self.dadr = np.array([m.jnt_dofadr[j] for j in jid])
+        self.act = np.array([m.actuator(f"{name}/tau{i}").id for i in range(1, 8)])
+        self.cart = np.array([m.actuator(f"{name}/imp_{a}").id for a in AXES])
+        self.site = m.site(f"{name}/tcp").id
+        self.base_body = m.body(f"{name}/link0").id
+        self.mocap = int(m.body_mocapid[m.body(f"{name}/equilibrium").id])
+        self.mode = Mode.GRAVITY
+        #: The newest equilibrium pose in the world (position, (w, x, y, z)) and its stamp.
+        self.equilibrium: tuple[np.ndarray, np.ndarray] | None = None
+        self._prev: tuple[np.ndarray, np.ndarray] | None = None
+        self._stamp = 0.0
+        self._period = 0.0
+        self._velocity = np.zeros(6)
+        self.q_rest = fr3.Q_READY.copy()
+        self.reflex: Reflex | None = None
+        self._brake_q = np.zeros(7)
+        self._jac = np.zeros((6, m.nv))
+        self._gains_set: tuple[float, float] | None = None
+        self._eye6 = 1e-6 * np.eye(6)
+        self._eye7 = np.eye(7)
+
+    # -- state -----------------------------------------------------------------------------
+    def q(self, d: mujoco.MjData) -> np.ndarray:
+        return d.qpos[self.qadr]
+
+    def dq(self, d: mujoco.MjData) -> np.ndarray:
+        return d.qvel[self.dadr]
+
+    def tau(self, d: mujoco.MjData) -> np.ndarray:
+        """The joint torques the actuators apply (what the robot measures, less gravity)."""
+        return d.qfrc_actuator[self.dadr]
+
+    def tcp(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """The TCP in the world: position and (w, x, y, z)."""
+        return d.site_xpos[self.site].copy(), mat_to_quat(d.site_xmat[self.site])
+
+    def base(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        return d.xpos[self.base_body].copy(), d.xquat[self.base_body].copy()
+
+    def tcp_in_base(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """The TCP in this arm's base frame: what franka_robot_state_broadcaster publishes."""
+        p, q = self.tcp(d)
+        bp, bq = self.base(d)
+        bi = quat_conj(bq)
+        return quat_to_mat(bi) @ (p - bp), quat_mul(bi, q)
+
+    # -- commands --------------------------------------------------------------------------
+    def set_equilibrium_base(self, d: mujoco.MjData, pos, quat, stamp_s: float) -> None:
+        """A new equilibrium pose in the base frame, as the controller's topic carries it."""
+        bp, bq = self.base(d)
+        self.set_equilibrium(quat_to_mat(bq) @ np.asarray(pos, float) + bp,
+                             quat_mul(bq, np.asarray(quat, float)), stamp_s)
+
+    def set_equilibrium(self, pos, quat, stamp_s: float) -> None:
+        """A new equilibrium pose in the world, stamped; the stream's velocity is the
+        difference to the last one over their stamps."""
+        pos = np.asarray(pos, dtype=float)
+        quat = np.asarray(quat, dtype=float)
+        quat = quat / np.linalg.norm(quat)
+        prev = self.equilibrium
+        dt = stamp_s - self._stamp
+        if prev is not None and 0.0 < dt <= 0.1:
+            if np.dot(prev[1], quat) < 0.0:
+                quat = -quat
+            w = np.empty(3)
+            mujoco.mju_quat2Vel(w, quat_mul(quat_conj(prev[1]), quat), dt)
+            self._velocity = np.concatenate([(pos - prev[0]) / dt, quat_to_mat(prev[1]) @ w])
+            self._period = dt
+            self._prev = prev
+        else:
+            self._velocity = np.zeros(6)
+            self._period = 0.0
+            self._prev = None
+        self.equilibrium = (pos, quat)
+        self._stamp = stamp_s
+
+    def hold_here(self, d: mujoco.MjData) -> None:
+        """Impedance toward where the TCP is now, standing still."""
+        p, q = self.tcp(d)
+        self.equilibrium = (p, q)
+        self._prev = None
+        self._velocity = np.zeros(6)
+        self._period = 0.0
+        self._stamp = float(d.time)
+        self.mode = Mode.IMPEDANCE
+
+    def recover(self, d: mujoco.MjData) -> bool:
+        """franka's error recovery: clears a reflex and holds where the arm stands."""
+        if self.mode is not Mode.REFLEX:
+            return False
+        self.reflex = None
+        self.hold_here(d)
+        return True
+
+    def trip(self, d: mujoco.MjData, reflex: Reflex) -> None:
+        """A reflex: the brakes take over where the arm stands until `recover`."""
+        self.mode = Mode.REFLEX
+        self.reflex = reflex
+        self._brake_q = self.q(d).copy()
+
+    # -- every physics step ------------------------------------------------------------------
+    def control(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        """Checks the limits, then sets what MuJoCo's actuators do in the coming step."""
+        q, dq = self.q(d), self.dq(d)
+        if self.mode is not Mode.REFLEX:
+            speed = np.abs(dq) / fr3.DQ_MAX
+            j = int(np.argmax(speed))
+            if speed[j] > 1.0:
+                self.trip(d, Reflex("joint_velocity_violation", j, float(abs(dq[j])),
+                                    float(fr3.DQ_MAX[j])))
+            else:
+                # The impedance asked for more than a joint can give: clamped this step,
+                # and libfranka's torque-limit reflex stops the arm.
+                tau = np.abs(self.tau(d)) / fr3.TAU_MAX
+                j = int(np.argmax(tau))
+                if tau[j] > 1.0 - 1e-9 and self.mode is Mode.IMPEDANCE:
+                    self.trip(d, Reflex("joint_torque_limit", j, float(self.tau(d)[j]),
+                                        float(fr3.TAU_MAX[j])))
+        if self.mode is Mode.REFLEX:
+            self._set_gains(m, 0.0, 0.0)
+            d.ctrl[self.act] = 400.0 * (self._brake_q - q) - 40.0 * dq
+            return
+        if self.mode is Mode.GRAVITY or self.equilibrium is None:
+            self._set_gains(m, 0.0, 0.0)
+            d.ctrl[self.act] = 0.0
+            return
+        g = self.gains
+        self._set_gains(m, g.translational, g.rotational)
+        pos, quat = self._reference(float(d.time))
+        d.mocap_pos[self.mocap] = pos
+        d.mocap_quat[self.mocap] = quat
+        # Feed-forward: ctrl = (D / K) v_d makes the actuator K (ctrl - l) - D l' into
+        # -K l - D (l' - v_d), the velocity expressed in the equilibrium's frame.
+        if g.feedforward:
+            r = quat_to_mat(quat)
+            v = np.concatenate([r.T @ self._velocity[:3], r.T @ self._velocity[3:]])
+            k = np.array([g.translational] * 3 + [g.rotational] * 3)
+            d.ctrl[self.cart] = 2.0 * np.sqrt(k) / k * v
+        else:
+            d.ctrl[self.cart] = 0.0
+        d.ctrl[self.act] = self._nullspace(m, d, q, dq)
+
+    def _reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The equilibrium at time t: the stream held first-order, from the previous sample
+        to the newest over one period, as a controller interpolates its setpoints."""
+        assert self.equilibrium is not None
+        if self._prev is None or self._period <= 0.0:
+            return self.equilibrium
+        s = min(max((t - self._stamp) / self._period, 0.0), 1.0)
+        p0, q0 = self._prev
+        p1, q1 = self.equilibrium
+        quat = (1.0 - s) * q0 + s * q1
+        return p0 + s * (p1 - p0), quat / np.linalg.norm(quat)
+
+    def _set_gains(self, m: mujoco.MjModel, kt: float, kr: float) -> None:
+        if self._gains_set == (kt, kr):
+            return
+        self._gains_set = (kt, kr)
+        for i, a in enumerate(self.cart):
+            k = kt if i < 3 else kr
+            if m.actuator_gainprm[a, 0] != k:
+                m.actuator_gainprm[a, 0] = k
+                m.actuator_biasprm[a, 1] = -k
+                m.actuator_biasprm[a, 2] = -2.0 * math.sqrt(k)
+
+    def _nullspace(self, m, d, q, dq) -> np.ndarray:
+        """franka's null-space term (I - J^T J^T+) (K_n (q_rest - q) - D_n dq)."""
+        kn = self.gains.nullspace
+        if kn <= 0.0:
+            return np.zeros(7)
+        mujoco.mj_jacSite(m, d, self._jac[:3], self._jac[3:], self.site)
+        jac = self._jac[:, self.dadr]
+        x = np.linalg.solve(jac @ jac.T + self._eye6, jac)
+        proj = self._eye7 - jac.T @ x
+        return proj @ (kn * (self.q_rest - q) - 2.0 * math.sqrt(kn) * dq)
+
+
+@dataclass
+class GripperProgress:
+    done: bool
+    width: float
+    success: bool
+    error: str = ""
+
+
+@dataclass
+class Gripper:
+    """The Franka Hand: fingers driven together at a speed, squeezing with a force limit.
+
+    `move` drives to a width; `grasp` closes until blocked and succeeds when the width it
+    stops at is within [width - eps_inner, width + eps_outer], as franka_gripper decides.
+    """
+
+    act: tuple[int, int]
+    qadr: tuple[int, int]
+    dadr: tuple[int, int]
+    target: float = fr3.MAX_WIDTH
+    _goal: float = fr3.MAX_WIDTH
+    _speed: float = 0.1
+    _kind: str = "idle"
+    _spec: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    _still: float = 0.0
+    _elapsed: float = 0.0
+    progress: GripperProgress = field(
+        default_factory=lambda: GripperProgress(True, fr3.MAX_WIDTH, True)
+    )
+
+    @classmethod
+    def of(cls, m: mujoco.MjModel, arm: str) -> Gripper:
+        acts = tuple(m.actuator(f"{arm}/finger{k}").id for k in (1, 2))
+        jids = [m.joint(f"{arm}/{j}").id for j in fr3.FINGER_NAMES]
+        return cls(
+            act=acts,  # type: ignore[arg-type]
+            qadr=tuple(int(m.jnt_qposadr[j]) for j in jids),  # type: ignore[arg-type]
+            dadr=tuple(int(m.jnt_dofadr[j]) for j in jids),  # type: ignore[arg-type]
+        )
+
+    def width(self, d: mujoco.MjData) -> float:
+        return float(d.qpos[self.qadr[0]] + d.qpos[self.qadr[1]])
+
+    def move(self, m: mujoco.MjModel, width: float, speed: float) -> None:
+        width = min(max(width, 0.0), fr3.MAX_WIDTH)
+        self._start(m, "move", width, speed, force=fr3.GRASP_FORCE_MAX)
+
+    def grasp(self, m, width: float, speed: float, force: float, eps_in: float, eps_out: float):
+        self._spec = (width, eps_in, eps_out)
+        self._start(m, "grasp", 0.0, speed, force=min(force, fr3.GRASP_FORCE_MAX))
+
+    def command_width(self, m: mujoco.MjModel, width: float, force: float) -> None:
+        """A plain opening command (`dynamac/gripper_command`): closing squeezes with `force`."""
+        width = min(max(width, 0.0), fr3.MAX_WIDTH)
+        if self._kind != "idle" and abs(width - self._goal) < 1e-6:
+            return
+        if width < 0.5 * fr3.MAX_WIDTH and width < self.target:
+            self._start(m, "command", width, 0.1, force=force)
+        else:
+            self._start(m, "command", width, 0.1, force=fr3.GRASP_FORCE_MAX)
+
+    def _start(self, m, kind: str, goal: float, speed: float, force: float) -> None:
+        self._kind, self._goal = kind, goal
+        self._speed = min(max(speed, 1e-3), 2 * fr3.FINGER_SPEED_MAX)
+        self._still = 0.0
+        self._elapsed = 0.0
+        for a in self.act:
+            m.actuator_forcerange[a] = (-force, force)
+        self.progress = GripperProgress(False, self.progress.width, False)
+
+    def step(self, m: mujoco.MjModel, d: mujoco.MjData, dt: float) -> None:
+        """Advances the fingers' target by `dt` and judges a move or grasp that has ended."""
+        w = self.width(d)
+        delta = self._goal - self.target
+        self.target += float(np.clip(delta, -self._speed * dt, self._speed * dt))
+        for a in self.act:
+            d.ctrl[a] = self.target / 2
+        if self.progress.done:
+            self.progress.width = w
+            return
+        self._elapsed += dt
+        moving = abs(d.qvel[self.dadr[0]]) + abs(d.qvel[self.dadr[1]]) > 1e-3
+        self._still = 0.0 if moving else self._still + dt
+        at_goal = self.target == self._goal
+        if (at_goal and self._still >= 0.05) or self._elapsed > 5.0:
+            if self._kind == "grasp":
+                width, e_in, e_out = self._spec
+                ok = width - e_in <= w <= width + e_out
+                err = "" if ok else f"object not grasped: width {w:.4f} m, wanted {width:.4f}"
+            elif self._kind == "move":
+                ok = abs(w - self._goal) < 0.002
+                err = "" if ok else f"move blocked at {w:.4f} m"
+            else:
+                ok, err = True, ""
+            self.progress = GripperProgress(True, w, ok, err)
+            self._kind = "idle" if self._kind != "grasp" else "holding"
+        else:
+            self.progress.width = w

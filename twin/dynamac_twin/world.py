@@ -1,0 +1,115 @@
+"""The twin's physics: one MuJoCo model of the lab, its arms' torque loops and grippers,
+stepped together.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from . import fr3
+from .control import Arm, Gains, Gripper, Mode, mat_to_quat
+from .scene import SceneSpec, build_mjcf
+
+
+class World:
+    """The lab: model, data, one `Arm` and `Gripper` per arm, and the task's free bodies."""
+
+    def __init__(self, spec: SceneSpec, gains: Gains | None = None):
+        self.spec = spec
+        self.model = mujoco.MjModel.from_xml_string(build_mjcf(spec))
+        self.data = mujoco.MjData(self.model)
+        self.arms = {n: Arm(self.model, n, gains) for n in spec.bases}
+        self.grippers = {n: Gripper.of(self.model, n) for n in spec.bases}
+        self.objects = [b.name for b in spec.bodies if b.free]
+        self._obj_body = {n: self.model.body(n).id for n in self.objects}
+        self.dt = float(self.model.opt.timestep)
+        self.substeps = max(1, round(0.004 / self.dt))
+        self._phase = 0
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def reset(self, q: dict[str, np.ndarray] | None = None, width: float = fr3.MAX_WIDTH) -> None:
+        """Arms at `q` (default: ready) with open hands, at rest, holding where they stand."""
+        mujoco.mj_resetData(self.model, self.data)
+        self._phase = 0
+        for n, arm in self.arms.items():
+            self.data.qpos[arm.qadr] = (q or {}).get(n, fr3.Q_READY)
+            g = self.grippers[n]
+            for a in g.qadr:
+                self.data.qpos[a] = width / 2
+            g.target = width
+            g._goal = width
+        for b in self.spec.bodies:
+            if b.free:
+                self.set_object(b.name, np.array(b.pos), np.array([1.0, 0.0, 0.0, 0.0]))
+        mujoco.mj_forward(self.model, self.data)
+        for arm in self.arms.values():
+            arm.reflex = None
+            arm.hold_here(self.data)
+
+    def set_object(self, name: str, pos: np.ndarray, quat: np.ndarray) -> None:
+        """Places a free body (a re-placed object): pose set, velocity zeroed."""
+        j = self.model.joint(name)
+        a, v = self.model.jnt_qposadr[j.id], self.model.jnt_dofadr[j.id]
+        self.data.qpos[a : a + 3] = pos
+        self.data.qpos[a + 3 : a + 7] = quat
+        self.data.qvel[v : v + 6] = 0.0
+
+    def object_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        b = self._obj_body[name]
+        return self.data.xpos[b].copy(), self.data.xquat[b].copy()
+
+    def object_velocity(self, name: str) -> np.ndarray:
+        j = self.model.joint(name)
+        v = self.model.jnt_dofadr[j.id]
+        return self.data.qvel[v : v + 6].copy()
+
+    def push(self, name: str, force: np.ndarray) -> None:
+        """An outside agent's force on a body's centre of mass for the next steps."""
+        self.data.xfrc_applied[self._obj_body[name], :3] = force
+
+    def step(self, n: int = 1) -> None:
+        """`n` physics steps. The impedance law runs inside MuJoCo at every step; the
+        controllers' Python part (equilibrium, null space, reflexes, fingers) runs once per
+        `substeps` steps, a 250 Hz tick at the default 2 ms."""
+        m, d = self.model, self.data
+        k = self.substeps
+        done = 0
+        while done < n:
+            todo = min(k - self._phase, n - done)
+            if self._phase == 0:
+                for arm in self.arms.values():
+                    arm.control(m, d)
+                for g in self.grippers.values():
+                    g.step(m, d, k * self.dt)
+            mujoco.mj_step(m, d, nstep=todo)
+            done += todo
+            self._phase = (self._phase + todo) % k
+
+    def contacts(self, geom_a: str, body_b: str) -> int:
+        """How many contacts a geom has with a body's geoms."""
+        ga = self.model.geom(geom_a).id
+        bb = self.model.body(body_b).id
+        n = 0
+        for c in self.data.contact[: self.data.ncon]:
+            g1, g2 = int(c.geom1), int(c.geom2)
+            b1, b2 = self.model.geom_bodyid[g1], self.model.geom_bodyid[g2]
+            if (g1 == ga and b2 == bb) or (g2 == ga and b1 == bb):
+                n += 1
+        return n
+
+    def holding(self, arm: str, body: str) -> bool:
+        """Both of an arm's pads touch the body: it is in that hand."""
+        return all(self.contacts(f"{arm}/pad{k}", body) > 0 for k in (1, 2))
+
+    def tcp(self, arm: str) -> tuple[np.ndarray, np.ndarray]:
+        return self.arms[arm].tcp(self.data)
+
+    def site_quat(self, site: str) -> np.ndarray:
+        return mat_to_quat(self.data.site_xmat[self.model.site(site).id])
+
+    def modes(self) -> dict[str, Mode]:
+        return {n: a.mode for n, a in self.arms.items()}
