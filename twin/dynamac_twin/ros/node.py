@@ -1,0 +1,327 @@
+"""The twin's ROS 2 node: franka_ros2's topics for each arm, the lab's node-wide topics, and
+the command inputs, over Cyclone DDS. No ROS installation: the wire is what rmw_cyclonedds
+puts on it (topic `rt/...`, type `pkg::msg::dds_::Type_`, plain CDR).
+
+Rates are in SIM time: `publish(snapshot, t_ns)` is called as often as the physics likes and
+publishes each topic whose period, on a grid of sim time, has come round since its last
+message; every stamp is the snapshot's `t_ns`. So a recording's rates and stamps do not depend
+on how fast the machine runs the twin.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from cyclonedds.core import InstanceState, ReadCondition, SampleState, ViewState, WaitSet
+
+from . import cdr, dds
+from . import msgs as m
+from .cdr import write_raw
+
+ARM_JOINTS = [f"fr3_joint{i}" for i in range(1, 8)]
+FINGER_JOINTS = ["fr3_finger_joint1", "fr3_finger_joint2"]
+_ALL_JOINTS = ARM_JOINTS + FINGER_JOINTS
+_ZERO2 = [0.0, 0.0]
+CAMERA_TOPIC = "/camera/color/image_raw"
+CAMERA_FRAME = "camera_color_optical_frame"
+CLOCK_TOPIC = "/clock"
+EPISODE_TOPIC = "/dynamac/episode"
+SCENE_TOPIC = "/dynamac/scene"
+GROUND_TRUTH_TOPIC = "/dynamac/ground_truth"
+WORLD_FRAME = "world"
+SKILL_CHANGE_KINDS = ("closed", "opened", "rest")
+
+
+def base_frame(arm: str) -> str:
+    """The arm's base link as franka_description names it with `arm_prefix` = the arm
+    (`left_fr3_link0`); franka_robot_state_broadcaster stamps current_pose and
+    measured_joint_states with the URDF's root link."""
+    return f"{arm}_fr3_link0"
+
+
+@dataclass
+class Rates:
+    """Publishing rates, Hz of sim time. 0 publishes at every `publish` call.
+
+    franka_robot_state_broadcaster's `convenience_publish_rate` defaults to 1000 Hz; the twin
+    defaults to deploy's 100 Hz control rate, since a Python publisher cannot keep 1 kHz per
+    arm at 8x real time (see /tmp/notes/twin-ros.md for the cost per message)."""
+
+    pose_hz: float = 100.0  # current_pose and measured_joint_states
+    gripper_hz: float = 15.0  # franka_gripper/joint_states (the issue's 15 Hz)
+    joint_states_hz: float = 30.0  # joint_states, arm and fingers merged
+    clock_hz: float = 100.0
+    objects_hz: float = 100.0  # a motion-capture bridge's rate
+    camera_hz: float = 15.0
+    ground_truth_hz: float = 1.0  # as `sim-robot --ground-truth`: once a second
+
+
+@dataclass
+class ArmSnapshot:
+    q: np.ndarray  # (7,) rad
+    dq: np.ndarray  # (7,) rad/s
+    tau: np.ndarray  # (7,) measured joint torques, Nm
+    ee_pos_base: np.ndarray  # (3,) TCP position in the arm's base frame, m
+    ee_quat_base: np.ndarray  # (4,) TCP orientation in the base frame, w x y z
+    finger_width: float  # opening between the fingers, m
+    reflex: str | None = None  # why the arm stopped, None while it runs
+
+
+@dataclass
+class Snapshot:
+    t_ns: int  # sim time
+    arms: dict[str, ArmSnapshot]
+    objects: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)  # (pos, wxyz)
+    image: np.ndarray | None = None  # (H, W, 3) uint8 RGB, or None when not rendered
+
+
+@dataclass
+class Commands:
+    """What arrived for one arm since the last `take_commands`: the newest of each."""
+
+    equilibrium: tuple[np.ndarray, np.ndarray, int] | None = None  # (pos, quat wxyz, stamp ns)
+    gripper: float | None = None  # opening, m
+    error_recovery: bool = False  # a message arrived on {arm}/twin/error_recovery
+
+
+class _Tick:
+    """Due when sim time enters a new period of the grid (t // period), so the mean rate is
+    exact whatever the physics step, and a step back in time (a new scene) publishes."""
+
+    __slots__ = ("period_ns", "last")
+
+    def __init__(self, hz: float):
+        self.period_ns = int(round(1e9 / hz)) if hz > 0 else 0
+        self.last: int | None = None
+
+    def due(self, t_ns: int) -> bool:
+        k = t_ns // self.period_ns if self.period_ns else t_ns
+        if k == self.last:
+            return False
+        self.last = k
+        return True
+
+
+class _ArmIo:
+    def __init__(self, e: dds.Entities, arm: str):
+        ns = f"/{arm}/"
+        self.frame = base_frame(arm)
+        # franka_robot_state_broadcaster: rclcpp::QoS(1).best_effort() since v3.3.0.
+        self.pose = e.writer(ns + "franka_robot_state_broadcaster/current_pose", m.PoseStamped,
+                             dds.best_effort(1))
+        self.measured = e.writer(ns + "franka_robot_state_broadcaster/measured_joint_states",
+                                 m.JointState, dds.best_effort(1))
+        # franka_gripper: create_publisher("~/joint_states", 1): reliable, depth 1.
+        self.gripper = e.writer(ns + "franka_gripper/joint_states", m.JointState,
+                                dds.reliable(1))
+        # joint_state_publisher (merging arm and fingers): the default profile.
+        self.joints = e.writer(ns + "joint_states", m.JointState, dds.reliable(10))
+        # The twin's own reflex report: transient-local so a late joiner sees a stopped arm.
+        self.reflex = e.writer(ns + "twin/reflex", m.String,
+                               dds.reliable(1, transient_local=True))
+        # Inputs: best-effort readers match best-effort and reliable writers alike.
+        self.equilibrium_in = e.reader(ns + "cartesian_impedance_controller/equilibrium_pose",
+                                       m.PoseStamped, dds.best_effort(16))
+        self.gripper_in = e.reader(ns + "dynamac/gripper_command", m.Float64,
+                                   dds.best_effort(16))
+        self.recovery_in = e.reader(ns + "twin/error_recovery", m.String, dds.best_effort(16))
+        self.new_equilibrium = ReadCondition(
+            self.equilibrium_in, SampleState.NotRead | ViewState.Any | InstanceState.Any)
+        self.last_reflex: str | None = None
+        self.pending = Commands()
+
+
+class TwinNode:
+    """franka_ros2's topics for `arms` (namespaces `/{arm}/`), the objects' motion-capture
+    poses, /clock, the episode and scene markers, the ground truth, an optional camera, and
+    the command inputs. Not thread-safe: one thread calls `publish`, `take_commands` and
+    `wait_commands` (the twin's main loop)."""
+
+    def __init__(self, domain: int, loopback: bool, arms: list[str], objects: list[str],
+                 rates: Rates | None = None, camera: bool = False):
+        self.rates = rates or Rates()
+        self.arms = list(arms)
+        self.participant = dds.participant(domain, loopback)
+        self.entities = e = dds.Entities(self.participant)
+        self._arm = {a: _ArmIo(e, a) for a in self.arms}
+        # rclcpp's ClockQoS (what TimeSource subscribes with, and rosbag2 and ros_gz publish
+        # with): best-effort, keep-last 1, volatile. A reliable /clock reader would not match.
+        self._clock = e.writer(CLOCK_TOPIC, m.Clock, dds.best_effort(1))
+        # A mocap bridge's poses, reliable as the issue has them (and as sim-robot does).
+        self._objects = {o: e.writer(f"/objects/{o}/pose", m.PoseStamped, dds.reliable(10))
+                         for o in objects}
+        # Markers and truth: reliable, volatile (as sim-robot publishes /dynamac/scene).
+        self._episode = e.writer(EPISODE_TOPIC, m.String, dds.reliable(10))
+        self._scene = e.writer(SCENE_TOPIC, m.String, dds.reliable(10))
+        self._truth = e.writer(GROUND_TRUTH_TOPIC, m.String, dds.reliable(10))
+        # Reliable, depth 2: realsense-ros publishes images with the default (reliable)
+        # profile, and on loopback a lost fragment of a best-effort 900 kB frame loses it.
+        self._camera = e.writer(CAMERA_TOPIC, m.Image, dds.reliable(2)) if camera else None
+        r = self.rates
+        self._tick_pose = _Tick(r.pose_hz)
+        self._tick_gripper = _Tick(r.gripper_hz)
+        self._tick_joints = _Tick(r.joint_states_hz)
+        self._tick_clock = _Tick(r.clock_hz)
+        self._tick_objects = _Tick(r.objects_hz)
+        self._tick_camera = _Tick(r.camera_hz)
+        self._tick_truth = _Tick(r.ground_truth_hz)
+        self._truth_msg: m.String | None = None
+        self._waitset = WaitSet(self.participant)
+        for io in self._arm.values():
+            self._waitset.attach(io.new_equilibrium)
+        self.published: dict[str, int] = {}  # messages per kind, for logs and tests
+
+    # ------------------------------------------------------------------ publishing
+
+    def _count(self, kind: str, n: int = 1):
+        self.published[kind] = self.published.get(kind, 0) + n
+
+    def publish(self, state: Snapshot, t_ns: int | None = None) -> None:
+        """Publish every topic that is due at sim time `t_ns` (default `state.t_ns`)."""
+        t = int(state.t_ns if t_ns is None else t_ns)
+        pose_due = self._tick_pose.due(t)
+        grip_due = self._tick_gripper.due(t)
+        joints_due = self._tick_joints.due(t)
+        for arm, a in state.arms.items():
+            io = self._arm[arm]
+            if pose_due or joints_due:
+                q = np.asarray(a.q, float).tolist()
+                dq = np.asarray(a.dq, float).tolist()
+                tau = np.asarray(a.tau, float).tolist()
+            if pose_due:
+                write_raw(io.pose, cdr.pose_stamped(t, io.frame, a.ee_pos_base, a.ee_quat_base))
+                write_raw(io.measured, cdr.joint_state(t, io.frame, ARM_JOINTS, q, dq, tau))
+                self._count("pose", 2)
+            half = float(a.finger_width) / 2.0
+            if grip_due:
+                # franka_gripper: each finger at width / 2, velocity and effort zero.
+                write_raw(io.gripper, cdr.joint_state(t, "", FINGER_JOINTS, [half, half],
+                                                      _ZERO2, _ZERO2))
+                self._count("gripper")
+            if joints_due:
+                write_raw(io.joints, cdr.joint_state(t, "", _ALL_JOINTS, q + [half, half],
+                                                     dq + _ZERO2, tau + _ZERO2))
+                self._count("joint_states")
+            if a.reflex != io.last_reflex:
+                io.last_reflex = a.reflex
+                io.reflex.write(m.String(data=json.dumps(
+                    {"arm": arm, "active": a.reflex is not None, "reflex": a.reflex,
+                     "stamp_ns": t})))
+                self._count("reflex")
+        if self._tick_clock.due(t):
+            write_raw(self._clock, cdr.clock(t))
+            self._count("clock")
+        if self._objects and self._tick_objects.due(t):
+            for name, (pos, quat) in state.objects.items():
+                w = self._objects.get(name)
+                if w is not None:
+                    write_raw(w, cdr.pose_stamped(t, WORLD_FRAME, pos, quat))
+                    self._count("objects")
+        if self._camera is not None and state.image is not None and self._tick_camera.due(t):
+            self._camera.write(image_msg(state.image, t))
+            self._count("camera")
+        if self._truth_msg is not None and self._tick_truth.due(t):
+            self._truth.write(self._truth_msg)
+            self._count("ground_truth")
+
+    def publish_clock(self, t_ns: int) -> None:
+        """/clock now, whatever the rate (lockstep: tell deploy the step it must answer)."""
+        write_raw(self._clock, cdr.clock(int(t_ns)))
+        self._count("clock")
+
+    def episode(self, event: str, episode: int, t_ns: int) -> None:
+        """A demonstration's start or end on /dynamac/episode, as a foot pedal marks it:
+        `{"event": "start"|"end", "episode": k, "stamp_ns": t}`."""
+        if event not in ("start", "end"):
+            raise ValueError(f"episode event must be start or end, got {event!r}")
+        self._episode.write(m.String(data=json.dumps(
+            {"event": event, "episode": int(episode), "stamp_ns": int(t_ns)})))
+        self._count("episode")
+
+    def scene(self, episode: int, t_ns: int) -> None:
+        """/dynamac/scene: `{"episode": k, "stamp_ns": t}` (deploy's `SceneReset`): poses
+        stamped before t are the old scene's, and deploy restarts its policy from the first
+        skill on poses after it. sim-robot then stays silent for 200 ms so nothing of the new
+        scene arrives before the announcement; in lockstep the caller does the same."""
+        self._scene.write(m.String(data=json.dumps(
+            {"episode": int(episode), "stamp_ns": int(t_ns)})))
+        self._count("scene")
+
+    def set_ground_truth(self, truth: dict | None, publish_now: bool = True) -> None:
+        """The current episode's ground truth (see `ground_truth`), re-published at
+        `rates.ground_truth_hz`; `record` keeps the last message of an episode, so set it
+        again as grasps and skill changes happen, and once more before the episode ends."""
+        self._truth_msg = None if truth is None else m.String(data=json.dumps(truth))
+        if publish_now and self._truth_msg is not None:
+            self._truth.write(self._truth_msg)
+            self._count("ground_truth")
+
+    # ------------------------------------------------------------------ commands
+
+    def _drain(self) -> None:
+        for io in self._arm.values():
+            for s in io.equilibrium_in.take(N=64):
+                if getattr(s, "sample_info", None) is not None and not s.sample_info.valid_data:
+                    continue
+                pos, quat = m.pose_arrays(s.pose)
+                io.pending.equilibrium = (pos, quat, m.stamp_ns(s.header.stamp))
+            for s in io.gripper_in.take(N=64):
+                io.pending.gripper = float(s.data)
+            if io.recovery_in.take(N=64):
+                io.pending.error_recovery = True
+
+    def take_commands(self) -> dict[str, Commands]:
+        """Per arm, the newest target pose (base frame, as the controller takes it) and
+        gripper opening that arrived since the last call, and whether recovery was asked."""
+        self._drain()
+        out = {}
+        for arm, io in self._arm.items():
+            out[arm] = io.pending
+            io.pending = Commands()
+        return out
+
+    def wait_commands(self, timeout_s: float, arms: list[str] | None = None) -> bool:
+        """Block until every arm (or `arms`) has a new equilibrium_pose since the last
+        `take_commands`, or `timeout_s` of wall time passed; True if they all have. Sleeps in
+        a Cyclone WaitSet on the readers' not-read conditions, not by polling."""
+        want = [self._arm[a] for a in (arms or self.arms)]
+        deadline = time.monotonic() + max(0.0, timeout_s)
+        while True:
+            self._drain()
+            if all(io.pending.equilibrium is not None for io in want):
+                return True
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return False
+            self._waitset.wait(int(left * 1e9))
+
+    def close(self) -> None:
+        """Delete the participant and everything in it (Cyclone deletes children)."""
+        self.participant.__del__()
+
+
+def image_msg(img: np.ndarray, t_ns: int, frame_id: str = CAMERA_FRAME) -> m.Image:
+    a = np.ascontiguousarray(img, dtype=np.uint8)
+    if a.ndim != 3 or a.shape[2] != 3:
+        raise ValueError(f"image must be (H, W, 3) uint8 RGB, got shape {a.shape}")
+    h, w, _ = a.shape
+    return m.Image(header=m.Header(stamp=m.stamp(t_ns), frame_id=frame_id), height=h, width=w,
+                   encoding="rgb8", is_bigendian=0, step=3 * w, data=a.tobytes())
+
+
+def ground_truth(grasps: list[dict], skill_changes: list[dict]) -> dict:
+    """The ground truth as `sim-robot --ground-truth` publishes it (`dynamac_core::
+    GroundTruth` as JSON): `{"grasps": [{"arm", "object", "start", "end"}], "skill_changes":
+    [{"arm", "t", "kind"}]}`, times in header-stamp SECONDS (the twin's sim time t_ns * 1e-9),
+    kind one of closed / opened / rest. The recorder rebases them onto the episode."""
+    g = [{"arm": str(x["arm"]), "object": str(x["object"]), "start": float(x["start"]),
+          "end": float(x["end"])} for x in grasps]
+    c = []
+    for x in skill_changes:
+        if x["kind"] not in SKILL_CHANGE_KINDS:
+            raise ValueError(f"skill change kind must be one of {SKILL_CHANGE_KINDS}")
+        c.append({"arm": str(x["arm"]), "t": float(x["t"]), "kind": x["kind"]})
+    return {"grasps": g, "skill_changes": c}
