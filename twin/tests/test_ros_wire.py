@@ -8,7 +8,8 @@ import pytest
 
 from dynamac_twin.ros import cdr
 from dynamac_twin.ros import msgs as m
-from dynamac_twin.ros.actions import grasp_succeeded, wrapped
+from dynamac_twin.ros.actions import grasp_succeeded, unwrap, wrap
+from dynamac_twin.ros.node import image_cdr
 
 
 def _ser(msg) -> bytes:
@@ -41,6 +42,15 @@ def test_clock_encoder_and_stamps():
         assert cdr.clock(t) == _ser(m.Clock(clock=m.stamp(t)))
         assert m.stamp_ns(m.stamp(t)) == t
     assert m.stamp(-1) == m.Time(sec=-1, nanosec=999_999_999)
+
+
+@pytest.mark.parametrize("hw", [(1, 1), (2, 3), (5, 7)])
+def test_image_encoder_matches_the_generic_serializer(hw):
+    img = np.arange(hw[0] * hw[1] * 3, dtype=np.uint8).reshape(hw[0], hw[1], 3)
+    ref = m.Image(header=m.Header(stamp=m.stamp(123), frame_id="camera_color_optical_frame"),
+                  height=hw[0], width=hw[1], encoding="rgb8", is_bigendian=0, step=3 * hw[1],
+                  data=img.ravel().tolist())
+    assert image_cdr(img, 123) == _ser(ref)
 
 
 def test_pose_helpers_round_trip_wxyz():
@@ -76,14 +86,14 @@ def test_grasp_request_layout_is_rmw_cyclonedds_wrapper():
     gid = bytes(range(16))
     req = m.GRASP.send_goal_request(goal_id=m.UUID(uuid=gid), goal=m.Grasp_Goal(
         width=0.05, epsilon=m.GraspEpsilon(inner=0.004, outer=0.006), speed=0.1, force=20.0))
-    w = wrapped(m.GRASP.send_goal_request)(guid=0x0102030405060708, seq=-3, body=req)
+    w = wrap(0x0102030405060708, -3, req)
     want = (b"\x00\x01\x00\x00" + struct.pack("<Qq", 0x0102030405060708, -3) + gid
             + struct.pack("<6d", 0.05, 0.004, 0.006, 0.1, 20.0, 0.0)[:40])
     assert _ser(w) == want
+    assert unwrap(w) == req and type(w).__idl_typename__ == type(req).__idl_typename__
     # The reply of a request keeps the header bit for bit (what the client filters on).
-    rep = wrapped(m.GRASP.get_result_response)(guid=2**64 - 1, seq=2**40, body=(
-        m.GRASP.get_result_response(status=m.STATUS_ABORTED,
-                                    result=m.Grasp_Result(success=False, error="x"))))
+    rep = wrap(2**64 - 1, 2**40, m.GRASP.get_result_response(
+        status=m.STATUS_ABORTED, result=m.Grasp_Result(success=False, error="x")))
     raw = _ser(rep)
     assert raw[4:20] == struct.pack("<Qq", 2**64 - 1, 2**40)
     assert raw[20:] == b"\x06\x00\x00\x00\x02\x00\x00\x00x\x00\x00\x00"

@@ -33,8 +33,10 @@ backend, and publishes feedback, status and results.
 """
 
 
+import dataclasses
 import os
 import time
+import types
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
@@ -82,23 +84,42 @@ _wrapped: dict[type, type] = {}
 
 def wrapped(body_t: type) -> type:
     """The DDS type of a request or reply as rmw_cyclonedds puts it on the wire: the header's
-    guid and seq, then the message. In XCDR1 a nested final struct is its fields inline, and
-    the 16-byte header keeps the message's 8-byte alignment, so these are exactly the bytes of
-    `cdds_request_wrapper_t`. Same type name as the message: rmw_cyclonedds and RustDDS match
-    services by name (and announce no XTypes type information to compare)."""
+    guid and seq, then the message's fields. In XCDR1 a final struct is its fields in order,
+    and the 16-byte header keeps the message's 8-byte alignment, so these are exactly the
+    bytes of `cdds_request_wrapper_t`. The fields are spliced in (not a nested member) since
+    the wrapper must carry the message's own type name — rmw_cyclonedds and RustDDS match
+    services by name — and Cyclone's type builder refuses a struct holding a member type of
+    its own name. `wrap`/`unwrap` convert."""
     w = _wrapped.get(body_t)
     if w is None:
+        fields = dataclasses.fields(body_t)
+        hints = {"guid": uint64, "seq": int64}
+        hints.update({f.name: f.type for f in fields})
 
-        @dataclass
-        @annotate.final
-        class Wrapped(IdlStruct, typename=body_t.__idl_typename__):
-            guid: uint64 = 0
-            seq: int64 = 0
-            body: body_t = field(default_factory=body_t)
+        def body(ns):
+            ns["__annotations__"] = hints
+            ns["guid"] = 0
+            ns["seq"] = 0
+            for f in fields:
+                ns[f.name] = dataclasses.field(default_factory=f.default_factory) \
+                    if f.default_factory is not dataclasses.MISSING else f.default
 
-        Wrapped.__name__ = Wrapped.__qualname__ = f"Wrapped_{body_t.__name__}"
-        w = _wrapped[body_t] = Wrapped
+        cls = types.new_class(f"Wrapped_{body_t.__name__}", (IdlStruct,),
+                              {"typename": body_t.__idl_typename__}, body)
+        w = _wrapped[body_t] = annotate.final(dataclass(cls))
+        w._body_t = body_t
+        w._body_fields = tuple(f.name for f in fields)
     return w
+
+
+def wrap(guid: int, seq: int, body):
+    w = wrapped(type(body))
+    return w(guid=guid, seq=seq, **{k: getattr(body, k) for k in w._body_fields})
+
+
+def unwrap(sample):
+    t = type(sample)
+    return t._body_t(**{k: getattr(sample, k) for k in t._body_fields})
 
 
 _csid_counter = 0
@@ -148,7 +169,7 @@ class ServiceEnd:
             info = getattr(s, "sample_info", None)
             if info is None or not info.valid_data:
                 continue
-            out.append((s.guid, s.seq, info.publication_handle, s.body))
+            out.append((s.guid, s.seq, info.publication_handle, unwrap(s)))
         return out
 
     def _client_ready(self, writer_handle: int) -> bool:
@@ -173,7 +194,7 @@ class ServiceEnd:
         return False
 
     def reply(self, guid: int, seq: int, writer_handle: int, body) -> None:
-        msg = self.rep_w(guid=guid, seq=seq, body=body)
+        msg = wrap(guid, seq, body)
         if self._client_ready(writer_handle):
             self.writer.write(msg)
         else:

@@ -85,6 +85,20 @@ def joint_state(t_ns: int, frame_id: str, names, position, velocity, effort) -> 
     return c.bytes()
 
 
+def image(t_ns: int, frame_id: str, height: int, width: int, encoding: str, step: int,
+          data: bytes) -> bytes:
+    c = Cdr()
+    c.header(t_ns, frame_id)
+    c.align(4)
+    c.b += _U32.pack(height) + _U32.pack(width)
+    c.string(encoding)
+    c.b += b"\0"  # is_bigendian
+    c.align(4)
+    c.b += _U32.pack(step) + _U32.pack(len(data))
+    c.b += data
+    return c.bytes()
+
+
 def clock(t_ns: int) -> bytes:
     return CDR_LE + _TIME.pack(t_ns // 1_000_000_000, t_ns % 1_000_000_000)
 

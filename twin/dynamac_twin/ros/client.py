@@ -20,42 +20,24 @@ import struct
 import sys
 import time
 import uuid as uuidlib
-from dataclasses import dataclass, field
 
-import cyclonedds.idl.annotations as annotate
 from cyclonedds._clayer import ddspy_take
 from cyclonedds.core import InstanceState, ReadCondition, SampleState, ViewState, WaitSet
-from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import int64, uint64
 
 from . import dds
 from . import msgs as m
+from .actions import wrapped
 from .cdr import write_raw
 
 _HEADER = struct.Struct("<Qq")
 _ANY = SampleState.Any | ViewState.Any | InstanceState.Any
 
 
-def _topic_type(body_t: type) -> type:
-    # The DDS topic needs a type; its layout must be the server's (Cyclone-python announces
-    # XTypes information and matches on it). The bytes are written and read by hand below.
-    @dataclass
-    @annotate.final
-    class OnWire(IdlStruct, typename=body_t.__idl_typename__):
-        guid: uint64 = 0
-        seq: int64 = 0
-        body: body_t = field(default_factory=body_t)
-
-    return OnWire
-
-
-_topic_types: dict[type, type] = {}
-
-
 def topic_type(body_t: type) -> type:
-    if body_t not in _topic_types:
-        _topic_types[body_t] = _topic_type(body_t)
-    return _topic_types[body_t]
+    # The DDS topic needs a type whose layout is the server's: Cyclone-python announces XTypes
+    # information and matches on it. Only the declaration is shared with actions.py; the
+    # header is packed and unpacked by hand below.
+    return wrapped(body_t)
 
 
 class _Call:

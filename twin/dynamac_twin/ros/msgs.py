@@ -133,9 +133,9 @@ class Image(IdlStruct, typename="sensor_msgs::msg::dds_::Image_"):
     encoding: str = ""
     is_bigendian: uint8 = 0
     step: uint32 = 0
-    # uint8[] data. `bytes` is cyclonedds-python's octet sequence (uint32 length + raw
-    # bytes, the same CDR as sequence<uint8>), written in one copy instead of per element.
-    data: bytes = b""
+    # uint8[] data. The twin writes images through cdr.image (one copy of the pixels);
+    # cyclonedds-python's serializer would pack the sequence element by element.
+    data: sequence[uint8] = field(default_factory=list)
 
 
 @dataclass

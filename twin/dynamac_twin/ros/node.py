@@ -221,7 +221,7 @@ class TwinNode:
                     write_raw(w, cdr.pose_stamped(t, WORLD_FRAME, pos, quat))
                     self._count("objects")
         if self._camera is not None and state.image is not None and self._tick_camera.due(t):
-            self._camera.write(image_msg(state.image, t))
+            write_raw(self._camera, image_cdr(state.image, t))
             self._count("camera")
         if self._truth_msg is not None and self._tick_truth.due(t):
             self._truth.write(self._truth_msg)
@@ -303,13 +303,13 @@ class TwinNode:
         self.participant.__del__()
 
 
-def image_msg(img: np.ndarray, t_ns: int, frame_id: str = CAMERA_FRAME) -> m.Image:
+def image_cdr(img: np.ndarray, t_ns: int, frame_id: str = CAMERA_FRAME) -> bytes:
+    """sensor_msgs/Image rgb8 of an (H, W, 3) uint8 array, serialized."""
     a = np.ascontiguousarray(img, dtype=np.uint8)
     if a.ndim != 3 or a.shape[2] != 3:
         raise ValueError(f"image must be (H, W, 3) uint8 RGB, got shape {a.shape}")
     h, w, _ = a.shape
-    return m.Image(header=m.Header(stamp=m.stamp(t_ns), frame_id=frame_id), height=h, width=w,
-                   encoding="rgb8", is_bigendian=0, step=3 * w, data=a.tobytes())
+    return cdr.image(int(t_ns), frame_id, h, w, "rgb8", 3 * w, a.tobytes())
 
 
 def ground_truth(grasps: list[dict], skill_changes: list[dict]) -> dict:
