@@ -1,0 +1,110 @@
+"""The twin's command inputs: take_commands returns the newest of each, and wait_commands
+blocks (in a WaitSet, not spinning) until every arm answered, as lockstep needs."""
+
+import os
+import threading
+import time
+
+import numpy as np
+from cyclonedds.pub import DataWriter
+
+from dynamac_twin.ros import dds
+from dynamac_twin.ros import msgs as m
+from dynamac_twin.ros.node import TwinNode
+
+_domain_seq = iter(range(100))
+
+
+def fresh_domain() -> int:
+    return 100 + (os.getpid() + 71 * next(_domain_seq) + 23) % 100
+
+
+class Deploy:
+    """Stands in for `dynamac deploy`: best-effort writers of the command topics."""
+
+    def __init__(self, domain, arms, reliable_pose=False):
+        dp = dds.participant(domain, True)
+        e = dds.Entities(dp)
+        qos = dds.reliable(10) if reliable_pose else dds.best_effort(10)
+        self.pose = {a: DataWriter(dp, e.topic(dds.dds_topic_name(
+            f"/{a}/cartesian_impedance_controller/equilibrium_pose"), m.PoseStamped), qos=qos)
+            for a in arms}
+        self.grip = {a: DataWriter(dp, e.topic(dds.dds_topic_name(
+            f"/{a}/dynamac/gripper_command"), m.Float64), qos=dds.best_effort(10)) for a in arms}
+        self.recover = {a: DataWriter(dp, e.topic(dds.dds_topic_name(
+            f"/{a}/twin/error_recovery"), m.String), qos=dds.reliable(10)) for a in arms}
+
+    def matched(self, timeout=5.0):
+        end = time.monotonic() + timeout
+        ws = list(self.pose.values()) + list(self.grip.values()) + list(self.recover.values())
+        while time.monotonic() < end:
+            if all(w.get_matched_subscriptions() for w in ws):
+                return
+            time.sleep(0.01)
+        raise AssertionError("the twin's readers never matched")
+
+    def target(self, arm, x, t_ns):
+        self.pose[arm].write(m.pose_stamped([x, 0.0, 0.3], [1.0, 0.0, 0.0, 0.0], t_ns,
+                                            f"{arm}_fr3_link0"))
+
+
+def test_take_commands_returns_the_newest_of_each():
+    domain = fresh_domain()
+    node = TwinNode(domain, True, ["left", "right"], [])
+    d = Deploy(domain, ["left", "right"], reliable_pose=True)  # a reliable writer matches too
+    d.matched()
+    for k in range(5):
+        d.target("left", 0.1 * k, 1000 + k)
+    d.grip["left"].write(m.Float64(data=0.02))
+    d.grip["left"].write(m.Float64(data=0.07))
+    d.recover["right"].write(m.String(data="recover"))
+    time.sleep(0.1)
+    c = node.take_commands()
+    pos, quat, stamp = c["left"].equilibrium
+    assert np.allclose(pos, [0.4, 0.0, 0.3]) and np.allclose(quat, [1, 0, 0, 0])
+    assert stamp == 1004 and c["left"].gripper == 0.07 and not c["left"].error_recovery
+    assert c["right"].equilibrium is None and c["right"].gripper is None
+    assert c["right"].error_recovery
+    again = node.take_commands()
+    assert again["left"].equilibrium is None and again["left"].gripper is None
+    node.close()
+
+
+def test_wait_commands_blocks_until_every_arm_answered():
+    domain = fresh_domain()
+    node = TwinNode(domain, True, ["left", "right"], [])
+    d = Deploy(domain, ["left", "right"])
+    d.matched()
+
+    # Nothing comes: the wait times out after its timeout, asleep (little CPU).
+    t0, c0 = time.monotonic(), time.process_time()
+    assert not node.wait_commands(0.3)
+    waited, cpu = time.monotonic() - t0, time.process_time() - c0
+    assert 0.29 <= waited < 0.5 and cpu < 0.1, (waited, cpu)
+
+    # One arm answers at once, the other after 150 ms: the wait wakes on the second.
+    def answer():
+        d.target("left", 0.5, 1)
+        time.sleep(0.15)
+        d.target("right", 0.6, 2)
+
+    th = threading.Thread(target=answer)
+    t0 = time.monotonic()
+    th.start()
+    assert node.wait_commands(2.0)
+    woke = time.monotonic() - t0
+    th.join()
+    assert 0.14 <= woke < 0.5, woke
+    c = node.take_commands()
+    assert c["left"].equilibrium[2] == 1 and c["right"].equilibrium[2] == 2
+
+    # Consumed: the next wait needs new samples; one arm only is not enough...
+    d.target("left", 0.5, 3)
+    assert not node.wait_commands(0.1)
+    # ...unless only that arm is asked for, and what arrived stays until taken.
+    assert node.wait_commands(0.1, arms=["left"])
+    d.target("right", 0.5, 4)
+    assert node.wait_commands(1.0)
+    c = node.take_commands()
+    assert (c["left"].equilibrium[2], c["right"].equilibrium[2]) == (3, 4)
+    node.close()
