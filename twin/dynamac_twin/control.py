@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 
 from . import fr3
+from .geom import mat_to_quat, quat_conj, quat_mul, quat_to_mat
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 
@@ -55,34 +56,6 @@ class Mode(Enum):
     IMPEDANCE = "impedance"
     #: A reflex fired: the brakes hold the joints until an explicit recovery.
     REFLEX = "reflex"
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of (w, x, y, z) quaternions."""
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array([
-        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-    ])
-
-
-def quat_conj(q: np.ndarray) -> np.ndarray:
-    return np.array([q[0], -q[1], -q[2], -q[3]])
-
-
-def quat_to_mat(q: np.ndarray) -> np.ndarray:
-    r = np.empty(9)
-    mujoco.mju_quat2Mat(r, np.asarray(q, dtype=float))
-    return r.reshape(3, 3)
-
-
-def mat_to_quat(mat: np.ndarray) -> np.ndarray:
-    q = np.empty(4)
-    mujoco.mju_mat2Quat(q, np.asarray(mat, dtype=float).reshape(-1))
-    return q
 
 
 @dataclass

@@ -1,0 +1,66 @@
+"""What every twin task provides."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..scene import Body
+from ..teacher import Leg
+from ..world import World
+
+
+@dataclass
+class Instance:
+    """One randomised scene: object poses (world, (pos, quat wxyz)) and task parameters."""
+
+    objects: dict[str, tuple[np.ndarray, np.ndarray]]
+    params: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+@dataclass
+class Verdict:
+    """A judged state: success, or the reason it is not one."""
+
+    success: bool
+    reason: str = ""
+
+
+class Task(ABC):
+    name: str
+    arms: tuple[str, ...] = ("left", "right")
+    #: Objects a motion-capture system tracks, published under /objects/<name>/pose.
+    tracked: tuple[str, ...] = ()
+    #: n-fold symmetry of a tracked object about its z axis (absent: none).
+    symmetries: dict[str, int] = {}
+    #: The parallel jaws may grasp either way round.
+    jaw_symmetry: int = 2
+    #: Seconds a served episode may last.
+    time_limit: float = 30.0
+
+    @abstractmethod
+    def bodies(self) -> list[Body]:
+        """The task's objects as MJCF bodies."""
+
+    @abstractmethod
+    def sample(self, rng: np.random.Generator) -> Instance:
+        """A random instance, as the paper randomises object poses between instances."""
+
+    def place(self, world: World, inst: Instance) -> None:
+        """Puts the instance's objects where it says."""
+        for name, (pos, quat) in inst.objects.items():
+            world.set_object(name, pos, quat)
+
+    @abstractmethod
+    def lesson(self, world: World, inst: Instance, rng: np.random.Generator) -> dict[str, list[Leg]]:
+        """How a person guides each arm through the task."""
+
+    @abstractmethod
+    def judge(self, world: World) -> Verdict:
+        """Success from the physics, at the end of an episode."""
+
+    def failed_early(self, world: World) -> str | None:
+        """A state no episode recovers from (an object on the floor), or None."""
+        return None

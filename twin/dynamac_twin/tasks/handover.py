@@ -1,0 +1,128 @@
+"""HandOver: the left arm picks a cube off the table and carries it to a place in free
+space that varies between instances; the right arm takes it from the side, the left lets go
+and moves away, and the right carries the cube off.
+
+The left hand grasps the cube's upper half from above, squeezing two opposite faces; the
+right hand approaches horizontally along the left's finger axis and squeezes the lower half
+of the two faces the left leaves free, so the hands never fight over a face.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..geom import from_axes, quat_to_mat, yaw_quat
+from ..scene import Body
+from ..teacher import Grip, Leg
+from ..world import World
+from .base import Instance, Task, Verdict
+
+HALF = 0.03
+MASS = 0.15
+#: The nominal handover place; each instance moves it by up to 8 cm on every axis.
+HANDOVER = np.array([0.5, 0.0, 0.35])
+SPREAD = 0.08
+#: Cube positions on the table (x, y ranges) and yaw range.
+REGION = ((0.38, 0.55), (0.15, 0.32))
+YAW = math.pi / 4
+#: The cube counts as taken when it is this far above the table top.
+LIFT_Z = 0.15
+
+
+def _nearest(candidates: list[np.ndarray], current: np.ndarray) -> np.ndarray:
+    return max(candidates, key=lambda q: abs(float(np.dot(q, current))))
+
+
+class HandOver(Task):
+    name = "handover"
+    tracked = ("cube",)
+    symmetries = {"cube": 4}
+
+    def bodies(self) -> list[Body]:
+        geom = (
+            f'<geom type="box" size="{HALF} {HALF} {HALF}" mass="{MASS}" '
+            f'rgba="0.85 0.25 0.2 1" friction="0.8 0.01 0.0001"/>'
+        )
+        return [Body("cube", geom, pos=(0.45, 0.25, HALF))]
+
+    def sample(self, rng: np.random.Generator) -> Instance:
+        x = rng.uniform(*REGION[0])
+        y = rng.uniform(*REGION[1])
+        yaw = rng.uniform(-YAW, YAW)
+        h = HANDOVER + rng.uniform(-SPREAD, SPREAD, 3)
+        return Instance({"cube": (np.array([x, y, HALF]), yaw_quat(yaw))}, {"handover": h})
+
+    def lesson(self, world: World, inst: Instance, rng: np.random.Generator) -> dict[str, list[Leg]]:
+        h = inst.params["handover"]
+
+        def cube_axes(w: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            pos, quat = w.object_pose("cube")
+            r = quat_to_mat(quat)
+            return pos, r[:, 0], r[:, 1]
+
+        def top_grasp(w: World, lift: float) -> tuple[np.ndarray, np.ndarray]:
+            # Squeeze the pair of faces the hand needs the least turn for.
+            pos, cx, cy = cube_axes(w)
+            down = np.array([0.0, 0.0, -1.0])
+            options = [from_axes(sign * ax, down) for ax in (cx, cy) for sign in (1.0, -1.0)]
+            q = _nearest(options, w.tcp("left")[1])
+            return pos + np.array([0.0, 0.0, 0.012 + lift]), q
+
+        def side_grasp(w: World, back: float) -> tuple[np.ndarray, np.ndarray]:
+            # Approach along the left hand's finger axis, from the right arm's side, and
+            # squeeze the two faces the left hand leaves free.
+            pos, _, _ = cube_axes(w)
+            fingers = quat_to_mat(w.tcp("left")[1])[:, 1]
+            fingers[2] = 0.0
+            approach = fingers if fingers[1] > 0 else -fingers
+            options = [from_axes(np.array([0.0, 0.0, s]), approach) for s in (1.0, -1.0)]
+            q = _nearest(options, w.tcp("right")[1])
+            return pos - approach * (0.012 + back) - np.array([0.0, 0.0, 0.013]), q
+
+        def carried(w: World) -> tuple[np.ndarray, np.ndarray]:
+            return h + np.array([0.0, 0.0, 0.012]), w.tcp("left")[1]
+
+        def away(arm: str, dp: tuple[float, float, float]):
+            def f(w: World) -> tuple[np.ndarray, np.ndarray]:
+                p, q = w.tcp(arm)
+                return p + np.array(dp), q
+            return f
+
+        cube_w = 2 * HALF
+        left = [
+            Leg("reach", lambda w: top_grasp(w, 0.10), 1.6, bow=0.03),
+            Leg("descend", lambda w: top_grasp(w, 0.0), 1.0, grip=Grip("grasp", cube_w),
+                bow=0.002),
+            Leg("lift", away("left", (0.0, 0.0, 0.10)), 0.9, bow=0.005),
+            Leg("carry", carried, 1.8, bow=0.03, rest=0.2),
+            Leg("release", away("left", (0.0, 0.0, 0.0)), 0.3, grip=Grip("open"),
+                wait_for=("right", "take"), bow=0.0),
+            Leg("retreat", away("left", (0.0, 0.10, 0.08)), 1.0, bow=0.01),
+        ]
+        right = [
+            Leg("pre_take", lambda w: side_grasp(w, 0.10), 1.6, wait_for=("left", "carry"),
+                bow=0.03),
+            Leg("take", lambda w: side_grasp(w, 0.0), 1.0, grip=Grip("grasp", cube_w),
+                bow=0.002),
+            Leg("carry_away", away("right", (0.0, -0.12, 0.10)), 1.2,
+                wait_for=("left", "release"), bow=0.02),
+        ]
+        return {"left": left, "right": right}
+
+    def judge(self, world: World) -> Verdict:
+        pos, _ = world.object_pose("cube")
+        if world.holding("left", "cube"):
+            return Verdict(False, "the giving hand still holds the cube")
+        if not world.holding("right", "cube"):
+            return Verdict(False, "the cube is not in the receiving hand")
+        if pos[2] < LIFT_Z:
+            return Verdict(False, f"cube at {pos[2]:.2f} m, not {LIFT_Z} m above the table")
+        if world.grippers["left"].width(world.data) < 0.05:
+            return Verdict(False, "the giving hand did not open")
+        return Verdict(True)
+
+    def failed_early(self, world: World) -> str | None:
+        pos, _ = world.object_pose("cube")
+        return "cube fell off the table" if pos[2] < -0.05 else None
