@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from cyclonedds.core import Policy
 
 from dynamac_twin.ros import dds
 from dynamac_twin.ros import msgs as m
@@ -190,3 +191,17 @@ def test_a_client_in_another_process_over_loopback():
     assert ok["accepted"] and ok["status"] == m.STATUS_SUCCEEDED and ok["success"]
     assert ok["feedback"] >= 1
     assert bad["accepted"] and bad["status"] == m.STATUS_ABORTED and not bad["success"]
+
+
+def test_endpoints_announce_service_id_and_type_hash(rig):
+    """rmw_cyclonedds's USER_DATA: `serviceid=<csid>;typehash=RIHS01_…;` on the server's
+    request reader, which is how its clients pair request reader and reply writer."""
+    _, dp, _, _ = rig
+    c = _client(dp, "left", "grasp")
+    w = c.send_goal_srv.writer
+    (h,) = w.get_matched_subscriptions()
+    ud = bytes(w.get_matched_subscription_data(h).qos[Policy.Userdata].data).decode()
+    sid, th, tail = ud.split(";")
+    assert sid.startswith("serviceid=") and len(sid.split("=")[1].split(".")) == 16
+    assert th == "typehash=" + m.TYPE_HASHES["franka_msgs::action::dds_::Grasp_SendGoal_Request_"]
+    assert tail == ""

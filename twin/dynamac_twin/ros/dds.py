@@ -16,6 +16,8 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
+from .msgs import TYPE_HASHES
+
 # Loopback only, no multicast: SPDP goes by unicast to 127.0.0.1, where Cyclone probes the
 # ports of participant indices 0..MaxAutoParticipantIndex — the ports RustDDS listens on.
 LOOPBACK_CONFIG = """<CycloneDDS><Domain id="any">
@@ -90,13 +92,26 @@ class Entities:
         return t
 
     def writer(self, ros_topic: str, ty, qos: Qos, prefix: str = "rt") -> DataWriter:
-        return DataWriter(self.dp, self.topic(dds_topic_name(ros_topic, prefix), ty), qos=qos)
+        return DataWriter(self.dp, self.topic(dds_topic_name(ros_topic, prefix), ty),
+                          qos=with_type_hash(qos, ty))
 
     def reader(self, ros_topic: str, ty, qos: Qos, prefix: str = "rt") -> DataReader:
-        return DataReader(self.dp, self.topic(dds_topic_name(ros_topic, prefix), ty), qos=qos)
+        return DataReader(self.dp, self.topic(dds_topic_name(ros_topic, prefix), ty),
+                          qos=with_type_hash(qos, ty))
 
-    def raw_writer(self, dds_name: str, ty, qos: Qos) -> DataWriter:
-        return DataWriter(self.dp, self.topic(dds_name, ty), qos=qos)
 
-    def raw_reader(self, dds_name: str, ty, qos: Qos) -> DataReader:
-        return DataReader(self.dp, self.topic(dds_name, ty), qos=qos)
+def with_type_hash(qos: Qos, ty) -> Qos:
+    """`qos` with `typehash=RIHS01_…;` appended to its USER_DATA, as rmw_cyclonedds's
+    create_readwrite_qos does (after any `serviceid=`/`clientid=`), so ROS 2 tools see the
+    types' hashes. Types without a known hash are left as they are."""
+    h = TYPE_HASHES.get(getattr(ty, "__idl_typename__", ""))
+    if h is None:
+        return qos
+    extra = b""
+    rest = []
+    for p in qos:
+        if isinstance(p, Policy.Userdata):
+            extra = bytes(p.data)
+        else:
+            rest.append(p)
+    return Qos(*rest, Policy.Userdata(data=extra + f"typehash={h};".encode()))

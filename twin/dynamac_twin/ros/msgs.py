@@ -372,3 +372,104 @@ def pose_arrays(pose: Pose) -> tuple[np.ndarray, np.ndarray]:
     p, q = pose.position, pose.orientation
     return np.array([p.x, p.y, p.z]), np.array([q.w, q.x, q.y, q.z])
 
+
+
+# RIHS01 type hashes (ROS 2 Iron+ type description hashes) of every type above, as rosidl
+# computes them for Jazzy; rmw_cyclonedds announces them in each endpoint's USER_DATA as
+# `typehash=<hash>;` and `ros2 topic info -v` shows them. Checked against rosbags' own RIHS01
+# implementation in tests/test_ros_rosbags.py (and against the published values of
+# PoseStamped and CancelGoal).
+TYPE_HASHES = {
+    "builtin_interfaces::msg::dds_::Time_":
+        "RIHS01_b106235e25a4c5ed35098aa0a61a3ee9c9b18d197f398b0e4206cea9acf9c197",
+    "builtin_interfaces::msg::dds_::Duration_":
+        "RIHS01_e8d009f659816f758b75334ee1a9ca5b5c0b859843261f14c7f937349599d93b",
+    "std_msgs::msg::dds_::Header_":
+        "RIHS01_f49fb3ae2cf070f793645ff749683ac6b06203e41c891e17701b1cb597ce6a01",
+    "std_msgs::msg::dds_::String_":
+        "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18",
+    "std_msgs::msg::dds_::Float64_":
+        "RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a",
+    "geometry_msgs::msg::dds_::Point_":
+        "RIHS01_6963084842a9b04494d6b2941d11444708d892da2f4b09843b9c43f42a7f6881",
+    "geometry_msgs::msg::dds_::Quaternion_":
+        "RIHS01_8a765f66778c8ff7c8ab94afcc590a2ed5325a1d9a076ffff38fbce36f458684",
+    "geometry_msgs::msg::dds_::Pose_":
+        "RIHS01_d501954e9476cea2996984e812054b68026ae0bfae789d9a10b23daf35cc90fa",
+    "geometry_msgs::msg::dds_::PoseStamped_":
+        "RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8",
+    "geometry_msgs::msg::dds_::Vector3_":
+        "RIHS01_cc12fe83e4c02719f1ce8070bfd14aecd40f75a96696a67a2a1f37f7dbb0765d",
+    "geometry_msgs::msg::dds_::Twist_":
+        "RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a",
+    "geometry_msgs::msg::dds_::TwistStamped_":
+        "RIHS01_5f0fcd4f81d5d06ad9b4c4c63e3ea51b82d6ae4d0558f1d475229b1121db6f64",
+    "sensor_msgs::msg::dds_::JointState_":
+        "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e",
+    "sensor_msgs::msg::dds_::Image_":
+        "RIHS01_d31d41a9a4c4bc8eae9be757b0beed306564f7526c88ea6a4588fb9582527d47",
+    "rosgraph_msgs::msg::dds_::Clock_":
+        "RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564",
+    "unique_identifier_msgs::msg::dds_::UUID_":
+        "RIHS01_1b8e8aca958cbea28fe6ef60bf6c19b683c97a9ef60bb34752067d0f2f7ab437",
+    "action_msgs::msg::dds_::GoalInfo_":
+        "RIHS01_6398fe763154554353930716b225947f93b672f0fb2e49fdd01bb7a7e37933e9",
+    "action_msgs::msg::dds_::GoalStatus_":
+        "RIHS01_32f4cfd717735d17657e1178f24431c1ce996c878c515230f6c5b3476819dbb9",
+    "action_msgs::msg::dds_::GoalStatusArray_":
+        "RIHS01_6c1684b00f177d37438febe6e709fc4e2b0d4248dca4854946f9ed8b30cda83e",
+    "action_msgs::srv::dds_::CancelGoal_Request_":
+        "RIHS01_3d3c84653c1f96918086887e1dcb236faec88b81a5b14fd4cf4840065bcdf8af",
+    "action_msgs::srv::dds_::CancelGoal_Response_":
+        "RIHS01_35e682cf3f510e83c70a82a4aac888496dedee56773bf9d8e5e0aa81f9e1c960",
+    "franka_msgs::msg::dds_::GraspEpsilon_":
+        "RIHS01_387fda91ae7324c144958fa617e7d5dc21f99d6b054b141b073ead3d082f46d3",
+    "franka_msgs::action::dds_::Move_Goal_":
+        "RIHS01_16b42fe0e773dfad5429e6e58affa1614d4dbb1fa3af99da69311a3ad5557b94",
+    "franka_msgs::action::dds_::Move_Result_":
+        "RIHS01_ead952993d2a1f18328c138c4ace43a460d235051f15924308a7885e4d4356bd",
+    "franka_msgs::action::dds_::Move_Feedback_":
+        "RIHS01_b06c651bb0f95f0f618e8051e5a9dd5face58ef2828e1dd50446df2a5fac3e1a",
+    "franka_msgs::action::dds_::Move_SendGoal_Request_":
+        "RIHS01_49daa2f3f3e4ef7fdec15ab39e4a4ddd12937bb7788ba1ba5d698b9f70aa73da",
+    "franka_msgs::action::dds_::Move_SendGoal_Response_":
+        "RIHS01_e0054fb364ace7a2e6a2d354d389318156387d84384fb5aae0638b10e9798bf9",
+    "franka_msgs::action::dds_::Move_GetResult_Request_":
+        "RIHS01_3c4686c2e865833ea58717079c042c07086691f3c40bfd0378494a11d80a1f3d",
+    "franka_msgs::action::dds_::Move_GetResult_Response_":
+        "RIHS01_44821ab75a3ceacb1a6d3c65cb54c732e7c8fb180d914a219a787fbcfd0f0e3e",
+    "franka_msgs::action::dds_::Move_FeedbackMessage_":
+        "RIHS01_a9aef57c8a41e87a07a3536d9d7f3369c22d93f06e6709e29df4e3cb15c770ae",
+    "franka_msgs::action::dds_::Grasp_Goal_":
+        "RIHS01_428f419ee476685cacb4eb11299e26f3a2ffa1229aa9d7e4489eb4706d070e71",
+    "franka_msgs::action::dds_::Grasp_Result_":
+        "RIHS01_f2294990e5deb93e76692e787a35fd8d692f22982e21f2f3f488c92cef5bd713",
+    "franka_msgs::action::dds_::Grasp_Feedback_":
+        "RIHS01_98e46899b441d2f450da39a69d2518312fefaf7e4ba7d24e4128ba5c2649f4a1",
+    "franka_msgs::action::dds_::Grasp_SendGoal_Request_":
+        "RIHS01_c8b2543a6fe8e2990d0d16eb0d0dc4f7c3a453d976f97a60aae3314612b3a650",
+    "franka_msgs::action::dds_::Grasp_SendGoal_Response_":
+        "RIHS01_e6483222c5973b7e307627bcd6bedac7113dceacfed3f725240a6b96da75af7d",
+    "franka_msgs::action::dds_::Grasp_GetResult_Request_":
+        "RIHS01_9402ab508fd220f534157bab706e961013a7bb55b64dce97f2e71730b21bc68a",
+    "franka_msgs::action::dds_::Grasp_GetResult_Response_":
+        "RIHS01_c7c610ee4fa8346a0ed82701603971d82ea452e2e3063678ddc0debe96ce15f2",
+    "franka_msgs::action::dds_::Grasp_FeedbackMessage_":
+        "RIHS01_7b7a00a66aed431831ac3b2fda6e165401a3f9789c4f9dbdd2092ba75961b603",
+    "franka_msgs::action::dds_::Homing_Goal_":
+        "RIHS01_e2b6f7bbb4241246e69b6ca8170f8d4693697f253b94f8ffdd3b7b65c3d9bb56",
+    "franka_msgs::action::dds_::Homing_Result_":
+        "RIHS01_e7f036b116a3a48e456b028fdb35b908f294dfd78adfc941b777b0335156d490",
+    "franka_msgs::action::dds_::Homing_Feedback_":
+        "RIHS01_dbb1d527b591131dd7323edfe471ba2e47a3e6e69ac25ed4ce6f7b01cca97c27",
+    "franka_msgs::action::dds_::Homing_SendGoal_Request_":
+        "RIHS01_e510ecdafc76e2dde00bc256c24677dbe8e8c6585bf7a6f664650fbca5b911ca",
+    "franka_msgs::action::dds_::Homing_SendGoal_Response_":
+        "RIHS01_f1922a434b2674c16f41f89d8527320615bbe2705221ebec3739b7fb5972c4d6",
+    "franka_msgs::action::dds_::Homing_GetResult_Request_":
+        "RIHS01_be789e9511b8eb75c52f564ee17d60fd3ac08953e73889e6b935b04234b97c8d",
+    "franka_msgs::action::dds_::Homing_GetResult_Response_":
+        "RIHS01_ec4b9bb5fb74beb996c44482b514bab4f147a932ea0140e127b41b5525f49179",
+    "franka_msgs::action::dds_::Homing_FeedbackMessage_":
+        "RIHS01_29366add0149e62983fa231761329e9bed4e50a1c6f57de471f531e3c2075b83",
+}
