@@ -33,6 +33,7 @@ class Deploy:
             f"/{a}/dynamac/gripper_command"), m.Float64), qos=dds.best_effort(10)) for a in arms}
         self.recover = {a: DataWriter(dp, e.topic(dds.dds_topic_name(
             f"/{a}/twin/error_recovery"), m.String), qos=dds.reliable(10)) for a in arms}
+        self.dp = dp
 
     def matched(self, timeout=5.0):
         end = time.monotonic() + timeout
@@ -67,6 +68,12 @@ def test_take_commands_returns_the_newest_of_each():
     assert c["right"].error_recovery
     again = node.take_commands()
     assert again["left"].equilibrium is None and again["left"].gripper is None
+    # Deploy quits: its writers' departure reaches the readers as invalid samples, which are
+    # no commands.
+    d.dp.__del__()
+    time.sleep(0.2)
+    gone = node.take_commands()
+    assert gone["left"] == gone["right"] == type(gone["left"])()
     node.close()
 
 

@@ -263,14 +263,12 @@ class TwinNode:
 
     def _drain(self) -> None:
         for io in self._arm.values():
-            for s in io.equilibrium_in.take(N=64):
-                if getattr(s, "sample_info", None) is not None and not s.sample_info.valid_data:
-                    continue
+            for s in _valid(io.equilibrium_in.take(N=64)):
                 pos, quat = m.pose_arrays(s.pose)
                 io.pending.equilibrium = (pos, quat, m.stamp_ns(s.header.stamp))
-            for s in io.gripper_in.take(N=64):
+            for s in _valid(io.gripper_in.take(N=64)):
                 io.pending.gripper = float(s.data)
-            if io.recovery_in.take(N=64):
+            if _valid(io.recovery_in.take(N=64)):
                 io.pending.error_recovery = True
 
     def take_commands(self) -> dict[str, Commands]:
@@ -301,6 +299,12 @@ class TwinNode:
     def close(self) -> None:
         """Delete the participant and everything in it (Cyclone deletes children)."""
         self.participant.__del__()
+
+
+def _valid(samples):
+    """Data samples only: a writer that goes away (deploy quits) leaves an invalid sample
+    that carries the instance state, not a message."""
+    return [s for s in samples if s.sample_info.valid_data]
 
 
 def image_cdr(img: np.ndarray, t_ns: int, frame_id: str = CAMERA_FRAME) -> bytes:
