@@ -112,7 +112,7 @@ def test_grasp_on_a_5cm_object_succeeds_and_a_2cm_grasp_fails(rig):
     assert abs(backend.width["left"] - 0.05) < 1e-9
     fb = grasp.take_feedback(gid)
     assert fb and all(0.05 <= w <= 0.08 for w in fb)
-    assert grasp.latest_status().get(gid) == m.STATUS_SUCCEEDED
+    assert grasp.wait_status(gid, m.TERMINAL_STATUSES) == m.STATUS_SUCCEEDED
 
     # Open again, then close on the same object asking for 2 cm +- 5 mm: the fingers stop
     # at 5 cm, outside [1.5, 2.5] cm, so franka_gripper aborts with success false.
@@ -189,8 +189,9 @@ def test_a_client_in_another_process_over_loopback():
         outs.append(json.loads(out.strip().splitlines()[-1]))
     ok, bad = outs
     assert ok["accepted"] and ok["status"] == m.STATUS_SUCCEEDED and ok["success"]
-    assert ok["feedback"] >= 1
+    assert ok["feedback"] >= 1 and ok["final_status"] == m.STATUS_SUCCEEDED
     assert bad["accepted"] and bad["status"] == m.STATUS_ABORTED and not bad["success"]
+    assert bad["final_status"] == m.STATUS_ABORTED
 
 
 def test_endpoints_announce_service_id_and_type_hash(rig):

@@ -280,6 +280,13 @@ class GripperActionServer:
         g.result = srv.types.result(success=success, error=error)
         if self.active.get(g.arm, (None, None))[1] is g:
             del self.active[g.arm]
+        # Forget the oldest terminal goals beyond keep_goals (rcl_action expires results).
+        done = [k for k, x in srv.goals.items() if x.status in m.TERMINAL_STATUSES]
+        for k in done[: max(0, len(done) - self.keep_goals)]:
+            del srv.goals[k]
+        # Status first, then the results: a client that has its result and looks at the
+        # status finds the goal terminal there too.
+        srv.publish_status()
         for guid, seq, wh in g.waiting:
             srv.get_result.reply(guid, seq, wh, srv.types.get_result_response(
                 status=g.status, result=g.result))
@@ -287,11 +294,6 @@ class GripperActionServer:
         how = {m.STATUS_SUCCEEDED: "succeeded", m.STATUS_ABORTED: "aborted",
                m.STATUS_CANCELED: "canceled"}[status]
         self.events.append((g.arm, srv.kind, how, success, error))
-        # Forget the oldest terminal goals beyond keep_goals (rcl_action expires results).
-        done = [k for k, x in srv.goals.items() if x.status in m.TERMINAL_STATUSES]
-        for k in done[: max(0, len(done) - self.keep_goals)]:
-            del srv.goals[k]
-        srv.publish_status()
 
     def _start(self, srv: _Server, g: _Goal) -> str | None:
         """Start the backend; an error message if the command is refused as libfranka would."""

@@ -97,6 +97,7 @@ class ActionClient:
         self.feedback = e.reader(base + "feedback", types.feedback_message, dds.reliable(100))
         self.status = e.reader(base + "status", m.GoalStatusArray,
                                dds.reliable(1, transient_local=True))
+        self._status: dict[bytes, int] = {}
 
     def wait_for_server(self, timeout_s: float = 10.0) -> bool:
         deadline = time.monotonic() + timeout_s
@@ -128,10 +129,21 @@ class ActionClient:
                 if goal_id is None or bytes(s.goal_id.uuid) == goal_id]
 
     def latest_status(self) -> dict[bytes, int]:
-        out = {}
+        """Goal id -> status in the newest GoalStatusArray received so far."""
         for s in self.status.take(N=10):
-            out = {bytes(x.goal_info.goal_id.uuid): int(x.status) for x in s.status_list}
-        return out
+            self._status = {bytes(x.goal_info.goal_id.uuid): int(x.status)
+                            for x in s.status_list}
+        return self._status
+
+    def wait_status(self, goal_id: bytes, statuses, timeout_s: float = 2.0) -> int | None:
+        """Wait until the status topic shows the goal in one of `statuses`; its status (or
+        the last seen) then. Status and replies travel on different topics, in no order."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            st = self.latest_status().get(goal_id)
+            if st in statuses or time.monotonic() > deadline:
+                return st
+            time.sleep(0.005)
 
 
 def main(argv=None) -> int:
@@ -170,7 +182,8 @@ def main(argv=None) -> int:
     status, result = client.get_result(gid, a.timeout)
     fb = client.take_feedback(gid)
     out.update(status=status, success=bool(result.success), error=result.error,
-               feedback=len(fb), widths=fb[-3:], final_status=client.latest_status().get(gid))
+               feedback=len(fb), widths=fb[-3:],
+               final_status=client.wait_status(gid, m.TERMINAL_STATUSES))
     print(json.dumps(out))
     sys.stdout.flush()
     return 0
