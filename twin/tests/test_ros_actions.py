@@ -19,11 +19,7 @@ from dynamac_twin.ros.actions import GripperActionServer, GripperBackend, Grippe
 from dynamac_twin.ros.client import ActionClient
 
 TWIN = Path(__file__).resolve().parents[1]
-_domain_seq = iter(range(100))
-
-
-def fresh_domain() -> int:
-    return 100 + (os.getpid() + 37 * next(_domain_seq)) % 100
+fresh_domain = dds.test_domain
 
 
 class KinematicGripper:
@@ -79,7 +75,8 @@ def rig():
     """A server spun on a thread (the test's main thread plays the client)."""
     domain = fresh_domain()
     backend = KinematicGripper({"left": 0.05, "right": None})
-    server = GripperActionServer(dds.participant(domain, True), ["left", "right"], backend)
+    sdp = dds.participant(domain, True)
+    server = GripperActionServer(sdp, ["left", "right"], backend)
     stop = threading.Event()
 
     def spin():
@@ -93,6 +90,8 @@ def rig():
     yield domain, dp, backend, server
     stop.set()
     th.join(2)
+    dp.__del__()
+    sdp.__del__()
 
 
 def _client(dp, arm, kind):

@@ -1,7 +1,6 @@
 """The twin's command inputs: take_commands returns the newest of each, and wait_commands
 blocks (in a WaitSet, not spinning) until every arm answered, as lockstep needs."""
 
-import os
 import threading
 import time
 
@@ -12,11 +11,7 @@ from dynamac_twin.ros import dds
 from dynamac_twin.ros import msgs as m
 from dynamac_twin.ros.node import TwinNode
 
-_domain_seq = iter(range(100))
-
-
-def fresh_domain() -> int:
-    return 100 + (os.getpid() + 71 * next(_domain_seq) + 23) % 100
+fresh_domain = dds.test_domain
 
 
 class Deploy:

@@ -3,7 +3,6 @@ nothing, a best-effort reader gets every message), and every topic keeps its rat
 time."""
 
 import json
-import os
 import time
 
 import numpy as np
@@ -14,11 +13,7 @@ from dynamac_twin.ros import dds
 from dynamac_twin.ros import msgs as m
 from dynamac_twin.ros.node import ArmSnapshot, Rates, Snapshot, TwinNode, ground_truth
 
-_domain_seq = iter(range(100))
-
-
-def fresh_domain() -> int:
-    return 100 + (os.getpid() + 53 * next(_domain_seq) + 11) % 100
+fresh_domain = dds.test_domain
 
 
 def arm_state(k: int = 0, reflex=None) -> ArmSnapshot:

@@ -115,3 +115,15 @@ def with_type_hash(qos: Qos, ty) -> Qos:
         else:
             rest.append(p)
     return Qos(*rest, Policy.Userdata(data=extra + f"typehash={h};".encode()))
+
+
+_next_test_domain = 0
+
+
+def test_domain() -> int:
+    """A domain id for one test: 100..199, from the pid and a per-process counter, so tests
+    of one process never share a domain and parallel runs rarely do (ids stay below 233,
+    Cyclone's limit for the default port mapping)."""
+    global _next_test_domain
+    _next_test_domain += 1
+    return 100 + (os.getpid() * 7 + _next_test_domain) % 100
