@@ -42,7 +42,14 @@ from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import cyclonedds.idl.annotations as annotate
-from cyclonedds.core import Policy
+from cyclonedds.core import (
+    InstanceState,
+    Policy,
+    ReadCondition,
+    SampleState,
+    ViewState,
+    WaitSet,
+)
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.types import int64, uint64
@@ -270,6 +277,16 @@ class GripperActionServer:
         self.keep_goals = keep_goals
         self.servers = {(arm, kind): _Server(e, namespace.format(arm=arm) + kind, kind)
                         for arm in arms for kind in ACTIONS}
+        # One WaitSet over every request reader: spin_once asks it (timeout 0) before taking,
+        # since 18 empty takes a step cost ~20 us where the check costs ~2.
+        self._requests = WaitSet(e.dp)
+        self._conds = []
+        for srv in self.servers.values():
+            for end in (srv.send_goal, srv.get_result, srv.cancel):
+                c = ReadCondition(end.reader,
+                                  SampleState.NotRead | ViewState.Any | InstanceState.Any)
+                self._requests.attach(c)
+                self._conds.append(c)
         self.active: dict[str, tuple[_Server, _Goal]] = {}  # the running goal per arm
         self.events: list[tuple[str, str, str, bool, str]] = []  # (arm, kind, how, success, error)
 
@@ -388,6 +405,15 @@ class GripperActionServer:
 
     def spin_once(self) -> None:
         """Take requests, advance running goals from the backend, publish what changed."""
+        if self._requests.wait(0) > 0:
+            self._take_requests()
+        if self.active:
+            self._advance()
+        for srv in self.servers.values():
+            if srv.send_goal.held or srv.get_result.held or srv.cancel.held:
+                srv.flush()
+
+    def _take_requests(self) -> None:
         for srv in self.servers.values():
             for guid, seq, wh, req in srv.send_goal.take():
                 self._on_goal(srv, guid, seq, wh, req)
@@ -395,6 +421,8 @@ class GripperActionServer:
                 self._on_cancel(srv, guid, seq, wh, req)
             for guid, seq, wh, req in srv.get_result.take():
                 self._on_get_result(srv, guid, seq, wh, req)
+
+    def _advance(self) -> None:
         now = int(self.now_ns())
         for arm, (srv, g) in list(self.active.items()):
             p = self.backend.poll(arm)
@@ -414,8 +442,6 @@ class GripperActionServer:
             else:
                 ok = bool(p.success)
             self._finish(srv, g, m.STATUS_SUCCEEDED if ok else m.STATUS_ABORTED, ok, p.error)
-        for srv in self.servers.values():
-            srv.flush()
 
 
 def grasp_succeeded(goal, width: float) -> bool:
