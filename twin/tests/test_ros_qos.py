@@ -132,6 +132,11 @@ def test_markers_reflexes_and_camera():
         "camera": reader(dp, "/camera/color/image_raw", m.Image, dds.best_effort(10)),
     }
     wait_matched(rs.values())
+    assert node.matched_subscriptions("/dynamac/episode") == 1
+    assert node.matched_subscriptions("/left/twin/reflex") == 1
+    assert node.matched_subscriptions("/left/joint_states") == 0
+    with pytest.raises(KeyError):
+        node.matched_subscriptions("/nothing")
     img = np.zeros((4, 6, 3), np.uint8)
     img[1, 2] = (10, 20, 30)
     node.episode("start", 0, 5)

@@ -296,6 +296,27 @@ class TwinNode:
                 return False
             self._waitset.wait(int(left * 1e9))
 
+    def matched_subscriptions(self, ros_topic: str) -> int:
+        """How many readers match the twin's writer of `ros_topic` (e.g. EPISODE_TOPIC: a
+        recorder is listening), so a caller need not reach into the writers."""
+        w = {EPISODE_TOPIC: self._episode, SCENE_TOPIC: self._scene, CLOCK_TOPIC: self._clock,
+             GROUND_TRUTH_TOPIC: self._truth, CAMERA_TOPIC: self._camera}.get(ros_topic)
+        if w is None:
+            w = self._objects.get(ros_topic.removeprefix("/objects/").removesuffix("/pose"))
+        if w is None:
+            for arm, io in self._arm.items():
+                w = {f"/{arm}/franka_robot_state_broadcaster/current_pose": io.pose,
+                     f"/{arm}/franka_robot_state_broadcaster/measured_joint_states":
+                         io.measured,
+                     f"/{arm}/franka_gripper/joint_states": io.gripper,
+                     f"/{arm}/joint_states": io.joints,
+                     f"/{arm}/twin/reflex": io.reflex}.get(ros_topic)
+                if w is not None:
+                    break
+        if w is None:
+            raise KeyError(f"the twin publishes no {ros_topic}")
+        return len(w.get_matched_subscriptions())
+
     def close(self) -> None:
         """Delete the participant and everything in it (Cyclone deletes children)."""
         self.participant.__del__()
