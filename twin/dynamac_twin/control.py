@@ -96,6 +96,7 @@ class Arm:
         self.reflex: Reflex | None = None
         self._brake_q = np.zeros(7)
         self._jac = np.zeros((6, m.nv))
+        #: The gains last written to the model; None after a reset writes them anew.
         self._gains_set: tuple[float, float] | None = None
         self._eye6 = 1e-6 * np.eye(6)
         self._eye7 = np.eye(7)
@@ -126,11 +127,15 @@ class Arm:
         return quat_to_mat(bi) @ (p - bp), quat_mul(bi, q)
 
     # -- commands --------------------------------------------------------------------------
-    def set_equilibrium_base(self, d: mujoco.MjData, pos, quat, stamp_s: float) -> None:
-        """A new equilibrium pose in the base frame, as the controller's topic carries it."""
+    def set_equilibrium_base(self, d: mujoco.MjData, pos, quat, stamp_s: float,
+                             offset: np.ndarray | None = None) -> None:
+        """A new equilibrium pose in the base frame, as the controller's topic carries it;
+        `offset` (world) displaces it, as an outside push that stays."""
         bp, bq = self.base(d)
-        self.set_equilibrium(quat_to_mat(bq) @ np.asarray(pos, float) + bp,
-                             quat_mul(bq, np.asarray(quat, float)), stamp_s)
+        p = quat_to_mat(bq) @ np.asarray(pos, float) + bp
+        if offset is not None:
+            p = p + offset
+        self.set_equilibrium(p, quat_mul(bq, np.asarray(quat, float)), stamp_s)
 
     def set_equilibrium(self, pos, quat, stamp_s: float) -> None:
         """A new equilibrium pose in the world, stamped; the stream's velocity is the
@@ -295,6 +300,12 @@ class Gripper:
             qadr=tuple(int(m.jnt_qposadr[j]) for j in jids),  # type: ignore[arg-type]
             dadr=tuple(int(m.jnt_dofadr[j]) for j in jids),  # type: ignore[arg-type]
         )
+
+    def reset(self, width: float) -> None:
+        """Open at `width`, idle, as after homing."""
+        self.target = self._goal = width
+        self._kind = "idle"
+        self.progress = GripperProgress(True, width, True)
 
     def width(self, d: mujoco.MjData) -> float:
         return float(d.qpos[self.qadr[0]] + d.qpos[self.qadr[1]])

@@ -105,6 +105,9 @@ class Teacher:
         self.ref: dict[str, Pose] = {a: world.tcp(a) for a in lesson}
         self._vel = np.zeros(6)
         self._int = {a: np.zeros(6) for a in lesson}
+        #: What happened, for the ground truth: (scene time, arm, "closed" | "opened" |
+        #: "rest").
+        self.events: list[tuple[float, str, str]] = []
         for a in lesson:
             self.arms[a].t0 = world.time
             self.arms[a].start = self.ref[a]
@@ -144,6 +147,8 @@ class Teacher:
                 s.phase = "rest"
                 s.rest_until = t + leg.rest
         elif s.phase == "grip" and self.world.grippers[arm].progress.done:
+            kind = "closed" if s.legs[s.index].grip.kind == "grasp" else "opened"  # type: ignore[union-attr]
+            self.events.append((t, arm, kind))
             s.phase = "rest"
             s.rest_until = t + s.legs[s.index].rest + 0.2
         elif s.phase == "rest" and t >= s.rest_until:
@@ -157,6 +162,7 @@ class Teacher:
             s.index += 1
         if s.index >= len(s.legs):
             s.phase = "done"
+            self.events.append((self.world.time, arm, "rest"))
             return
         leg = s.legs[s.index]
         if leg.wait_for is not None and not self.finished(*leg.wait_for):

@@ -26,6 +26,11 @@ class World:
         self.dt = float(self.model.opt.timestep)
         self.substeps = max(1, round(0.004 / self.dt))
         self._phase = 0
+        # Model fields the controllers change at run time, restored by every reset so a scene
+        # runs the same whatever came before it.
+        m = self.model
+        self._pristine = (m.actuator_forcerange.copy(), m.actuator_gainprm.copy(),
+                          m.actuator_biasprm.copy())
 
     @property
     def time(self) -> float:
@@ -35,13 +40,19 @@ class World:
         """Arms at `q` (default: ready) with open hands, at rest, holding where they stand."""
         mujoco.mj_resetData(self.model, self.data)
         self._phase = 0
+        fr, gp, bp = self._pristine
+        self.model.actuator_forcerange[:] = fr
+        self.model.actuator_gainprm[:] = gp
+        self.model.actuator_biasprm[:] = bp
+        for arm in self.arms.values():
+            arm._gains_set = None
+            arm.mode = Mode.IMPEDANCE
         for n, arm in self.arms.items():
             self.data.qpos[arm.qadr] = (q or {}).get(n, fr3.Q_READY)
             g = self.grippers[n]
             for a in g.qadr:
                 self.data.qpos[a] = width / 2
-            g.target = width
-            g._goal = width
+            g.reset(width)
         for b in self.spec.bodies:
             if b.free:
                 self.set_object(b.name, np.array(b.pos), np.array([1.0, 0.0, 0.0, 0.0]))

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..conditions import Perturbation
 from ..scene import Body
 from ..teacher import Leg
 from ..world import World
@@ -39,6 +40,8 @@ class Task(ABC):
     jaw_symmetry: int = 2
     #: Seconds a served episode may last.
     time_limit: float = 30.0
+    #: Seconds the success state must hold before an episode counts as a success.
+    success_hold: float = 1.0
 
     @abstractmethod
     def bodies(self) -> list[Body]:
@@ -54,12 +57,25 @@ class Task(ABC):
             world.set_object(name, pos, quat)
 
     @abstractmethod
-    def lesson(self, world: World, inst: Instance, rng: np.random.Generator) -> dict[str, list[Leg]]:
+    def lesson(
+        self, world: World, inst: Instance, rng: np.random.Generator
+    ) -> dict[str, list[Leg]]:
         """How a person guides each arm through the task."""
 
     @abstractmethod
     def judge(self, world: World) -> Verdict:
         """Success from the physics, at the end of an episode."""
+
+    def conditions(self) -> tuple[str, ...]:
+        """The conditions that make sense for this task."""
+        return ("static",)
+
+    def perturbation(self, condition: str, rng: np.random.Generator) -> Perturbation:
+        """The disturbance of one episode in `condition`, drawn from `rng`."""
+        if condition not in self.conditions():
+            raise ValueError(f"task {self.name} has no condition {condition!r}; it has "
+                             f"{', '.join(self.conditions())}")
+        return Perturbation()
 
     def failed_early(self, world: World) -> str | None:
         """A state no episode recovers from (an object on the floor), or None."""

@@ -13,6 +13,14 @@ import math
 
 import numpy as np
 
+from ..conditions import (
+    Displace,
+    Perturbation,
+    Push,
+    Teleport,
+    horizontal,
+    spherical,
+)
 from ..geom import from_axes, quat_to_mat, yaw_quat
 from ..scene import Body
 from ..teacher import Grip, Leg
@@ -54,7 +62,9 @@ class HandOver(Task):
         h = HANDOVER + rng.uniform(-SPREAD, SPREAD, 3)
         return Instance({"cube": (np.array([x, y, HALF]), yaw_quat(yaw))}, {"handover": h})
 
-    def lesson(self, world: World, inst: Instance, rng: np.random.Generator) -> dict[str, list[Leg]]:
+    def lesson(
+        self, world: World, inst: Instance, rng: np.random.Generator
+    ) -> dict[str, list[Leg]]:
         h = inst.params["handover"]
 
         def cube_axes(w: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -110,6 +120,36 @@ class HandOver(Task):
                 wait_for=("left", "release"), bow=0.02),
         ]
         return {"left": left, "right": right}
+
+    def conditions(self) -> tuple[str, ...]:
+        return ("static", "dynamic", "teleport", "coordination_left", "coordination_right")
+
+    def perturbation(self, condition: str, rng: np.random.Generator) -> Perturbation:
+        """The cube is disturbed while the left arm reaches for it (1-2 s into the scene);
+        the left arm's path while it carries the cube; the right arm's once it sets off."""
+        super().perturbation(condition, rng)
+        start = rng.uniform(1.0, 2.0)
+        shift = horizontal(rng, 0.05, 0.10)
+        arm_shift = spherical(rng, 0.05, 0.08)
+        arm_shift[2] = max(arm_shift[2], -0.03)
+        if condition == "dynamic":
+            return Push("cube", start, 1.0, shift)
+        if condition == "teleport":
+            return Teleport("cube", start, shift)
+        if condition == "coordination_left":
+            def carrying(w: World) -> bool:
+                return w.holding("left", "cube") and w.object_pose("cube")[0][2] > 0.10
+            return Displace("left", carrying, arm_shift)
+        if condition == "coordination_right":
+            home: list[np.ndarray] = []
+
+            def set_off(w: World) -> bool:
+                p = w.tcp("right")[0]
+                if not home:
+                    home.append(p)
+                return float(np.linalg.norm(p - home[0])) > 0.05
+            return Displace("right", set_off, arm_shift)
+        return Perturbation()
 
     def judge(self, world: World) -> Verdict:
         pos, _ = world.object_pose("cube")

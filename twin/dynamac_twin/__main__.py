@@ -1,0 +1,7 @@
+"""`python -m dynamac_twin`."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

@@ -1,0 +1,310 @@
+"""`python -m dynamac_twin`: teach demonstrations, or serve closed-loop episodes, on ROS 2.
+
+    python -m dynamac_twin teach --task handover --episodes 5 --seed 0 --loopback
+    python -m dynamac_twin serve --task handover --episodes 10 --condition dynamic --loopback
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+import numpy as np
+
+from . import __version__
+from .conditions import CONDITIONS
+from .control import Mode
+from .lab import Lab, LabOptions, Pacer
+from .ros.node import Rates, ground_truth
+from .scene import SceneSpec
+from .tasks import TASKS, Task, task
+from .teacher import Teacher, teach
+from .tracker import TrackerSpec
+from .world import World
+
+
+def _domain() -> int:
+    raw = os.environ.get("ROS_DOMAIN_ID", "0")
+    try:
+        return int(raw)
+    except ValueError:
+        raise SystemExit(f"ROS_DOMAIN_ID must be a number, got {raw!r}") from None
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--task", required=True, choices=sorted(TASKS), help="twin task")
+    p.add_argument("--episodes", type=int, default=1, help="how many (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the instances (default 0)")
+    p.add_argument("--loopback", action="store_true",
+                   help="DDS on 127.0.0.1 only (tests, one machine)")
+    p.add_argument("--domain", type=int, default=None, help="ROS domain (default ROS_DOMAIN_ID)")
+    p.add_argument("--pose-rate", type=float, default=100.0,
+                   help="current_pose and measured_joint_states, Hz of sim time (default 100)")
+    p.add_argument("--no-tracker-noise", action="store_true",
+                   help="publish the objects' true poses (default: 1 mm / 0.5 deg noise, "
+                        "10 ms latency, a 50 ms gap about every 5 s)")
+
+
+def _lab(a: argparse.Namespace, camera: bool) -> Lab:
+    if a.episodes < 1:
+        raise SystemExit(f"--episodes must be at least 1, got {a.episodes}")
+    if not a.pose_rate > 0:
+        raise SystemExit(f"--pose-rate must be positive, got {a.pose_rate}")
+    opts = LabOptions(
+        domain=_domain() if a.domain is None else a.domain,
+        loopback=a.loopback,
+        rates=Rates(pose_hz=a.pose_rate),
+        camera=camera,
+        tracker=TrackerSpec.perfect() if a.no_tracker_noise else TrackerSpec(),
+        seed=a.seed,
+    )
+    return Lab(task(a.task), opts)
+
+
+def _lesson_rng(seed: int, k: int, attempt: int) -> np.random.Generator:
+    return np.random.default_rng([seed, k, attempt])
+
+
+def rehearse(t: Task, seed: int, k: int, attempts: int = 8) -> int | None:
+    """The first attempt whose lesson succeeds, tried in a world of its own: a person
+    re-teaches a demonstration that went wrong, and only the good one is recorded. Physics is
+    deterministic, so the recorded run is the rehearsed one."""
+    w = World(SceneSpec(bodies=t.bodies(), camera=False))
+    for attempt in range(attempts):
+        rng = _lesson_rng(seed, k, attempt)
+        inst = t.sample(rng)
+        w.reset()
+        t.place(w, inst)
+        w.step(0)
+        for arm in w.arms.values():
+            arm.mode = Mode.GRAVITY
+        teacher = Teacher(w, t.lesson(w, inst, rng), rng)
+        if teach(w, teacher) and t.judge(w).success:
+            return attempt
+    return None
+
+
+def wait_for_recorder(lab: Lab, timeout: float) -> bool:
+    """Publishes the idle lab in real time until something subscribes to the episode
+    markers (the recorder), then 1 s more so it sees every topic alive."""
+    assert lab.node is not None
+    writer = lab.node._episode
+    deadline = time.monotonic() + timeout
+    pacer = Pacer(1.0)
+    seen_at = None
+    while time.monotonic() < deadline:
+        lab.world.step(lab.world.substeps)
+        lab.publish()
+        pacer.wait(lab.t)
+        if seen_at is None and writer.get_matched_subscriptions():
+            seen_at = lab.t
+        if seen_at is not None and lab.t - seen_at >= 1.0:
+            return True
+    return False
+
+
+def cmd_teach(a: argparse.Namespace) -> int:
+    t = task(a.task)
+    lab = _lab(a, camera=not a.no_camera)
+    assert lab.node is not None
+    if a.wait_for_recorder > 0:
+        print(f"twin: waiting up to {a.wait_for_recorder:.0f} s for a recorder on "
+              f"/dynamac/episode", flush=True)
+        if not wait_for_recorder(lab, a.wait_for_recorder):
+            print("twin: no recorder subscribed to /dynamac/episode; teaching anyway",
+                  file=sys.stderr, flush=True)
+    pacer = Pacer(a.realtime)
+    wall0 = time.monotonic()
+    sim0 = lab.t
+    for k in range(a.episodes):
+        attempt = rehearse(t, a.seed, k)
+        if attempt is None:
+            print(f"twin: demonstration {k} failed in every rehearsal; giving up",
+                  file=sys.stderr)
+            return 1
+        rng = _lesson_rng(a.seed, k, attempt)
+        inst = t.sample(rng)
+        lab.new_scene(inst)
+        w = lab.world
+        for arm in w.arms.values():
+            arm.mode = Mode.GRAVITY
+        teacher = Teacher(w, t.lesson(w, inst, rng), rng)
+        t0 = lab.t
+        lab.node.episode("start", k, lab.now_ns())
+
+        def on_tick(lab=lab, teacher=teacher, t0=t0):
+            if a.ground_truth:
+                lab.node.set_ground_truth(_truth(lab, t, teacher), publish_now=False)
+            lab.publish()
+            pacer.wait(lab.t)
+
+        lab.publish(force=True)
+        teach(w, teacher, on_tick=on_tick)
+        verdict = t.judge(w)
+        if a.ground_truth:
+            lab.node.set_ground_truth(_truth(lab, t, teacher))
+        lab.node.episode("end", k, lab.now_ns())
+        lab.publish(force=True)
+        print(f"demonstration {k}: {lab.t - t0:.1f} s, "
+              f"{'success' if verdict.success else 'FAILED: ' + verdict.reason}"
+              f"{'' if attempt == 0 else f' (attempt {attempt + 1})'}", flush=True)
+    wall = time.monotonic() - wall0
+    print(f"taught {a.episodes} in {lab.t - sim0:.1f} s of sim time, {wall:.1f} s wall "
+          f"({(lab.t - sim0) / max(wall, 1e-9):.1f}x real time)", flush=True)
+    # Linger so the last messages and markers reach the recorder.
+    time.sleep(1.0)
+    lab.close()
+    return 0
+
+
+def _truth(lab: Lab, t: Task, teacher: Teacher) -> dict:
+    """Grasps and skill changes so far, in header-stamp seconds."""
+    grasps, changes = [], []
+    open_grasp: dict[str, float] = {}
+    for ts, arm, kind in teacher.events:
+        stamp = lab.t_offset + ts
+        changes.append({"arm": arm, "t": stamp, "kind": kind})
+        if kind == "closed":
+            open_grasp[arm] = stamp
+        elif kind == "opened" and arm in open_grasp:
+            grasps.append({"arm": arm, "object": t.tracked[0], "start": open_grasp.pop(arm),
+                           "end": stamp})
+    for arm, start in open_grasp.items():
+        grasps.append({"arm": arm, "object": t.tracked[0], "start": start, "end": lab.t})
+    return ground_truth(grasps, changes)
+
+
+def cmd_serve(a: argparse.Namespace) -> int:
+    t = task(a.task)
+    if a.condition not in t.conditions():
+        raise SystemExit(f"task {t.name} has no condition {a.condition!r}; it has "
+                         f"{', '.join(t.conditions())}")
+    lab = _lab(a, camera=a.camera)
+    assert lab.node is not None
+    period = 1.0 / a.rate
+    steps = max(1, round(period / lab.world.dt))
+    pacer = Pacer(0.0 if a.lockstep else 1.0)
+    successes = 0
+    failures: list[str] = []
+    wall0 = time.monotonic()
+    sim_total = 0.0
+    for ep in range(a.episodes):
+        rng = np.random.default_rng([a.seed, 1_000_000 + ep])
+        inst = t.sample(rng)
+        pert = t.perturbation(a.condition, rng)
+        lab.new_scene(inst)
+        lab.node.scene(ep, lab.now_ns())
+        w = lab.world
+        ok_since: float | None = None
+        reason = ""
+        waited_first = ep > 0
+        while True:
+            lab.publish(force=True)
+            lab.node.publish_clock(lab.now_ns())
+            if a.lockstep:
+                if not _await_answer(lab, a, first=not waited_first):
+                    print("twin: deploy stopped answering; giving up", file=sys.stderr)
+                    return 2
+                waited_first = True
+            offsets = pert.step(w)
+            lab.apply_commands(offsets)
+            w.step(steps)
+            pacer.wait(lab.t)
+            verdict = t.judge(w)
+            if verdict.success:
+                ok_since = w.time if ok_since is None else ok_since
+                if w.time - ok_since >= t.success_hold:
+                    break
+            else:
+                ok_since = None
+                reason = verdict.reason
+            early = t.failed_early(w)
+            if early:
+                reason = early
+                break
+            reflex = [f"{n}: {x.reflex.describe()}" for n, x in w.arms.items() if x.reflex]
+            if reflex:
+                reason = "reflex " + "; ".join(reflex)
+                break
+            if w.time >= t.time_limit:
+                reason = f"time out ({reason})"
+                break
+        sim_total += w.time
+        ok = ok_since is not None and w.time - ok_since >= t.success_hold
+        successes += ok
+        if not ok:
+            failures.append(reason)
+        fired = f", {pert.describe()} at {pert.fired_at:.1f} s" if pert.fired_at is not None \
+            else ""
+        print(f"episode {ep}: {'success' if ok else 'failure: ' + reason} "
+              f"({w.time:.1f} s{fired})", flush=True)
+    wall = time.monotonic() - wall0
+    print(f"served {a.episodes} episodes, {sim_total:.1f} s of sim time in {wall:.1f} s "
+          f"({sim_total / max(wall, 1e-9):.1f}x real time)", flush=True)
+    print(f"success {successes}/{a.episodes}", flush=True)
+    lab.close()
+    return 0
+
+
+def _await_answer(lab: Lab, a: argparse.Namespace, first: bool) -> bool:
+    """Lockstep: block until deploy answered this control period for every arm. Before
+    deploy's first answer the lab stands still and keeps publishing, so deploy finds fresh
+    inputs when it starts."""
+    assert lab.node is not None
+    deadline = time.monotonic() + (a.connect_timeout if first else a.answer_timeout)
+    said = time.monotonic()
+    while True:
+        if lab.node.wait_commands(0.2):
+            return True
+        now = time.monotonic()
+        if now > deadline:
+            return False
+        if now - said > 5.0:
+            said = now
+            print("twin: waiting for deploy's commands at sim time "
+                  f"{lab.t:.2f} s", file=sys.stderr, flush=True)
+        if first:
+            lab.publish(force=True)
+            lab.node.publish_clock(lab.now_ns())
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m dynamac_twin",
+        description="A physics twin of a bimanual FR3 lab: two arms in MuJoCo that speak "
+                    "franka_ros2 over Cyclone DDS.")
+    p.add_argument("--version", action="version", version=__version__)
+    sub = p.add_subparsers(dest="cmd", required=True)
+    pt = sub.add_parser("teach", help="teach demonstrations kinesthetically while "
+                                      "`dynamac record` records them")
+    _common(pt)
+    pt.add_argument("--ground-truth", action="store_true",
+                    help="publish grasps and skill changes on /dynamac/ground_truth")
+    pt.add_argument("--no-camera", action="store_true", help="no scene camera images")
+    pt.add_argument("--realtime", type=float, default=0.0,
+                    help="pace at this multiple of real time (default 0: as fast as it runs)")
+    pt.add_argument("--wait-for-recorder", type=float, default=60.0,
+                    help="seconds to wait for a subscriber to /dynamac/episode (default 60; "
+                         "0: start at once)")
+    pt.set_defaults(func=cmd_teach)
+    ps = sub.add_parser("serve", help="run closed-loop episodes against `dynamac deploy`")
+    _common(ps)
+    ps.add_argument("--condition", default="static", choices=CONDITIONS)
+    ps.add_argument("--rate", type=float, default=100.0,
+                    help="deploy's control rate, Hz (default 100): one answer per period")
+    ps.add_argument("--realtime", dest="lockstep", action="store_false",
+                    help="run in real time (teleop, the studio) instead of lockstep sim time")
+    ps.add_argument("--camera", action="store_true", help="render the scene camera (slow)")
+    ps.add_argument("--connect-timeout", type=float, default=120.0,
+                    help="seconds to wait for deploy's first answer (default 120)")
+    ps.add_argument("--answer-timeout", type=float, default=5.0,
+                    help="seconds to wait for each later answer (default 5)")
+    ps.set_defaults(func=cmd_serve)
+    a = p.parse_args(argv)
+    return a.func(a)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
