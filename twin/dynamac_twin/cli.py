@@ -17,7 +17,7 @@ from . import __version__
 from .conditions import CONDITIONS
 from .control import Mode
 from .lab import Lab, LabOptions, Pacer
-from .ros.node import Rates, ground_truth
+from .ros.node import EPISODE_TOPIC, Rates, ground_truth
 from .scene import SceneSpec
 from .tasks import TASKS, Task, task
 from .teacher import Teacher, teach
@@ -90,7 +90,6 @@ def wait_for_recorder(lab: Lab, timeout: float) -> bool:
     """Publishes the idle lab in real time until something subscribes to the episode
     markers (the recorder), then 1 s more so it sees every topic alive."""
     assert lab.node is not None
-    writer = lab.node._episode
     deadline = time.monotonic() + timeout
     pacer = Pacer(1.0)
     seen_at = None
@@ -98,7 +97,7 @@ def wait_for_recorder(lab: Lab, timeout: float) -> bool:
         lab.world.step(lab.world.substeps)
         lab.publish()
         pacer.wait(lab.t)
-        if seen_at is None and writer.get_matched_subscriptions():
+        if seen_at is None and lab.node.matched_subscriptions(EPISODE_TOPIC):
             seen_at = lab.t
         if seen_at is not None and lab.t - seen_at >= 1.0:
             return True

@@ -1,0 +1,133 @@
+"""Tasks judge from the physics; conditions do what their definitions say; the tracker errs
+as specified."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from dynamac_twin.conditions import Displace, Push, Teleport
+from dynamac_twin.control import Mode
+from dynamac_twin.geom import angle_between
+from dynamac_twin.scene import SceneSpec
+from dynamac_twin.tasks import task
+from dynamac_twin.teacher import Teacher, teach
+from dynamac_twin.tracker import Tracker, TrackerSpec
+from dynamac_twin.world import World
+
+
+def placed(name: str, seed: int = 0):
+    t = task(name)
+    w = World(SceneSpec(bodies=t.bodies(), camera=False))
+    rng = np.random.default_rng(seed)
+    inst = t.sample(rng)
+    w.reset()
+    t.place(w, inst)
+    mujoco.mj_forward(w.model, w.data)
+    return t, w, inst, rng
+
+
+def test_unknown_task_names_the_known_ones():
+    with pytest.raises(ValueError, match="handover"):
+        task("store_bottle")
+
+
+def test_handover_taught_succeeds_and_its_midpoints_do_not():
+    t, w, inst, rng = placed("handover", seed=0)
+    assert not t.judge(w).success  # the cube is on the table
+    for a in w.arms.values():
+        a.mode = Mode.GRAVITY
+    teacher = Teacher(w, t.lesson(w, inst, rng), rng)
+    verdicts = []
+
+    def watch():
+        if w.holding("left", "cube") and w.holding("right", "cube"):
+            verdicts.append(t.judge(w))
+
+    assert teach(w, teacher, on_tick=watch)
+    # While both hands hold it, it is not handed over yet.
+    assert verdicts and not any(v.success for v in verdicts)
+    assert all("giving hand" in v.reason for v in verdicts)
+    assert t.judge(w).success, t.judge(w)
+    # Drop it: not a success any more.
+    pos, quat = w.object_pose("cube")
+    w.grippers["right"].move(w.model, 0.08, 0.1)
+    w.step(1000)
+    v = t.judge(w)
+    assert not v.success and "receiving hand" in v.reason
+
+
+def test_handover_instances_vary_as_the_paper_randomises_them():
+    t = task("handover")
+    rng = np.random.default_rng(3)
+    insts = [t.sample(rng) for _ in range(20)]
+    cubes = np.array([i.objects["cube"][0] for i in insts])
+    places = np.array([i.params["handover"] for i in insts])
+    assert cubes[:, :2].std(axis=0).min() > 0.03
+    assert places.std(axis=0).min() > 0.03
+
+
+def test_a_push_moves_the_cube_through_the_physics():
+    _, w, _, _ = placed("handover")
+    p0 = w.object_pose("cube")[0]
+    push = Push("cube", 0.2, 1.0, np.array([0.08, 0.0, 0.0]))
+    while w.time < 2.0:
+        push.step(w)
+        w.step(w.substeps)
+    moved = w.object_pose("cube")[0] - p0
+    assert abs(moved[0] - 0.08) < 0.015 and abs(moved[1]) < 0.015, moved
+    assert push.fired_at is not None and abs(push.fired_at - 0.2) < 0.01
+
+
+def test_a_teleport_displaces_at_once():
+    _, w, _, _ = placed("handover")
+    p0 = w.object_pose("cube")[0]
+    tp = Teleport("cube", 0.1, np.array([0.0, -0.07, 0.0]))
+    while w.time < 0.12:
+        tp.step(w)
+        w.step(1)
+    w.step(0)
+    mujoco.mj_forward(w.model, w.data)
+    assert np.allclose(w.object_pose("cube")[0] - p0, [0.0, -0.07, 0.0], atol=2e-3)
+
+
+def test_a_displaced_path_stays_displaced():
+    _, w, _, _ = placed("handover")
+    arm = w.arms["left"]
+    p0, q0 = w.tcp("left")
+    d = Displace("left", lambda w: w.time > 0.5, np.array([0.0, 0.0, 0.06]))
+    while w.time < 3.0:
+        off = d.step(w).get("left", np.zeros(3))
+        arm.set_equilibrium(p0 + off, q0, w.time)
+        w.step(5)
+    assert abs(w.tcp("left")[0][2] - p0[2] - 0.06) < 0.005
+
+
+def test_tracker_errs_as_specified():
+    spec = TrackerSpec(noise_m=0.001, noise_deg=0.5, latency_s=0.01, gap_s=0.05,
+                       gaps_per_s=0.2)
+    tr = Tracker(spec, np.random.default_rng(1))
+    q = np.array([1.0, 0.0, 0.0, 0.0])
+    errs, angles, gaps, lags = [], [], 0, []
+    dt = 0.01
+    for k in range(20000):
+        t = k * dt
+        seen = tr.observe(t, {"cube": (np.array([t, 0.0, 0.0]), q)}, dt)
+        if not seen:
+            gaps += 1
+            continue
+        p, qq = seen["cube"]
+        lags.append(t - p[0])
+        errs.append(p[1:])
+        angles.append(angle_between(q, qq))
+    errs = np.array(errs)
+    assert abs(errs.std() - 0.001) < 0.0001
+    # The angle of a 3-D rotation of 0.5 deg per axis: Maxwell, rms 0.5 deg * sqrt(3).
+    rms = math.degrees(math.sqrt(np.mean(np.square(angles))))
+    assert abs(rms - 0.5 * math.sqrt(3)) < 0.05
+    assert abs(np.median(lags) - 0.01) < 0.002
+    # About one 50 ms gap per 5 s: 5 missing samples in 500.
+    assert 0.005 < gaps / 20000 < 0.02
