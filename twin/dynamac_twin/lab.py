@@ -37,6 +37,18 @@ class LabOptions:
     command_force: float = 40.0
 
 
+def announcement(task: Task) -> dict:
+    """What `/dynamac/task` says of a task: enough for a recorder to set up its dataset."""
+    return {
+        "source": "dynamac_twin",
+        "task": task.name,
+        "arms": list(task.arms),
+        "objects": list(task.tracked),
+        "symmetries": dict(task.symmetries),
+        "jaw_symmetry": task.jaw_symmetry,
+    }
+
+
 class Lab:
     """The lab on the network."""
 
@@ -54,6 +66,9 @@ class Lab:
                                  opts.rates, camera=opts.camera)
             self.actions = GripperActionServer(self.node.entities, self.arms, self,
                                                now_ns=self.now_ns)
+            self.node.publish_bases(
+                {n: (np.array(b.pos), b.quat()) for n, b in self.world.spec.bases.items()}, 0)
+            self.node.announce_task(announcement(task))
         self._renderer = None
         if opts.camera:
             w, h = opts.camera_size

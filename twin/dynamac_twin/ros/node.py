@@ -31,6 +31,8 @@ CLOCK_TOPIC = "/clock"
 EPISODE_TOPIC = "/dynamac/episode"
 SCENE_TOPIC = "/dynamac/scene"
 GROUND_TRUTH_TOPIC = "/dynamac/ground_truth"
+TF_STATIC_TOPIC = "/tf_static"
+TASK_TOPIC = "/dynamac/task"
 WORLD_FRAME = "world"
 SKILL_CHANGE_KINDS = ("closed", "opened", "rest")
 
@@ -157,6 +159,12 @@ class TwinNode:
         self._episode = e.writer(EPISODE_TOPIC, m.String, dds.reliable(10))
         self._scene = e.writer(SCENE_TOPIC, m.String, dds.reliable(10))
         self._truth = e.writer(GROUND_TRUTH_TOPIC, m.String, dds.reliable(10))
+        # tf2's StaticTransformBroadcaster: reliable, transient-local, keep-last 1, so a
+        # recorder or deploy that starts later still gets the calibration.
+        self._tf_static = e.writer(TF_STATIC_TOPIC, m.TFMessage,
+                                   dds.reliable(1, transient_local=True))
+        # What task this is, for a recorder that starts later: transient-local too.
+        self._task = e.writer(TASK_TOPIC, m.String, dds.reliable(1, transient_local=True))
         # Reliable, depth 2: realsense-ros publishes images with the default (reliable)
         # profile, and on loopback a lost fragment of a best-effort 900 kB frame loses it.
         self._camera = e.writer(CAMERA_TOPIC, m.Image, dds.reliable(2)) if camera else None
@@ -226,6 +234,27 @@ class TwinNode:
         if self._truth_msg is not None and self._tick_truth.due(t):
             self._truth.write(self._truth_msg)
             self._count("ground_truth")
+
+    def publish_bases(self, bases: dict[str, tuple[np.ndarray, np.ndarray]], t_ns: int) -> None:
+        """/tf_static: world -> `{arm}_fr3_link0` for every arm, as a lab's calibration
+        (static_transform_publisher) gives where each base stands."""
+        tfs = []
+        for arm, (pos, quat) in bases.items():
+            tfs.append(m.TransformStamped(
+                header=m.Header(stamp=m.stamp(int(t_ns)), frame_id=WORLD_FRAME),
+                child_frame_id=base_frame(arm),
+                transform=m.Transform(
+                    translation=m.Vector3(*map(float, pos)),
+                    rotation=m.Quaternion(x=float(quat[1]), y=float(quat[2]), z=float(quat[3]),
+                                          w=float(quat[0])))))
+        self._tf_static.write(m.TFMessage(transforms=tfs))
+        self._count("tf_static")
+
+    def announce_task(self, announcement: dict) -> None:
+        """/dynamac/task: the task's name, arms, tracked objects and symmetries as JSON, so a
+        recorder learns them without hand-written flags."""
+        self._task.write(m.String(data=json.dumps(announcement)))
+        self._count("task")
 
     def publish_clock(self, t_ns: int) -> None:
         """/clock now, whatever the rate (lockstep: tell deploy the step it must answer)."""
@@ -300,6 +329,7 @@ class TwinNode:
         """How many readers match the twin's writer of `ros_topic` (e.g. EPISODE_TOPIC: a
         recorder is listening), so a caller need not reach into the writers."""
         w = {EPISODE_TOPIC: self._episode, SCENE_TOPIC: self._scene, CLOCK_TOPIC: self._clock,
+             TF_STATIC_TOPIC: self._tf_static, TASK_TOPIC: self._task,
              GROUND_TRUTH_TOPIC: self._truth, CAMERA_TOPIC: self._camera}.get(ros_topic)
         if w is None:
             w = self._objects.get(ros_topic.removeprefix("/objects/").removesuffix("/pose"))

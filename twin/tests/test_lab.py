@@ -1,0 +1,68 @@
+"""The lab on the network: a late joiner learns the calibration and the task (transient-local,
+as tf2's static broadcaster), and the published TCP is in each arm's base frame."""
+
+import json
+import time
+
+import numpy as np
+from cyclonedds.sub import DataReader
+
+from dynamac_twin.geom import quat_mul, quat_to_mat
+from dynamac_twin.lab import Lab, LabOptions
+from dynamac_twin.ros import dds
+from dynamac_twin.ros import msgs as m
+from dynamac_twin.ros.node import TASK_TOPIC, TF_STATIC_TOPIC
+from dynamac_twin.tasks import task
+
+
+def take_one(r, timeout=5.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        got = [s for s in r.take(N=10) if getattr(s, "sample_info", None) is None
+               or s.sample_info.valid_data]
+        if got:
+            return got[-1]
+        time.sleep(0.02)
+    raise AssertionError("nothing arrived")
+
+
+def test_a_late_joiner_gets_the_bases_and_the_task():
+    domain = dds.test_domain()
+    lab = Lab(task("handover"), LabOptions(domain=domain, loopback=True))
+    try:
+        dp = dds.participant(domain, True)
+        e = dds.Entities(dp)
+        late = dds.reliable(1, transient_local=True)
+        tf = DataReader(dp, e.topic(dds.dds_topic_name(TF_STATIC_TOPIC), m.TFMessage), qos=late)
+        ann = DataReader(dp, e.topic(dds.dds_topic_name(TASK_TOPIC), m.String), qos=late)
+        msg = take_one(tf)
+        frames = {t.child_frame_id: t for t in msg.transforms}
+        assert set(frames) == {"left_fr3_link0", "right_fr3_link0"}
+        for arm, base in lab.world.spec.bases.items():
+            t = frames[f"{arm}_fr3_link0"]
+            assert t.header.frame_id == "world"
+            got = [t.transform.translation.x, t.transform.translation.y,
+                   t.transform.translation.z]
+            assert np.allclose(got, base.pos)
+            r = t.transform.rotation
+            assert np.allclose([r.w, r.x, r.y, r.z], base.quat())
+        a = json.loads(take_one(ann).data)
+        assert a == {"source": "dynamac_twin", "task": "handover", "arms": ["left", "right"],
+                     "objects": ["cube"], "symmetries": {"cube": 4}, "jaw_symmetry": 2}
+    finally:
+        lab.close()
+
+
+def test_published_tcp_is_in_the_base_frame():
+    lab = Lab(task("handover"), LabOptions(), network=False)
+    w = lab.world
+    w.reset()
+    w.step(10)
+    snap = lab.snapshot()
+    for arm, base in w.spec.bases.items():
+        p_world, q_world = w.tcp(arm)
+        a = snap.arms[arm]
+        # base * tcp_in_base == tcp in the world, and they differ (the bases are turned).
+        assert np.allclose(quat_to_mat(base.quat()) @ a.ee_pos_base + base.pos, p_world)
+        assert np.allclose(np.abs(quat_mul(base.quat(), a.ee_quat_base) @ q_world), 1.0)
+        assert np.linalg.norm(a.ee_pos_base - p_world) > 0.1
