@@ -217,6 +217,11 @@ class Arm:
         d.mocap_quat[self.mocap] = quat
         # Feed-forward: ctrl = (D / K) v_d makes the actuator K (ctrl - l) - D l' into
         # -K l - D (l' - v_d), the velocity expressed in the equilibrium's frame.
+        if self._period > 0.0 and d.time - self._stamp > 1.5 * self._period:
+            # The stream stopped: the equilibrium stands still where it last was.
+            self._velocity = np.zeros(6)
+            self._prev = None
+            self._period = 0.0
         if g.feedforward:
             r = quat_to_mat(quat)
             v = np.concatenate([r.T @ self._velocity[:3], r.T @ self._velocity[3:]])
