@@ -11,8 +11,9 @@ from __future__ import annotations
 
 from .base import Instance, Task, Verdict
 from .handover import HandOver
+from .lift_jointly import LiftJointly
 
-TASKS: dict[str, type[Task]] = {"handover": HandOver}
+TASKS: dict[str, type[Task]] = {"handover": HandOver, "lift_jointly": LiftJointly}
 
 
 def task(name: str) -> Task:
