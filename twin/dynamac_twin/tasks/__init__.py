@@ -12,8 +12,13 @@ from __future__ import annotations
 from .base import Instance, Task, Verdict
 from .handover import HandOver
 from .lift_jointly import LiftJointly
+from .store_item import StoreItem
 
-TASKS: dict[str, type[Task]] = {"handover": HandOver, "lift_jointly": LiftJointly}
+TASKS: dict[str, type[Task]] = {
+    "store_item": StoreItem,
+    "handover": HandOver,
+    "lift_jointly": LiftJointly,
+}
 
 
 def task(name: str) -> Task:
