@@ -127,7 +127,7 @@ class Lab:
                 q=arm.q(d).copy(), dq=arm.dq(d).copy(), tau=arm.tau(d).copy(),
                 ee_pos_base=p, ee_quat_base=q, finger_width=w.grippers[name].width(d),
                 reflex=arm.reflex.describe() if arm.reflex is not None else None)
-        truth = {o: w.object_pose(o) for o in self.task.tracked}
+        truth = self.task.observe(w)
         dt = self.t - self._last_publish
         self._last_publish = self.t
         seen = self.tracker.observe(self.t, truth, max(dt, 0.0))

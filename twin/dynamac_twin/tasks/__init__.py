@@ -13,10 +13,12 @@ from .base import Instance, Task, Verdict
 from .handover import HandOver
 from .lift_jointly import LiftJointly
 from .store_item import StoreItem
+from .sweep_blocks import SweepBlocks
 
 TASKS: dict[str, type[Task]] = {
     "store_item": StoreItem,
     "handover": HandOver,
+    "sweep_blocks": SweepBlocks,
     "lift_jointly": LiftJointly,
 }
 

@@ -62,6 +62,10 @@ class Task(ABC):
     ) -> dict[str, list[Leg]]:
         """How a person guides each arm through the task."""
 
+    def observe(self, world: World) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """The true poses of the tracked objects, before the tracker's errors."""
+        return {o: world.object_pose(o) for o in self.tracked}
+
     @abstractmethod
     def judge(self, world: World) -> Verdict:
         """Success from the physics, at the end of an episode."""
