@@ -64,6 +64,9 @@ class Gains:
     integral: float = 8.0
     integral_cap: float = 15.0
     elbow: float = 2.0
+    #: The person's hold on the arm damps its joints, Nm s/rad: a swing that would trip the
+    #: FR3's velocity reflex is felt and held back.
+    joint_damping: float = 3.0
 
 
 def min_jerk(s: float) -> float:
@@ -204,7 +207,7 @@ class Teacher:
         torque = g.rotational * e_rot - g.rotational_damping * self._vel[:3] + acc[3:]
         body = m.site_bodyid[a.site]
         mujoco.mj_applyFT(m, d, force, torque, p, body, d.qfrc_applied)
-        d.qfrc_applied[a.dadr] += g.elbow * (fr3.Q_READY - a.q(d))
+        d.qfrc_applied[a.dadr] += g.elbow * (fr3.Q_READY - a.q(d)) - g.joint_damping * a.dq(d)
 
 
 def teach(world: World, teacher: Teacher, hold_after: float = 1.0, limit: float = 60.0,

@@ -131,3 +131,57 @@ def test_tracker_errs_as_specified():
     assert abs(np.median(lags) - 0.01) < 0.002
     # About one 50 ms gap per 5 s: 5 missing samples in 500.
     assert 0.005 < gaps / 20000 < 0.02
+
+
+def taught(name: str, seed: int = 0):
+    t, w, inst, rng = placed(name, seed)
+    for a in w.arms.values():
+        a.mode = Mode.GRAVITY
+    teacher = Teacher(w, t.lesson(w, inst, rng), rng)
+    assert teach(w, teacher)
+    return t, w
+
+
+@pytest.mark.parametrize("name", ["store_item", "sweep_blocks", "lift_jointly"])
+def test_untouched_scenes_are_no_success(name):
+    t, w, _, _ = placed(name)
+    w.step(250)
+    v = t.judge(w)
+    assert not v.success and v.reason
+
+
+def test_lift_jointly_fails_once_a_hand_lets_go():
+    t, w = taught("lift_jointly")
+    assert t.judge(w).success, t.judge(w)
+    w.grippers["left"].move(w.model, 0.08, 0.1)
+    w.step(500)
+    v = t.judge(w)
+    assert not v.success and ("tilted" in v.reason or "lost" in v.reason or "up" in v.reason)
+
+
+def test_store_item_fails_with_the_item_outside_the_drawer():
+    t, w = taught("store_item")
+    assert t.judge(w).success, t.judge(w)
+    pos, quat = w.object_pose("item")
+    w.set_object("item", np.array([0.3, -0.3, 0.02]), quat)
+    w.step(100)
+    assert t.judge(w).reason == "the item is not in the drawer"
+
+
+def test_sweep_blocks_counts_the_blocks_left_out():
+    t, w = taught("sweep_blocks")
+    assert t.judge(w).success, t.judge(w)
+    _, quat = w.object_pose("block0")
+    w.set_object("block0", np.array([0.3, 0.3, 0.01]), quat)
+    w.step(100)
+    assert t.judge(w).reason == "1 of 3 blocks not in the pan"
+
+
+@pytest.mark.parametrize("name", ["handover", "store_item", "sweep_blocks", "lift_jointly"])
+def test_every_condition_draws_and_acts(name):
+    t = task(name)
+    for c in t.conditions():
+        p = t.perturbation(c, np.random.default_rng(0))
+        assert p.describe()
+    with pytest.raises(ValueError, match="no condition"):
+        t.perturbation("smooth", np.random.default_rng(0))
