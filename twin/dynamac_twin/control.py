@@ -33,13 +33,14 @@ AXES = ("x", "y", "z", "rx", "ry", "rz")
 class Gains:
     """Cartesian impedance, as a lab sets it.
 
-    franka's example uses 150 N/m and 10 Nm/rad, which leaves centimetres of error against
-    the joints' Coulomb friction; labs that track a policy raise the translational stiffness.
-    `docs/twin.md` measures the tracking error these defaults leave. Damping is franka's
-    2 sqrt(K).
+    franka's example uses 150 N/m and 10 Nm/rad, which leaves 17 mm of error 1 s after a
+    2 cm step against the joints' Coulomb friction, and 10 cm of lag at 0.25 m/s; labs that
+    track a policy raise the translational stiffness. 2000 N/m leaves 1.5 mm and 6.4 mm
+    (`python -m dynamac_twin.bench`, docs/twin.md): inside the runtime's 5 mm settle before a
+    gripper change and its 2 cm lag wait. Damping is franka's 2 sqrt(K).
     """
 
-    translational: float = 1000.0
+    translational: float = 2000.0
     rotational: float = 60.0
     nullspace: float = 2.0
     #: Use the equilibrium stream's own motion (finite differences) as the damping term's
