@@ -227,7 +227,7 @@ def cmd_serve(a: argparse.Namespace) -> int:
             if reflex:
                 reason = "reflex " + "; ".join(reflex)
                 break
-            if w.time >= t.time_limit:
+            if w.time >= (a.time_limit or t.time_limit):
                 reason = f"time out ({reason})"
                 break
         sim_total += w.time
@@ -243,6 +243,37 @@ def cmd_serve(a: argparse.Namespace) -> int:
     print(f"served {a.episodes} episodes, {sim_total:.1f} s of sim time in {wall:.1f} s "
           f"({sim_total / max(wall, 1e-9):.1f}x real time)", flush=True)
     print(f"success {successes}/{a.episodes}", flush=True)
+    lab.close()
+    return 0
+
+
+def cmd_live(a: argparse.Namespace) -> int:
+    """The lab in real time, for teleoperation and the studio: arms in impedance holding
+    where they stand until commanded (or in gravity compensation with `--gravity`), objects
+    where the instance puts them, until Ctrl-C or `--seconds`."""
+    t = task(a.task)
+    lab = _lab(a, camera=a.camera)
+    assert lab.node is not None
+    rng = np.random.default_rng([a.seed, 2_000_000])
+    lab.new_scene(t.sample(rng))
+    if a.gravity:
+        for arm in lab.world.arms.values():
+            arm.mode = Mode.GRAVITY
+    steps = max(1, round(0.01 / lab.world.dt))
+    pacer = Pacer(1.0)
+    print(f"twin: {t.name} live in real time on domain {lab.opts.domain}; Ctrl-C ends it",
+          flush=True)
+    try:
+        while a.seconds <= 0 or lab.world.time < a.seconds:
+            lab.publish(force=True)
+            lab.apply_commands()
+            lab.world.step(steps)
+            pacer.wait(lab.t)
+    except KeyboardInterrupt:
+        pass
+    for n, arm in lab.world.arms.items():
+        if arm.reflex is not None:
+            print(f"twin: {n} stopped: {arm.reflex.describe()}", flush=True)
     lab.close()
     return 0
 
@@ -296,11 +327,21 @@ def main(argv: list[str] | None = None) -> int:
     ps.add_argument("--realtime", dest="lockstep", action="store_false",
                     help="run in real time (teleop, the studio) instead of lockstep sim time")
     ps.add_argument("--camera", action="store_true", help="render the scene camera (slow)")
+    ps.add_argument("--time-limit", type=float, default=0.0,
+                    help="seconds an episode may last (default: the task's)")
     ps.add_argument("--connect-timeout", type=float, default=120.0,
                     help="seconds to wait for deploy's first answer (default 120)")
     ps.add_argument("--answer-timeout", type=float, default=5.0,
                     help="seconds to wait for each later answer (default 5)")
     ps.set_defaults(func=cmd_serve)
+    pl = sub.add_parser("live", help="the lab in real time for `dynamac teleop` and the "
+                                     "studio, until Ctrl-C")
+    _common(pl)
+    pl.add_argument("--gravity", action="store_true",
+                    help="arms in gravity compensation (guided by hand) instead of impedance")
+    pl.add_argument("--camera", action="store_true", help="render the scene camera (slow)")
+    pl.add_argument("--seconds", type=float, default=0.0, help="stop after this long (0: never)")
+    pl.set_defaults(func=cmd_live)
     a = p.parse_args(argv)
     return a.func(a)
 

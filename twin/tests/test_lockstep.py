@@ -1,0 +1,76 @@
+"""Serving in lockstep sim time: the twin stands still until every arm's controller has
+answered the control period, then advances exactly one period. Here a small controller in
+this process plays deploy's part on the wire (it holds each arm where it stands)."""
+
+import subprocess
+import sys
+import time
+
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+
+from dynamac_twin.ros import dds
+from dynamac_twin.ros import msgs as m
+
+ARMS = ("left", "right")
+
+
+def test_the_twin_waits_for_each_answer_and_then_steps_one_period():
+    domain = dds.test_domain()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "dynamac_twin", "serve", "--task", "handover", "--episodes", "1",
+         "--loopback", "--domain", str(domain), "--time-limit", "0.5", "--connect-timeout",
+         "30", "--no-tracker-noise"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        dp = dds.participant(domain, True)
+        e = dds.Entities(dp)
+        clock = DataReader(dp, e.topic(dds.dds_topic_name("/clock"), m.Clock),
+                           qos=dds.best_effort(1))
+        poses = {a: DataReader(dp, e.topic(dds.dds_topic_name(
+            f"/{a}/franka_robot_state_broadcaster/current_pose"), m.PoseStamped),
+            qos=dds.best_effort(1)) for a in ARMS}
+        out = {a: DataWriter(dp, e.topic(dds.dds_topic_name(
+            f"/{a}/cartesian_impedance_controller/equilibrium_pose"), m.PoseStamped),
+            qos=dds.best_effort(1)) for a in ARMS}
+
+        def clock_stamps(seconds):
+            seen = set()
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                for s in clock.take(N=100):
+                    if isinstance(s, m.Clock):
+                        seen.add(m.stamp_ns(s.clock))
+                time.sleep(0.005)
+            return seen
+
+        # Unanswered, the twin republishes the same instant.
+        first = clock_stamps(2.0)
+        assert len(first) == 1, first
+        t0 = first.pop()
+        last = {}
+        answered = 0
+        stamps = [t0]
+        deadline = time.monotonic() + 60
+        while proc.poll() is None and time.monotonic() < deadline:
+            for a in ARMS:
+                for s in poses[a].take(N=10):
+                    if isinstance(s, m.PoseStamped):
+                        last[a] = s
+            got = [m.stamp_ns(s.clock) for s in clock.take(N=10) if isinstance(s, m.Clock)]
+            if got and got[-1] not in stamps:
+                stamps.append(got[-1])
+            if len(last) == 2 and (answered == 0 or got):
+                for a in ARMS:
+                    out[a].write(m.PoseStamped(header=last[a].header, pose=last[a].pose))
+                answered += 1
+            time.sleep(0.0005)
+        text = proc.communicate(timeout=30)[0]
+        assert proc.returncode == 0, text
+        steps = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
+        # Every new instant is exactly one 10 ms period after the one before.
+        assert steps and all(s == 10_000_000 for s in steps[1:]), steps[:20]
+        assert "success 0/1" in text, text
+    finally:
+        if proc.poll() is None:
+            proc.kill()
