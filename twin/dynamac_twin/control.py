@@ -36,7 +36,7 @@ class Gains:
     franka's example uses 150 N/m and 10 Nm/rad, which leaves 17 mm of error 1 s after a
     2 cm step against the joints' Coulomb friction, and 10 cm of lag at 0.25 m/s; labs that
     track a policy raise the translational stiffness. 2000 N/m leaves 1.5 mm and 6.4 mm
-    (`python -m dynamac_twin.bench`, docs/twin.md): inside the runtime's 5 mm settle before a
+    (`python -m dynamac_twin.perf`, docs/twin.md): inside the runtime's 5 mm settle before a
     gripper change and its 2 cm lag wait. Damping is franka's 2 sqrt(K).
     """
 

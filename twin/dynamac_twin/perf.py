@@ -1,4 +1,4 @@
-"""`python -m dynamac_twin.bench`: what docs/twin.md reports about the twin itself.
+"""`python -m dynamac_twin.perf`: what docs/twin.md reports about the twin itself.
 
 - the physics with both arms' controllers, steps per second;
 - teaching one HandOver demonstration, without and with the ROS 2 node publishing, as a
@@ -92,7 +92,7 @@ def tracking(gains: Gains) -> dict[str, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m dynamac_twin.bench", description=__doc__,
+    p = argparse.ArgumentParser(prog="python -m dynamac_twin.perf", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--json", action="store_true", help="one JSON object instead of lines")
     a = p.parse_args(argv)
