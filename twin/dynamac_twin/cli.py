@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from . import __version__
+from . import __version__, benchmark
 from .conditions import CONDITIONS
 from .control import Mode
 from .lab import Lab, LabOptions, Pacer
@@ -342,6 +342,7 @@ def main(argv: list[str] | None = None) -> int:
     pl.add_argument("--camera", action="store_true", help="render the scene camera (slow)")
     pl.add_argument("--seconds", type=float, default=0.0, help="stop after this long (0: never)")
     pl.set_defaults(func=cmd_live)
+    benchmark.add_parser(sub)
     a = p.parse_args(argv)
     return a.func(a)
 
