@@ -1,6 +1,7 @@
 """HandOver: the left arm picks a cube off the table and carries it to a place in free
-space that varies between instances; the right arm takes it from the side, the left lets go
-and moves away, and the right carries the cube off.
+space that varies between instances while the right arm comes to meet it there; the right
+takes it from the side, the left lets go and moves away, and the right carries the cube off.
+Both hands arrive at the meeting place together, so each one's goal is where the other is.
 
 The left hand grasps the cube's upper half from above, squeezing two opposite faces; the
 right hand approaches horizontally along the left's finger axis and squeezes the lower half
@@ -80,10 +81,11 @@ class HandOver(Task):
             q = _nearest(options, w.tcp("left")[1])
             return pos + np.array([0.0, 0.0, 0.012 + lift]), q
 
-        def side_grasp(w: World, back: float) -> tuple[np.ndarray, np.ndarray]:
+        def side_grasp(w: World, back: float, at_place: bool = False):
             # Approach along the left hand's finger axis, from the right arm's side, and
-            # squeeze the two faces the left hand leaves free.
-            pos, _, _ = cube_axes(w)
+            # squeeze the two faces the left hand leaves free; toward where the cube will be
+            # (the handover place) while the left still carries it.
+            pos = h.copy() if at_place else cube_axes(w)[0]
             fingers = quat_to_mat(w.tcp("left")[1])[:, 1]
             fingers[2] = 0.0
             approach = fingers if fingers[1] > 0 else -fingers
@@ -112,10 +114,11 @@ class HandOver(Task):
             Leg("retreat", away("left", (0.0, 0.10, 0.08)), 1.0, bow=0.01),
         ]
         right = [
-            Leg("pre_take", lambda w: side_grasp(w, 0.10), 1.6, wait_for=("left", "carry"),
-                bow=0.03),
+            # Both hands set off for the meeting place together, as two people's do.
+            Leg("pre_take", lambda w: side_grasp(w, 0.10, at_place=True), 2.0,
+                wait_for=("left", "lift"), bow=0.03),
             Leg("take", lambda w: side_grasp(w, 0.0), 1.0, grip=Grip("grasp", cube_w),
-                bow=0.002),
+                wait_for=("left", "carry"), bow=0.002),
             Leg("carry_away", away("right", (0.0, -0.12, 0.10)), 1.2,
                 wait_for=("left", "release"), bow=0.02),
         ]
