@@ -133,9 +133,11 @@ def cmd_teach(a: argparse.Namespace) -> int:
         t0 = lab.t
         lab.node.episode("start", k, lab.now_ns())
 
-        def on_tick(lab=lab, teacher=teacher, t0=t0):
-            if a.ground_truth:
-                lab.node.set_ground_truth(_truth(lab, t, teacher), publish_now=False)
+        log = TruthLog(lab, t, teacher)
+
+        def on_tick(lab=lab, log=log):
+            if a.ground_truth and log.update():
+                lab.node.set_ground_truth(log.truth())
             lab.publish()
             pacer.wait(lab.t)
 
@@ -143,7 +145,8 @@ def cmd_teach(a: argparse.Namespace) -> int:
         teach(w, teacher, on_tick=on_tick)
         verdict = t.judge(w)
         if a.ground_truth:
-            lab.node.set_ground_truth(_truth(lab, t, teacher))
+            log.update()
+            lab.node.set_ground_truth(log.truth())
         lab.node.episode("end", k, lab.now_ns())
         lab.publish(force=True)
         print(f"demonstration {k}: {lab.t - t0:.1f} s, "
@@ -158,21 +161,36 @@ def cmd_teach(a: argparse.Namespace) -> int:
     return 0
 
 
-def _truth(lab: Lab, t: Task, teacher: Teacher) -> dict:
-    """Grasps and skill changes so far, in header-stamp seconds."""
-    grasps, changes = [], []
-    open_grasp: dict[str, float] = {}
-    for ts, arm, kind in teacher.events:
-        stamp = lab.t_offset + ts
-        changes.append({"arm": arm, "t": stamp, "kind": kind})
-        if kind == "closed":
-            open_grasp[arm] = stamp
-        elif kind == "opened" and arm in open_grasp:
-            grasps.append({"arm": arm, "object": t.tracked[0], "start": open_grasp.pop(arm),
-                           "end": stamp})
-    for arm, start in open_grasp.items():
-        grasps.append({"arm": arm, "object": t.tracked[0], "start": start, "end": lab.t})
-    return ground_truth(grasps, changes)
+class TruthLog:
+    """The ground truth of one demonstration as it happens: the teacher's gripper events,
+    each closing with the object the physics puts in that hand, in header-stamp seconds."""
+
+    def __init__(self, lab: Lab, t: Task, teacher: Teacher):
+        self.lab, self.task, self.teacher = lab, t, teacher
+        self.seen = 0
+        self.changes: list[dict] = []
+        self.grasps: list[dict] = []
+        self.open: dict[str, dict] = {}
+
+    def update(self) -> bool:
+        """Takes new events; True if there were any."""
+        events = self.teacher.events[self.seen:]
+        self.seen = len(self.teacher.events)
+        for ts, arm, kind in events:
+            stamp = self.lab.t_offset + ts
+            self.changes.append({"arm": arm, "t": stamp, "kind": kind})
+            if kind == "closed":
+                obj = self.task.held(self.lab.world, arm)
+                if obj is not None:
+                    self.open[arm] = {"arm": arm, "object": obj, "start": stamp}
+            elif kind == "opened" and arm in self.open:
+                g = self.open.pop(arm)
+                self.grasps.append({**g, "end": stamp})
+        return bool(events)
+
+    def truth(self) -> dict:
+        still = [{**g, "end": self.lab.t} for g in self.open.values()]
+        return ground_truth(self.grasps + still, self.changes)
 
 
 def cmd_serve(a: argparse.Namespace) -> int:

@@ -185,3 +185,30 @@ def test_every_condition_draws_and_acts(name):
         assert p.describe()
     with pytest.raises(ValueError, match="no condition"):
         t.perturbation("smooth", np.random.default_rng(0))
+
+
+@pytest.mark.parametrize(("name", "held"), [
+    ("handover", {"left": "cube", "right": "cube"}),
+    ("store_item", {"left": "cabinet", "right": "item"}),
+    ("sweep_blocks", {"left": "brush", "right": "pan"}),
+    ("lift_jointly", {"left": "tray", "right": "tray"}),
+])
+def test_the_ground_truth_names_what_each_hand_grasped(name, held):
+    from dynamac_twin.cli import TruthLog
+    from dynamac_twin.lab import Lab, LabOptions
+
+    t = task(name)
+    lab = Lab(t, LabOptions(), network=False)
+    rng = np.random.default_rng(0)
+    inst = t.sample(rng)
+    lab.new_scene(inst)
+    for a in lab.world.arms.values():
+        a.mode = Mode.GRAVITY
+    teacher = Teacher(lab.world, t.lesson(lab.world, inst, rng), rng)
+    log = TruthLog(lab, t, teacher)
+    assert teach(lab.world, teacher, on_tick=log.update)
+    truth = log.truth()
+    assert {g["arm"]: g["object"] for g in truth["grasps"]} == held
+    kinds = {c["kind"] for c in truth["skill_changes"]}
+    assert {"closed", "rest"} <= kinds
+    assert all(g["end"] > g["start"] > lab.t_offset for g in truth["grasps"])

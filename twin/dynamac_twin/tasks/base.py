@@ -62,6 +62,11 @@ class Task(ABC):
     ) -> dict[str, list[Leg]]:
         """How a person guides each arm through the task."""
 
+    def held(self, world: World, arm: str) -> str | None:
+        """The tracked object in `arm`'s hand (both pads on it), or None."""
+        return next((o for o in self.tracked if o in world.objects and world.holding(arm, o)),
+                    None)
+
     def observe(self, world: World) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """The true poses of the tracked objects, before the tracker's errors."""
         return {o: world.object_pose(o) for o in self.tracked}

@@ -108,6 +108,12 @@ class StoreItem(Task):
         return transform(pos, quat, np.array([-dx - WALL - FIN[0] - 0.01, 0.0,
                                               floor_z + dz + 0.006])), quat
 
+    def held(self, world: World, arm: str) -> str | None:
+        """The drawer's handle counts as the cabinet (the tracked object it belongs to)."""
+        if world.holding(arm, "drawer"):
+            return "cabinet"
+        return super().held(world, arm)
+
     def drawer_opening(self, w: World) -> float:
         j = w.model.joint("drawer")
         return float(w.data.qpos[w.model.jnt_qposadr[j.id]])
