@@ -24,6 +24,7 @@ class World:
         self.objects = [b.name for b in spec.bodies if b.free]
         self._obj_body = {n: self.model.body(n).id for n in self.objects}
         self.dt = float(self.model.opt.timestep)
+        self._ids: dict[tuple[str, str], int] = {}
         self.substeps = max(1, round(0.004 / self.dt))
         self._phase = 0
         # Model fields the controllers change at run time, restored by every reset so a scene
@@ -100,17 +101,23 @@ class World:
             done += todo
             self._phase = (self._phase + todo) % k
 
+    def _id(self, kind: str, name: str) -> int:
+        key = (kind, name)
+        i = self._ids.get(key)
+        if i is None:
+            i = self._ids[key] = (self.model.geom if kind == "geom" else self.model.body)(name).id
+        return i
+
     def contacts(self, geom_a: str, body_b: str) -> int:
         """How many contacts a geom has with a body's geoms."""
-        ga = self.model.geom(geom_a).id
-        bb = self.model.body(body_b).id
-        n = 0
-        for c in self.data.contact[: self.data.ncon]:
-            g1, g2 = int(c.geom1), int(c.geom2)
-            b1, b2 = self.model.geom_bodyid[g1], self.model.geom_bodyid[g2]
-            if (g1 == ga and b2 == bb) or (g2 == ga and b1 == bb):
-                n += 1
-        return n
+        n = self.data.ncon
+        if n == 0:
+            return 0
+        ga, bb = self._id("geom", geom_a), self._id("body", body_b)
+        g = self.data.contact.geom
+        b = self.model.geom_bodyid[g]
+        return int((((g[:, 0] == ga) & (b[:, 1] == bb)) | ((g[:, 1] == ga) & (b[:, 0] == bb)))
+                   .sum())
 
     def holding(self, arm: str, body: str) -> bool:
         """Both of an arm's pads touch the body: it is in that hand."""
