@@ -74,3 +74,8 @@ def slerp(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:
     out = np.array(a, dtype=float)
     mujoco.mju_quatIntegrate(out, d, s)
     return out
+
+
+def least_turn(options: list[np.ndarray], current: np.ndarray) -> np.ndarray:
+    """The orientation among `options` closest to `current` (largest |q . q'|)."""
+    return max(options, key=lambda q: abs(float(np.dot(q, current))))

@@ -69,6 +69,15 @@ class Gains:
     joint_damping: float = 3.0
 
 
+def from_here(arm: str, dp) -> Callable[[World], Pose]:
+    """A leg target `dp` (world, metres) from where `arm`'s hand is when the leg starts, the
+    hand turned as it is."""
+    def target(w: World) -> Pose:
+        p, q = w.tcp(arm)
+        return p + np.asarray(dp, dtype=float), q
+    return target
+
+
 def min_jerk(s: float) -> float:
     s = min(max(s, 0.0), 1.0)
     return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)

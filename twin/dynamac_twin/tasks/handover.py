@@ -22,9 +22,9 @@ from ..conditions import (
     horizontal,
     spherical,
 )
-from ..geom import from_axes, quat_to_mat, yaw_quat
+from ..geom import from_axes, least_turn, quat_to_mat, yaw_quat
 from ..scene import Body
-from ..teacher import Grip, Leg
+from ..teacher import Grip, Leg, from_here
 from ..world import World
 from .base import Instance, Task, Verdict
 
@@ -38,10 +38,6 @@ REGION = ((0.38, 0.55), (0.15, 0.32))
 YAW = math.pi / 4
 #: The cube counts as taken when it is this far above the table top.
 LIFT_Z = 0.15
-
-
-def _nearest(candidates: list[np.ndarray], current: np.ndarray) -> np.ndarray:
-    return max(candidates, key=lambda q: abs(float(np.dot(q, current))))
 
 
 class HandOver(Task):
@@ -78,7 +74,7 @@ class HandOver(Task):
             pos, cx, cy = cube_axes(w)
             down = np.array([0.0, 0.0, -1.0])
             options = [from_axes(sign * ax, down) for ax in (cx, cy) for sign in (1.0, -1.0)]
-            q = _nearest(options, w.tcp("left")[1])
+            q = least_turn(options, w.tcp("left")[1])
             return pos + np.array([0.0, 0.0, 0.012 + lift]), q
 
         def side_grasp(w: World, back: float, at_place: bool = False):
@@ -90,28 +86,22 @@ class HandOver(Task):
             fingers[2] = 0.0
             approach = fingers if fingers[1] > 0 else -fingers
             options = [from_axes(np.array([0.0, 0.0, s]), approach) for s in (1.0, -1.0)]
-            q = _nearest(options, w.tcp("right")[1])
+            q = least_turn(options, w.tcp("right")[1])
             return pos - approach * (0.012 + back) - np.array([0.0, 0.0, 0.013]), q
 
         def carried(w: World) -> tuple[np.ndarray, np.ndarray]:
             return h + np.array([0.0, 0.0, 0.012]), w.tcp("left")[1]
-
-        def away(arm: str, dp: tuple[float, float, float]):
-            def f(w: World) -> tuple[np.ndarray, np.ndarray]:
-                p, q = w.tcp(arm)
-                return p + np.array(dp), q
-            return f
 
         cube_w = 2 * HALF
         left = [
             Leg("reach", lambda w: top_grasp(w, 0.10), 1.6, bow=0.03),
             Leg("descend", lambda w: top_grasp(w, 0.0), 1.0, grip=Grip("grasp", cube_w),
                 bow=0.002),
-            Leg("lift", away("left", (0.0, 0.0, 0.10)), 0.9, bow=0.005),
+            Leg("lift", from_here("left", (0.0, 0.0, 0.10)), 0.9, bow=0.005),
             Leg("carry", carried, 1.8, bow=0.03, rest=0.2),
-            Leg("release", away("left", (0.0, 0.0, 0.0)), 0.3, grip=Grip("open"),
+            Leg("release", from_here("left", (0.0, 0.0, 0.0)), 0.3, grip=Grip("open"),
                 wait_for=("right", "take"), bow=0.0),
-            Leg("retreat", away("left", (0.0, 0.10, 0.08)), 1.0, bow=0.01),
+            Leg("retreat", from_here("left", (0.0, 0.10, 0.08)), 1.0, bow=0.01),
         ]
         right = [
             # Both hands set off for the meeting place together, as two people's do.
@@ -119,7 +109,7 @@ class HandOver(Task):
                 wait_for=("left", "lift"), bow=0.03),
             Leg("take", lambda w: side_grasp(w, 0.0), 1.0, grip=Grip("grasp", cube_w),
                 wait_for=("left", "carry"), bow=0.002),
-            Leg("carry_away", away("right", (0.0, -0.12, 0.10)), 1.2,
+            Leg("carry_away", from_here("right", (0.0, -0.12, 0.10)), 1.2,
                 wait_for=("left", "release"), bow=0.02),
         ]
         return {"left": left, "right": right}

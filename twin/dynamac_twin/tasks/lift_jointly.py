@@ -14,7 +14,7 @@ import numpy as np
 from ..conditions import Displace, Perturbation, Push, Teleport, horizontal, spherical
 from ..geom import from_axes, quat_to_mat, transform, yaw_quat
 from ..scene import Body
-from ..teacher import Grip, Leg
+from ..teacher import Grip, Leg, from_here
 from ..world import World
 from .base import Instance, Task, Verdict
 
@@ -74,11 +74,6 @@ class LiftJointly(Task):
                 return p + np.array([0.0, 0.0, above]), q
             return f
 
-        def up(arm: str, dz: float):
-            def f(w: World) -> tuple[np.ndarray, np.ndarray]:
-                p, q = w.tcp(arm)
-                return p + np.array([0.0, 0.0, dz]), q
-            return f
 
         legs = {}
         for arm in ("left", "right"):
@@ -89,8 +84,9 @@ class LiftJointly(Task):
                                                                 force=40.0), bow=0.002),
                 # Lift together: each waits for the other's grasp, as two people count
                 # "three, two, one".
-                Leg("lift", up(arm, LIFT), 1.6, wait_for=(other, "descend"), bow=0.003),
-                Leg("hold", up(arm, 0.0), 1.0, bow=0.0),
+                Leg("lift", from_here(arm, (0.0, 0.0, LIFT)), 1.6, wait_for=(other, "descend"),
+                    bow=0.003),
+                Leg("hold", from_here(arm, (0.0, 0.0, 0.0)), 1.0, bow=0.0),
             ]
         return legs
 

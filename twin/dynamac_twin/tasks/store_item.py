@@ -14,9 +14,9 @@ import math
 import numpy as np
 
 from ..conditions import Displace, Perturbation, Push, Teleport, horizontal, spherical
-from ..geom import from_axes, quat_to_mat, transform, yaw_quat
+from ..geom import from_axes, least_turn, quat_to_mat, transform, yaw_quat
 from ..scene import Body
-from ..teacher import Grip, Leg
+from ..teacher import Grip, Leg, from_here
 from ..world import World
 from .base import Instance, Task, Verdict
 
@@ -130,7 +130,7 @@ class StoreItem(Task):
                 # From above, the jaws across the fin (fingers along the drawer's y).
                 opts = [from_axes(s * r[:, 0], down) for s in (1.0, -1.0)]
                 cur = w.tcp("left")[1]
-                q = max(opts, key=lambda o: abs(float(np.dot(o, cur))))
+                q = least_turn(opts, cur)
                 return p - r[:, 0] * pulled + np.array([0.0, 0.0, above]), q
             return f
 
@@ -140,7 +140,7 @@ class StoreItem(Task):
                 r = quat_to_mat(quat)
                 opts = [from_axes(s * ax, down) for ax in (r[:, 0], r[:, 1]) for s in (1, -1)]
                 cur = w.tcp("right")[1]
-                q = max(opts, key=lambda o: abs(float(np.dot(o, cur))))
+                q = least_turn(opts, cur)
                 return pos + np.array([0.0, 0.0, 0.004 + above]), q
             return f
 
@@ -155,29 +155,24 @@ class StoreItem(Task):
                 return p + np.array([0.0, 0.0, above]), w.tcp("right")[1]
             return f
 
-        def rel(arm: str, dp):
-            def f(w: World) -> tuple[np.ndarray, np.ndarray]:
-                p, q = w.tcp(arm)
-                return p + np.asarray(dp), q
-            return f
 
         left = [
             Leg("reach", handle(0.08), 1.6, bow=0.03),
             Leg("descend", handle(0.0), 0.9, grip=Grip("grasp", 0.02, force=40.0), bow=0.002),
             Leg("pull", handle(0.0, PULL), 1.6, bow=0.002, rest=0.2),
-            Leg("hold", rel("left", (0.0, 0.0, 0.0)), 0.3, wait_for=("right", "release"),
+            Leg("hold", from_here("left", (0.0, 0.0, 0.0)), 0.3, wait_for=("right", "release"),
                 grip=Grip("open"), bow=0.0),
-            Leg("retreat", rel("left", (-0.02, 0.0, 0.10)), 1.0, bow=0.01),
+            Leg("retreat", from_here("left", (-0.02, 0.0, 0.10)), 1.0, bow=0.01),
         ]
         right = [
             Leg("reach", item(0.10), 1.6, bow=0.03),
             Leg("descend", item(0.0), 0.9, grip=Grip("grasp", 2 * ITEM, force=30.0),
                 bow=0.002),
-            Leg("lift", rel("right", (0.0, 0.0, 0.15)), 0.9, bow=0.005),
+            Leg("lift", from_here("right", (0.0, 0.0, 0.15)), 0.9, bow=0.005),
             Leg("carry", into_drawer(0.12), 1.8, wait_for=("left", "pull"), bow=0.03),
             Leg("lower", into_drawer(0.0), 1.0, bow=0.002),
-            Leg("release", rel("right", (0.0, 0.0, 0.0)), 0.3, grip=Grip("open"), bow=0.0),
-            Leg("retreat", rel("right", (0.0, 0.0, 0.14)), 1.0, bow=0.01),
+            Leg("release", from_here("right", (0.0, 0.0, 0.0)), 0.3, grip=Grip("open"), bow=0.0),
+            Leg("retreat", from_here("right", (0.0, 0.0, 0.14)), 1.0, bow=0.01),
         ]
         return {"left": left, "right": right}
 

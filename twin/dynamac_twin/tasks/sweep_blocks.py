@@ -13,9 +13,9 @@ import math
 import numpy as np
 
 from ..conditions import Displace, Perturbation, Push, Teleport, horizontal, spherical
-from ..geom import from_axes, quat_to_mat, transform, yaw_quat
+from ..geom import from_axes, least_turn, quat_to_mat, transform, yaw_quat
 from ..scene import Body
-from ..teacher import Grip, Leg
+from ..teacher import Grip, Leg, from_here
 from ..world import World
 from .base import Instance, Task, Verdict
 
@@ -112,7 +112,7 @@ class SweepBlocks(Task):
                 r = quat_to_mat(quat)
                 opts = [from_axes(s * r[:, 0], down) for s in (1.0, -1.0)]
                 cur = w.tcp(arm)[1]
-                q = max(opts, key=lambda o: abs(float(np.dot(o, cur))))
+                q = least_turn(opts, cur)
                 return transform(pos, quat, fin_pos) + np.array([0.0, 0.0, above]), q
             return f
 
@@ -136,34 +136,29 @@ class SweepBlocks(Task):
                 c = self.pile(w)
                 opts = [from_axes(s * r[:, 0], down) for s in (1.0, -1.0)]
                 cur = w.tcp("left")[1]
-                q = max(opts, key=lambda o: abs(float(np.dot(o, cur))))
+                q = least_turn(opts, cur)
                 p = np.array([c[0], c[1], 0.0]) + r[:, 0] * along
                 return p + np.array([0.0, 0.0, brush_fin[2] + 0.001 + height]), q
             return f
 
-        def rel(arm: str, dp):
-            def f(w: World) -> tuple[np.ndarray, np.ndarray]:
-                p, q = w.tcp(arm)
-                return p + np.asarray(dp), q
-            return f
 
         right = [
             Leg("reach", fin_grasp("pan", pan_fin, "right", 0.08), 1.6, bow=0.03),
             Leg("descend", fin_grasp("pan", pan_fin, "right", 0.0), 0.9,
                 grip=Grip("grasp", 2 * FIN[1], force=40.0), bow=0.002),
             Leg("slide", pan_to_pile, 1.8, bow=0.004, rest=0.2),
-            Leg("hold", rel("right", (0.0, 0.0, 0.0)), 0.3, wait_for=("left", "sweep"),
+            Leg("hold", from_here("right", (0.0, 0.0, 0.0)), 0.3, wait_for=("left", "sweep"),
                 bow=0.0),
         ]
         left = [
             Leg("reach", fin_grasp("brush", brush_fin, "left", 0.08), 1.6, bow=0.03),
             Leg("descend", fin_grasp("brush", brush_fin, "left", 0.0), 0.9,
                 grip=Grip("grasp", 2 * BRUSH_FIN[1], force=40.0), bow=0.002),
-            Leg("lift", rel("left", (0.0, 0.0, 0.08)), 0.8, bow=0.005),
+            Leg("lift", from_here("left", (0.0, 0.0, 0.08)), 0.8, bow=0.005),
             Leg("behind", sweep(0.06, 0.06), 1.6, wait_for=("right", "slide"), bow=0.02),
             Leg("lower", sweep(0.06, 0.0), 0.8, bow=0.002),
             Leg("sweep", sweep(-PAN_OFFSET + 0.03, 0.0), 2.0, bow=0.004),
-            Leg("raise", rel("left", (0.0, 0.0, 0.08)), 0.8, bow=0.005),
+            Leg("raise", from_here("left", (0.0, 0.0, 0.08)), 0.8, bow=0.005),
         ]
         return {"left": left, "right": right}
 
