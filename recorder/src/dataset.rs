@@ -14,7 +14,6 @@
 //! anything is written, with every difference named: mixing setups silently would poison
 //! training in ways that are very hard to trace back.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use dynamac_core::Demonstration;
@@ -300,7 +299,8 @@ fn read_cache(path: &Path, key: &CacheKey) -> Option<(Demonstration, (f64, f64))
     demo.validate().is_ok().then_some((demo, c.raw_span))
 }
 
-/// Writes a cached copy (beside, then renamed); a failure only costs the next open time.
+/// Writes a cached copy through [`dynamac_core::write_atomic`] (a half-written copy after a
+/// power cut would be read as the episode); a failure only costs the next open time.
 fn write_cache(path: &Path, key: CacheKey, raw_span: (f64, f64), demo: &Demonstration) {
     let write = || -> std::io::Result<()> {
         if let Some(dir) = path.parent() {
@@ -312,9 +312,7 @@ fn write_cache(path: &Path, key: CacheKey, raw_span: (f64, f64), demo: &Demonstr
             demo: RawDemo::of(demo),
         };
         let text = serde_json::to_vec(&file).map_err(std::io::Error::other)?;
-        let tmp = path.with_extension("json.tmp");
-        std::fs::write(&tmp, text)?;
-        std::fs::rename(&tmp, path)
+        Ok(dynamac_core::write_atomic(path, &text)?)
     };
     if let Err(e) = write() {
         tracing::warn!(path = %path.display(), "could not cache the resampled episode: {e}");
@@ -421,22 +419,16 @@ impl DatasetDir {
         })
     }
 
-    /// Writes `dataset.toml` atomically.
+    /// Writes `dataset.toml` through [`dynamac_core::write_atomic`]: the episode list is
+    /// what makes the episodes a dataset.
     fn save(&self) -> Result<()> {
         let path = self.root.join(DATASET_FILE);
         let text = toml::to_string(&self.file).map_err(|e| RecorderError::Config {
             path: path.clone(),
             problem: format!("cannot serialise: {e}"),
         })?;
-        let tmp = self.root.join(format!(".{DATASET_FILE}.tmp"));
-        let mut f =
-            std::fs::File::create(&tmp).map_err(|e| RecorderError::io(&tmp, "writing", e))?;
-        f.write_all(text.as_bytes())
-            .map_err(|e| RecorderError::io(&tmp, "writing", e))?;
-        f.sync_all()
-            .map_err(|e| RecorderError::io(&tmp, "syncing", e))?;
-        drop(f);
-        std::fs::rename(&tmp, &path).map_err(|e| RecorderError::io(&path, "replacing", e))
+        dynamac_core::write_atomic(&path, text.as_bytes())
+            .map_err(|e| RecorderError::io(&path, "replacing", e.into()))
     }
 
     /// The folder.
@@ -535,12 +527,26 @@ impl DatasetDir {
         setup: &DatasetConfig,
         meta: &EpisodeMeta,
     ) -> Result<EpisodeWriter> {
+        self.start_episode_with_bases(setup, meta, &setup.topics.bases)
+    }
+
+    /// [`DatasetDir::start_episode`] with the arms' bases this episode is recorded with
+    /// (resolved from the lab's calibration when it starts): the episode's topic map is the
+    /// dataset's with these bases, so the episode reads as world poses on its own.
+    pub fn start_episode_with_bases(
+        &self,
+        setup: &DatasetConfig,
+        meta: &EpisodeMeta,
+        bases: &std::collections::BTreeMap<String, crate::calibration::BasePose>,
+    ) -> Result<EpisodeWriter> {
         self.check_setup(setup)?;
         let mut meta = meta.clone();
         meta.task = self.file.task.clone();
         meta.arms = self.file.arms.clone();
         meta.frames = self.file.frames.clone();
-        EpisodeWriter::create(&self.next_episode_path(), &meta, &self.file.topics)
+        let mut topics = self.file.topics.clone();
+        topics.bases = bases.clone();
+        EpisodeWriter::create(&self.next_episode_path(), &meta, &topics)
     }
 
     /// Writes a demonstration (from a simulator, or converted) as the next episode with the

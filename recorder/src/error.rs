@@ -164,6 +164,25 @@ pub enum RecorderError {
         /// The topics.
         topics: Vec<String>,
     },
+    /// An arm's poses arrive in a frame no calibration places in the world.
+    #[error("calibration: {problem}")]
+    Calibration {
+        /// The arm.
+        arm: String,
+        /// What is missing and how to give it.
+        problem: String,
+    },
+    /// An episode cut by markers whose required topics began only after its start marker
+    /// (they were still being discovered): its beginning is missing.
+    #[error("{path}: topics began {late_s:.2} s or more after the start marker (still being discovered), so the episode lacks its beginning: {}", topics.join(", "))]
+    LateTopics {
+        /// Where the file is now (`discarded/`).
+        path: PathBuf,
+        /// The topics.
+        topics: Vec<String>,
+        /// How late the latest of them began, seconds.
+        late_s: f64,
+    },
     /// Nothing could be salvaged from a damaged file.
     #[error("{path}: nothing recoverable: {problem}")]
     Unrecoverable {

@@ -574,7 +574,14 @@ impl Ctx<'_> {
         }
     }
 
-    fn pose_track(&mut self, raw: &mut Raw<RosPose>, origin: i64) -> Result<PoseTrack> {
+    /// The track of a pose topic, each pose read through `base` (an arm's base in the
+    /// world; identity for world-frame topics).
+    fn pose_track(
+        &mut self,
+        raw: &mut Raw<RosPose>,
+        origin: i64,
+        base: &Pose,
+    ) -> Result<PoseTrack> {
         let (t, v) = self.finish_raw(raw, origin);
         let invalid = |source| RecorderError::InvalidData {
             path: self.path.to_path_buf(),
@@ -591,6 +598,7 @@ impl Ctx<'_> {
                     pos,
                     q,
                 )
+                .map(|p| base * p)
             })
             .collect::<std::result::Result<Vec<Pose>, _>>()
             .map_err(invalid)?;
@@ -798,7 +806,9 @@ pub(crate) fn interpret(
 
     let mut arms = BTreeMap::new();
     for (arm, ee, g) in &mut arm_raw {
-        let ee_track = cx.pose_track(ee, origin)?;
+        // franka_ros2's current_pose is in the arm's base frame: the episode's topic map
+        // holds the base it was recorded with (identity for world-frame poses).
+        let ee_track = cx.pose_track(ee, origin, &map.base(arm))?;
         let (t, v) = cx.finish_raw(g, origin);
         let gripper = ScalarTrack { t, v };
         gripper
@@ -818,7 +828,7 @@ pub(crate) fn interpret(
     }
     let mut frames = BTreeMap::new();
     for (name, raw) in &mut frame_raw {
-        frames.insert(name.clone(), cx.pose_track(raw, origin)?);
+        frames.insert(name.clone(), cx.pose_track(raw, origin, &Pose::identity())?);
     }
     let demo = Demonstration {
         arms,

@@ -12,6 +12,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::calibration::BasePose;
 use crate::error::{RecorderError, Result};
 use crate::msg::MsgType;
 
@@ -23,7 +24,8 @@ fn default_world() -> String {
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ArmTopics {
-    /// End-effector pose in the world (`geometry_msgs/msg/PoseStamped`).
+    /// End-effector pose (`geometry_msgs/msg/PoseStamped`): in the world, or in the arm's
+    /// base frame read through [`TopicMap::bases`].
     pub ee_pose: String,
     /// Gripper joint states (`sensor_msgs/msg/JointState`).
     pub gripper: String,
@@ -131,6 +133,14 @@ pub struct TopicMap {
     /// without it serialises exactly as before.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ground_truth: Option<String>,
+    /// Per arm the pose of its base in the world, which the arm's `ee_pose` messages are
+    /// read through (`world = base · ee`): franka_ros2 publishes `current_pose` in the
+    /// arm's base frame. In a preset or `dataset.toml` these are explicit calibrations
+    /// ([`crate::calibration`]); in an episode, the bases that episode was recorded with,
+    /// whichever source they came from. An arm without one is read as a world pose, so maps
+    /// written before bases existed read as before, and an empty map is not written.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub bases: BTreeMap<String, BasePose>,
 }
 
 /// The topic `dynamac sim-robot --ground-truth` publishes its ground truth on.
@@ -175,6 +185,14 @@ impl TopicMap {
     /// Arm names, sorted.
     pub fn arm_names(&self) -> Vec<String> {
         self.arms.keys().cloned().collect()
+    }
+
+    /// The pose of `arm`'s base in the world (identity when the map has none).
+    pub fn base(&self, arm: &str) -> dynamac_core::Pose {
+        self.bases
+            .get(arm)
+            .and_then(|b| b.to_pose(arm).ok())
+            .unwrap_or_else(dynamac_core::Pose::identity)
     }
 
     /// Camera names, sorted.
@@ -307,6 +325,13 @@ impl TopicMap {
                 return bad("a camera has an empty name".into());
             }
         }
+        for (arm, b) in &self.bases {
+            if !self.arms.contains_key(arm) {
+                return bad(format!("bases.{arm} is not an arm of the map"));
+            }
+            b.to_pose(&format!("bases.{arm}"))
+                .map_err(RecorderError::TopicMap)?;
+        }
         let mut seen: BTreeMap<String, Role> = BTreeMap::new();
         for (topic, role) in self.roles() {
             if !topic.starts_with('/') || topic.len() < 2 || topic.contains(char::is_whitespace) {
@@ -356,6 +381,8 @@ impl TopicMap {
                 self.ground_truth, other.ground_truth
             ));
         }
+        // Bases are not compared: a lab recalibrates between sessions, and every episode
+        // carries the bases it was recorded with, which the reader applies.
         out
     }
 
@@ -451,6 +478,10 @@ pub struct Preset {
     /// can record but not command.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub command: Option<CommandTopics>,
+    /// Explicit base calibrations per arm (`[bases.left] p = [x, y, z]`,
+    /// `q = [w, x, y, z]`), for a lab without `/tf_static`; see [`crate::calibration`].
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub bases: BTreeMap<String, BasePose>,
 }
 
 const BUILTIN: &[(&str, &str)] = &[
@@ -550,6 +581,12 @@ impl Preset {
             objects: BTreeMap::new(),
             cameras: BTreeMap::new(),
             ground_truth: None,
+            bases: self
+                .bases
+                .iter()
+                .filter(|(a, _)| arm_names.contains(a))
+                .map(|(a, b)| (a.clone(), *b))
+                .collect(),
         };
         for arm in &arm_names {
             let t = &self.arm;

@@ -591,7 +591,7 @@ pub fn write_demonstration_with_cameras(
 
     // Every message of the episode, ordered by time so chunks cover contiguous spans.
     enum Item<'a> {
-        Pose(&'a str, &'a Pose),
+        Pose(&'a str, Pose),
         Joints(&'a str, &'a [String], f64),
         Tf(&'a ObjectSource, &'a Pose),
         Image(&'a str, &'a crate::msg::Image),
@@ -619,11 +619,14 @@ pub fn write_demonstration_with_cameras(
         let Some(t) = topics.arms.get(arm) else {
             continue;
         };
+        // Written in the arm's base frame when the map has a base, as franka_ros2
+        // publishes it, so reading the episode back gives the world poses again.
+        let to_base = topics.base(arm).inverse();
         for (x, p) in track.ee.t.iter().zip(&track.ee.poses) {
             items.push((
                 stamp_for(origin, *x),
                 items.len(),
-                Item::Pose(&t.ee_pose, p),
+                Item::Pose(&t.ee_pose, to_base * p),
             ));
         }
         for (x, v) in track.gripper.t.iter().zip(&track.gripper.v) {
@@ -640,7 +643,7 @@ pub fn write_demonstration_with_cameras(
         };
         for (x, p) in track.t.iter().zip(&track.poses) {
             let item = match src {
-                ObjectSource::Pose { topic } => Item::Pose(topic, p),
+                ObjectSource::Pose { topic } => Item::Pose(topic, *p),
                 ObjectSource::Tf { .. } => Item::Tf(src, p),
             };
             items.push((stamp_for(origin, *x), items.len(), item));

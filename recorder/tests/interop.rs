@@ -239,6 +239,7 @@ print(json.dumps(out))
         MsgType::TfMessage,
         MsgType::Image,
         MsgType::CompressedImage,
+        MsgType::Clock,
     ];
     let out = Command::new(&py)
         .arg("-c")

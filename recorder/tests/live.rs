@@ -302,3 +302,143 @@ fn silent_topics_are_named_and_discard_rerecord_move_files_aside() {
     assert!(matches!(rec.stop_and_save(), Err(RecorderError::Live(_))));
     rec.close();
 }
+
+/// The twin's case: poses in each arm's base frame (bases apart and turned ±20°, placed by
+/// `/tf_static`), a start marker handled only after the whole demonstration arrived (it came
+/// while the recorder was busy), and an end marker. The episode holds exactly the messages
+/// stamped from the start marker to the end marker, read back as world poses.
+#[test]
+fn a_late_start_marker_cuts_by_stamps_from_the_preroll_and_bases_come_from_tf_static() {
+    use dynamac_core::Pose;
+    use dynamac_recorder::live::dds;
+    use dynamac_recorder::msg::{StringMsg, TfMessage, TransformStamped};
+    use dynamac_recorder::{EPISODE_TOPIC, EpisodeMarker, MarkerEvent};
+    use nalgebra::{Translation3, UnitQuaternion};
+    let dir = tempfile::tempdir().expect("tmp");
+    let (topics, mut rec, pubs) = setup(63, dir.path());
+    let dds_opts = DdsOptions {
+        domain_id: 63,
+        loopback_only: true,
+    };
+    let extra = TopicPublisher::with_qos(
+        &dds_opts,
+        "test_lab",
+        &[
+            (
+                "/tf_static".to_string(),
+                MsgType::TfMessage,
+                dds::latched_publisher_qos(),
+            ),
+            (
+                EPISODE_TOPIC.to_string(),
+                MsgType::String,
+                dds::reliable_publisher_qos(),
+            ),
+        ],
+    )
+    .expect("lab publisher");
+    let base = |y: f64, yaw: f64| {
+        Pose::from_parts(
+            Translation3::new(0.0, y, 0.0),
+            UnitQuaternion::from_euler_angles(0.0, 0.0, yaw.to_radians()),
+        )
+    };
+    let bases = [("left", base(0.45, -20.0)), ("right", base(-0.45, 20.0))];
+    extra
+        .publish(
+            "/tf_static",
+            Payload::Tf(TfMessage {
+                transforms: bases
+                    .iter()
+                    .map(|(arm, b)| TransformStamped {
+                        header: Header::new(0, "world"),
+                        child_frame_id: format!("{arm}_fr3_link0"),
+                        transform: RosPose::from_pose(b),
+                    })
+                    .collect(),
+            }),
+        )
+        .expect("tf_static");
+    discover(&topics, &rec, &pubs);
+    // The warm-up poses were in the world frame; from now on in the base frames.
+    let t0: i64 = 1_800_000_000_000_000_000;
+    let ms = 1_000_000i64;
+    let (start, end) = (t0 + 300 * ms, t0 + 800 * ms);
+    let marker = |event, stamp_ns| {
+        Payload::Text(StringMsg {
+            data: EpisodeMarker {
+                event,
+                episode: 7,
+                stamp_ns,
+            }
+            .to_json(),
+        })
+    };
+    let n = 200usize; // 1 s at 200 Hz
+    for i in 0..n {
+        let stamp = t0 + 5 * ms * i as i64;
+        if stamp == start {
+            extra
+                .publish(EPISODE_TOPIC, marker(MarkerEvent::Start, start))
+                .expect("start");
+        }
+        for (a, (arm, _)) in bases.iter().enumerate() {
+            let t = &topics.arms[*arm];
+            let m = Payload::Pose(PoseStamped {
+                header: Header::new(stamp, &format!("{arm}_fr3_link0")),
+                pose: arm_pose(a, i),
+            });
+            pubs.publish(&t.ee_pose, m).expect("pose");
+            pubs.publish(&t.gripper, gripper(stamp, 0.08))
+                .expect("gripper");
+        }
+        pubs.publish(topics.objects["cup"].topic(), pose(stamp, arm_pose(1, i)))
+            .expect("cup");
+        if stamp == end {
+            extra
+                .publish(EPISODE_TOPIC, marker(MarkerEvent::End, end))
+                .expect("end");
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let mut markers = Vec::new();
+    assert!(
+        wait_until(Duration::from_secs(5), || {
+            markers.extend(rec.take_markers());
+            markers.len() >= 2 && rec.required_reached(t0 + 5 * ms * (n as i64 - 1))
+        }),
+        "markers: {markers:?}"
+    );
+    assert_eq!(markers[0].event, MarkerEvent::Start);
+    assert_eq!(markers[1].event, MarkerEvent::End);
+    assert!(
+        rec.calibration_problems().is_empty(),
+        "{:?}",
+        rec.calibration_problems()
+    );
+    // Only now, with the whole demonstration long received, the start is acted on.
+    rec.start_episode_at(&EpisodeMeta::new("live", &topics), markers[0].stamp_ns)
+        .expect("start from the pre-roll");
+    rec.end_at(markers[1].stamp_ns).expect("end");
+    let saved = rec.stop_and_save().expect("save");
+    let ep = read_episode(&saved.path).expect("read back");
+    let rel = |stamp: i64| (stamp - t0) as f64 * 1e-9;
+    for (a, (arm, b)) in bases.iter().enumerate() {
+        let track = &ep.demo.arms[*arm].ee;
+        assert_eq!(track.poses.len(), 101, "arm {arm}: 0.3 s … 0.8 s at 200 Hz");
+        let first = ep.time_origin_ns + (track.t[0] * 1e9).round() as i64;
+        assert!(
+            (rel(first) - 0.3).abs() < 1e-6,
+            "arm {arm} starts at {}",
+            rel(first)
+        );
+        // World pose = base · the base-frame pose on the wire.
+        let want = b * arm_pose(a, 60).to_pose_unchecked();
+        let got = track.poses[0];
+        assert!(
+            (got.translation.vector - want.translation.vector).norm() < 1e-9,
+            "arm {arm}: {got:?} vs {want:?}"
+        );
+        assert!(ep.topics.bases.contains_key(*arm), "{:?}", ep.topics.bases);
+    }
+}

@@ -166,3 +166,44 @@ fn write_throughput_and_size_are_reasonable() {
     );
     assert!(size < 8_000_000, "{size} bytes");
 }
+
+/// With the bases apart and turned ±20° (as the twin mounts them), the episode holds each
+/// arm's poses in its base frame, as franka_ros2 publishes them, and reads back as world
+/// poses; the topic map without bases (every file written before them) still reads as is.
+#[test]
+fn base_frame_poses_read_back_as_world_poses() {
+    use dynamac_recorder::BasePose;
+    use nalgebra::{Translation3, UnitQuaternion};
+    let dir = tempfile::tempdir().expect("tmp");
+    let mut topics = common::topic_map();
+    let base = |y: f64, yaw_deg: f64| {
+        dynamac_core::Pose::from_parts(
+            Translation3::new(-0.1, y, 0.02),
+            UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_deg.to_radians()),
+        )
+    };
+    let (left, right) = (base(0.45, -20.0), base(-0.45, 20.0));
+    topics
+        .bases
+        .insert("left".into(), BasePose::from_pose(&left));
+    topics
+        .bases
+        .insert("right".into(), BasePose::from_pose(&right));
+    let demo = common::demo(1.0, 200.0);
+    let path = dir.path().join("0000.mcap");
+    write_demonstration(&path, &demo, &topics, &common::meta(&topics)).expect("write");
+    let ep = read_episode(&path).expect("read");
+    assert_eq!(ep.topics.bases, topics.bases, "the episode keeps its bases");
+    common::assert_demo_eq(&demo, &ep.demo);
+    // On the wire: base-frame poses, not world poses.
+    let mut raw = topics.clone();
+    raw.bases.clear();
+    let as_recorded = dynamac_recorder::read_episode_with(&path, &raw).expect("raw read");
+    let (w, b) = (
+        &demo.arms["left"].ee.poses[0],
+        &as_recorded.demo.arms["left"].ee.poses[0],
+    );
+    let want = left.inverse() * w;
+    assert!((b.translation.vector - want.translation.vector).norm() < 1e-9);
+    assert!((b.translation.vector - w.translation.vector).norm() > 0.1);
+}

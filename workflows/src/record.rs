@@ -4,9 +4,14 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+use std::collections::VecDeque;
+
 use dynamac_core::Control;
 use dynamac_recorder::live::{DdsOptions, Health, LiveConfig, LiveRecorder, SavedEpisode};
-use dynamac_recorder::{DatasetConfig, DatasetDir, EpisodeMeta, RecorderError, TopicMap};
+use dynamac_recorder::{
+    CalibrationFile, DatasetConfig, DatasetDir, EpisodeMarker, EpisodeMeta, MarkerEvent,
+    RecorderError,
+};
 
 use crate::dataset;
 use crate::{Error, Result};
@@ -27,6 +32,11 @@ pub struct RecordSetup {
     pub rate_hz: f64,
     /// Also record a simulator's ground truth ([`dynamac_recorder::GROUND_TRUTH_TOPIC`]).
     pub ground_truth: bool,
+    /// Explicit base calibrations (`[bases.<arm>]`), over the preset's and `/tf_static`
+    /// (see [`dynamac_recorder::calibration`]).
+    pub calibration: Option<PathBuf>,
+    /// Follow `/clock`: `--duration` counts simulated seconds.
+    pub use_sim_time: bool,
 }
 
 impl RecordSetup {
@@ -57,7 +67,12 @@ impl RecordSetup {
             (None, Err(_), None) => Vec::new(),
         };
         let objs: Vec<&str> = objects.iter().map(String::as_str).collect();
-        let mut topics = TopicMap::from_preset(&self.preset, &[], &objs)?;
+        let mut topics = crate::deploy::node::load_preset(&self.preset)?.topic_map(&[], &objs)?;
+        if let Some(path) = &self.calibration {
+            let cal = CalibrationFile::load(path)?;
+            cal.check_arms(path, &topics.arm_names())?;
+            topics.bases.extend(cal.bases);
+        }
         if self.ground_truth {
             topics.ground_truth = Some(dynamac_recorder::GROUND_TRUTH_TOPIC.into());
         }
@@ -80,13 +95,53 @@ pub enum Saved {
     },
 }
 
+/// How [`Session::record_marked`] ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Marked {
+    /// The episode between a start and an end marker was saved (or discarded for a silent
+    /// topic, as [`Session::save`] does).
+    Saved(Saved),
+    /// Required topics began only after the start marker (they were still being discovered):
+    /// the file went to `discarded/`.
+    Late {
+        /// Where the file is now.
+        path: PathBuf,
+        /// The late topics.
+        topics: Vec<String>,
+        /// How late the latest began, seconds.
+        late_s: f64,
+    },
+}
+
+/// Something [`Session::record_marked`] tells while it waits or records.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MarkedEvent<'a> {
+    /// No start marker yet (about every 5 s).
+    Waiting,
+    /// A start marker began an episode.
+    Started(&'a EpisodeMarker),
+    /// The health while recording (about once a second).
+    Recording(&'a Health),
+    /// A marker that did not fit (an end without its start: the start was published before
+    /// this recorder subscribed; a start while recording: the end was lost, and the
+    /// unfinished episode went to `discarded/`).
+    Ignored(String),
+}
+
 /// A recording session on one dataset.
 #[derive(Debug)]
 pub struct Session {
     rec: LiveRecorder,
     meta: EpisodeMeta,
     saved: usize,
+    /// Markers taken from the recorder and not yet acted on.
+    markers: VecDeque<EpisodeMarker>,
+    use_sim_time: bool,
 }
+
+/// How long (wall time) an episode's end waits for every required topic to deliver a message
+/// stamped at its end marker; after it, the episode is saved with what arrived.
+pub const END_WAIT: Duration = Duration::from_secs(2);
 
 impl Session {
     /// Opens (or creates) the dataset and subscribes to its topics.
@@ -97,6 +152,7 @@ impl Session {
             ds,
             LiveConfig {
                 dds,
+                use_sim_time: setup.use_sim_time,
                 ..LiveConfig::default()
             },
         )?;
@@ -106,6 +162,8 @@ impl Session {
             rec,
             meta,
             saved: 0,
+            markers: VecDeque::new(),
+            use_sim_time: setup.use_sim_time,
         })
     }
 
@@ -152,18 +210,28 @@ impl Session {
         let mut last = Instant::now();
         loop {
             let silent = self.rec.health().silent_required;
-            if silent.is_empty() {
+            // Every arm's base must be known too (its /tf_static may come a moment later).
+            let uncalibrated = self.rec.calibration_problems();
+            if silent.is_empty() && uncalibrated.is_empty() {
                 return Ok(());
             }
             if control.is_cancelled() {
                 return Err(Error::Cancelled);
             }
             if t0.elapsed() > timeout {
+                if silent.is_empty() {
+                    return Err(Error::Invalid {
+                        field: "calibration",
+                        problem: uncalibrated.join("; "),
+                    });
+                }
                 return Err(Error::SilentTopics {
                     waited_s: timeout.as_secs_f64(),
                     topics: silent,
                 });
             }
+            let mut silent = silent;
+            silent.extend(uncalibrated);
             if last.elapsed() >= Duration::from_secs(1) {
                 last = Instant::now();
                 on_waiting(&silent);
@@ -226,17 +294,145 @@ impl Session {
         control: Control<'_>,
         on_status: &mut dyn FnMut(&Health),
     ) -> Result<Saved> {
+        // In sim time the length is simulated seconds: /clock, not the wall clock, says
+        // when it has passed (a twin running 8x faster than real time, or paused).
+        let sim_start = if self.use_sim_time {
+            Some(self.wait_for_clock(control)?)
+        } else {
+            None
+        };
         self.start_episode()?;
         let started = Instant::now();
         let mut last = Instant::now();
-        while started.elapsed() < length && !control.is_cancelled() {
-            std::thread::sleep(Duration::from_millis(20));
+        let elapsed = |rec: &LiveRecorder| match sim_start {
+            Some(t0) => {
+                Duration::from_nanos(u64::try_from(rec.sim_now().unwrap_or(t0) - t0).unwrap_or(0))
+            }
+            None => started.elapsed(),
+        };
+        while elapsed(&self.rec) < length && !control.is_cancelled() {
+            std::thread::sleep(Duration::from_millis(5));
             if last.elapsed() >= Duration::from_secs(1) {
                 last = Instant::now();
                 on_status(&self.rec.health());
             }
         }
         self.save()
+    }
+
+    /// The newest /clock (ns), waiting for a first one (`--use-sim-time` without a
+    /// simulator publishing /clock would otherwise never end an episode).
+    fn wait_for_clock(&self, control: Control<'_>) -> Result<i64> {
+        let t0 = Instant::now();
+        loop {
+            if let Some(t) = self.rec.sim_now() {
+                return Ok(t);
+            }
+            if control.is_cancelled() {
+                return Err(Error::Cancelled);
+            }
+            if t0.elapsed() > Duration::from_secs(10) {
+                return Err(Error::Invalid {
+                    field: "use_sim_time",
+                    problem: "no /clock (rosgraph_msgs/msg/Clock) arrived in 10 s: is the \
+                              simulator running, or drop --use-sim-time"
+                        .into(),
+                });
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Records one episode cut by markers on [`dynamac_recorder::EPISODE_TOPIC`]: waits for a
+    /// start (markers that arrived earlier, even while the topics were being discovered,
+    /// are kept and acted on now), records every message stamped from the start marker's
+    /// stamp on (those received before are in the recorder's pre-roll), leaves out those
+    /// stamped after the end marker's, and saves. Cancelled while recording, the unfinished
+    /// episode goes to `discarded/` and [`Error::Cancelled`] is returned.
+    pub fn record_marked(
+        &mut self,
+        control: Control<'_>,
+        on_event: &mut dyn FnMut(MarkedEvent<'_>),
+    ) -> Result<Marked> {
+        let mut last = Instant::now();
+        let mut ending: Option<(i64, Instant)> = None;
+        loop {
+            if control.is_cancelled() {
+                if self.rec.is_recording() {
+                    let gone = self.rec.discard()?;
+                    tracing::info!(file = ?gone, "cancelled: the unfinished episode was discarded");
+                }
+                return Err(Error::Cancelled);
+            }
+            self.markers.extend(self.rec.take_markers());
+            if ending.is_none()
+                && let Some(m) = self.markers.pop_front()
+            {
+                match (m.event, self.rec.is_recording()) {
+                    (MarkerEvent::Start, false) => {
+                        self.rec.start_episode_at(&self.meta, m.stamp_ns)?;
+                        on_event(MarkedEvent::Started(&m));
+                    }
+                    (MarkerEvent::Start, true) => {
+                        let gone = self.rec.discard()?;
+                        on_event(MarkedEvent::Ignored(format!(
+                            "episode {}: a start while recording (the last end marker was \
+                             lost); the unfinished episode {} went to discarded/",
+                            m.episode,
+                            gone.unwrap_or_default()
+                        )));
+                        self.rec.start_episode_at(&self.meta, m.stamp_ns)?;
+                        on_event(MarkedEvent::Started(&m));
+                    }
+                    (MarkerEvent::End, true) => {
+                        self.rec.end_at(m.stamp_ns)?;
+                        ending = Some((m.stamp_ns, Instant::now()));
+                    }
+                    (MarkerEvent::End, false) => on_event(MarkedEvent::Ignored(format!(
+                        "episode {}: an end without its start (the start was published \
+                         before this recorder subscribed): not recorded",
+                        m.episode
+                    ))),
+                }
+                continue;
+            }
+            if let Some((end, at)) = ending
+                && (self.rec.required_reached(end) || at.elapsed() > END_WAIT)
+            {
+                return match self.rec.stop_and_save() {
+                    Ok(s) => {
+                        self.saved += 1;
+                        Ok(Marked::Saved(Saved::Episode(s)))
+                    }
+                    Err(RecorderError::SilentTopics { path, topics }) => {
+                        Ok(Marked::Saved(Saved::Discarded {
+                            path,
+                            silent: topics,
+                        }))
+                    }
+                    Err(RecorderError::LateTopics {
+                        path,
+                        topics,
+                        late_s,
+                    }) => Ok(Marked::Late {
+                        path,
+                        topics,
+                        late_s,
+                    }),
+                    Err(e) => Err(e.into()),
+                };
+            }
+            if self.rec.is_recording() {
+                if last.elapsed() >= Duration::from_secs(1) {
+                    last = Instant::now();
+                    on_event(MarkedEvent::Recording(&self.rec.health()));
+                }
+            } else if last.elapsed() >= Duration::from_secs(5) {
+                last = Instant::now();
+                on_event(MarkedEvent::Waiting);
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
     }
 
     /// The file name of the last episode this session saved (cleared by a discard).

@@ -13,9 +13,11 @@ use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
 use dynamac_core::{Control, Pose};
-use dynamac_recorder::live::{DdsOptions, Payload, TopicPublisher, TopicSubscriber};
+use dynamac_recorder::calibration::TF_STATIC_TOPIC;
+use dynamac_recorder::live::{DdsOptions, Payload, SubQos, TopicPublisher, TopicSubscriber};
 use dynamac_recorder::msg::{Float64, Header, MsgType, PoseStamped, RosPose};
 use dynamac_recorder::writer::wall_now_ns;
+use dynamac_recorder::{Bases, CalibrationFile};
 use dynamac_safety::{GateCommand, Proposed, SafetyConfig, SafetyLayer, Status};
 
 use crate::deploy::controller::ee_input;
@@ -44,6 +46,10 @@ pub struct TeleopSpec {
     pub operator: String,
     /// Seconds between status reports.
     pub status_every_s: f64,
+    /// Explicit base calibrations (`[bases.<arm>]`) over the preset's; without one an arm's
+    /// base comes from its poses' frame and `/tf_static` (see
+    /// [`dynamac_recorder::calibration`]).
+    pub calibration: Option<PathBuf>,
 }
 
 impl TeleopSpec {
@@ -58,6 +64,7 @@ impl TeleopSpec {
             record: None,
             operator: String::new(),
             status_every_s: 0.2,
+            calibration: None,
         }
     }
 }
@@ -161,7 +168,14 @@ pub fn run(
         spec.arms.clone()
     };
     let arm_refs: Vec<&str> = arms.iter().map(String::as_str).collect();
-    let topics = preset.topic_map(&arm_refs, &[])?;
+    let mut topics = preset.topic_map(&arm_refs, &[])?;
+    if let Some(path) = &spec.calibration {
+        let cal = CalibrationFile::load(path)?;
+        cal.check_arms(path, &arms)?;
+        topics.bases.extend(cal.bases);
+    }
+    // Poses in through each arm's base, targets out in the frame its poses arrive in.
+    let mut bases = Bases::new(&topics.world_frame, &topics.bases)?;
     let commands = preset.command_topics(&arm_refs)?;
     let mut safety = SafetyLayer::new(spec.safety.clone(), &arms).map_err(|e| Error::Invalid {
         field: "safety",
@@ -187,11 +201,12 @@ pub fn run(
         .iter()
         .map(|(a, t)| (t.ee_pose.clone(), a.clone()))
         .collect();
-    let subs: Vec<(String, MsgType)> = ee_topics
+    let mut subs: Vec<(String, MsgType, SubQos)> = ee_topics
         .keys()
-        .map(|t| (t.clone(), MsgType::PoseStamped))
+        .map(|t| (t.clone(), MsgType::PoseStamped, SubQos::Stream))
         .collect();
-    let subscriber = TopicSubscriber::new(dds, "dynamac_teleop_in", &subs)?;
+    subs.push((TF_STATIC_TOPIC.into(), MsgType::TfMessage, SubQos::Latched));
+    let subscriber = TopicSubscriber::with_qos(dds, "dynamac_teleop_in", &subs)?;
     let mut pubs = Vec::new();
     for c in commands.values() {
         pubs.push((c.target_pose.clone(), MsgType::PoseStamped, true));
@@ -205,6 +220,7 @@ pub fn run(
     let mut ee: BTreeMap<String, Pose> = BTreeMap::new();
     let mut saved: Vec<String> = Vec::new();
     let mut message: Option<String> = None;
+    let mut last_refusal: Option<String> = None;
     let t0 = Instant::now();
     let mut next_status = 0.0;
     let mut k: u64 = 0;
@@ -218,16 +234,29 @@ pub fn run(
         let wall = Instant::now();
         let now = (wall - t0).as_secs_f64();
         subscriber.drain(&mut |topic, m| {
+            if let (TF_STATIC_TOPIC, Payload::Tf(tf)) = (topic, &m) {
+                bases.add_tf(tf);
+                return;
+            }
             let (Some(arm), Payload::Pose(m)) = (ee_topics.get(topic), m) else {
                 return;
             };
             let (p, q) = m.pose.parts();
-            match dynamac_core::pose::from_parts_checked(|| topic.to_string(), p, q) {
+            let pose = dynamac_core::pose::from_parts_checked(|| topic.to_string(), p, q)
+                .map_err(|e| e.to_string())
+                .and_then(|pose| bases.to_world(arm, &m.header.frame_id, &pose));
+            match pose {
                 Ok(pose) => {
                     safety.feed_pose(&ee_input(arm), &pose, now);
                     ee.insert(arm.clone(), pose);
                 }
-                Err(e) => tracing::warn!("refused {topic}: {e}"),
+                Err(e) => {
+                    if last_refusal.as_deref() != Some(e.as_str()) {
+                        tracing::warn!("refused {topic}: {e}");
+                        message = Some(e.clone());
+                        last_refusal = Some(e);
+                    }
+                }
             }
         });
         loop {
@@ -312,9 +341,10 @@ pub fn run(
             let stamp = wall_now_ns();
             for (arm, o) in &out.arms {
                 let Some(c) = commands.get(arm) else { continue };
+                let (frame, target) = bases.to_command(arm, &o.setpoint);
                 let pose = PoseStamped {
-                    header: Header::new(stamp, &topics.world_frame),
-                    pose: RosPose::from_pose(&o.setpoint),
+                    header: Header::new(stamp, &frame),
+                    pose: RosPose::from_pose(&target),
                 };
                 let sent = publisher
                     .publish(&c.target_pose, Payload::Pose(pose))

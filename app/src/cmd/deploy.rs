@@ -39,9 +39,19 @@ pub struct Args {
     /// For the sim robot and scripts: the arms move as soon as the inputs are fresh.
     #[arg(long)]
     pub autostart: bool,
-    /// Stop after this many seconds.
+    /// Stop after this many seconds (simulated seconds with --use-sim-time).
     #[arg(long)]
     pub duration: Option<f64>,
+    /// Base calibration (TOML, `[bases.<arm>] p = [x, y, z]`, `q = [w, x, y, z]`): where
+    /// each arm's base stands in the world, over the preset's and /tf_static's (see
+    /// docs/commanding.md).
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// Follow /clock (as ROS 2 nodes' use_sim_time): one control period each time the
+    /// simulator's clock advances by one, answered by every arm's setpoints; without a
+    /// /clock the arms hold.
+    #[arg(long)]
+    pub use_sim_time: bool,
     #[command(flatten)]
     pub dds: DdsArgs,
 }
@@ -99,9 +109,16 @@ pub fn run(a: Args) -> Result<()> {
     spec.safety = safety;
     spec.autostart = a.autostart;
     spec.duration_s = a.duration;
-    // Every check (model version, arms, frames, command topics) before any DDS entity.
-    let plan = node::plan(&a.model, &a.preset)
+    spec.use_sim_time = a.use_sim_time;
+    // Every check (model version, arms, frames, command topics, calibration) before any
+    // DDS entity.
+    let mut plan = node::plan(&a.model, &a.preset)
         .with_context(|| format!("deploying {}", a.model.display()))?;
+    if let Some(c) = &a.calibration {
+        plan = plan
+            .with_calibration(c)
+            .with_context(|| format!("deploying {}", a.model.display()))?;
+    }
     eprintln!(
         "deploy: {} ({} arms) on preset {}: {} Hz loop, policy at {} Hz; limits {} m/s, {} rad/s",
         plan.model.task,
@@ -113,7 +130,20 @@ pub fn run(a: Args) -> Result<()> {
         spec.safety.limits.max_ang_speed
     );
     for (arm, c) in &plan.commands {
-        eprintln!("deploy: {arm} → {} (gripper {})", c.target_pose, c.gripper);
+        let base = match plan.topics.bases.get(arm) {
+            Some(b) => format!("base at {:?} {:?} (calibration)", b.p, b.q),
+            None => "base from its poses' frame and /tf_static".to_string(),
+        };
+        eprintln!(
+            "deploy: {arm} → {} (gripper {}); {base}",
+            c.target_pose, c.gripper
+        );
+    }
+    if a.use_sim_time {
+        eprintln!(
+            "deploy: --use-sim-time: one period per {} period of /clock",
+            1.0 / spec.rate_hz
+        );
     }
     if a.autostart {
         eprintln!("deploy: WARNING --autostart: the arms move as soon as every input is fresh");

@@ -7,15 +7,15 @@ use std::time::Duration;
 use anyhow::{Context, Result, bail};
 use dynamac_core::{Cancel, Control};
 use dynamac_recorder::live::DdsOptions;
-use dynamac_workflows::record::{RecordSetup, Saved, Session};
+use dynamac_workflows::record::{Marked, MarkedEvent, RecordSetup, Saved, Session};
 use dynamac_workflows::sim_robot::{self, SimRobotSpec};
 
 /// Where DDS talks, shared by `record` and `sim-robot`.
 #[derive(Debug, clap::Args)]
 pub struct DdsArgs {
-    /// ROS 2 domain id (default: $ROS_DOMAIN_ID, else 0).
-    #[arg(long)]
-    pub domain_id: Option<u16>,
+    /// ROS 2 domain id.
+    #[arg(long, env = "ROS_DOMAIN_ID", default_value_t = 0)]
+    pub domain_id: u16,
     /// Use only the loopback interface (a simulated robot on this machine).
     #[arg(long)]
     pub loopback: bool,
@@ -23,11 +23,8 @@ pub struct DdsArgs {
 
 impl DdsArgs {
     pub fn options(&self) -> DdsOptions {
-        let env = std::env::var("ROS_DOMAIN_ID")
-            .ok()
-            .and_then(|v| v.parse().ok());
         DdsOptions {
-            domain_id: self.domain_id.or(env).unwrap_or(0),
+            domain_id: self.domain_id,
             loopback_only: self.loopback,
         }
     }
@@ -59,10 +56,12 @@ pub struct RecordArgs {
     /// Episodes to record (default 1). With neither --episodes nor --duration and a
     /// terminal on stdin, `record` is interactive: space starts an episode, → saves it,
     /// ← re-records (discards the current or last episode and starts again), Esc saves
-    /// the episode in progress and quits.
+    /// the episode in progress and quits. With --episodes and no --duration, each episode
+    /// is cut by the robot side's markers on /dynamac/episode (start … end).
     #[arg(long)]
     pub episodes: Option<usize>,
-    /// Length of each episode, seconds (required unless interactive).
+    /// Length of each episode, seconds (simulated seconds with --use-sim-time). Without it,
+    /// episodes are cut by the markers on /dynamac/episode.
     #[arg(long)]
     pub duration: Option<f64>,
     /// Seconds to wait for every required topic before each episode.
@@ -78,6 +77,15 @@ pub struct RecordArgs {
     /// `dynamac review` can score the dataset (part of the dataset's setup).
     #[arg(long)]
     pub ground_truth: bool,
+    /// Base calibration (TOML, `[bases.<arm>] p = [x, y, z]`, `q = [w, x, y, z]`): where
+    /// each arm's base stands in the world, over the preset's and /tf_static's (see
+    /// docs/commanding.md).
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// Follow /clock (a simulator's time, as ROS 2 nodes' use_sim_time): --duration counts
+    /// simulated seconds. Episodes are cut by header stamps either way.
+    #[arg(long)]
+    pub use_sim_time: bool,
     #[command(flatten)]
     pub dds: DdsArgs,
 }
@@ -91,6 +99,8 @@ impl RecordArgs {
             objects: self.objects.clone(),
             rate_hz: self.rate_hz,
             ground_truth: self.ground_truth,
+            calibration: self.calibration.clone(),
+            use_sim_time: self.use_sim_time,
         }
     }
 }
@@ -103,8 +113,11 @@ pub fn record(a: RecordArgs) -> Result<()> {
         return super::keys::record_interactive(&a);
     }
     let Some(duration) = a.duration else {
+        if a.episodes.is_some() {
+            return record_marked(&a);
+        }
         bail!(
-            "--duration is required unless recording interactively (a terminal on stdin, no --episodes)"
+            "--duration is required unless recording interactively (a terminal on stdin, no --episodes) or by markers (--episodes without --duration)"
         );
     };
     if !(duration.is_finite() && duration > 0.0) {
@@ -150,6 +163,87 @@ pub fn record(a: RecordArgs) -> Result<()> {
         }
         if stop.is_cancelled() {
             break;
+        }
+    }
+    let saved = session.saved();
+    session.finish()?;
+    if discarded > 0 {
+        bail!("{discarded} of {episodes} episodes discarded (see above)");
+    }
+    if stop.is_cancelled() {
+        println!("interrupted: {saved} of {episodes} episodes saved");
+    } else {
+        println!("{saved} episodes saved to {}", a.dataset.display());
+    }
+    Ok(())
+}
+
+/// `record --episodes N` without `--duration`: N episodes, each from a start marker to an
+/// end marker on /dynamac/episode. Markers that do not fit are reported and recorded as
+/// nothing; an episode whose topics began late is discarded and does not count.
+fn record_marked(a: &RecordArgs) -> Result<()> {
+    let episodes = a.episodes.unwrap_or(1);
+    let mut session = Session::open(&a.setup(), a.dds.options(), &a.operator)?;
+    let stop = stop_flag()?;
+    let control = Control::none().with_cancel(&stop);
+    let mut discarded = 0usize;
+    let mut ep = 1;
+    while ep <= episodes && !stop.is_cancelled() {
+        let waited =
+            session.wait_for_topics(Duration::from_secs_f64(a.wait), control, &mut |silent| {
+                eprintln!("[{ep}/{episodes}] waiting for: {}", silent.join(", "))
+            });
+        match waited {
+            Err(dynamac_workflows::Error::Cancelled) => break,
+            other => other?,
+        }
+        eprintln!(
+            "[{ep}/{episodes}] waiting for a start on {}",
+            dynamac_recorder::EPISODE_TOPIC
+        );
+        let marked = session.record_marked(control, &mut |e| match e {
+            MarkedEvent::Waiting => eprintln!(
+                "[{ep}/{episodes}] still waiting for a start on {} (a robot without markers needs --duration)",
+                dynamac_recorder::EPISODE_TOPIC
+            ),
+            MarkedEvent::Started(m) => {
+                eprintln!("[{ep}/{episodes}] recording (robot episode {})", m.episode)
+            }
+            MarkedEvent::Recording(h) => eprintln!("[{ep}/{episodes}] {}", h.status_line()),
+            MarkedEvent::Ignored(why) => eprintln!("[{ep}/{episodes}] {why}"),
+        });
+        match marked {
+            Err(dynamac_workflows::Error::Cancelled) => break,
+            Err(e) => return Err(e.into()),
+            Ok(Marked::Saved(Saved::Episode(s))) => {
+                println!(
+                    "saved {} ({:.1} s, {} messages, {} dropped)",
+                    s.path.display(),
+                    s.entry.duration_s,
+                    s.entry.messages,
+                    s.health.episode_drops()
+                );
+                println!("{}", super::keys::verdict(&a.dataset, &s.entry.file));
+                ep += 1;
+            }
+            Ok(Marked::Saved(Saved::Discarded { path, silent })) => {
+                discarded += 1;
+                eprintln!(
+                    "episode {ep} discarded to {}: required topics silent: {}",
+                    path.display(),
+                    silent.join(", ")
+                );
+                ep += 1;
+            }
+            Ok(Marked::Late {
+                path,
+                topics,
+                late_s,
+            }) => eprintln!(
+                "[{ep}/{episodes}] not counted, discarded to {}: {} began {late_s:.2} s after the start marker (still being discovered); waiting for the next start",
+                path.display(),
+                topics.join(", ")
+            ),
         }
     }
     let saved = session.saved();

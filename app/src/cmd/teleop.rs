@@ -79,6 +79,10 @@ pub struct Args {
     /// Loop rate, Hz.
     #[arg(long, default_value_t = 100.0)]
     pub rate: f64,
+    /// Base calibration (TOML, `[bases.<arm>] p = [x, y, z]`, `q = [w, x, y, z]`) over the
+    /// preset's and /tf_static's (see docs/commanding.md).
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
     #[command(flatten)]
     pub dds: DdsArgs,
 }
@@ -222,7 +226,10 @@ pub fn run(a: Args) -> Result<()> {
         objects: None,
         rate_hz: 20.0,
         ground_truth: false,
+        calibration: a.calibration.clone(),
+        use_sim_time: false,
     });
+    spec.calibration = a.calibration.clone();
     let stop = stop_flag()?;
     let (tx, rx) = mpsc::channel();
     let interactive = a.script.is_none() && std::io::stdin().is_terminal();

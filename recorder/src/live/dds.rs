@@ -16,8 +16,8 @@ use ros2_client::{
 
 use crate::error::{RecorderError, Result};
 use crate::msg::{
-    CompressedImage, Float64, Float64MultiArray, Image, JointState, Joy, MsgType, PoseStamped,
-    StringMsg, TfMessage, Twist, TwistStamped,
+    Clock, CompressedImage, Float64, Float64MultiArray, Image, JointState, Joy, MsgType,
+    PoseStamped, StringMsg, TfMessage, Twist, TwistStamped,
 };
 
 /// Where the DDS participant talks; the default is domain 0 on every interface.
@@ -95,6 +95,63 @@ pub fn reliable_publisher_qos() -> QosProfile {
         .history(History::KeepLast { depth: 100 })
 }
 
+/// Subscriber QoS for latched topics (`/tf_static`, `/dynamac/task`): reliable and
+/// transient-local, so the samples a publisher sent before this reader existed still arrive
+/// (tf2's static listener subscribes the same way; a volatile reader would never see them).
+/// Keep-last 100: a keyless topic keeps one history for every static broadcaster.
+pub fn latched_subscriber_qos() -> QosProfile {
+    QosProfile::subscription_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 100 })
+}
+
+/// Publisher QoS for latched topics: reliable, transient-local, keep-last 1 (tf2's
+/// `StaticBroadcasterQoS`): a late subscriber still gets the last sample.
+pub fn latched_publisher_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 1 })
+}
+
+/// `/clock`'s QoS (rclcpp's `ClockQoS`): best-effort, volatile, keep-last 1. A reliable
+/// reader would not match a simulator's best-effort writer; keep-last 1 because only the
+/// newest time matters.
+pub fn clock_qos() -> QosProfile {
+    QosProfile::subscription_default()
+        .reliability_best_effort()
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 1 })
+}
+
+/// How a topic is subscribed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SubQos {
+    /// [`subscriber_qos`]: best-effort, matches every writer.
+    Stream,
+    /// [`latched_subscriber_qos`]: reliable, transient-local.
+    Latched,
+    /// Reliable, volatile, keep-last 100: events that must not be lost (episode markers).
+    Reliable,
+    /// [`clock_qos`].
+    Clock,
+}
+
+impl SubQos {
+    pub(crate) fn profile(self) -> QosProfile {
+        match self {
+            SubQos::Stream => subscriber_qos(),
+            SubQos::Latched => latched_subscriber_qos(),
+            SubQos::Reliable => QosProfile::subscription_default()
+                .reliability_reliable(WhenFull::DEFAULT)
+                .durability(Durability::Volatile)
+                .history(History::KeepLast { depth: 100 }),
+            SubQos::Clock => clock_qos(),
+        }
+    }
+}
+
 fn type_name(t: MsgType) -> MessageTypeName {
     match t {
         MsgType::PoseStamped => MessageTypeName::new("geometry_msgs", "PoseStamped"),
@@ -108,6 +165,7 @@ fn type_name(t: MsgType) -> MessageTypeName {
         MsgType::Float64MultiArray => MessageTypeName::new("std_msgs", "Float64MultiArray"),
         MsgType::Twist => MessageTypeName::new("geometry_msgs", "Twist"),
         MsgType::Joy => MessageTypeName::new("sensor_msgs", "Joy"),
+        MsgType::Clock => MessageTypeName::new("rosgraph_msgs", "Clock"),
     }
 }
 
@@ -147,6 +205,8 @@ pub enum Payload {
     BareTwist(Twist),
     /// `sensor_msgs/msg/Joy`.
     Joy(Joy),
+    /// `rosgraph_msgs/msg/Clock`.
+    Clock(Clock),
 }
 
 impl Payload {
@@ -163,6 +223,7 @@ impl Payload {
             Payload::CompressedImage(m) => m.header.stamp.as_nanos(),
             Payload::Twist(m) => m.header.stamp.as_nanos(),
             Payload::Joy(m) => m.header.stamp.as_nanos(),
+            Payload::Clock(m) => m.clock.as_nanos(),
             // No header: the receive time stands in (see the writer).
             Payload::Text(_)
             | Payload::Float(_)
@@ -185,11 +246,20 @@ pub(crate) enum TypedSubscription {
     FloatArray(Subscription<Float64MultiArray>),
     BareTwist(Subscription<Twist>),
     Joy(Subscription<Joy>),
+    Clock(Subscription<Clock>),
 }
 
 impl TypedSubscription {
     pub(crate) fn new(node: &mut Node, name: &str, t: MsgType) -> Result<Self> {
-        let qos = subscriber_qos();
+        Self::with_qos(node, name, t, subscriber_qos())
+    }
+
+    pub(crate) fn with_qos(
+        node: &mut Node,
+        name: &str,
+        t: MsgType,
+        qos: QosProfile,
+    ) -> Result<Self> {
         let tp = topic(node, name, t, &qos)?;
         let e = |e| dds_err("creating the subscription", Some(name), e);
         Ok(match t {
@@ -214,6 +284,7 @@ impl TypedSubscription {
             }
             MsgType::Twist => Self::BareTwist(node.create_subscription(&tp, Some(qos)).map_err(e)?),
             MsgType::Joy => Self::Joy(node.create_subscription(&tp, Some(qos)).map_err(e)?),
+            MsgType::Clock => Self::Clock(node.create_subscription(&tp, Some(qos)).map_err(e)?),
         })
     }
 
@@ -234,6 +305,7 @@ impl TypedSubscription {
             Self::FloatArray(s) => s.take().map(|o| o.map(|(m, _)| Payload::FloatArray(m))),
             Self::BareTwist(s) => s.take().map(|o| o.map(|(m, _)| Payload::BareTwist(m))),
             Self::Joy(s) => s.take().map(|o| o.map(|(m, _)| Payload::Joy(m))),
+            Self::Clock(s) => s.take().map(|o| o.map(|(m, _)| Payload::Clock(m))),
         };
         r.map_err(|e| e.to_string())
     }
@@ -256,6 +328,7 @@ impl TypedSubscription {
             Self::FloatArray(s) => s.register(registry, token, Interest::READABLE),
             Self::BareTwist(s) => s.register(registry, token, Interest::READABLE),
             Self::Joy(s) => s.register(registry, token, Interest::READABLE),
+            Self::Clock(s) => s.register(registry, token, Interest::READABLE),
         }
     }
 }
@@ -272,6 +345,7 @@ enum TypedPublisher {
     FloatArray(Publisher<Float64MultiArray>),
     BareTwist(Publisher<Twist>),
     Joy(Publisher<Joy>),
+    Clock(Publisher<Clock>),
 }
 
 /// Publishes the topics of a topic map: what a simulated robot (`dynamac sim-robot`), the
@@ -299,15 +373,32 @@ impl TopicPublisher {
         node_name: &str,
         topics: &[(String, MsgType, bool)],
     ) -> Result<Self> {
+        let with: Vec<(String, MsgType, QosProfile)> = topics
+            .iter()
+            .map(|(t, ty, fast)| {
+                let qos = if *fast {
+                    fast_publisher_qos()
+                } else {
+                    reliable_publisher_qos()
+                };
+                (t.clone(), *ty, qos)
+            })
+            .collect();
+        Self::with_qos(opts, node_name, &with)
+    }
+
+    /// [`TopicPublisher::new`] with a QoS per topic ([`latched_publisher_qos`] for
+    /// `/tf_static` and `/dynamac/task`).
+    pub fn with_qos(
+        opts: &DdsOptions,
+        node_name: &str,
+        topics: &[(String, MsgType, QosProfile)],
+    ) -> Result<Self> {
         let ctx = context(opts)?;
         let mut node = node(&ctx, node_name)?;
         let mut publishers = std::collections::BTreeMap::new();
-        for (name, t, fast) in topics {
-            let qos = if *fast {
-                fast_publisher_qos()
-            } else {
-                reliable_publisher_qos()
-            };
+        for (name, t, qos) in topics {
+            let qos = qos.clone();
             let tp = topic(&node, name, *t, &qos)?;
             let e = |e| dds_err("creating the publisher", Some(name), e);
             let p = match t {
@@ -343,6 +434,9 @@ impl TopicPublisher {
                 }
                 MsgType::Joy => {
                     TypedPublisher::Joy(node.create_publisher(&tp, Some(qos)).map_err(e)?)
+                }
+                MsgType::Clock => {
+                    TypedPublisher::Clock(node.create_publisher(&tp, Some(qos)).map_err(e)?)
                 }
             };
             publishers.insert(name.clone(), p);
@@ -391,6 +485,9 @@ impl TopicPublisher {
                 p.publish(m).map_err(|x| e(x.to_string()))
             }
             (TypedPublisher::Joy(p), Payload::Joy(m)) => p.publish(m).map_err(|x| e(x.to_string())),
+            (TypedPublisher::Clock(p), Payload::Clock(m)) => {
+                p.publish(m).map_err(|x| e(x.to_string()))
+            }
             _ => Err(e("message type does not match the topic's".into())),
         }
     }
@@ -426,11 +523,30 @@ impl TopicSubscriber {
     /// A node named `node_name` subscribed (best-effort, so it matches any writer) to each
     /// `(topic, type)`.
     pub fn new(opts: &DdsOptions, node_name: &str, topics: &[(String, MsgType)]) -> Result<Self> {
+        let with: Vec<(String, MsgType, SubQos)> = topics
+            .iter()
+            .map(|(t, ty)| (t.clone(), *ty, SubQos::Stream))
+            .collect();
+        Self::with_qos(opts, node_name, &with)
+    }
+
+    /// [`TopicSubscriber::new`] with a QoS per topic (`/tf_static` latched, `/clock` as
+    /// rclcpp subscribes it).
+    pub fn with_qos(
+        opts: &DdsOptions,
+        node_name: &str,
+        topics: &[(String, MsgType, SubQos)],
+    ) -> Result<Self> {
         let ctx = context(opts)?;
         let mut node = node(&ctx, node_name)?;
         let subscriptions = topics
             .iter()
-            .map(|(t, ty)| Ok((t.clone(), TypedSubscription::new(&mut node, t, *ty)?)))
+            .map(|(t, ty, q)| {
+                Ok((
+                    t.clone(),
+                    TypedSubscription::with_qos(&mut node, t, *ty, q.profile())?,
+                ))
+            })
             .collect::<Result<Vec<_>>>()?;
         Ok(Self {
             subscriptions,

@@ -25,14 +25,16 @@ fn checked(what: &str, p: &crate::msg::RosPose) -> Option<Pose> {
     dynamac_core::pose::from_parts_checked(|| what.to_string(), pos, q).ok()
 }
 
-/// Reads `latest` (newest payload per topic) with `topics`.
+/// Reads `latest` (newest payload per topic) with `topics`, each arm's pose through its
+/// base in `topics.bases`.
 pub fn live_poses(topics: &TopicMap, latest: &BTreeMap<&str, &Payload>) -> LivePoses {
     let mut out = LivePoses::default();
     for (arm, t) in &topics.arms {
         if let Some(Payload::Pose(m)) = latest.get(t.ee_pose.as_str())
             && let Some(p) = checked(&t.ee_pose, &m.pose)
         {
-            out.ee.insert(arm.clone(), p);
+            // Through the arm's base: franka_ros2 publishes in the base frame.
+            out.ee.insert(arm.clone(), topics.base(arm) * p);
         }
         if let Some(Payload::Joints(j)) = latest.get(t.gripper.as_str()) {
             let w: Option<f64> = t.gripper_joints.iter().map(|n| j.position_of(n)).sum();

@@ -177,3 +177,14 @@ pub const JOY: &str = concat!(
 /// RIHS01 type hash of `sensor_msgs/msg/Joy` (`rosbags` `hash_rihs01`).
 pub const JOY_HASH: &str =
     "RIHS01_0d356c79cad3401e35ffeb75a96a96e08be3ef896b8b83841d73e890989372c5";
+
+/// Schema text of `rosgraph_msgs/msg/Clock` (`/clock` of a simulator).
+pub const CLOCK: &str = concat!(
+    "builtin_interfaces/Time clock\n",
+    msg!("builtin_interfaces/Time"),
+    "int32 sec\n",
+    "uint32 nanosec\n"
+);
+/// RIHS01 type hash of `rosgraph_msgs/msg/Clock` (`rosbags` `hash_rihs01`, Jazzy).
+pub const CLOCK_HASH: &str =
+    "RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564";

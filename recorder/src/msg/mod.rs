@@ -10,7 +10,7 @@ mod types;
 
 pub use cdr::{CDR_LE_HEADER, CdrError, CdrReader, CdrWriter};
 pub use types::{
-    CompressedImage, Float64, Float64MultiArray, Header, Image, JointState, Joy,
+    Clock, CompressedImage, Float64, Float64MultiArray, Header, Image, JointState, Joy,
     MultiArrayDimension, MultiArrayLayout, PoseStamped, Quat, RosMessage, RosPose, StringMsg,
     TfMessage, Time, TransformStamped, Twist, TwistStamped, Vector3,
 };
@@ -47,6 +47,8 @@ pub enum MsgType {
     Twist,
     /// `sensor_msgs/msg/Joy`.
     Joy,
+    /// `rosgraph_msgs/msg/Clock`.
+    Clock,
 }
 
 impl MsgType {
@@ -64,6 +66,7 @@ impl MsgType {
             MsgType::Float64MultiArray => Float64MultiArray::TYPE,
             MsgType::Twist => Twist::TYPE,
             MsgType::Joy => Joy::TYPE,
+            MsgType::Clock => Clock::TYPE,
         }
     }
 
@@ -87,6 +90,7 @@ impl MsgType {
             MsgType::Float64MultiArray => Float64MultiArray::DEFINITION,
             MsgType::Twist => Twist::DEFINITION,
             MsgType::Joy => Joy::DEFINITION,
+            MsgType::Clock => Clock::DEFINITION,
         }
     }
 
@@ -104,6 +108,7 @@ impl MsgType {
             MsgType::Float64MultiArray => Float64MultiArray::TYPE_HASH,
             MsgType::Twist => Twist::TYPE_HASH,
             MsgType::Joy => Joy::TYPE_HASH,
+            MsgType::Clock => Clock::TYPE_HASH,
         }
     }
 
@@ -130,6 +135,7 @@ impl MsgType {
             }
             "geometry_msgs/msg/Twist" | "geometry_msgs/Twist" => Some(MsgType::Twist),
             "sensor_msgs/msg/Joy" | "sensor_msgs/Joy" => Some(MsgType::Joy),
+            "rosgraph_msgs/msg/Clock" | "rosgraph_msgs/Clock" => Some(MsgType::Clock),
             _ => None,
         }
     }

@@ -530,6 +530,30 @@ impl RosMessage for StringMsg {
     }
 }
 
+/// `rosgraph_msgs/msg/Clock`: simulated time, as a simulator publishes it on `/clock` for
+/// nodes with `use_sim_time`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Clock {
+    /// The current simulated time.
+    pub clock: Time,
+}
+
+impl RosMessage for Clock {
+    const TYPE: &'static str = "rosgraph_msgs/msg/Clock";
+    const DEFINITION: &'static str = defs::CLOCK;
+    const TYPE_HASH: &'static str = defs::CLOCK_HASH;
+
+    fn write_fields(&self, w: &mut CdrWriter) {
+        self.clock.write(w);
+    }
+
+    fn read_fields(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
+        Ok(Self {
+            clock: Time::read(r)?,
+        })
+    }
+}
+
 /// `geometry_msgs/msg/TwistStamped`: a Cartesian velocity command (MoveIt Servo takes one).
 #[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct TwistStamped {
@@ -812,6 +836,18 @@ mod tests {
             assert_eq!(serde_decode::<Twist>(&bt), t);
             assert_eq!(serde_decode::<Joy>(&bj), j);
         }
+    }
+
+    #[test]
+    fn clock_round_trips_and_truncation_is_an_error() {
+        let c = Clock {
+            clock: Time::from_nanos(12_345_678_901),
+        };
+        let b = c.to_cdr();
+        // The encapsulation header, then int32 sec and uint32 nanosec.
+        assert_eq!(b.len(), 4 + 8);
+        assert_eq!(Clock::from_cdr(&b).expect("decode"), c);
+        assert!(Clock::from_cdr(&b[..b.len() - 1]).is_err());
     }
 
     #[test]

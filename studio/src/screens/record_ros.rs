@@ -37,6 +37,8 @@ impl Studio {
             objects: None,
             rate_hz: dynamac_workflows::sim_data::SIM_RATE_HZ,
             ground_truth: self.record.ground_truth,
+            calibration: None,
+            use_sim_time: false,
         };
         let dds = DdsOptions {
             domain_id: self.record.domain_id,

@@ -56,8 +56,12 @@ pub struct DeploySpec {
     pub autostart: bool,
     /// Stop after this many seconds (`None`: until cancelled).
     pub duration_s: Option<f64>,
-    /// Seconds between status reports.
+    /// Seconds between status reports (wall time).
     pub status_every_s: f64,
+    /// Follow `/clock` (`rosgraph_msgs/msg/Clock`), as ROS 2 nodes with `use_sim_time`: one
+    /// control period each time the simulated time advances by a period, answered by
+    /// setpoints for every arm; the watchdog's ages and `duration_s` are simulated seconds.
+    pub use_sim_time: bool,
 }
 
 impl DeploySpec {
@@ -73,6 +77,7 @@ impl DeploySpec {
             autostart: false,
             duration_s: None,
             status_every_s: 0.5,
+            use_sim_time: false,
         }
     }
 }
@@ -100,6 +105,9 @@ pub struct DeployStatus {
     pub finished: bool,
     /// Arms whose target the workspace box clamped this period.
     pub clamped: Vec<String>,
+    /// Per arm the frame its poses arrive in and commands go out in, and where its base
+    /// came from (`left: left_fr3_link0 (/tf_static)`), or why its poses are refused.
+    pub bases: Vec<String>,
 }
 
 impl DeployStatus {
@@ -126,6 +134,9 @@ impl DeployStatus {
             head.push_str(&format!(" | clamped: {}", self.clamped.join(", ")));
         }
         let mut out = vec![head, timing];
+        if !self.bases.is_empty() {
+            out.push(format!("  bases: {}", self.bases.join(" · ")));
+        }
         for a in &self.arms {
             out.push(format!(
                 "  {}: skill {}/{} step {}/{} {} · frames {}",

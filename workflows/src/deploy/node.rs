@@ -7,13 +7,16 @@ use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
 use dynamac_core::{Control, Pose};
-use dynamac_recorder::live::{DdsOptions, Payload, TopicPublisher, TopicSubscriber};
+use dynamac_recorder::calibration::TF_STATIC_TOPIC;
+use dynamac_recorder::live::{
+    CLOCK_TOPIC, DdsOptions, Payload, SubQos, TopicPublisher, TopicSubscriber,
+};
 use dynamac_recorder::msg::{
     Float64, Float64MultiArray, Header, MsgType, PoseStamped, RosPose, StringMsg, TwistStamped,
     Vector3,
 };
 use dynamac_recorder::writer::wall_now_ns;
-use dynamac_recorder::{CommandTopics, ObjectSource, Preset, TopicMap};
+use dynamac_recorder::{Bases, CalibrationFile, CommandTopics, ObjectSource, Preset, TopicMap};
 use dynamac_safety::{GateCommand, Status};
 use dynamac_trainer::{Model, Observation};
 
@@ -32,6 +35,18 @@ pub struct Plan {
     pub topics: TopicMap,
     /// Where each arm is commanded.
     pub commands: BTreeMap<String, CommandTopics>,
+}
+
+impl Plan {
+    /// Adds the explicit bases of a calibration file (`[bases.<arm>]`) over the preset's;
+    /// refused with the file named when it does not parse, a base is not a valid pose, or it
+    /// names an arm the model does not have.
+    pub fn with_calibration(mut self, path: &Path) -> Result<Self> {
+        let cal = CalibrationFile::load(path)?;
+        cal.check_arms(path, &self.topics.arm_names())?;
+        self.topics.bases.extend(cal.bases);
+        Ok(self)
+    }
 }
 
 /// A preset by built-in name, or a preset file.
@@ -141,6 +156,8 @@ struct Inputs {
 }
 
 impl Inputs {
+    /// A received pose as a world pose through `base` (identity for world-frame inputs),
+    /// fed to the watchdog; `None` (counted) when it is of a previous scene or invalid.
     fn take_pose(
         &mut self,
         ctl: &mut Controller,
@@ -148,6 +165,7 @@ impl Inputs {
         pose: &RosPose,
         stamp: i64,
         now: f64,
+        base: &Pose,
     ) -> Option<Pose> {
         if stamp < self.scene_stamp {
             self.refused += 1;
@@ -156,6 +174,7 @@ impl Inputs {
         let (p, q) = pose.parts();
         match dynamac_core::pose::from_parts_checked(|| input.clone(), p, q) {
             Ok(pose) => {
+                let pose = base * pose;
                 ctl.feed_pose(&input, &pose, now);
                 Some(pose)
             }
@@ -168,9 +187,42 @@ impl Inputs {
     }
 }
 
+/// Simulated time (`--use-sim-time`): the newest `/clock` and when it last advanced.
+#[derive(Debug, Default)]
+struct SimClock {
+    /// Newest `/clock`, ns.
+    now_ns: Option<i64>,
+    /// The first `/clock`, ns (the node's time 0 in sim time).
+    first_ns: Option<i64>,
+    /// Wall time of the newest advance.
+    advanced: Option<Instant>,
+    /// The clock time of the last control period, ns.
+    last_tick_ns: Option<i64>,
+}
+
+impl SimClock {
+    fn feed(&mut self, ns: i64) {
+        if self.now_ns.is_none_or(|n| ns > n) {
+            self.now_ns = Some(ns);
+            self.first_ns.get_or_insert(ns);
+            self.advanced = Some(Instant::now());
+        }
+    }
+
+    /// Seconds since the first `/clock`.
+    fn secs(&self, ns: i64) -> f64 {
+        (ns - self.first_ns.unwrap_or(ns)) as f64 * 1e-9
+    }
+}
+
 /// Runs the node until cancelled or `spec.duration_s` has passed. Gate commands arrive from
 /// `keys` (the terminal) and from [`CONTROL_TOPIC`]; `on_status` is told every
-/// `spec.status_every_s`.
+/// `spec.status_every_s` (wall time).
+///
+/// Each arm's poses are read through its base ([`Bases`]: the plan's explicit bases, else
+/// world-frame poses as they are, else `/tf_static`), and its setpoints go out in the frame
+/// its poses arrive in (the base frame the Cartesian impedance controller takes), the
+/// twist turned with it.
 pub fn run(
     spec: &DeploySpec,
     plan: &Plan,
@@ -186,17 +238,24 @@ pub fn run(
         });
     }
     let mut ctl = Controller::new(&plan.model, spec.policy, spec.safety.clone())?;
+    let mut bases = Bases::new(&plan.topics.world_frame, &plan.topics.bases)?;
     let roles = roles(&plan.topics);
-    let mut subs: Vec<(String, MsgType)> = roles
+    let mut subs: Vec<(String, MsgType, SubQos)> = roles
         .keys()
         .map(|t| {
             let ty = plan.topics.topic_type(t).unwrap_or(MsgType::PoseStamped);
-            (t.clone(), ty)
+            (t.clone(), ty, SubQos::Stream)
         })
         .collect();
-    subs.push((CONTROL_TOPIC.into(), MsgType::String));
-    subs.push((SCENE_TOPIC.into(), MsgType::String));
-    let subscriber = TopicSubscriber::new(dds, "dynamac_deploy_in", &subs)?;
+    subs.push((CONTROL_TOPIC.into(), MsgType::String, SubQos::Stream));
+    subs.push((SCENE_TOPIC.into(), MsgType::String, SubQos::Stream));
+    if !roles.contains_key(TF_STATIC_TOPIC) {
+        subs.push((TF_STATIC_TOPIC.into(), MsgType::TfMessage, SubQos::Latched));
+    }
+    if spec.use_sim_time {
+        subs.push((CLOCK_TOPIC.into(), MsgType::Clock, SubQos::Clock));
+    }
+    let subscriber = TopicSubscriber::with_qos(dds, "dynamac_deploy_in", &subs)?;
     let mut pubs: Vec<(String, MsgType, bool)> = Vec::new();
     for c in plan.commands.values() {
         for (t, ty) in c.channels() {
@@ -205,7 +264,6 @@ pub fn run(
     }
     pubs.push((STATUS_TOPIC.into(), MsgType::String, false));
     let publisher = TopicPublisher::new(dds, "dynamac_deploy", &pubs)?;
-    let world = plan.topics.world_frame.clone();
 
     if spec.autostart {
         ctl.gate(GateCommand::Start, "--autostart")
@@ -216,29 +274,53 @@ pub fn run(
     }
     let period = Duration::from_secs_f64(1.0 / spec.rate_hz);
     let dt = period.as_secs_f64();
+    let period_ns = period.as_nanos() as i64;
     // How long to busy-wait before each deadline. A core idle for most of a long period
     // wakes late (measured here: p99 0.5 ms at 100 Hz with 150 µs of spin, 3 µs at 1 kHz),
     // so a tenth of the period, between 150 µs and 1 ms: 10 % of a core at 100 Hz, 15 % at
     // 1 kHz.
     let spin = (period / 10).clamp(Duration::from_micros(150), Duration::from_millis(1));
+    // In sim time a stopped /clock holds within the watchdog's timeout of wall time.
+    let clock_timeout = Duration::from_secs_f64(spec.safety.watchdog.timeout_s);
     let mut inputs = Inputs::default();
     let mut timing = LoopTiming::default();
     let mut scene_resets = 0u64;
     let mut last_setpoint: BTreeMap<String, Pose> = BTreeMap::new();
     let mut last_status = None;
+    let mut refused_bases: BTreeMap<String, String> = BTreeMap::new();
+    let mut clock = SimClock::default();
+    let mut last_state = String::new();
+    // Newest header stamp of each arm's pose (sim time: a period waits for them).
+    let mut ee_stamp: BTreeMap<String, i64> = BTreeMap::new();
     let t0 = Instant::now();
     let mut next_status = 0.0;
     let mut k: u64 = 0;
     loop {
-        k += 1;
-        let deadline = t0 + period.mul_f64(k as f64);
-        sleep_until(deadline, spin);
-        let woke = Instant::now();
-        let now = (woke - t0).as_secs_f64();
+        let woke;
+        let deadline;
+        if spec.use_sim_time {
+            // Driven by /clock: look for input often, never for longer than a period.
+            std::thread::sleep(Duration::from_micros(200));
+            woke = Instant::now();
+            deadline = woke;
+        } else {
+            k += 1;
+            deadline = t0 + period.mul_f64(k as f64);
+            sleep_until(deadline, spin);
+            woke = Instant::now();
+        }
+        let wall_s = (woke - t0).as_secs_f64();
 
-        // Inputs.
+        // Inputs. In sim time their ages are in the clock's seconds: stamp them with the
+        // newest /clock (a pose arriving between two periods is as old as that clock).
         let mut gate_msgs: Vec<(GateCommand, &'static str)> = Vec::new();
         let mut scene: Option<SceneReset> = None;
+        let feed_now = |clock: &SimClock| match (spec.use_sim_time, clock.now_ns) {
+            (true, Some(ns)) => clock.secs(ns),
+            (true, None) => 0.0,
+            (false, _) => wall_s,
+        };
+        let mut now = feed_now(&clock);
         subscriber.drain(&mut |topic, payload| match (topic, payload) {
             (CONTROL_TOPIC, Payload::Text(m)) => match m.data.parse::<GateCommand>() {
                 Ok(c) => gate_msgs.push((c, CONTROL_TOPIC)),
@@ -248,21 +330,50 @@ pub fn run(
                 Ok(s) => scene = Some(s),
                 Err(e) => tracing::warn!("{SCENE_TOPIC}: not a scene reset: {e}"),
             },
+            (CLOCK_TOPIC, Payload::Clock(c)) => {
+                clock.feed(c.clock.as_nanos());
+                now = feed_now(&clock);
+            }
+            (TF_STATIC_TOPIC, Payload::Tf(m)) if !roles.contains_key(TF_STATIC_TOPIC) => {
+                bases.add_tf(&m);
+            }
             (t, Payload::Pose(m)) => {
                 for role in roles.get(t).into_iter().flatten() {
                     let stamp = m.header.stamp.as_nanos();
                     match role {
-                        Role::Ee(arm) => {
-                            if let Some(p) =
-                                inputs.take_pose(&mut ctl, ee_input(arm), &m.pose, stamp, now)
-                            {
-                                inputs.obs.ee.insert(arm.clone(), p);
+                        Role::Ee(arm) => match bases.resolve(arm, &m.header.frame_id) {
+                            Ok(r) => {
+                                refused_bases.remove(arm);
+                                if let Some(p) = inputs.take_pose(
+                                    &mut ctl,
+                                    ee_input(arm),
+                                    &m.pose,
+                                    stamp,
+                                    now,
+                                    &r.base,
+                                ) {
+                                    inputs.obs.ee.insert(arm.clone(), p);
+                                    bases.remember(arm, r);
+                                    let e = ee_stamp.entry(arm.clone()).or_insert(stamp);
+                                    *e = (*e).max(stamp);
+                                }
                             }
-                        }
+                            Err(problem) => {
+                                inputs.refused += 1;
+                                if refused_bases.insert(arm.clone(), problem.clone()).is_none() {
+                                    tracing::warn!("{problem}");
+                                }
+                            }
+                        },
                         Role::Object(name, None) => {
-                            if let Some(p) =
-                                inputs.take_pose(&mut ctl, frame_input(name), &m.pose, stamp, now)
-                            {
+                            if let Some(p) = inputs.take_pose(
+                                &mut ctl,
+                                frame_input(name),
+                                &m.pose,
+                                stamp,
+                                now,
+                                &Pose::identity(),
+                            ) {
                                 inputs.obs.frames.insert(name.clone(), p);
                             }
                         }
@@ -280,9 +391,14 @@ pub fn run(
                             && parent.as_ref().is_none_or(|p| &tr.header.frame_id == p)
                     }) {
                         let stamp = tr.header.stamp.as_nanos();
-                        if let Some(p) =
-                            inputs.take_pose(&mut ctl, frame_input(name), &tr.transform, stamp, now)
-                        {
+                        if let Some(p) = inputs.take_pose(
+                            &mut ctl,
+                            frame_input(name),
+                            &tr.transform,
+                            stamp,
+                            now,
+                            &Pose::identity(),
+                        ) {
                             inputs.obs.frames.insert(name.clone(), p);
                         }
                     }
@@ -307,104 +423,195 @@ pub fn run(
             }
         }
 
-        // Control.
-        let tick = ctl.tick(now, dt, &inputs.obs);
-        let stamp = wall_now_ns();
-        if !matches!(tick.output.status, Status::Idle) {
-            for (arm, out) in &tick.output.arms {
-                let Some(topics) = plan.commands.get(arm) else {
-                    continue;
-                };
-                let send = |topic: &str, m: Payload| {
-                    if let Err(e) = publisher.publish(topic, m) {
-                        tracing::debug!(%topic, error = %e, "publish failed");
+        // Whether a control period is due: every period of wall time, or each time the
+        // simulated clock has advanced by one (to within 1 µs of rounding).
+        let (due, dt_now, clock_problem) = if spec.use_sim_time {
+            match (clock.now_ns, clock.advanced) {
+                (None, _) | (_, None) => (
+                    false,
+                    dt,
+                    Some(format!(
+                        "holding: no {CLOCK_TOPIC} yet (--use-sim-time: nothing moves until a simulator publishes rosgraph_msgs/msg/Clock)"
+                    )),
+                ),
+                (Some(ns), Some(at)) => {
+                    let stalled = at.elapsed();
+                    let problem = (stalled > clock_timeout).then(|| {
+                        format!(
+                            "holding: {CLOCK_TOPIC} stopped {:.2} s ago (wall time)",
+                            stalled.as_secs_f64()
+                        )
+                    });
+                    // The arms' poses of this step are published with the clock: wait for
+                    // them briefly (20 ms of wall time), so what a period sees does not
+                    // depend on which message the machine happened to deliver first.
+                    let poses_in = plan
+                        .commands
+                        .keys()
+                        .all(|arm| ee_stamp.get(arm).is_some_and(|s| *s >= ns - period_ns / 2))
+                        || stalled > Duration::from_millis(20);
+                    match clock.last_tick_ns {
+                        None => (poses_in, dt, problem),
+                        Some(last) if ns - last >= period_ns - 1_000 => (
+                            poses_in,
+                            ((ns - last) as f64 * 1e-9).min(10.0 * dt),
+                            problem,
+                        ),
+                        Some(_) => (false, dt, problem),
                     }
-                };
-                send(
-                    &topics.target_pose,
-                    Payload::Pose(PoseStamped {
-                        header: Header::new(stamp, &world),
-                        pose: RosPose::from_pose(&out.setpoint),
-                    }),
-                );
-                send(
-                    &topics.gripper,
-                    Payload::Float(Float64 { data: out.gripper }),
-                );
-                if let Some(t) = &topics.twist {
-                    let (lin, ang) = last_setpoint.get(arm).map_or(
-                        (nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros()),
-                        |prev| {
-                            (
-                                (out.setpoint.translation.vector - prev.translation.vector) / dt,
-                                (out.setpoint.rotation * prev.rotation.inverse()).scaled_axis()
-                                    / dt,
-                            )
-                        },
-                    );
-                    let v = |v: nalgebra::Vector3<f64>| Vector3 {
-                        x: v.x,
-                        y: v.y,
-                        z: v.z,
-                    };
-                    send(
-                        t,
-                        Payload::Twist(TwistStamped {
-                            header: Header::new(stamp, &world),
-                            linear: v(lin),
-                            angular: v(ang),
-                        }),
-                    );
                 }
-                last_setpoint.insert(arm.clone(), out.setpoint);
             }
-            if let Some(cmds) = &tick.policy {
-                for (arm, c) in cmds {
-                    let Some(t) = plan.commands.get(arm).and_then(|c| c.covariance.as_ref()) else {
+        } else {
+            (true, dt, None)
+        };
+
+        // Control.
+        let mut tick_status = None;
+        if due {
+            if spec.use_sim_time {
+                clock.last_tick_ns = clock.now_ns;
+            }
+            let tick = ctl.tick(now, dt_now, &inputs.obs);
+            let stamp = match (spec.use_sim_time, clock.now_ns) {
+                (true, Some(ns)) => ns,
+                _ => wall_now_ns(),
+            };
+            if !matches!(tick.output.status, Status::Idle) {
+                for (arm, out) in &tick.output.arms {
+                    let Some(topics) = plan.commands.get(arm) else {
                         continue;
                     };
-                    let cov = &c.fused.cov;
-                    let data: Vec<f64> = (0..6)
-                        .flat_map(|r| (0..6).map(move |col| cov[(r, col)]))
-                        .collect();
-                    if let Err(e) = publisher.publish(
-                        t,
-                        Payload::FloatArray(Float64MultiArray::matrix(6, 6, data)),
-                    ) {
-                        tracing::debug!(topic = %t, error = %e, "publish failed");
+                    let send = |topic: &str, m: Payload| {
+                        if let Err(e) = publisher.publish(topic, m) {
+                            tracing::debug!(%topic, error = %e, "publish failed");
+                        }
+                    };
+                    // In the frame the arm's poses arrive in: its base frame for franka_ros2.
+                    let (frame, target) = bases.to_command(arm, &out.setpoint);
+                    send(
+                        &topics.target_pose,
+                        Payload::Pose(PoseStamped {
+                            header: Header::new(stamp, &frame),
+                            pose: RosPose::from_pose(&target),
+                        }),
+                    );
+                    send(
+                        &topics.gripper,
+                        Payload::Float(Float64 { data: out.gripper }),
+                    );
+                    if let Some(t) = &topics.twist {
+                        let (lin, ang) = last_setpoint.get(arm).map_or(
+                            (nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros()),
+                            |prev| {
+                                (
+                                    (out.setpoint.translation.vector - prev.translation.vector)
+                                        / dt_now,
+                                    (out.setpoint.rotation * prev.rotation.inverse()).scaled_axis()
+                                        / dt_now,
+                                )
+                            },
+                        );
+                        let (lin, ang) = bases.velocity_to_command(arm, &lin, &ang);
+                        let v = |v: nalgebra::Vector3<f64>| Vector3 {
+                            x: v.x,
+                            y: v.y,
+                            z: v.z,
+                        };
+                        send(
+                            t,
+                            Payload::Twist(TwistStamped {
+                                header: Header::new(stamp, &frame),
+                                linear: v(lin),
+                                angular: v(ang),
+                            }),
+                        );
+                    }
+                    last_setpoint.insert(arm.clone(), out.setpoint);
+                }
+                if let Some(cmds) = &tick.policy {
+                    for (arm, c) in cmds {
+                        let Some(t) = plan.commands.get(arm).and_then(|c| c.covariance.as_ref())
+                        else {
+                            continue;
+                        };
+                        let cov = &c.fused.cov;
+                        let data: Vec<f64> = (0..6)
+                            .flat_map(|r| (0..6).map(move |col| cov[(r, col)]))
+                            .collect();
+                        if let Err(e) = publisher.publish(
+                            t,
+                            Payload::FloatArray(Float64MultiArray::matrix(6, 6, data)),
+                        ) {
+                            tracing::debug!(topic = %t, error = %e, "publish failed");
+                        }
                     }
                 }
             }
+            if spec.use_sim_time {
+                // A clocked loop has no deadline to miss: only the policy's time counts.
+                timing.record(Duration::ZERO, tick.policy_time, period, false);
+            } else {
+                let missed = Instant::now() > deadline + period;
+                timing.record(woke - deadline, tick.policy_time, period, missed);
+            }
+            let moving = tick.output.status.moving_allowed();
+            last_state = if ctl.awaiting_scene(now) {
+                format!(
+                    "{} (waiting for every input from the new scene)",
+                    tick.output.status
+                )
+            } else {
+                tick.output.status.to_string()
+            };
+            tick_status = Some((
+                moving,
+                tick.output
+                    .arms
+                    .iter()
+                    .filter(|(_, o)| o.clamped)
+                    .map(|(a, _)| a.clone())
+                    .collect::<Vec<_>>(),
+            ));
         }
-        let missed = Instant::now() > deadline + period;
-        timing.record(woke - deadline, tick.policy_time, period, missed);
 
-        let done = control.is_cancelled() || spec.duration_s.is_some_and(|d| now >= d);
-        if now >= next_status || done {
-            next_status = now + spec.status_every_s;
+        let run_s = if spec.use_sim_time { now } else { wall_s };
+        let done = control.is_cancelled() || spec.duration_s.is_some_and(|d| run_s >= d);
+        if wall_s >= next_status || done {
+            next_status = wall_s + spec.status_every_s;
+            let (moving, clamped) = match (&clock_problem, tick_status) {
+                (Some(_), _) => (false, Vec::new()),
+                (None, Some(t)) => t,
+                (None, None) => (
+                    last_status
+                        .as_ref()
+                        .is_some_and(|s: &DeployStatus| s.moving),
+                    Vec::new(),
+                ),
+            };
+            let state = match &clock_problem {
+                Some(p) => p.clone(),
+                None if last_state.is_empty() => "starting".to_string(),
+                None => last_state.clone(),
+            };
             let status = DeployStatus {
-                t_s: now,
-                state: if ctl.awaiting_scene(now) {
-                    format!(
-                        "{} (waiting for every input from the new scene)",
-                        tick.output.status
-                    )
-                } else {
-                    tick.output.status.to_string()
-                },
-                moving: tick.output.status.moving_allowed(),
-                arms: ctl.phases(tick.output.status.moving_allowed()),
+                t_s: run_s,
+                state,
+                moving,
+                arms: ctl.phases(moving),
                 timing: timing.summary(),
                 jumps_followed: ctl.safety().jumps_followed(),
                 scene_resets,
                 refused_inputs: inputs.refused,
                 finished: ctl.finished(),
-                clamped: tick
-                    .output
-                    .arms
-                    .iter()
-                    .filter(|(_, o)| o.clamped)
-                    .map(|(a, _)| a.clone())
+                clamped,
+                bases: plan
+                    .commands
+                    .keys()
+                    .map(|arm| match (refused_bases.get(arm), bases.resolved(arm)) {
+                        (Some(problem), _) => problem.clone(),
+                        (None, Some(r)) => format!("{arm}: {} ({})", r.frame, r.source),
+                        (None, None) => format!("{arm}: no pose yet"),
+                    })
                     .collect(),
             };
             if let Ok(json) = serde_json::to_string(&status)

@@ -11,7 +11,9 @@ use dynamac_recorder::msg::{
     Header, JointState, MsgType, PoseStamped, RosPose, StringMsg, TfMessage, TransformStamped,
 };
 use dynamac_recorder::writer::wall_now_ns;
-use dynamac_recorder::{GROUND_TRUTH_TOPIC, ObjectSource, TopicMap};
+use dynamac_recorder::{
+    EPISODE_TOPIC, EpisodeMarker, GROUND_TRUTH_TOPIC, MarkerEvent, ObjectSource, TopicMap,
+};
 
 use crate::{Error, Result};
 
@@ -128,7 +130,10 @@ pub fn run(
             (t, ty, fast)
         })
         .collect();
-    let publisher = TopicPublisher::new(dds, "dynamac_sim_robot", &pub_topics)?;
+    let mut all_topics = pub_topics.clone();
+    // The demonstrations' start and end, as a foot pedal marks them (reliable).
+    all_topics.push((EPISODE_TOPIC.into(), MsgType::String, false));
+    let publisher = TopicPublisher::new(dds, "dynamac_sim_robot", &all_topics)?;
     let mut out = Publisher {
         publisher: &publisher,
         per_topic: BTreeMap::new(),
@@ -143,7 +148,7 @@ pub fn run(
             hold_s: 2.0 * spec.hold_s,
             topics: pub_topics.len(),
         });
-        play(demo, &topics, spec, control, &mut out);
+        play(k, demo, &topics, spec, control, &mut out);
         if control.is_cancelled() {
             break;
         }
@@ -235,8 +240,11 @@ impl Publisher<'_> {
     }
 }
 
-/// Plays one demonstration in real time, holding its first and last pose for `hold_s`.
+/// Plays one demonstration in real time, holding its first and last pose for `hold_s`, between
+/// a start marker stamped at its first message and an end marker stamped at its last, on
+/// [`EPISODE_TOPIC`].
 fn play(
+    index: usize,
     demo: &Demonstration,
     topics: &TopicMap,
     spec: &SimRobotSpec,
@@ -266,6 +274,18 @@ fn play(
         Some((topic.clone(), StringMsg { data }))
     });
     let once_a_second = (1.0 / arm_dt).round().max(1.0) as usize;
+    let marker = |event, stamp_ns| {
+        Payload::Text(StringMsg {
+            data: EpisodeMarker {
+                event,
+                episode: index as u64,
+                stamp_ns,
+            }
+            .to_json(),
+        })
+    };
+    out.send(EPISODE_TOPIC, marker(MarkerEvent::Start, wall0));
+    let mut last_stamp = wall0;
     for i in 0..steps {
         if control.is_cancelled() {
             return;
@@ -282,6 +302,7 @@ fn play(
         // Demonstration time (simulated seconds), clamped during the holds.
         let td = (lo + i as f64 * arm_dt - spec.hold_s).clamp(lo, hi);
         let stamp = wall0 + (i as f64 * arm_dt * 1e9) as i64;
+        last_stamp = stamp;
         for (arm, track) in &demo.arms {
             out.arm_state(
                 topics,
@@ -291,10 +312,13 @@ fn play(
                 track.gripper.sample(td),
             );
         }
-        if i % object_every == 0 {
+        // Objects at 100 Hz, and at the last step, so every topic has a message stamped
+        // at the end marker.
+        if i % object_every == 0 || i + 1 == steps {
             for (name, track) in &demo.frames {
                 out.object(topics, name, stamp, &track.sample(td));
             }
         }
     }
+    out.send(EPISODE_TOPIC, marker(MarkerEvent::End, last_stamp));
 }
