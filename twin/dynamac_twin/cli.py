@@ -86,10 +86,17 @@ def rehearse(t: Task, seed: int, k: int, attempts: int = 8) -> int | None:
     return None
 
 
-def wait_for_recorder(lab: Lab, timeout: float) -> bool:
-    """Publishes the idle lab in real time until something subscribes to the episode
-    markers (the recorder), then 1 s more so it sees every topic alive."""
+def wait_for_recorder(lab: Lab, timeout: float, settle: float = 3.0) -> bool:
+    """Publishes the idle lab in real time until a recorder subscribes to the markers and to
+    every topic it records, then `settle` seconds more, so it has seen every topic alive and
+    is waiting for a start before the first one comes (a reliable marker sent before the
+    other side has matched its writer can be lost)."""
     assert lab.node is not None
+    topics = [EPISODE_TOPIC] + [f"/objects/{o}/pose" for o in lab.task.tracked
+                                if o in lab.world.objects or o in lab.task.tracked]
+    for arm in lab.arms:
+        topics += [f"/{arm}/franka_robot_state_broadcaster/current_pose",
+                   f"/{arm}/franka_gripper/joint_states"]
     deadline = time.monotonic() + timeout
     pacer = Pacer(1.0)
     seen_at = None
@@ -97,9 +104,9 @@ def wait_for_recorder(lab: Lab, timeout: float) -> bool:
         lab.world.step(lab.world.substeps)
         lab.publish()
         pacer.wait(lab.t)
-        if seen_at is None and lab.node.matched_subscriptions(EPISODE_TOPIC):
+        if seen_at is None and all(lab.node.matched_subscriptions(t) for t in topics):
             seen_at = lab.t
-        if seen_at is not None and lab.t - seen_at >= 1.0:
+        if seen_at is not None and lab.t - seen_at >= settle:
             return True
     return False
 
