@@ -662,18 +662,17 @@ impl Editor {
     }
 
     /// Checks the edited annotations against the dataset and, only if they fit, replaces the
-    /// file (written beside it, then renamed, so a crash leaves the old or the new file).
+    /// file through [`dynamac_core::write_atomic`] (a crash or a power cut leaves the old or
+    /// the new file, never a part: a person's decisions are the one thing training cannot
+    /// recompute).
     pub fn save(&self, ctx: &DatasetContext) -> Result<Resolved, AnnotationError> {
         let text = self.text();
         let resolved = resolve(&self.path, &text, ctx)?;
-        let tmp = self.path.with_extension("toml.tmp");
-        let fail = |e: std::io::Error| AnnotationError {
+        dynamac_core::write_atomic(&self.path, text.as_bytes()).map_err(|e| AnnotationError {
             path: self.path.clone(),
             line: None,
             problem: format!("writing: {e}"),
-        };
-        std::fs::write(&tmp, &text).map_err(fail)?;
-        std::fs::rename(&tmp, &self.path).map_err(fail)?;
+        })?;
         Ok(resolved)
     }
 }

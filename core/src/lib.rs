@@ -9,10 +9,12 @@
 //!   Gaussian into the world (eq. 2) and the Gauss–Newton product of experts (eq. 3).
 //! * [`control`] — progress reports and cancellation for long calls.
 //! * [`demo`] — demonstrations and datasets, validated and resampled to the control rate.
+//! * [`atomic`] — [`write_atomic`], the one way any crate replaces a file.
 //!
-//! The crate does no I/O beyond serde derives, so a robot can link it alone.
+//! The crate does no other I/O beyond serde derives, so a robot can link it alone.
 #![warn(missing_docs)]
 
+pub mod atomic;
 pub mod control;
 pub mod demo;
 pub mod error;
@@ -20,6 +22,7 @@ pub mod gaussian;
 pub mod pose;
 pub mod quat;
 
+pub use atomic::{WriteError, write_atomic};
 pub use control::{Cancel, Control};
 pub use demo::{
     ArmTrack, Dataset, Demonstration, GraspInterval, GroundTruth, PoseTrack, ScalarTrack,

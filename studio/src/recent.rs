@@ -14,7 +14,7 @@ pub fn load(file: &Path) -> Vec<PathBuf> {
         .unwrap_or_default()
 }
 
-/// Writes the list (atomically: beside the file, then renamed).
+/// Writes the list through [`dynamac_core::write_atomic`].
 pub fn save(file: &Path, recent: &[PathBuf]) -> Result<(), String> {
     if let Some(dir) = file.parent() {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -23,9 +23,7 @@ pub fn save(file: &Path, recent: &[PathBuf]) -> Result<(), String> {
         .iter()
         .map(|p| format!("{}\n", p.display()))
         .collect();
-    let tmp = file.with_extension("tmp");
-    std::fs::write(&tmp, text).map_err(|e| format!("{}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, file).map_err(|e| format!("{}: {e}", file.display()))
+    dynamac_core::write_atomic(file, text.as_bytes()).map_err(|e| e.to_string())
 }
 
 /// The default place of the list: `$XDG_CONFIG_HOME/dynamac/recent` or

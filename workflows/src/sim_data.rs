@@ -65,7 +65,8 @@ pub fn declare_task(dir: &DatasetDir, task: &dyn Task) -> Result<()> {
         what: "the task's declarations",
         problem: e.to_string(),
     })?;
-    std::fs::write(&path, text).map_err(|e| Error::io(path, "writing", e))
+    dynamac_core::write_atomic(&path, text.as_bytes())
+        .map_err(|e| Error::io(path, "writing", e.into()))
 }
 
 /// `n` scripted demonstrations of `task` (seed `seed`) written as a dataset at `dir`, with

@@ -104,9 +104,10 @@ pub fn run(a: Args) -> Result<()> {
     pb.finish_and_clear();
     let md = bench::to_markdown(&rows, &spec);
     let (csv_path, md_path) = (a.out.join("results.csv"), a.out.join("results.md"));
-    std::fs::write(&csv_path, bench::to_csv(&rows))
+    dynamac_core::write_atomic(&csv_path, bench::to_csv(&rows).as_bytes())
         .with_context(|| format!("writing {}", csv_path.display()))?;
-    std::fs::write(&md_path, &md).with_context(|| format!("writing {}", md_path.display()))?;
+    dynamac_core::write_atomic(&md_path, md.as_bytes())
+        .with_context(|| format!("writing {}", md_path.display()))?;
     print!("{md}");
     println!("\nwrote {} and {}", csv_path.display(), md_path.display());
     Ok(())

@@ -1,0 +1,139 @@
+//! The one way files are replaced: [`write_atomic`].
+//!
+//! The only I/O in this crate, and here because every crate that writes a file depends on
+//! `dynamac-core` (the trainer's model, the workflows' report, the annotator's
+//! `annotations.toml`, the recorder's `dataset.toml` and resample cache, the studio's recent
+//! list); `recorder` and `trainer` may not depend on each other, so no crate below this one
+//! reaches them all.
+//!
+//! Why each step: a rename alone is atomic to readers but not durable: after a power cut the
+//! file system may hold the new name with no data (the data never left the page cache), or
+//! the old name, since the rename itself sat in the folder's unsynced metadata. So the
+//! temporary file (in the same folder: a rename across file systems is a copy) is synced
+//! before the rename, and the folder after it.
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use thiserror::Error;
+
+/// Which step of [`write_atomic`] failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WriteStep {
+    /// Creating the temporary file beside the target.
+    CreateTemp,
+    /// Writing the bytes.
+    Write,
+    /// Syncing the temporary file.
+    SyncFile,
+    /// Renaming it over the target.
+    Rename,
+    /// Syncing the folder, so the rename survives.
+    SyncFolder,
+}
+
+impl WriteStep {
+    /// The step, for messages.
+    pub fn what(&self) -> &'static str {
+        match self {
+            WriteStep::CreateTemp => "creating a temporary file beside it",
+            WriteStep::Write => "writing",
+            WriteStep::SyncFile => "syncing the new contents",
+            WriteStep::Rename => "renaming the new file over it",
+            WriteStep::SyncFolder => "syncing its folder",
+        }
+    }
+}
+
+/// A failed replace-write: the target is untouched unless `step` is [`WriteStep::SyncFolder`]
+/// (then it holds the new contents, which may not survive a power cut).
+#[derive(Debug, Error)]
+#[error("{}: {}: {source}", .path.display(), .step.what())]
+pub struct WriteError {
+    /// The file being written.
+    pub path: PathBuf,
+    /// The step that failed.
+    pub step: WriteStep,
+    /// What the operating system said.
+    #[source]
+    pub source: std::io::Error,
+}
+
+impl From<WriteError> for std::io::Error {
+    fn from(e: WriteError) -> Self {
+        std::io::Error::new(e.source.kind(), e.to_string())
+    }
+}
+
+/// Replaces `path` with `bytes` so that a reader sees the old file or the new one, never a
+/// part, and the new one survives a power cut once this returns: a temporary file in the same
+/// folder, `sync_all` on it, a rename over `path`, then a sync of the folder.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
+    let fail = |step| {
+        move |source| WriteError {
+            path: path.to_path_buf(),
+            step,
+            source,
+        }
+    };
+    let folder = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let name = path
+        .file_name()
+        .map_or_else(|| "file".into(), |n| n.to_string_lossy());
+    let mut tmp = tempfile::Builder::new()
+        .prefix(&format!(".{name}."))
+        .suffix(".tmp")
+        .tempfile_in(folder)
+        .map_err(fail(WriteStep::CreateTemp))?;
+    tmp.write_all(bytes).map_err(fail(WriteStep::Write))?;
+    tmp.as_file()
+        .sync_all()
+        .map_err(fail(WriteStep::SyncFile))?;
+    tmp.persist(path)
+        .map_err(|e| fail(WriteStep::Rename)(e.error))?;
+    sync_folder(folder).map_err(fail(WriteStep::SyncFolder))
+}
+
+/// Makes a rename in `folder` durable (a no-op where folders cannot be opened as files).
+fn sync_folder(folder: &Path) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        std::fs::File::open(folder)?.sync_all()
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = folder;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn replaces_the_file_and_leaves_no_temporary_behind() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let path = dir.path().join("a.json");
+        write_atomic(&path, b"old").expect("first write");
+        write_atomic(&path, b"new").expect("second write");
+        assert_eq!(std::fs::read(&path).expect("read"), b"new");
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .expect("list")
+            .map(|e| e.expect("entry").file_name())
+            .collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("a.json")]);
+    }
+
+    #[test]
+    fn a_missing_folder_fails_at_the_temporary_file_and_names_the_target() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let path = dir.path().join("missing").join("a.json");
+        let e = write_atomic(&path, b"x").expect_err("no folder");
+        assert_eq!(e.step, WriteStep::CreateTemp);
+        assert_eq!(e.path, path);
+    }
+}
