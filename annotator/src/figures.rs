@@ -244,7 +244,7 @@ fn draw_link_panel<DB: DrawingBackend>(
                 pose.push((t, *mean, *std));
             }
         }
-        m_segments.push((f.linked, seg));
+        m_segments.push((f.linked(), seg));
     }
     let (lo, hi) = pose
         .iter()
@@ -406,14 +406,8 @@ fn draw_selection<DB: DrawingBackend>(
                 .frames
                 .iter()
                 .map(|f| {
-                    let mark = if f.overridden { " ✎" } else { "" };
-                    if f.linked {
-                        format!("{} (linked){mark}", f.name)
-                    } else if f.stale {
-                        format!("{} (stale){mark}", f.name)
-                    } else {
-                        format!("{}{mark}", f.name)
-                    }
+                    let mark = if f.by_human() { " ✎" } else { "" };
+                    format!("{}{mark}", f.name)
                 })
                 .collect();
             let n = names.len();
@@ -455,7 +449,7 @@ fn draw_selection<DB: DrawingBackend>(
                 .map_err(err)?;
             chart
                 .draw_series(skill.frames.iter().enumerate().map(|(i, f)| {
-                    let colour = if f.selected {
+                    let colour = if f.selected() {
                         NO_LINK.filled()
                     } else {
                         UNSELECTED.filled()
@@ -471,12 +465,13 @@ fn draw_selection<DB: DrawingBackend>(
                     bar
                 }))
                 .map_err(err)?;
-            // Each bar's ω right of it and clear of the τ_ω line; a linked frame says so.
+            // Each bar's ω right of it and clear of the τ_ω line, with the decision when ω
+            // alone did not make it; a linked frame says how it is linked.
             chart
                 .draw_series(skill.frames.iter().enumerate().map(|(i, f)| {
-                    if f.linked {
+                    if f.linked() {
                         return Text::new(
-                            "linked".to_string(),
+                            format!("{:#}", f.decision),
                             (0.02, SegmentValue::CenterOf(i)),
                             (FAMILY, 12).into_font().color(&LINK),
                         );
@@ -487,8 +482,13 @@ fn draw_selection<DB: DrawingBackend>(
                     } else {
                         x + 0.01
                     };
+                    let text = if f.decision.by_omega() {
+                        format!("{:.2}", f.omega)
+                    } else {
+                        format!("{:.2} · {:#}", f.omega, f.decision)
+                    };
                     Text::new(
-                        format!("{:.2}", f.omega),
+                        text,
                         (x, SegmentValue::CenterOf(i)),
                         (FAMILY, 11).into_font(),
                     )

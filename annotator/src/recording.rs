@@ -146,7 +146,7 @@ fn log_review(
                     )),
                 )
                 .map_err(failed)?;
-                for f in skill.frames.iter().filter(|f| f.linked) {
+                for f in skill.frames.iter().filter(|f| f.linked()) {
                     rec.log(
                         log.as_str(),
                         &rerun::TextLog::new(format!(
@@ -175,7 +175,7 @@ fn log_review(
                     }
                 }
                 rec.set_duration_secs(timeline, end);
-                for f in skill.frames.iter().filter(|f| f.linked) {
+                for f in skill.frames.iter().filter(|f| f.linked()) {
                     rec.log(
                         log.as_str(),
                         &rerun::TextLog::new(format!("link ends: {}", f.name)),

@@ -19,15 +19,17 @@ pub fn cause_code(c: BoundaryCause) -> char {
     }
 }
 
+/// A candidate's cell: `*` when selected, name, ω, and the decision's short form when
+/// anything but ω decided it (the decision's one `Display`, see `dynamac_trainer::decision`).
 fn frame_cell(f: &FrameReview) -> String {
     let mut s = format!("{} {:.2}", f.name, f.omega);
-    if f.selected {
+    if f.selected() {
         s.insert(0, '*');
     }
-    if f.stale {
-        s.push_str(" stale");
+    if !f.decision.by_omega() {
+        let _ = write!(s, " {:#}", f.decision);
     }
-    if f.overridden {
+    if f.by_human() && !f.decision.by_human() {
         s.push_str(" (human)");
     }
     s
@@ -79,23 +81,21 @@ impl fmt::Display for Review {
                     hi,
                     s.hand.describe()
                 )?;
-                for f in s.frames.iter().filter(|f| f.linked) {
+                for f in s.frames.iter().filter(|f| f.linked()) {
                     let how = match &f.evidence {
-                        Some(e) if e.persisted => "persists from the previous skill".to_string(),
                         Some(e) => format!(
-                            "co-motion in {:.0}% of demos, min M {:.4}",
+                            ": co-motion in {:.0}% of demos, min M {:.4}",
                             100.0 * e.co_motion_fraction,
                             e.min_m
                         ),
-                        None => "forced".to_string(),
+                        None => String::new(),
                     };
-                    let who = if f.overridden { " (human)" } else { "" };
-                    writeln!(out, "    linked {}{who}: {how}", f.name)?;
+                    writeln!(out, "    {} {:#}{how}", f.name, f.decision)?;
                 }
                 let cells: Vec<String> = s
                     .frames
                     .iter()
-                    .filter(|f| !f.linked)
+                    .filter(|f| !f.linked())
                     .map(frame_cell)
                     .collect();
                 writeln!(out, "    frames {}", cells.join(" · "))?;

@@ -153,7 +153,7 @@ fn judge_links(
                     frame: f.name.clone(),
                     held,
                     truth,
-                    linked: f.linked,
+                    linked: f.linked(),
                 });
             }
         }

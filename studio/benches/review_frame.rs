@@ -6,6 +6,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use dynamac_annotator::review::{ArmReview, Boundary, DemoBoundaries, Review};
 use dynamac_studio::{Screen, Studio, StudioOptions};
 use dynamac_trainer::FrameKind;
+use dynamac_trainer::decision::{Decision, Dropped, Linked, Selected};
 use dynamac_trainer::report::{FrameReport, SkillReport};
 use dynamac_trainer::segment::BoundaryCause;
 
@@ -51,13 +52,19 @@ fn review() -> Review {
                         local_mean: vec![0.0; STEPS],
                         local_std: vec![0.0; STEPS],
                         evidence: None,
-                        linked: f == 0,
                         omega: 1.0 / (f + 1) as f64,
-                        selected: f < 3,
-                        overridden: false,
-                        stale: false,
-                        relays: None,
-                        follows: None,
+                        decision: match f {
+                            0 => Decision::Linked(Linked::Analysis),
+                            1 | 2 => Decision::Selected(Selected::ByOmega {
+                                omega: 1.0 / (f + 1) as f64,
+                                tau: 0.1,
+                            }),
+                            _ => Decision::Dropped(Dropped::BelowTau {
+                                omega: 1.0 / (f + 1) as f64,
+                                tau: 0.1,
+                            }),
+                        },
+                        history: Vec::new(),
                         same_as: Vec::new(),
                         shared_by: 1,
                     })

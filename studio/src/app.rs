@@ -263,6 +263,8 @@ impl Studio {
                     self.review = ReviewState::default();
                     self.train = TrainState::default();
                 }
+                // Read the saved model and report again (they may have changed on disk).
+                self.train.saved = None;
                 self.review.pending = true;
                 self.recent.retain(|r| r != &path);
                 self.recent.insert(0, path);

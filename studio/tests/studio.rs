@@ -132,6 +132,7 @@ fn train_then_export_writes_a_model_that_loads() {
     let ds = sim_dataset(tmp.path(), "handover", 3);
     let mut h = studio(Some(ds.clone()), Screen::Train);
     settle(&mut h, Duration::from_secs(60));
+    h.get_by_label_contains("This dataset has no model yet");
     h.get_by_label("▶ Train").click();
     settle(&mut h, Duration::from_secs(120));
     h.get_by_label_contains("Report: task handover");
@@ -150,6 +151,11 @@ fn train_then_export_writes_a_model_that_loads() {
     h.get_by_label("▶ Train").click();
     settle(&mut h, Duration::from_secs(120));
     h.get_by_label_contains("Same decisions as the previous model");
+    // A new session on the dataset shows the saved model and its report before training.
+    let mut h = studio(Some(ds.clone()), Screen::Train);
+    settle(&mut h, Duration::from_secs(60));
+    h.get_by_label_contains("Saved model:");
+    h.get_by_label_contains("Its report (");
 }
 
 #[test]

@@ -76,7 +76,7 @@ fn copies_of_one_frame_count_once() {
             .find(|a| a.arm == arm)
             .and_then(|a| a.skills.get(skill))
             .and_then(|s| s.frames.iter().find(|f| f.name == frame))
-            .is_some_and(|f| f.selected)
+            .is_some_and(|f| f.selected())
     };
     assert!(selected("left", 1, "right_ee"), "{}", report.summary());
     assert!(selected("right", 0, "left_ee"), "{}", report.summary());

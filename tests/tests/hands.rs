@@ -108,7 +108,7 @@ fn store_bottle_drops_the_retreating_arm_as_a_frame() {
         .flat_map(|s| {
             s.frames
                 .iter()
-                .filter(|f| f.stale)
+                .filter(|f| f.decision.stale().is_some())
                 .map(move |f| (s.index, f.name.as_str()))
         })
         .collect();

@@ -66,16 +66,16 @@ fn tally(cfg: &TrainConfig) -> (Tally, Vec<String>) {
                         100.0 * ev.sustained_fraction,
                         100.0 * ev.frame_moving_fraction,
                         100.0 * ev.co_motion_fraction,
-                        f.linked
+                        f.linked()
                     ));
                     if fr.iter().all(|h| *h >= 0.8) {
-                        if f.linked {
+                        if f.linked() {
                             t.true_pos += 1
                         } else {
                             t.false_neg.push(tag)
                         }
                     } else if fr.iter().all(|h| *h <= 0.2) {
-                        if f.linked {
+                        if f.linked() {
                             t.false_pos.push(tag)
                         } else {
                             t.true_neg += 1

@@ -11,6 +11,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use dynamac_core::Control;
+use dynamac_trainer::decision::Stale;
 use dynamac_trainer::stream::BaseConfig;
 use dynamac_trainer::{Model, Observation, Policy, PolicyOptions};
 use dynamac_workflows::{dataset, training};
@@ -85,7 +86,11 @@ fn version_1_files_load_and_step_as_before() {
                     ef.shared_by = nf.shared_by;
                     changes.0 += 1;
                 }
-                if (rf.relays.is_some() || rf.follows.is_some()) && ef.selected {
+                if matches!(
+                    rf.decision.stale(),
+                    Some(Stale::Relays { .. } | Stale::Follows { .. })
+                ) && ef.selected
+                {
                     ef.selected = false;
                     ef.steps.clear();
                     changes.1 += 1;

@@ -27,12 +27,17 @@ pub enum TrainError {
         source: GeometryError,
     },
     /// Demos disagree on their skill structure.
-    #[error("segmentation of arm `{arm}`: {problem}")]
+    #[error("segmentation of arm `{arm}`: {problem}{}", odd_demos(.odd, .names))]
     Segmentation {
         /// The arm being segmented.
         arm: String,
         /// What disagrees, and what to do about it.
         problem: String,
+        /// The demos that disagree with most of the others (indices in dataset order), so a
+        /// person knows which episodes to re-record or annotate.
+        odd: Vec<usize>,
+        /// The demos' names (their episode files) when known, else empty (`demo n`).
+        names: Vec<String>,
     },
     /// Numeric failure in geometry.
     #[error("geometry: {0}")]
@@ -69,6 +74,81 @@ pub enum TrainError {
     /// A Gaussian mixture (TAPAS-GMM) could not be fitted or evaluated.
     #[error("Gaussian mixture: {0}")]
     Gmm(String),
+    /// The assembled model fails the validation `Model::load` applies, so it would be saved
+    /// and then refused. A bug in training, never in the data: reported, not saved.
+    #[error("the trained model would not load: {source}")]
+    InvalidModel {
+        /// What the model file's validation reported.
+        #[source]
+        source: Box<ModelError>,
+    },
+}
+
+/// What is wrong with a training report (`docs/report-format.md`).
+#[derive(Debug, Error)]
+pub enum ReportError {
+    /// Not JSON, or not of the expected shape.
+    #[error("{origin}: not a DynaMAC training report: {problem}")]
+    Parse {
+        /// Where the text came from.
+        origin: String,
+        /// What serde reported.
+        problem: String,
+    },
+    /// Wrong `format` tag.
+    #[error("{origin}: field `format` is {found:?}, expected \"dynamac-report\"")]
+    Format {
+        /// Where the text came from.
+        origin: String,
+        /// The tag found.
+        found: String,
+    },
+    /// A version this build does not read (version 1 has no `version` field).
+    #[error(
+        "{origin}: training report version {found}, this build reads version {reads}: train again to see its decisions"
+    )]
+    Version {
+        /// Where the text came from.
+        origin: String,
+        /// The version in the report.
+        found: u32,
+        /// The version this build reads.
+        reads: u32,
+    },
+}
+
+/// `; odd: 0005.mcap, 0007.mcap` for [`TrainError::Segmentation`] (nothing without odd demos).
+fn odd_demos(odd: &[usize], names: &[String]) -> String {
+    if odd.is_empty() {
+        return String::new();
+    }
+    let named: Vec<String> = odd
+        .iter()
+        .map(|n| {
+            names
+                .get(*n)
+                .cloned()
+                .unwrap_or_else(|| format!("demo {n}"))
+        })
+        .collect();
+    format!("; odd: {}", named.join(", "))
+}
+
+impl TrainError {
+    /// The same error, naming demos by `names` (their episode files) where it names demos.
+    pub fn with_demo_names(self, names: &[String]) -> TrainError {
+        match self {
+            TrainError::Segmentation {
+                arm, problem, odd, ..
+            } => TrainError::Segmentation {
+                arm,
+                problem,
+                odd,
+                names: names.to_vec(),
+            },
+            other => other,
+        }
+    }
 }
 
 /// An override (`annotations.toml`) that names something the data does not have, or asks

@@ -11,7 +11,8 @@
 //!   end-effector is a candidate frame; no leader anywhere);
 //! * [`hand`] — what point a skill models (jaw variants, the carried object);
 //! * [`model`] — the versioned model file; [`policy`] — the runtime a robot links;
-//! * [`report`] — what training found, for review.
+//! * [`report`] — what training found, for review; [`decision`] — why each frame is in or
+//!   out of a skill, as one value.
 //!
 //! # Training, then running the model as a robot does
 //!
@@ -70,6 +71,7 @@
 #![warn(missing_docs)]
 
 pub mod config;
+pub mod decision;
 pub mod error;
 pub mod fit;
 pub mod gmm;
@@ -86,7 +88,8 @@ pub mod stream;
 pub mod symmetry;
 
 pub use config::{LinkConfig, LinkRule, Method, SegmentationConfig, TrainConfig};
-pub use error::{ModelError, OverrideError, PolicyError, TrainError};
+pub use decision::Decision;
+pub use error::{ModelError, OverrideError, PolicyError, ReportError, TrainError};
 pub use fit::{FitCache, candidate_names, train, train_cached, train_with};
 pub use model::{FrameKind, Model};
 pub use overrides::Overrides;

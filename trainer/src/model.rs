@@ -243,20 +243,21 @@ pub struct Model {
 }
 
 impl Model {
-    /// Writes the model as pretty JSON (write to a temporary file, then rename, so a robot never
-    /// reads half a model).
+    /// Writes the model as pretty JSON, after reading that very text back as [`Model::load`]
+    /// does (so a file that would be refused is never written), through
+    /// [`dynamac_core::write_atomic`] (a robot never reads half a model, and a power cut
+    /// leaves the old model or the new one).
     pub fn save(&self, path: &Path) -> Result<(), ModelError> {
         let p = path.display().to_string();
         let text = serde_json::to_string_pretty(self).map_err(|e| ModelError::Parse {
             path: p.clone(),
             source: e,
         })?;
-        let tmp = path.with_extension("json.tmp");
-        std::fs::write(&tmp, text).map_err(|e| ModelError::Io {
-            path: tmp.display().to_string(),
-            source: e,
-        })?;
-        std::fs::rename(&tmp, path).map_err(|e| ModelError::Io { path: p, source: e })
+        Model::from_json(&p, &text)?;
+        dynamac_core::write_atomic(path, text.as_bytes()).map_err(|e| ModelError::Io {
+            path: p,
+            source: e.into(),
+        })
     }
 
     /// Reads and validates a model file.

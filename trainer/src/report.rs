@@ -6,6 +6,8 @@ use std::fmt::Write as _;
 use serde::{Deserialize, Serialize};
 
 use crate::config::Method;
+use crate::decision::{Decision, Ruling};
+use crate::error::ReportError;
 use crate::links::LinkEvidence;
 use crate::model::FrameKind;
 
@@ -30,27 +32,15 @@ pub struct FrameReport {
     pub local_std: Vec<f64>,
     /// Link evidence (objects and the other arm only).
     pub evidence: Option<LinkEvidence>,
-    /// Final link decision.
-    pub linked: bool,
     /// Relative precision ω (0 for linked frames, which are not candidates).
     pub omega: f64,
-    /// Used by the policy.
-    pub selected: bool,
-    /// A human override decided `linked` or `selected`.
-    pub overridden: bool,
-    /// Another arm's frame deselected because that arm follows only its own virtual frames
-    /// where this skill ends (see `stale`).
-    #[serde(default)]
-    pub stale: bool,
-    /// For a stale other-arm frame that relayed an object: that object, which this skill
-    /// follows itself (see `stale::deselect_derived`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub relays: Option<String>,
-    /// For a stale frame that another arm moves while following this skill's own motion
-    /// (see `stale::deselect_followers`): what of this arm it follows (its end-effector, or
-    /// the object it carries).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub follows: Option<String>,
+    /// Why the frame is selected, linked or dropped: the verdict that set its state (see
+    /// `decision`).
+    pub decision: Decision,
+    /// The other stages' verdicts on this frame, in pipeline order: overruled, or agreeing
+    /// with the decision already in force.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub history: Vec<Decision>,
     /// The other candidates that are the same frame to the data in this skill (one fixed
     /// transform apart in every demo and step).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -59,6 +49,42 @@ pub struct FrameReport {
     /// `FrameModel::shared_by`).
     #[serde(default = "one")]
     pub shared_by: u32,
+}
+
+impl FrameReport {
+    /// Used by the policy.
+    pub fn selected(&self) -> bool {
+        matches!(self.decision, Decision::Selected(_))
+    }
+
+    /// Linked: moves with the end-effector, not a candidate.
+    pub fn linked(&self) -> bool {
+        matches!(self.decision, Decision::Linked(_))
+    }
+
+    /// Whether a human's override took part, as the decision or in its history.
+    pub fn by_human(&self) -> bool {
+        self.decision.by_human() || self.history.iter().any(Decision::by_human)
+    }
+
+    /// Every verdict on this frame in pipeline order, the decision among them.
+    pub fn verdicts(&self) -> Vec<&Decision> {
+        let mut all: Vec<&Decision> = self.history.iter().collect();
+        let at = all.partition_point(|h| h.stage() <= self.decision.stage());
+        all.insert(at, &self.decision);
+        all
+    }
+
+    /// A later stage's verdict on this frame (see [`Ruling::decide`]).
+    pub fn decide(&mut self, verdict: Decision) {
+        let mut r = Ruling {
+            decision: self.decision.clone(),
+            history: std::mem::take(&mut self.history),
+        };
+        r.decide(verdict);
+        self.decision = r.decision;
+        self.history = r.history;
+    }
 }
 
 /// One skill of one arm.
@@ -92,7 +118,7 @@ impl SkillReport {
     pub fn selected(&self) -> Vec<&str> {
         self.frames
             .iter()
-            .filter(|f| f.selected)
+            .filter(|f| f.selected())
             .map(|f| f.name.as_str())
             .collect()
     }
@@ -101,7 +127,7 @@ impl SkillReport {
     pub fn linked(&self) -> Vec<&str> {
         self.frames
             .iter()
-            .filter(|f| f.linked)
+            .filter(|f| f.linked())
             .map(|f| f.name.as_str())
             .collect()
     }
@@ -126,9 +152,25 @@ pub struct ArmReport {
     pub skills: Vec<SkillReport>,
 }
 
+/// Value of the report's `format` field.
+pub const REPORT_FORMAT: &str = "dynamac-report";
+
+/// Report version this build writes and reads.
+///
+/// Version 1 (no `format` or `version` field) said why a frame was in or out through the
+/// booleans `linked`, `selected`, `overridden`, `stale` and the options `relays`, `follows`;
+/// version 2 says it once, as each frame's `decision` with its `history`. A version-1 report
+/// cannot be turned into decisions faithfully (`overridden` does not say what a human
+/// decided), so it is refused with a request to train again.
+pub const REPORT_VERSION: u32 = 2;
+
 /// The whole training run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrainReport {
+    /// Always [`REPORT_FORMAT`] (version-1 reports have no such field).
+    pub format: String,
+    /// [`REPORT_VERSION`] when written by this build; a report without the field is version 1.
+    pub version: u32,
     /// Task name.
     pub task: String,
     /// Method or ablation.
@@ -149,8 +191,55 @@ impl TrainReport {
         self.arms.iter().find(|a| a.arm == name)
     }
 
-    /// A readable multi-line summary: per arm and skill, the span, links with their evidence
-    /// and the selected frames with ω.
+    /// The report as pretty JSON (`docs/report-format.md`).
+    pub fn to_json(&self) -> Result<String, ReportError> {
+        serde_json::to_string_pretty(self).map_err(|e| ReportError::Parse {
+            origin: "(serialising)".into(),
+            problem: e.to_string(),
+        })
+    }
+
+    /// Reads a report written by this build; `origin` names it in errors. A report without a
+    /// `version` is version 1 (see [`REPORT_VERSION`]) and is refused by version, before
+    /// serde would complain about a missing `decision`.
+    pub fn from_json(origin: &str, text: &str) -> Result<TrainReport, ReportError> {
+        let value: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| ReportError::Parse {
+                origin: origin.into(),
+                problem: e.to_string(),
+            })?;
+        let format = value.get("format").and_then(|v| v.as_str());
+        if format.is_some_and(|f| f != REPORT_FORMAT) {
+            return Err(ReportError::Format {
+                origin: origin.into(),
+                found: format.unwrap_or_default().into(),
+            });
+        }
+        let version = match value.get("version") {
+            None => 1,
+            Some(v) => v
+                .as_u64()
+                .and_then(|v| u32::try_from(v).ok())
+                .ok_or_else(|| ReportError::Parse {
+                    origin: origin.into(),
+                    problem: format!("`version` is {v}, not a version number"),
+                })?,
+        };
+        if version != REPORT_VERSION {
+            return Err(ReportError::Version {
+                origin: origin.into(),
+                found: version,
+                reads: REPORT_VERSION,
+            });
+        }
+        serde_json::from_value(value).map_err(|e| ReportError::Parse {
+            origin: origin.into(),
+            problem: e.to_string(),
+        })
+    }
+
+    /// A readable multi-line summary: per arm and skill, the span, then every frame with ω
+    /// and its decision (links with their evidence), and the selected frames.
     pub fn summary(&self) -> String {
         let mut s = String::new();
         let _ = writeln!(
@@ -180,50 +269,28 @@ impl TrainReport {
                     sk.hand.describe()
                 );
                 for f in &sk.frames {
-                    if f.linked {
-                        let ev = f.evidence.as_ref();
+                    let _ = writeln!(s, "    {:<18} {}", f.name, f.decision);
+                    if let (true, Some(e)) = (f.linked(), f.evidence.as_ref()) {
                         let _ = writeln!(
                             s,
-                            "    linked   {:<18} min M {:.4}, sustained {:.0}%, co-motion in {:.0}% of demos{}{}",
-                            f.name,
-                            ev.map_or(f64::NAN, |e| e.min_m),
-                            ev.map_or(0.0, |e| 100.0 * e.sustained_fraction),
-                            ev.map_or(0.0, |e| 100.0 * e.co_motion_fraction),
-                            if ev.is_some_and(|e| e.persisted) {
-                                ", held still: kept from the previous skill"
-                            } else {
-                                ""
-                            },
-                            if f.overridden { " (override)" } else { "" }
+                            "    {:<18}   min M {:.4}, sustained {:.0}%, co-motion in {:.0}% of demos",
+                            "",
+                            e.min_m,
+                            100.0 * e.sustained_fraction,
+                            100.0 * e.co_motion_fraction,
                         );
+                    }
+                    for h in &f.history {
+                        let _ = writeln!(s, "    {:<18}   (also {h})", "");
                     }
                 }
                 let sel: Vec<String> = sk
                     .frames
                     .iter()
-                    .filter(|f| f.selected)
+                    .filter(|f| f.selected())
                     .map(|f| format!("{} (ω {:.2})", f.name, f.omega))
                     .collect();
                 let _ = writeln!(s, "    selected {}", sel.join(", "));
-                for f in sk.frames.iter().filter(|f| f.stale) {
-                    let _ = match (&f.relays, &f.follows) {
-                        (_, Some(o)) => writeln!(
-                            s,
-                            "    stale    {:<18} (ω {:.2}): the arm moving it follows {o} here, on its way to a later goal",
-                            f.name, f.omega
-                        ),
-                        (Some(o), None) => writeln!(
-                            s,
-                            "    stale    {:<18} (ω {:.2}): that arm reaches for {o} here, which this skill follows itself",
-                            f.name, f.omega
-                        ),
-                        (None, None) => writeln!(
-                            s,
-                            "    stale    {:<18} (ω {:.2}): that arm follows only its own virtual frames here",
-                            f.name, f.omega
-                        ),
-                    };
-                }
             }
         }
         s

@@ -178,6 +178,22 @@ fn speed_minima(
     out
 }
 
+/// The demos whose count differs from the most common one (the first of equally common
+/// ones): the odd ones a person re-records or annotates.
+fn odd_ones(counts: &[usize]) -> Vec<usize> {
+    let common = counts
+        .iter()
+        .copied()
+        .max_by_key(|c| {
+            (
+                counts.iter().filter(|d| *d == c).count(),
+                std::cmp::Reverse(counts.iter().position(|d| d == c)),
+            )
+        })
+        .unwrap_or_default();
+    (0..counts.len()).filter(|n| counts[*n] != common).collect()
+}
+
 /// Segments one arm across all demos: gripper events first (they must agree in count across
 /// demos), then speed minima between them where every demo has the same number.
 pub fn segment_arm(
@@ -198,6 +214,8 @@ pub fn segment_arm(
                 "demos have different numbers of gripper open/close events {counts:?}; \
                  re-record the odd ones or set boundaries in annotations.toml"
             ),
+            odd: odd_ones(&counts),
+            names: Vec::new(),
         });
     }
     let min_gap = (cfg.min_skill_duration * rate_hz).ceil() as usize;
@@ -221,6 +239,8 @@ pub fn segment_arm(
             problem: format!(
                 "a gripper event falls too close to the start or end in some demos ({lens:?} boundaries)"
             ),
+            odd: odd_ones(&lens),
+            names: Vec::new(),
         });
     }
     if cfg.speed_minima {

@@ -23,6 +23,7 @@
 
 use dynamac_core::Demonstration;
 
+use crate::decision::{Decision, Dropped, Selected, Stale};
 use crate::model::{ArmModel, FrameKind, SkillModel};
 use crate::report::ArmReport;
 use crate::segment::skill_at;
@@ -50,13 +51,18 @@ struct OtherArmFrame<'a> {
     other: (&'a ArmModel, &'a ArmReport),
 }
 
-/// A human's decision on frame `j` of skill `k` outranks every stale rule.
+/// A human's pin on frame `j` of skill `k` outranks every stale rule. Only a pin: a link a
+/// human suppressed leaves the frame to selection like any other candidate, and to these
+/// rules after it.
 fn pinned(report: &ArmReport, k: usize, j: usize) -> bool {
     report
         .skills
         .get(k)
         .and_then(|s| s.frames.get(j))
-        .is_some_and(|r| r.overridden)
+        .is_some_and(|r| {
+            let pin = Decision::Selected(Selected::Pinned);
+            r.decision == pin || r.history.contains(&pin)
+        })
 }
 
 /// Every [`OtherArmFrame`] of every arm's skills, decided on the selection as fitted, so the
@@ -110,37 +116,48 @@ impl OtherArmFrame<'_> {
     }
 }
 
-/// Why a frame goes: the object a relay relayed, or what of ours a follower follows.
-#[derive(Debug, Clone, Default)]
-struct Why {
-    relays: Option<String>,
-    follows: Option<String>,
-}
-
-/// Deselects the frames `drops` names (arm, skill, frame, why) and marks them stale in the
-/// reports; returns how many.
+/// Deselects the frames `drops` names (arm, skill, frame, rule) and records the rule as
+/// their decision in the reports; returns how many.
+///
+/// A drop that would leave its skill with no selected frame is refused: a skill needs a
+/// stream to follow, and `Model::load` refuses a skill without one, so training would save a
+/// model it cannot load. The frame stays, with its selection as the decision.
 fn drop_frames(
     models: &mut [ArmModel],
     reports: &mut [ArmReport],
-    drops: Vec<(usize, usize, usize, Why)>,
+    drops: Vec<(usize, usize, usize, Stale)>,
 ) -> usize {
-    for (a, k, j, why) in &drops {
-        let f = &mut models[*a].skills[*k].frames[*j];
+    let mut dropped = 0;
+    for (a, k, j, rule) in drops {
+        let Some(skill) = models.get_mut(a).and_then(|m| m.skills.get_mut(k)) else {
+            continue;
+        };
+        if skill.frames.iter().filter(|f| f.selected).count() < 2 {
+            tracing::debug!(
+                arm = a,
+                skill = k,
+                frame = j,
+                ?rule,
+                "kept: the last selected frame of its skill"
+            );
+            continue;
+        }
+        let Some(f) = skill.frames.get_mut(j) else {
+            continue;
+        };
         f.selected = false;
         f.steps.clear();
         f.gmm = None;
-        if let Some(r) = reports[*a]
+        dropped += 1;
+        if let Some(r) = reports[a]
             .skills
-            .get_mut(*k)
-            .and_then(|s| s.frames.get_mut(*j))
+            .get_mut(k)
+            .and_then(|s| s.frames.get_mut(j))
         {
-            r.selected = false;
-            r.stale = true;
-            r.relays.clone_from(&why.relays);
-            r.follows.clone_from(&why.follows);
+            r.decide(Decision::Dropped(Dropped::Stale(rule)));
         }
     }
-    drops.len()
+    dropped
 }
 
 /// Deselects stale other-arm frames in every arm's skills (see the module docs); returns how
@@ -156,7 +173,7 @@ pub fn deselect(models: &mut [ArmModel], reports: &mut [ArmReport]) -> usize {
             has_live_source
                 && f.at_goal_in_most_demos(|n, x| follows_itself(f.other.0, f.other.1, n, x))
         })
-        .map(|f| (f.a, f.k, f.j, Why::default()))
+        .map(|f| (f.a, f.k, f.j, Stale::Snapshot))
         .collect();
     drop_frames(models, reports, drops)
 }
@@ -206,11 +223,10 @@ pub fn deselect_derived(models: &mut [ArmModel], reports: &mut [ArmReport]) -> u
                 .find(|o| {
                     f.at_goal_in_most_demos(|n, x| reaches_for(f.other.0, f.other.1, n, x, &o.name))
                 })?;
-            let why = Why {
-                relays: Some(relayed.name.clone()),
-                follows: None,
+            let rule = Stale::Relays {
+                object: relayed.name.clone(),
             };
-            Some((f.a, f.k, f.j, why))
+            Some((f.a, f.k, f.j, rule))
         })
         .collect();
     drop_frames(models, reports, drops)
@@ -327,15 +343,11 @@ pub fn deselect_followers(
                         })
                         .count();
                     if 2 * agree > report.boundaries.len() {
-                        let follows = match carried.first() {
+                        let frame = match carried.first() {
                             Some(o) => (*o).to_string(),
                             None => format!("{}_ee", model.name),
                         };
-                        let why = Why {
-                            relays: None,
-                            follows: Some(follows),
-                        };
-                        drops.push((a, k, j, why));
+                        drops.push((a, k, j, Stale::Follows { frame }));
                         break;
                     }
                 }

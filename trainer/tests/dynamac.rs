@@ -125,7 +125,7 @@ fn vanilla_dynamic_fusion_collapses_after_the_grasp_and_dynamac_does_not() {
         rep.arm("arm").expect("arm").skills[1]
             .frame("cube")
             .expect("cube")
-            .selected,
+            .selected(),
         "vanilla keeps the cube stream"
     );
     let (cube, goal) = scene(77);

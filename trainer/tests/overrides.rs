@@ -5,6 +5,7 @@
 mod common;
 
 use common::*;
+use dynamac_trainer::decision::{Decision, Dropped, Linked, Selected};
 use dynamac_trainer::overrides::{FrameOverride, LinkOverride};
 use dynamac_trainer::{Overrides, TrainConfig, train};
 
@@ -42,27 +43,43 @@ fn links_and_frames_follow_the_overrides() {
     let (model, report) = train(&ds, &cfg, &ov).unwrap();
     let arm = report.arm("arm").unwrap();
     let f = |k: usize, n: &str| arm.skills[k].frame(n).unwrap().clone();
-    assert!(
-        !f(1, "cube").linked && f(1, "cube").selected && f(1, "cube").overridden,
-        "suppressed link, pinned"
+    // The carried cube: link analysis linked it, the human suppressed that, ω gave its
+    // verdict, then the pin; every verdict is kept, in pipeline order, and the decision is
+    // the first that selected it.
+    let cube = f(1, "cube");
+    let v = cube.verdicts();
+    assert_eq!(v.len(), 4, "{cube:?}");
+    assert_eq!(v[0], &Decision::Linked(Linked::Analysis));
+    assert_eq!(v[1], &Decision::Unlinked);
+    assert_eq!(v[3], &Decision::Selected(Selected::Pinned));
+    match v[2] {
+        Decision::Selected(Selected::ByOmega { .. }) => assert_eq!(&cube.decision, v[2]),
+        Decision::Dropped(Dropped::BelowTau { .. }) => assert_eq!(&cube.decision, v[3]),
+        other => panic!("ω's verdict is {other:?}"),
+    }
+    assert_eq!(f(0, "goal").decision, Decision::Linked(Linked::Human));
+    assert_eq!(
+        f(1, "distractor").decision,
+        Decision::Selected(Selected::Pinned)
     );
+    // Excluded: the exclusion decides unless ω had already dropped the frame.
+    let goal = f(2, "goal");
+    let excluded = Decision::Dropped(Dropped::Excluded);
     assert!(
-        f(0, "goal").linked && !f(0, "goal").selected,
-        "forced link drops the frame"
-    );
-    assert!(f(1, "distractor").selected, "pinned");
-    assert!(
-        !f(2, "goal").selected && f(2, "goal").overridden,
-        "excluded"
+        goal.decision == excluded
+            || (matches!(goal.decision, Decision::Dropped(Dropped::BelowTau { .. }))
+                && goal.history == [excluded]),
+        "{goal:?}"
     );
     model.validate("overridden").unwrap();
     // Without overrides the analysis decides.
     let (_, plain) = train(&ds, &cfg, &Overrides::default()).unwrap();
-    assert!(
+    assert_eq!(
         plain.arm("arm").unwrap().skills[1]
             .frame("cube")
             .unwrap()
-            .linked
+            .decision,
+        Decision::Linked(Linked::Analysis)
     );
 }
 

@@ -91,6 +91,17 @@ fn gripper_events_settle_and_disagreeing_demos_are_named() {
     let e = segment_arm("left", &[&a, &b], 20.0, &SegmentationConfig::default()).unwrap_err();
     let msg = e.to_string();
     assert!(msg.contains("left") && msg.contains("[0, 1]"), "{msg}");
+    // With more demos, the odd one is the one that differs from most, named by its file.
+    let e = segment_arm("left", &[&a, &a, &b], 20.0, &SegmentationConfig::default()).unwrap_err();
+    let names: Vec<String> = ["0003.mcap", "0004.mcap", "0005.mcap"]
+        .map(String::from)
+        .into();
+    let e = e.with_demo_names(&names);
+    assert!(e.to_string().ends_with("; odd: 0005.mcap"), "{e}");
+    assert!(
+        matches!(&e, dynamac_trainer::TrainError::Segmentation { odd, .. } if odd == &[2]),
+        "{e:?}"
+    );
 }
 
 #[test]

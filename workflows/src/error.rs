@@ -22,6 +22,9 @@ pub enum Error {
     /// A model file is unusable.
     #[error(transparent)]
     Model(#[from] dynamac_trainer::ModelError),
+    /// A training report that cannot be read (an older version: train again).
+    #[error(transparent)]
+    Report(#[from] dynamac_trainer::ReportError),
     /// A trained model cannot run (the policy runtime refused it).
     #[error("building the policy runtime: {0}")]
     Policy(#[from] dynamac_trainer::PolicyError),

@@ -100,15 +100,57 @@ pub fn save_model(model: &Model, path: &Path) -> Result<()> {
     Ok(model.save(path)?)
 }
 
-/// Saves a training report as JSON (`docs/report-format.md`), creating its folder.
+/// Saves a training report as JSON (`docs/report-format.md`), creating its folder, through
+/// [`dynamac_core::write_atomic`] (the Train screen reads it back beside the model).
 pub fn save_report(report: &TrainReport, path: &Path) -> Result<()> {
     create_parent(path)?;
-    let text = serde_json::to_string_pretty(report).map_err(|e| Error::Serialise {
+    let text = report.to_json().map_err(|e| Error::Serialise {
         path: path.into(),
         what: "the training report",
         problem: e.to_string(),
     })?;
-    std::fs::write(path, text).map_err(|e| Error::io(path, "writing", e))
+    dynamac_core::write_atomic(path, text.as_bytes())
+        .map_err(|e| Error::io(path, "writing", e.into()))
+}
+
+/// What a dataset already has in `models/`: the model training saved for its task, and the
+/// report beside it, each as read (or why not).
+#[derive(Debug)]
+pub struct Saved {
+    /// `models/<task>.dynamac.json`.
+    pub model_path: PathBuf,
+    /// The model, or why it does not load.
+    pub model: Result<Model>,
+    /// `models/<task>.report.json`.
+    pub report_path: PathBuf,
+    /// The report (`None` when there is no file: `dynamac train` writes one with `--report`).
+    pub report: Option<Result<TrainReport>>,
+}
+
+/// The saved model and report of a loaded dataset, when it has a model file: what a front end
+/// shows before anything is trained in this session.
+pub fn saved(loaded: &Loaded) -> Option<Saved> {
+    let task = &loaded.dataset.task;
+    let model_path = crate::dataset::model_path(&loaded.dir, task);
+    if !model_path.exists() {
+        return None;
+    }
+    let model = Model::load(&model_path).map_err(Error::from);
+    let report_path = crate::dataset::report_path(&loaded.dir, task);
+    let report = report_path.exists().then(|| {
+        std::fs::read_to_string(&report_path)
+            .map_err(|e| Error::io(&report_path, "reading", e))
+            .and_then(|text| {
+                TrainReport::from_json(&report_path.display().to_string(), &text)
+                    .map_err(Error::from)
+            })
+    });
+    Some(Saved {
+        model_path,
+        model,
+        report_path,
+        report,
+    })
 }
 
 fn create_parent(path: &Path) -> Result<PathBuf> {

@@ -433,15 +433,6 @@ impl Studio {
         let mut decision: Option<(String, Decision)> = None;
         egui::Grid::new("frames").striped(true).num_columns(2).show(ui, |ui| {
             for f in &skill.frames {
-                let state = if f.linked {
-                    "linked"
-                } else if f.stale {
-                    "stale"
-                } else if f.selected {
-                    "selected"
-                } else {
-                    "not selected"
-                };
                 let name = RichText::new(&f.name).color(frame_color(&f.name));
                 let menu = ui.menu_button(name, |ui| {
                     for (label, d) in [
@@ -459,11 +450,13 @@ impl Studio {
                     }
                 });
                 menu.response.on_hover_text("Click to force or suppress a link, or to pin or exclude the frame (saved to annotations.toml)");
-                let mut text = format!("ω {:.2} · {state}", f.omega);
-                if f.overridden {
-                    text.push_str(" · by you");
+                // The decision in the words of the report's summary (its one `Display`); what
+                // else applied, on hover.
+                let label = ui.label(format!("ω {:.2} · {}", f.omega, f.decision));
+                if !f.history.is_empty() {
+                    let also: Vec<String> = f.history.iter().map(ToString::to_string).collect();
+                    label.on_hover_text(format!("also: {}", also.join("; ")));
                 }
-                ui.label(text);
                 ui.end_row();
             }
         });
@@ -685,7 +678,7 @@ impl Studio {
                     let (a, b) = sk.spans.get(demo).copied().unwrap_or((0.0, 0.0));
                     for f in &sk.frames {
                         let color = frame_color(&f.name);
-                        if f.linked {
+                        if f.linked() {
                             plot.span(
                                 Span::new(format!("{} linked", f.name), a..=b)
                                     .fill(color.gamma_multiply(0.12))
@@ -700,10 +693,10 @@ impl Studio {
                             .collect();
                         let pts = decimate::min_max(&pts, CURVE_POINTS);
                         let mut line = Line::new(f.name.clone(), PlotPoints::new(pts)).color(color);
-                        if f.linked {
+                        if f.linked() {
                             line = line.style(LineStyle::dashed_loose());
                         }
-                        if f.selected {
+                        if f.selected() {
                             line = line.width(2.5);
                         }
                         plot.line(line);
@@ -742,21 +735,14 @@ impl Studio {
             .enumerate()
             .map(|(j, f)| {
                 let c = frame_color(&f.name);
-                let fill = if f.selected {
+                let fill = if f.selected() {
                     c
                 } else {
                     c.gamma_multiply(0.35)
                 };
-                let state = if f.linked {
-                    "linked"
-                } else if f.selected {
-                    "selected"
-                } else {
-                    "not selected"
-                };
                 Bar::new(j as f64, f.omega)
                     .fill(fill)
-                    .name(format!("{} · {state}", f.name))
+                    .name(format!("{} · {:#}", f.name, f.decision))
             })
             .collect();
         let tau = self.review.tau_omega;

@@ -31,6 +31,9 @@ pub struct TrainState {
     /// The last result.
     pub result: Option<Trained>,
     previous: Option<ModelDescription>,
+    /// The open dataset's saved model and report, read once it is open (the inner `None`:
+    /// it has no model file).
+    pub(crate) saved: Option<Option<dynamac_workflows::training::Saved>>,
 }
 
 impl Studio {
@@ -162,7 +165,7 @@ impl Studio {
             progress_ui(ui, j);
         }
         let Some(t) = &self.train.result else {
-            ui.weak("No model trained yet in this session.");
+            self.saved_ui(ui);
             return;
         };
         ui.separator();
@@ -190,42 +193,103 @@ impl Studio {
             }
         }
         ui.separator();
-        egui::ScrollArea::vertical().show(ui, |ui| {
-            egui::Grid::new("report")
-                .striped(true)
-                .num_columns(6)
-                .show(ui, |ui| {
-                    for h in [
-                        "arm",
-                        "skill",
-                        "duration",
-                        "models",
-                        "selected (ω)",
-                        "linked",
-                    ] {
-                        ui.label(RichText::new(h).strong());
-                    }
-                    ui.end_row();
-                    for arm in &t.report.arms {
-                        for sk in &arm.skills {
-                            ui.label(&arm.arm);
-                            ui.label(sk.index.to_string());
-                            let d: Vec<f64> = sk.spans.iter().map(|(a, b)| b - a).collect();
-                            let mean = d.iter().sum::<f64>() / d.len().max(1) as f64;
-                            ui.label(format!("{mean:.2} s"));
-                            ui.label(sk.hand.describe());
-                            let sel: Vec<String> = sk
-                                .frames
-                                .iter()
-                                .filter(|f| f.selected)
-                                .map(|f| format!("{} ({:.2})", f.name, f.omega))
-                                .collect();
-                            ui.label(sel.join(", "));
-                            ui.label(sk.linked().join(", "));
-                            ui.end_row();
-                        }
-                    }
-                });
-        });
+        report_table(ui, &t.report);
     }
+
+    /// Before anything is trained in this session: the dataset's saved model and its report,
+    /// so a dataset that has a model does not look untrained.
+    fn saved_ui(&mut self, ui: &mut egui::Ui) {
+        let Some(o) = &self.open else {
+            ui.weak("Open a dataset to train it.");
+            return;
+        };
+        let saved = self
+            .train
+            .saved
+            .get_or_insert_with(|| dynamac_workflows::training::saved(&o.loaded));
+        let Some(s) = saved else {
+            ui.weak("This dataset has no model yet: ▶ Train makes one.");
+            return;
+        };
+        ui.separator();
+        match &s.model {
+            Ok(m) => {
+                let skills: usize = m.arms.iter().map(|a| a.skills.len()).sum();
+                ui.label(format!(
+                    "Saved model: {} ({}, {} arms, {skills} skills); ▶ Train trains again.",
+                    s.model_path.display(),
+                    m.created_by,
+                    m.arms.len()
+                ));
+            }
+            Err(e) => {
+                ui.colored_label(ui.visuals().error_fg_color, format!("Saved model: {e}"));
+            }
+        }
+        match &s.report {
+            Some(Ok(r)) => {
+                ui.label(format!(
+                    "Its report ({}): task {} · method {} · {} demos at {} Hz · fit {:.0} ms",
+                    s.report_path.display(),
+                    r.task,
+                    r.method.as_str(),
+                    r.n_demos,
+                    r.rate_hz,
+                    r.fit_ms
+                ));
+                ui.separator();
+                report_table(ui, r);
+            }
+            Some(Err(e)) => {
+                ui.colored_label(ui.visuals().warn_fg_color, format!("Its report: {e}"));
+            }
+            None => {
+                ui.weak(format!(
+                    "No report beside it ({}): ▶ Train shows one.",
+                    s.report_path.display()
+                ));
+            }
+        }
+    }
+}
+
+/// Per arm and skill: duration, what it models, the selected frames with ω, the links.
+fn report_table(ui: &mut egui::Ui, report: &TrainReport) {
+    egui::ScrollArea::vertical().show(ui, |ui| {
+        egui::Grid::new("report")
+            .striped(true)
+            .num_columns(6)
+            .show(ui, |ui| {
+                for h in [
+                    "arm",
+                    "skill",
+                    "duration",
+                    "models",
+                    "selected (ω)",
+                    "linked",
+                ] {
+                    ui.label(RichText::new(h).strong());
+                }
+                ui.end_row();
+                for arm in &report.arms {
+                    for sk in &arm.skills {
+                        ui.label(&arm.arm);
+                        ui.label(sk.index.to_string());
+                        let d: Vec<f64> = sk.spans.iter().map(|(a, b)| b - a).collect();
+                        let mean = d.iter().sum::<f64>() / d.len().max(1) as f64;
+                        ui.label(format!("{mean:.2} s"));
+                        ui.label(sk.hand.describe());
+                        let sel: Vec<String> = sk
+                            .frames
+                            .iter()
+                            .filter(|f| f.selected())
+                            .map(|f| format!("{} ({:.2})", f.name, f.omega))
+                            .collect();
+                        ui.label(sel.join(", "));
+                        ui.label(sk.linked().join(", "));
+                        ui.end_row();
+                    }
+                }
+            });
+    });
 }

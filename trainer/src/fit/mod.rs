@@ -204,7 +204,10 @@ fn fit<B: BasePolicy>(
         config: config.clone(),
         arms,
     };
+    check_loads(&model)?;
     let report = TrainReport {
+        format: crate::report::REPORT_FORMAT.into(),
+        version: crate::report::REPORT_VERSION,
         task: dataset.task.clone(),
         method: config.method,
         n_demos: demos.len(),
@@ -213,6 +216,18 @@ fn fit<B: BasePolicy>(
         fit_ms: start.elapsed().as_secs_f64() * 1e3,
     };
     Ok((model, report))
+}
+
+/// The invariant that a trained model loads: the assembled model passes the validation
+/// [`Model::load`] applies (every skill follows a frame, every selected frame has its steps,
+/// every number is in range), so training never hands out a model that `inspect` or a robot
+/// would refuse.
+fn check_loads(model: &Model) -> Result<(), TrainError> {
+    model
+        .validate("the trained model")
+        .map_err(|e| TrainError::InvalidModel {
+            source: Box::new(e),
+        })
 }
 
 /// One arm's `{t_k}` per demo, and where each interior boundary came from.
@@ -253,7 +268,8 @@ fn segment_arms(
                             &tracks,
                             config.rate_hz,
                             &config.segmentation,
-                        )?;
+                        )
+                        .map_err(|e| e.with_demo_names(&overrides.demo_names))?;
                         let c = segment::boundary_causes(&tracks, &b, &config.segmentation);
                         (b, c)
                     }

@@ -9,6 +9,7 @@ use rayon::prelude::*;
 use super::Hands;
 use super::candidates::{self, Candidate};
 use crate::config::TrainConfig;
+use crate::decision::{Decision, Dropped, Linked, Ruling, Selected};
 use crate::error::{OverrideError, TrainError};
 use crate::hand::{self, Hand};
 use crate::links::{self, LinkEvidence};
@@ -73,16 +74,22 @@ struct LinkDecision {
     m_curve: Vec<f64>,
     evidence: Option<LinkEvidence>,
     linked: bool,
-    /// A human forced or suppressed the link.
-    overridden: bool,
+    /// The verdicts of link analysis and of the human's link override, when they took a
+    /// position (`Linked` exactly when `linked`).
+    ruling: Option<Ruling>,
 }
 
 /// ω selection over a skill's candidates.
 struct Selection {
     omega: Vec<f64>,
-    selected: Vec<bool>,
-    /// A human pinned or excluded the frame.
-    overridden: Vec<bool>,
+    /// Per candidate, its decision so far (the stale passes may still drop it).
+    rulings: Vec<Ruling>,
+}
+
+impl Selection {
+    fn selected(&self, i: usize) -> bool {
+        matches!(self.rulings[i].decision, Decision::Selected(_))
+    }
 }
 
 /// Algorithm 1's loop over the skills of one arm. `tick` runs after each skill and may stop
@@ -291,12 +298,29 @@ fn analyse_links<B: BasePolicy, S: StreamModel + Sync>(
                 e.persisted = true;
             }
             let analysed = method.link_analysis() && evidence.as_ref().is_some_and(|e| e.linked);
+            let mut ruling = analysed.then(|| {
+                Ruling::new(Decision::Linked(
+                    if evidence.as_ref().is_some_and(|e| e.persisted) {
+                        Linked::Persisted
+                    } else {
+                        Linked::Analysis
+                    },
+                ))
+            });
             let forced = ctx.overrides.link(ctx.arm, skill.k, &c.name);
+            if let Some(f) = forced {
+                let verdict = if f {
+                    Decision::Linked(Linked::Human)
+                } else {
+                    Decision::Unlinked
+                };
+                ruling = Some(Ruling::then(ruling, verdict));
+            }
             LinkDecision {
                 m_curve,
                 evidence,
                 linked: forced.unwrap_or(analysed),
-                overridden: forced.is_some(),
+                ruling,
             }
         })
         .collect()
@@ -422,26 +446,58 @@ fn select_frames<B: BasePolicy, S: StreamModel>(
     for (p, i) in pool.iter().enumerate() {
         omega[*i] = w[p];
     }
-    let mut selected: Vec<bool> = (0..links.len())
-        .map(|i| !links[i].linked && (!cfg.method.selection() || omega[i] > cfg.tau_omega))
-        .collect();
-    let mut overridden = vec![false; links.len()];
-    for (i, c) in candidates.iter().enumerate() {
-        if let Some(s) = ctx.overrides.frame(arm, k, &c.name) {
-            if s && links[i].linked {
-                return Err(OverrideError::PinnedButLinked {
-                    arm: arm.into(),
-                    skill: k,
-                    frame: c.name.clone(),
-                }
-                .into());
+    let tau = cfg.tau_omega;
+    let mut rulings: Vec<Ruling> = links
+        .iter()
+        .enumerate()
+        .map(|(i, l)| match &l.ruling {
+            Some(r) if l.linked => r.clone(),
+            r => {
+                let verdict = if !cfg.method.selection() {
+                    Decision::Selected(Selected::Unfiltered)
+                } else if omega[i] > tau {
+                    Decision::Selected(Selected::ByOmega {
+                        omega: omega[i],
+                        tau,
+                    })
+                } else {
+                    Decision::Dropped(Dropped::BelowTau {
+                        omega: omega[i],
+                        tau,
+                    })
+                };
+                Ruling::then(r.clone(), verdict)
             }
-            selected[i] = s;
-            overridden[i] = true;
+        })
+        .collect();
+    for (i, c) in candidates.iter().enumerate() {
+        let Some(pin) = ctx.overrides.frame(arm, k, &c.name) else {
+            continue;
+        };
+        if pin && links[i].linked {
+            return Err(OverrideError::PinnedButLinked {
+                arm: arm.into(),
+                skill: k,
+                frame: c.name.clone(),
+            }
+            .into());
+        }
+        let verdict = if pin {
+            Decision::Selected(Selected::Pinned)
+        } else {
+            Decision::Dropped(Dropped::Excluded)
+        };
+        if links[i].linked {
+            // Excluding a linked frame changes nothing: it is not a candidate.
+            rulings[i].note(verdict);
+        } else {
+            rulings[i].decide(verdict);
         }
     }
-    if !selected.iter().any(|s| *s) {
+    let mut selection = Selection { omega, rulings };
+    if !(0..links.len()).any(|i| selection.selected(i)) {
         // Every skill needs at least one stream: fall back to the most precise candidate.
+        let omega = &selection.omega;
         let best = pool
             .iter()
             .copied()
@@ -450,13 +506,10 @@ fn select_frames<B: BasePolicy, S: StreamModel>(
                 arm: arm.into(),
                 skill: k,
             })?;
-        selected[best] = true;
+        let verdict = Decision::Selected(Selected::Fallback { omega: omega[best] });
+        selection.rulings[best].decide(verdict);
     }
-    Ok(Selection {
-        omega,
-        selected,
-        overridden,
-    })
+    Ok(selection)
 }
 
 /// The multi-stream skill policy on `S` (the selected frames' per-step Gaussians and the
@@ -474,8 +527,14 @@ fn assemble_skill<B: BasePolicy, S: StreamModel>(
     let same = same_frames(&streams);
     let mut frames = Vec::with_capacity(candidates.len());
     let mut frame_reports = Vec::with_capacity(candidates.len());
-    for (i, ((c, s), l)) in candidates.iter().zip(streams).zip(links).enumerate() {
-        let selected = selection.selected[i];
+    for (i, (((c, s), l), ruling)) in candidates
+        .iter()
+        .zip(streams)
+        .zip(links)
+        .zip(selection.rulings)
+        .enumerate()
+    {
+        let selected = matches!(ruling.decision, Decision::Selected(_));
         let steps = if selected {
             (0..skill.n_steps)
                 .map(|t| StepGaussian::from_gaussian(s.stream.marginal(t)))
@@ -491,13 +550,9 @@ fn assemble_skill<B: BasePolicy, S: StreamModel>(
             local_mean,
             local_std,
             evidence: l.evidence,
-            linked: l.linked,
             omega: selection.omega[i],
-            selected,
-            overridden: l.overridden || selection.overridden[i],
-            stale: false,
-            relays: None,
-            follows: None,
+            decision: ruling.decision,
+            history: ruling.history,
             same_as: same[i]
                 .iter()
                 .map(|j| candidates[*j].name.clone())
