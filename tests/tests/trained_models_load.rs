@@ -3,7 +3,7 @@
 //! most fragile), every model that training saves is accepted by `Model::load`, which is
 //! what `dynamac inspect` and a robot run.
 //!
-//! `DYNAMAC_LOAD_SEEDS=n` sweeps seeds `0..n` instead of the default four.
+//! `DYNAMAC_LOAD_SEEDS=n` sweeps seeds `0..n` instead of the default eight.
 
 use dynamac_trainer::{Method, Model, TrainError};
 use dynamac_workflows::evaluate::{self, Study};
@@ -14,7 +14,7 @@ fn seeds() -> Vec<u64> {
         .and_then(|s| s.parse::<u64>().ok())
     {
         Some(n) => (0..n).collect(),
-        None => vec![0, 7, 21, 42],
+        None => vec![0, 1, 2, 3, 7, 21, 42, 99],
     }
 }
 
@@ -62,6 +62,10 @@ fn every_saved_model_loads(n_demos: usize) -> usize {
             }
         }
     }
+    eprintln!(
+        "{n_demos} demos: {saved} models saved and loaded, {} datasets refused: {refused:#?}",
+        refused.len()
+    );
     assert!(
         unloadable.is_empty(),
         "models that do not load: {unloadable:#?}"

@@ -46,6 +46,7 @@ pub enum Decision {
 #[serde(tag = "by", rename_all = "snake_case")]
 pub enum Selected {
     /// ω above τ_ω (paper eq. 6).
+    #[serde(rename = "omega")]
     ByOmega {
         /// The frame's ω.
         omega: f64,
