@@ -336,18 +336,9 @@ fn approach(e: &Vector3<f64>, v: &Vector3<f64>, dt: f64, vmax: f64, amax: f64) -
     } else {
         Vector3::zeros()
     };
-    let mut change = desired - v;
-    let n = change.norm();
-    if n > h {
-        change *= h / n;
-    }
-    let mut next = v + change;
+    let change = (desired - v).cap_magnitude(h);
     // Only bites when the limits were lowered while moving: speed wins over acceleration.
-    let speed = next.norm();
-    if speed > vmax {
-        next *= vmax / speed;
-    }
-    Approach::Move(next)
+    Approach::Move((v + change).cap_magnitude(vmax))
 }
 
 /// One period of [`approach`] in the frame moving with the target at `v_target`: the error
@@ -376,11 +367,13 @@ fn moving_approach(
         Approach::Move(u) => (u, false),
     };
     let wanted = v_target + u;
+    // Not `v + (wanted - v).cap_magnitude(h)`: under the limit that is not bit-equal to
+    // `wanted`, and `kept` below asks whether the limits left `wanted` alone.
     let mut next = wanted;
     let change = next - v;
     let h = amax * dt;
     if change.norm() > h {
-        next = v + change * (h / change.norm());
+        next = v + change.cap_magnitude(h);
     }
     next = next.cap_magnitude(vmax);
     let kept = (next - wanted).norm() <= 1e-12 * (1.0 + wanted.norm());

@@ -127,8 +127,8 @@ impl Arm {
         let from = self.reference();
         let ff_lin = (target.translation.vector - from.translation.vector) / period;
         let ff_ang = (target.rotation * from.rotation.inverse()).scaled_axis() / period;
-        self.ff_lin = cap(ff_lin, limits.max_speed);
-        self.ff_ang = cap(ff_ang, limits.max_ang_speed);
+        self.ff_lin = ff_lin.cap_magnitude(limits.max_speed);
+        self.ff_ang = ff_ang.cap_magnitude(limits.max_ang_speed);
         self.ref_from = from;
         self.ref_to = target;
         self.ref_elapsed = 0.0;
@@ -146,21 +146,16 @@ impl Arm {
             (Vector3::zeros(), Vector3::zeros())
         };
         let e = reference.translation.vector + self.offset - self.pose.translation.vector;
-        let v_des = cap(ff_lin + e * limits.gain, limits.max_speed);
-        self.lin_vel += cap(v_des - self.lin_vel, limits.max_accel * DT);
+        let v_des = (ff_lin + e * limits.gain).cap_magnitude(limits.max_speed);
+        self.lin_vel += (v_des - self.lin_vel).cap_magnitude(limits.max_accel * DT);
         self.pose.translation.vector += self.lin_vel * DT;
 
         let er = (reference.rotation * self.pose.rotation.inverse()).scaled_axis();
-        let w_des = cap(ff_ang + er * limits.ang_gain, limits.max_ang_speed);
-        self.ang_vel += cap(w_des - self.ang_vel, limits.max_ang_accel * DT);
+        let w_des = (ff_ang + er * limits.ang_gain).cap_magnitude(limits.max_ang_speed);
+        self.ang_vel += (w_des - self.ang_vel).cap_magnitude(limits.max_ang_accel * DT);
         let dq = UnitQuaternion::from_scaled_axis(self.ang_vel * DT);
         self.pose.rotation = UnitQuaternion::new_normalize((dq * self.pose.rotation).into_inner());
     }
-}
-
-fn cap(v: Vector3<f64>, max: f64) -> Vector3<f64> {
-    let n = v.norm();
-    if n > max && n > 0.0 { v * (max / n) } else { v }
 }
 
 /// Rotational symmetry of a grasp site about its z axis: a parallel-jaw grasp of a cube face

@@ -157,7 +157,7 @@ fn check(name: &str, p: &Pose) -> Result<(), PolicyError> {
         .iter()
         .chain(p.rotation.coords.iter())
         .all(|v| v.is_finite())
-        && (p.rotation.coords.norm() - 1.0).abs() < 1e-6;
+        && (p.rotation.coords.norm() - 1.0).abs() <= dynamac_core::quat::UNIT_TOLERANCE;
     if ok {
         Ok(())
     } else {

@@ -140,10 +140,8 @@ impl Teleop {
             next.translation.vector += dv * dt;
             next.rotation = UnitQuaternion::from_scaled_axis(dw * dt) * base.rotation;
             let lead = next.translation.vector - ee.translation.vector;
-            if lead.norm() > self.config.leash_m {
-                next.translation.vector =
-                    ee.translation.vector + lead.normalize() * self.config.leash_m;
-            }
+            next.translation.vector =
+                ee.translation.vector + lead.cap_magnitude(self.config.leash_m);
             next
         } else {
             ee

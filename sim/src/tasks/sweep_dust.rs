@@ -83,7 +83,7 @@ fn sweep_dir(o: &crate::Observation) -> Option<Vector3<f64>> {
     let dust = o.frames.get("dust")?.translation.vector;
     let d = lip(o.frames.get("pan")?) - dust;
     let d = Vector3::new(d.x, d.y, 0.0);
-    (d.norm() > 1e-6).then(|| d.normalize())
+    d.try_normalize(1e-6)
 }
 
 /// The brush pose with its head centre at `p` (on the table plus `lift`), facing `d`.
