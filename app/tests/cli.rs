@@ -300,3 +300,28 @@ fn a_reader_that_stops_early_gets_no_panic() {
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert!(out.status.success(), "{stderr}");
 }
+
+/// A demo whose gripper never closes disagrees with the others on the skills: `train` names
+/// its episode file, so a person knows which one to re-record or annotate.
+#[test]
+fn train_names_the_odd_episode_by_file() {
+    let task = dynamac_sim::task("handover").expect("task");
+    let mut demos = dynamac_sim::demonstrations(task.as_ref(), 3, 0).expect("demos");
+    let arm = demos[1].arms.keys().next().cloned().expect("an arm");
+    if let Some(a) = demos[1].arms.get_mut(&arm) {
+        let open = a.gripper.v.iter().copied().fold(f64::MIN, f64::max);
+        a.gripper.v.iter_mut().for_each(|v| *v = open);
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let ds = dir.path().join("ds");
+    let written =
+        dynamac_workflows::sim_data::write_dataset(&ds, task.name(), &demos).expect("dataset");
+    let odd = written.episodes()[1].file.clone();
+    let o = dynamac().arg("train").arg(&ds).output().expect("train");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "trained anyway: {stderr}");
+    assert!(
+        stderr.contains(&format!("odd: {odd}")),
+        "the error does not name {odd}:\n{stderr}"
+    );
+}

@@ -28,7 +28,9 @@ pub struct Args {
     /// mixture over time and pose, regressed on time). Default: the configuration's, midigap.
     #[arg(long, value_parser = crate::cmd::parse_base)]
     pub base: Option<BaseConfig>,
-    /// Also write the full training report (M curves, ω, links) as JSON here.
+    /// Also write the full training report (M curves, ω, links, each frame's decision) as
+    /// JSON here (default without -o: DATASET/models/<task>.report.json, beside the model,
+    /// where the studio's Train screen finds it).
     #[arg(long)]
     pub report: Option<PathBuf>,
 }
@@ -54,12 +56,18 @@ pub fn run(a: Args) -> Result<()> {
     )?;
     pb.finish_and_clear();
     print!("{}", report.summary());
+    let task = &loaded.dataset.task;
+    let report_out = match (&a.report, &a.output) {
+        (Some(r), _) => Some(r.clone()),
+        (None, None) => Some(dataset::report_path(&loaded.dir, task)),
+        (None, Some(_)) => None,
+    };
     let out = a
         .output
-        .unwrap_or_else(|| dataset::model_path(&loaded.dir, &loaded.dataset.task));
+        .unwrap_or_else(|| dataset::model_path(&loaded.dir, task));
     training::save_model(&model, &out)?;
     println!("model: {}", out.display());
-    if let Some(r) = a.report {
+    if let Some(r) = report_out {
         training::save_report(&report, &r)?;
         println!("report: {}", r.display());
     }
