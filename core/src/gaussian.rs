@@ -408,6 +408,32 @@ fn accumulate(
 /// `Σ = (Σᵢ Λᵢ)⁻¹`, `δ = Σ Σᵢ Λᵢ Log_μ(μᵢ)` and `μ ← Exp_μ(δ)`, until `δᵀδ ≤ tol`. As in
 /// riepybdlib the returned covariance is the one computed in the last iteration, at the mean
 /// before its final update.
+///
+/// # Example
+///
+/// Two experts that agree on the rotation and disagree on the position: the product lies
+/// between them, nearer the more precise one, and is more precise than either.
+///
+/// ```
+/// use dynamac_core::gaussian::{Expert, ProductOptions, fuse};
+/// use dynamac_core::pose::pose;
+/// use nalgebra::{Matrix6, UnitQuaternion, Vector3};
+///
+/// let at = |x: f64| pose(Vector3::new(x, 0.0, 0.0), UnitQuaternion::identity());
+/// // Position std 1 cm and 2 cm (precision 1/σ²), rotation std 0.1 rad for both.
+/// let expert = |x: f64, std: f64| Expert {
+///     mean: at(x),
+///     precision: Matrix6::from_diagonal(&nalgebra::Vector6::new(
+///         1.0 / (std * std), 1.0 / (std * std), 1.0 / (std * std), 100.0, 100.0, 100.0,
+///     )),
+/// };
+/// let g = fuse(&[expert(0.0, 0.01), expert(0.1, 0.02)], &ProductOptions::default())?;
+/// // Precision-weighted: (4 · 0 + 1 · 0.1) / 5 = 0.02 m.
+/// assert!((g.mean.translation.x - 0.02).abs() < 1e-9);
+/// // Variance 1 / (1/0.01² + 1/0.02²) = 8e-5 m², below either expert's.
+/// assert!((g.cov[(0, 0)] - 8e-5).abs() < 1e-12);
+/// # Ok::<(), dynamac_core::GeometryError>(())
+/// ```
 pub fn fuse(experts: &[Expert], opts: &ProductOptions) -> Result<Gaussian, GeometryError> {
     let first = experts.first().ok_or_else(|| GeometryError::TooFew {
         what: "product of Gaussians".into(),

@@ -69,6 +69,23 @@ pub fn from_parts_checked(
 
 /// Distance used in success checks and reports: position error in metres and rotation angle
 /// (full angle, radians) between two poses.
+///
+/// # Example
+///
+/// ```
+/// use dynamac_core::pose::{distance, pose};
+/// use nalgebra::{UnitQuaternion, Vector3};
+///
+/// let a = pose(Vector3::new(0.3, 0.0, 0.2), UnitQuaternion::identity());
+/// // 5 cm away and turned by 0.2 rad about x.
+/// let b = pose(
+///     Vector3::new(0.3, 0.03, 0.24),
+///     UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.2),
+/// );
+/// let (dp, dr) = distance(&a, &b);
+/// assert!((dp - 0.05).abs() < 1e-12);
+/// assert!((dr - 0.2).abs() < 1e-12, "the full angle, not the log's half");
+/// ```
 pub fn distance(a: &Pose, b: &Pose) -> (f64, f64) {
     let dp = (a.translation.vector - b.translation.vector).norm();
     let dr = 2.0 * quat::log_at(&a.rotation, &b.rotation).norm();

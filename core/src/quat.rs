@@ -20,6 +20,24 @@ pub type Quat = UnitQuaternion<f64>;
 pub const UNIT_TOLERANCE: f64 = 1e-6;
 
 /// Logarithm at the identity, shortest representative (`q` and `-q` give the same result).
+///
+/// riepybdlib's convention: the norm of the log is **half** the rotation angle.
+///
+/// # Example
+///
+/// ```
+/// use dynamac_core::quat::{Quat, log_e};
+/// use nalgebra::{Unit, UnitQuaternion, Vector3};
+///
+/// // A rotation of 1 rad about z has a log of norm 0.5, along z.
+/// let q: Quat = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 1.0);
+/// let v = log_e(&q);
+/// assert!((v.norm() - 0.5).abs() < 1e-12);
+/// assert!((v - Vector3::new(0.0, 0.0, 0.5)).norm() < 1e-12);
+/// // `q` and `-q` are the same rotation and give the same log.
+/// let minus_q = Unit::new_unchecked(-q.into_inner());
+/// assert!((log_e(&minus_q) - v).norm() < 1e-12);
+/// ```
 pub fn log_e(q: &Quat) -> Vector3<f64> {
     let (w, v) = if q.w < 0.0 {
         (-q.w, -q.imag())
