@@ -35,7 +35,7 @@ pub use calibration::{BasePose, Bases, CalibrationFile};
 pub use dataset::{DatasetConfig, DatasetDir, EpisodeEntry, ResampledEpisode};
 pub use error::{RecorderError, Result};
 pub use import::import_bag;
-pub use markers::{EPISODE_TOPIC, EpisodeMarker, MarkerEvent};
+pub use markers::{EPISODE_TOPIC, EpisodeMarker, MarkerEvent, TASK_TOPIC, TaskAnnouncement};
 pub use reader::{
     CameraFrame, CameraImage, Episode, ReadReport, read_episode, read_episode_with,
     read_episode_with_cameras,

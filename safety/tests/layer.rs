@@ -514,3 +514,36 @@ fn bad_config_files_name_the_file_and_the_problem() {
     let err = SafetyConfig::load(&missing).expect_err("missing");
     assert!(err.to_string().contains("absent.toml"), "{err}");
 }
+
+/// The shipped files load, and the twin's boxes hold what its HandOver needs: the cube's
+/// region on the table (grasped 4 cm up) for the left hand, the hand-over place ± 8 cm for
+/// both, and each arm's ready pose.
+#[test]
+fn the_shipped_safety_files_load_and_the_twin_boxes_hold_the_handover() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/safety");
+    for f in ["sim-robot.toml", "twin.toml"] {
+        SafetyConfig::load(&dir.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+    }
+    let twin = SafetyConfig::load(&dir.join("twin.toml")).expect("twin.toml");
+    let inside = |arm: &str, p: [f64; 3]| {
+        let (_, clamped) = twin.workspace(arm).clamp(&at(p[0], p[1], p[2]));
+        !clamped
+    };
+    for x in [0.38, 0.55] {
+        for y in [0.15, 0.32] {
+            assert!(inside("left", [x, y, 0.042]), "cube at {x}, {y}");
+        }
+    }
+    for arm in ["left", "right"] {
+        for dx in [-0.08, 0.08] {
+            for dy in [-0.08, 0.08] {
+                for dz in [-0.08, 0.08] {
+                    let p = [0.5 + dx, dy, 0.35 + dz];
+                    assert!(inside(arm, p), "{arm}: hand-over place {p:?}");
+                }
+            }
+        }
+    }
+    assert!(inside("left", [0.24, 0.32, 0.48]) && inside("right", [0.24, -0.32, 0.48]));
+    assert!(twin.limits.max_speed <= 0.4 && twin.limits.max_speed > 0.25);
+}

@@ -261,3 +261,120 @@ fn a_recording_killed_with_sigkill_is_recovered_to_its_last_chunk() {
     );
     assert!(kept as f64 > (recorded - 0.8) * 5000.0, "{kept} messages");
 }
+
+/// `record --episodes 2` without `--duration` against `sim-robot --episodes 2`, which marks
+/// each demonstration's start and end on /dynamac/episode: exactly two episodes, each the
+/// demonstration with its two holds, cut by the markers' stamps. The recorder starts first
+/// (it listens for a task announcement and discovers the topics meanwhile), the robot a
+/// moment later, as a lab's teacher starts after the recorder.
+#[test]
+fn markers_cut_sim_robot_demonstrations_into_exactly_as_many_episodes() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let bin = dynamac_bin();
+    let dir = tempfile::tempdir().expect("tmp");
+    let ds = dir.path().join("ds");
+    let rec = Command::new(&bin)
+        .arg("record")
+        .arg(&ds)
+        .args(["--preset", "franka-bimanual", "--task", "handover"])
+        .args(["--episodes", "2", "--loopback", "--domain-id", "84"])
+        .args(["--wait", "30"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn record");
+    let rec = Reap(rec);
+    std::thread::sleep(Duration::from_millis(1500));
+    let sim = Command::new(&bin)
+        .args(["sim-robot", "--task", "handover", "--episodes", "2"])
+        .args([
+            "--loopback",
+            "--domain-id",
+            "84",
+            "--seed",
+            "3",
+            "--hold",
+            "0.5",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .output()
+        .expect("run sim-robot");
+    let sim_err = String::from_utf8_lossy(&sim.stderr).to_string();
+    // "sim-robot: demonstration 1/2 (9.3 s + 1.0 s hold) on 9 topics"
+    let lengths: Vec<f64> = sim_err
+        .lines()
+        .filter(|l| l.contains("demonstration "))
+        .filter_map(|l| {
+            let a: f64 = l.split('(').nth(1)?.split(' ').next()?.parse().ok()?;
+            let b: f64 = l.split("+ ").nth(1)?.split(' ').next()?.parse().ok()?;
+            Some(a + b)
+        })
+        .collect();
+    assert_eq!(lengths.len(), 2, "{sim_err}");
+    let mut rec = rec;
+    let t0 = Instant::now();
+    let status = loop {
+        if let Some(s) = rec.0.try_wait().expect("wait") {
+            break s;
+        }
+        if t0.elapsed() > Duration::from_secs(30) {
+            let _ = rec.0.kill();
+            let mut err = String::new();
+            use std::io::Read;
+            if let Some(mut e) = rec.0.stderr.take() {
+                let _ = e.read_to_string(&mut err);
+            }
+            let tail: String = err
+                .chars()
+                .rev()
+                .take(3000)
+                .collect::<Vec<_>>()
+                .into_iter()
+                .rev()
+                .collect();
+            panic!(
+                "record did not end after the second end marker:\n{tail}\nsim-robot:\n{sim_err}"
+            );
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    let mut stdout = String::new();
+    let mut stderr = String::new();
+    use std::io::Read;
+    rec.0
+        .stdout
+        .take()
+        .expect("stdout")
+        .read_to_string(&mut stdout)
+        .expect("read");
+    rec.0
+        .stderr
+        .take()
+        .expect("stderr")
+        .read_to_string(&mut stderr)
+        .expect("read");
+    assert!(status.success(), "record failed:\n{stdout}\n{stderr}");
+    assert!(stdout.contains("2 episodes saved"), "{stdout}\n{stderr}");
+    let files: Vec<PathBuf> = (0..2)
+        .map(|i| ds.join("episodes").join(format!("{i:04}.mcap")))
+        .collect();
+    for (f, want) in files.iter().zip(&lengths) {
+        let ep = read_episode(f).expect("episode");
+        let (lo, hi) = ep.demo.common_span();
+        eprintln!(
+            "{}: {:.3} s (demonstration with holds {want:.3} s)",
+            f.display(),
+            hi - lo
+        );
+        // sim-robot prints the motion's length to 0.1 s, and publishes the objects at
+        // 100 Hz: within 0.05 + 0.01 s.
+        assert!(
+            (hi - lo - want).abs() < 0.065,
+            "{}: {:.3} s vs {want:.3} s",
+            f.display(),
+            hi - lo
+        );
+    }
+    assert!(!ds.join("episodes").join("0002.mcap").exists());
+}

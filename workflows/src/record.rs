@@ -10,7 +10,7 @@ use dynamac_core::Control;
 use dynamac_recorder::live::{DdsOptions, Health, LiveConfig, LiveRecorder, SavedEpisode};
 use dynamac_recorder::{
     CalibrationFile, DatasetConfig, DatasetDir, EpisodeMarker, EpisodeMeta, MarkerEvent,
-    RecorderError,
+    RecorderError, TASK_TOPIC, TaskAnnouncement,
 };
 
 use crate::dataset;
@@ -39,9 +39,46 @@ pub struct RecordSetup {
     pub use_sim_time: bool,
 }
 
+/// How long a new dataset's recorder listens for the robot side's task announcement on
+/// [`TASK_TOPIC`] (transient-local: it arrives as soon as discovery has matched).
+pub const ANNOUNCE_WAIT: Duration = Duration::from_millis(1500);
+
+/// Listens on [`TASK_TOPIC`] for up to `wait` for an announcement of `task`.
+pub fn announced(dds: &DdsOptions, task: &str, wait: Duration) -> Result<Option<TaskAnnouncement>> {
+    use dynamac_recorder::live::{Payload, SubQos, TopicSubscriber};
+    use dynamac_recorder::msg::MsgType;
+    let sub = TopicSubscriber::with_qos(
+        dds,
+        "dynamac_recorder_task",
+        &[(TASK_TOPIC.into(), MsgType::String, SubQos::Latched)],
+    )?;
+    let t0 = Instant::now();
+    let mut found = None;
+    while found.is_none() && t0.elapsed() < wait {
+        sub.drain(&mut |_, p| {
+            if let Payload::Text(m) = p {
+                match TaskAnnouncement::parse(&m.data) {
+                    Ok(a) if a.task == task => found = Some(a),
+                    Ok(a) => tracing::info!(announced = %a.task, wanted = %task, "another task announced"),
+                    Err(e) => tracing::warn!("{e}"),
+                }
+            }
+        });
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    Ok(found)
+}
+
 impl RecordSetup {
     /// The dataset configuration this setup asks for, checked against an existing dataset's.
     pub fn config(&self) -> Result<DatasetConfig> {
+        self.config_with(None)
+    }
+
+    /// [`RecordSetup::config`] with the robot side's announcement of the task: its objects
+    /// and arms are the dataset's (a DynaBench task of the same name is not consulted: the
+    /// robot on the wire says what it tracks).
+    pub fn config_with(&self, announced: Option<&TaskAnnouncement>) -> Result<DatasetConfig> {
         let existing = if dataset::exists(&self.dataset) {
             Some(DatasetDir::open(&self.dataset)?.config())
         } else {
@@ -62,12 +99,18 @@ impl RecordSetup {
         };
         let objects: Vec<String> = match (&self.objects, dynamac_sim::task(&task), &existing) {
             (Some(o), ..) => o.clone(),
+            (None, ..) if announced.is_some() => {
+                announced.map(|a| a.objects.clone()).unwrap_or_default()
+            }
             (None, Ok(t), _) => t.objects(),
             (None, Err(_), Some(e)) => e.frames.clone(),
             (None, Err(_), None) => Vec::new(),
         };
         let objs: Vec<&str> = objects.iter().map(String::as_str).collect();
-        let mut topics = crate::deploy::node::load_preset(&self.preset)?.topic_map(&[], &objs)?;
+        let arms: Vec<&str> = announced
+            .map(|a| a.arms.iter().map(String::as_str).collect())
+            .unwrap_or_default();
+        let mut topics = crate::deploy::node::load_preset(&self.preset)?.topic_map(&arms, &objs)?;
         if let Some(path) = &self.calibration {
             let cal = CalibrationFile::load(path)?;
             cal.check_arms(path, &topics.arm_names())?;
@@ -79,6 +122,28 @@ impl RecordSetup {
         let rate = existing.as_ref().map_or(self.rate_hz, |e| e.rate_hz);
         Ok(DatasetConfig::new(&task, rate, topics))
     }
+}
+
+/// Writes an announcement's symmetries as the dataset's declarations, unless the dataset
+/// already has an `annotations.toml` (a person's file is never overwritten).
+fn declare(ds: &DatasetDir, a: &TaskAnnouncement) -> Result<()> {
+    let path = ds.annotations_path();
+    if path.exists() {
+        return Ok(());
+    }
+    let decl = dynamac_trainer::Overrides {
+        symmetries: a.symmetries.clone(),
+        jaw_symmetry: a.jaw_symmetry,
+        ..Default::default()
+    };
+    let text = toml::to_string(&decl).map_err(|e| Error::Serialise {
+        path: path.clone(),
+        what: "the announced task's declarations",
+        problem: e.to_string(),
+    })?;
+    tracing::info!(source = %a.source, task = %a.task, "declarations from the task announcement");
+    dynamac_core::write_atomic(&path, text.as_bytes())
+        .map_err(|e| Error::io(path, "writing", e.into()))
 }
 
 /// How [`Session::save`] ended.
@@ -136,6 +201,9 @@ pub struct Session {
     saved: usize,
     /// Markers taken from the recorder and not yet acted on.
     markers: VecDeque<EpisodeMarker>,
+    /// The markers last acted on: a copy of one (a robot side re-sends its start while a
+    /// recorder may still be discovering it) is ignored.
+    acted: Vec<EpisodeMarker>,
     use_sim_time: bool,
 }
 
@@ -144,10 +212,23 @@ pub struct Session {
 pub const END_WAIT: Duration = Duration::from_secs(2);
 
 impl Session {
-    /// Opens (or creates) the dataset and subscribes to its topics.
+    /// Opens (or creates) the dataset and subscribes to its topics. A new dataset of a named
+    /// task without `objects` first listens for the robot side's announcement of the task
+    /// ([`announced`], up to [`ANNOUNCE_WAIT`]): its objects become the dataset's frames and
+    /// its symmetries the dataset's declarations in `annotations.toml` (never over a file
+    /// that is there), so `dynamac train DATASET` uses them.
     pub fn open(setup: &RecordSetup, dds: DdsOptions, operator: &str) -> Result<Self> {
-        let config = setup.config()?;
+        let announcement = match (&setup.task, &setup.objects) {
+            (Some(task), None) if !dataset::exists(&setup.dataset) => {
+                announced(&dds, task, ANNOUNCE_WAIT)?
+            }
+            _ => None,
+        };
+        let config = setup.config_with(announcement.as_ref())?;
         let ds = dataset::open_or_create(&setup.dataset, &config)?;
+        if let Some(a) = &announcement {
+            declare(&ds, a)?;
+        }
         let rec = LiveRecorder::start(
             ds,
             LiveConfig {
@@ -163,6 +244,7 @@ impl Session {
             meta,
             saved: 0,
             markers: VecDeque::new(),
+            acted: Vec::new(),
             use_sim_time: setup.use_sim_time,
         })
     }
@@ -368,6 +450,13 @@ impl Session {
             if ending.is_none()
                 && let Some(m) = self.markers.pop_front()
             {
+                if self.acted.contains(&m) {
+                    continue;
+                }
+                self.acted.push(m);
+                if self.acted.len() > 16 {
+                    self.acted.remove(0);
+                }
                 match (m.event, self.rec.is_recording()) {
                     (MarkerEvent::Start, false) => {
                         self.rec.start_episode_at(&self.meta, m.stamp_ns)?;

@@ -212,7 +212,8 @@ struct Shared {
     stats: Mutex<Vec<TopicStats>>,
     /// Recent samples (see [`LiveConfig::preroll`]). Also the lock under which the
     /// receive thread decides whether a sample goes to the writer, so an episode starting
-    /// from the pre-roll gets every sample exactly once.
+    /// from the pre-roll gets every sample exactly once. Lock order: `stats`, then
+    /// `preroll`; never `stats` while holding `preroll`.
     preroll: Mutex<VecDeque<(Instant, Sample)>>,
     /// Explicit bases and `/tf_static`, for resolving each arm's base.
     bases: Mutex<Bases>,
@@ -610,11 +611,13 @@ impl LiveRecorder {
         // Start before the flag: every sample queued after the flag is behind the writer.
         // Under the pre-roll lock, so the receive thread sends a sample either before the
         // flag (into the pre-roll, flushed here) or after it (to the writer), never both.
+        // The stats lock is taken only after the pre-roll's is released: the receive thread
+        // takes them in the other order.
+        let mut counted: Vec<u64> = Vec::new();
         {
             let preroll = lock(&self.shared.preroll);
             self.send_cmd(Cmd::Start(Box::new(w), from))?;
             if let Some(from) = from {
-                let mut counted: Vec<u64> = Vec::new();
                 for (_, sample) in preroll.iter() {
                     let stamp = sample.payload.stamp_ns();
                     if stamp != 0 && stamp < from {
@@ -630,14 +633,16 @@ impl LiveRecorder {
                             RecorderError::Live("the writer thread does not take samples".into())
                         })?;
                 }
-                let mut stats = lock(&self.shared.stats);
-                for (i, n) in counted.into_iter().enumerate() {
-                    if let Some(s) = stats.get_mut(i) {
-                        s.episode_messages += n;
-                    }
-                }
             }
             self.shared.recording.store(true, Ordering::Release);
+        }
+        {
+            let mut stats = lock(&self.shared.stats);
+            for (i, n) in counted.into_iter().enumerate() {
+                if let Some(s) = stats.get_mut(i) {
+                    s.episode_messages += n;
+                }
+            }
         }
         tracing::info!(path = %partial.display(), from_stamp_ns = ?from, "episode recording");
         self.current = Some(Current {

@@ -138,6 +138,10 @@ pub fn run(
         publisher: &publisher,
         per_topic: BTreeMap::new(),
     };
+    // Half a second for discovery before the first message: a recorder already listening
+    // matches the new writers meanwhile, so the first demonstration is whole from its start
+    // marker on (a lab's teacher, too, starts a while after the robot comes up).
+    std::thread::sleep(Duration::from_millis(500));
     let t_start = Instant::now();
     for (k, demo) in demos.iter().enumerate() {
         let (lo, hi) = demo.common_span();
@@ -284,9 +288,18 @@ fn play(
             .to_json(),
         })
     };
+    // The start again every 100 ms of the lead-in hold: a recorder whose subscription was
+    // still being matched when the first one went out (volatile, reliable: it would be lost)
+    // gets a later copy, and takes the messages since the stamp from its pre-roll; copies
+    // of the marker it already acted on are ignored.
+    let resend_every = (0.1 / arm_dt).round().max(1.0) as usize;
+    let resend_until = (spec.hold_s / arm_dt).round() as usize;
     out.send(EPISODE_TOPIC, marker(MarkerEvent::Start, wall0));
     let mut last_stamp = wall0;
     for i in 0..steps {
+        if i > 0 && i % resend_every == 0 && i <= resend_until {
+            out.send(EPISODE_TOPIC, marker(MarkerEvent::Start, wall0));
+        }
         if control.is_cancelled() {
             return;
         }
