@@ -36,7 +36,8 @@ pub struct DemoBoundaries {
 }
 
 /// One candidate frame in one skill: the training report's entry (`M_t` per step, local
-/// pose ± std, evidence, link, ω, selection, `overridden` when a human decided, stale).
+/// pose ± std, evidence, ω, and its `decision` with the history of verdicts, which say
+/// whether it is selected, linked or dropped and why, a human's included).
 pub type FrameReview = dynamac_trainer::report::FrameReport;
 
 /// One skill of one arm: the training report's entry (per demo its span, what it models,
