@@ -52,6 +52,9 @@ pub struct SafetyConfig {
     pub watchdog: WatchdogConfig,
     /// Workspace box per arm name; arms not listed get [`Workspace::default`].
     pub workspaces: BTreeMap<String, Workspace>,
+    /// How a closing gripper command grasps with `--gripper actions` (franka_gripper's
+    /// `Grasp` goal).
+    pub grasp: GraspConfig,
 }
 
 impl Default for SafetyConfig {
@@ -62,7 +65,91 @@ impl Default for SafetyConfig {
             limits: Limits::default(),
             watchdog: WatchdogConfig::default(),
             workspaces: BTreeMap::new(),
+            grasp: GraspConfig::default(),
         }
+    }
+}
+
+/// The `Grasp` goal a closing gripper command becomes with `--gripper actions`
+/// (`[grasp]` in the safety file). franka_gripper's grasp succeeds when the fingers stop
+/// with the opening in `[width - epsilon_inner, width + epsilon_outer]`; a grasp on nothing
+/// closes fully and fails, which the status shows.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GraspConfig {
+    /// Expected width of the grasped object, m. Default 0.0 with the tolerances below: any
+    /// object up to the hand's 8 cm succeeds, an empty grasp (0 m) too, since a task's
+    /// objects are not known here; set the object's width for a check that means something
+    /// (the twin's 6 cm cube: `assets/safety/twin.toml`).
+    pub width: f64,
+    /// Tolerance below `width`, m. Default 0.005.
+    pub epsilon_inner: f64,
+    /// Tolerance above `width`, m. Default 0.08 (the hand's full opening).
+    pub epsilon_outer: f64,
+    /// Finger speed of grasps and moves, m/s. Default 0.1 (franka_gripper's
+    /// `default_speed`).
+    pub speed: f64,
+    /// Grasping force, N. Default 50 (franka_ros2's gripper example; the Franka Hand holds
+    /// 70 N continuously).
+    pub force: f64,
+}
+
+impl Default for GraspConfig {
+    fn default() -> Self {
+        Self {
+            width: 0.0,
+            epsilon_inner: 0.005,
+            epsilon_outer: 0.08,
+            speed: 0.1,
+            force: 50.0,
+        }
+    }
+}
+
+impl GraspConfig {
+    /// Checks every value against the Franka Hand: width within its 8 cm, tolerances
+    /// non-negative, speed in (0, 0.2] m/s, force in (0, 140] N (its peak).
+    pub fn validate(&self) -> Result<(), SafetyError> {
+        let check = |field: &'static str, v: f64, ok: bool, want: &str| {
+            if v.is_finite() && ok {
+                Ok(())
+            } else {
+                Err(SafetyError::invalid(
+                    field,
+                    format!("must be {want}, got {v}"),
+                ))
+            }
+        };
+        check(
+            "grasp.width",
+            self.width,
+            (0.0..=0.08).contains(&self.width),
+            "in [0, 0.08] m",
+        )?;
+        check(
+            "grasp.epsilon_inner",
+            self.epsilon_inner,
+            self.epsilon_inner >= 0.0,
+            ">= 0",
+        )?;
+        check(
+            "grasp.epsilon_outer",
+            self.epsilon_outer,
+            self.epsilon_outer >= 0.0,
+            ">= 0",
+        )?;
+        check(
+            "grasp.speed",
+            self.speed,
+            self.speed > 0.0 && self.speed <= 0.2,
+            "in (0, 0.2] m/s",
+        )?;
+        check(
+            "grasp.force",
+            self.force,
+            self.force > 0.0 && self.force <= 140.0,
+            "in (0, 140] N",
+        )
     }
 }
 
@@ -72,6 +159,7 @@ impl SafetyConfig {
     pub fn validate(&self) -> Result<(), SafetyError> {
         self.limits.validate()?;
         self.watchdog.validate()?;
+        self.grasp.validate()?;
         for (arm, ws) in &self.workspaces {
             ws.validate_as(&format!("workspaces.{arm}"))?;
         }

@@ -32,7 +32,7 @@ pub mod workspace;
 
 pub use error::SafetyError;
 pub use gate::{Gate, GateCommand, GateRefusal, GateState, ParseGateCommandError};
-pub use layer::{ArmOutput, Output, Proposed, SafetyConfig, SafetyLayer, Status};
+pub use layer::{ArmOutput, GraspConfig, Output, Proposed, SafetyConfig, SafetyLayer, Status};
 pub use limits::{
     FR3_MAX_ACCEL, FR3_MAX_ANG_ACCEL, FR3_MAX_ANG_SPEED, FR3_MAX_SPEED, Limits, RateLimiter,
     Velocity,

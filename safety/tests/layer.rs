@@ -547,3 +547,17 @@ fn the_shipped_safety_files_load_and_the_twin_boxes_hold_the_handover() {
     assert!(inside("left", [0.24, 0.32, 0.48]) && inside("right", [0.24, -0.32, 0.48]));
     assert!(twin.limits.max_speed <= 0.4 && twin.limits.max_speed > 0.25);
 }
+
+/// `[grasp]` has documented defaults and refuses what a Franka Hand cannot do.
+#[test]
+fn grasp_settings_default_and_are_checked() {
+    let g = dynamac_safety::GraspConfig::default();
+    assert_eq!((g.width, g.epsilon_inner, g.epsilon_outer), (0.0, 0.005, 0.08));
+    assert_eq!((g.speed, g.force), (0.1, 50.0));
+    let dir = tempfile::tempdir().expect("tmp");
+    let path = dir.path().join("s.toml");
+    std::fs::write(&path, "[grasp]\nforce = 500.0\n").expect("write");
+    let e = SafetyConfig::load(&path).expect_err("too strong");
+    assert!(e.to_string().contains("grasp.force"), "{e}");
+    assert!(e.to_string().contains("s.toml"), "{e}");
+}

@@ -50,6 +50,8 @@ pub mod describe;
 mod error;
 pub mod evaluate;
 pub mod gamepad;
+#[cfg(feature = "ros2")]
+pub mod gripper_actions;
 pub mod import;
 pub mod keys;
 #[cfg(feature = "ros2")]

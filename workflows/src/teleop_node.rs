@@ -50,6 +50,10 @@ pub struct TeleopSpec {
     /// base comes from its poses' frame and `/tf_static` (see
     /// [`dynamac_recorder::calibration`]).
     pub calibration: Option<PathBuf>,
+    /// Drive the Franka Hands through franka_gripper's `move`/`grasp` actions
+    /// (`--gripper actions`; grasps as the safety file's `[grasp]` says) instead of the
+    /// preset's gripper topic.
+    pub gripper_actions: bool,
 }
 
 impl TeleopSpec {
@@ -65,6 +69,7 @@ impl TeleopSpec {
             operator: String::new(),
             status_every_s: 0.2,
             calibration: None,
+            gripper_actions: false,
         }
     }
 }
@@ -213,6 +218,16 @@ pub fn run(
         pubs.push((c.gripper.clone(), MsgType::Float64, true));
     }
     let publisher = TopicPublisher::new(dds, "dynamac_teleop", &pubs)?;
+    let mut grippers = if spec.gripper_actions {
+        Some(crate::gripper_actions::GripperActions::new(
+            dds,
+            &arms,
+            spec.safety.grasp,
+        )?)
+    } else {
+        None
+    };
+    let mut gripper_said: Vec<String> = Vec::new();
 
     let period = Duration::from_secs_f64(1.0 / spec.rate_hz.clamp(1.0, 1000.0));
     let dt = period.as_secs_f64();
@@ -348,13 +363,37 @@ pub fn run(
                 };
                 let sent = publisher
                     .publish(&c.target_pose, Payload::Pose(pose))
-                    .and_then(|()| {
-                        publisher.publish(&c.gripper, Payload::Float(Float64 { data: o.gripper }))
+                    .and_then(|()| match grippers.as_mut() {
+                        Some(g) => {
+                            g.command(arm, o.gripper);
+                            Ok(())
+                        }
+                        None => publisher
+                            .publish(&c.gripper, Payload::Float(Float64 { data: o.gripper })),
                     });
                 if let Err(e) = sent {
                     tracing::debug!(error = %e, "publish failed");
                 }
             }
+        }
+        if let Some(g) = grippers.as_mut() {
+            g.poll();
+            // A finished or failed gripper goal is news once, as a person at the robot sees it.
+            let said: Vec<String> = g
+                .states()
+                .into_iter()
+                .map(|st| format!("{} gripper: {}", st.arm, st.state))
+                .collect();
+            for (i, line) in said.iter().enumerate() {
+                if gripper_said.get(i) != Some(line)
+                    && (line.contains(" ok")
+                        || line.contains("FAILED")
+                        || line.contains("no answer"))
+                {
+                    message = Some(line.clone());
+                }
+            }
+            gripper_said = said;
         }
         if now >= next_status || quit {
             next_status = now + spec.status_every_s;

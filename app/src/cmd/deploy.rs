@@ -52,8 +52,22 @@ pub struct Args {
     /// /clock the arms hold.
     #[arg(long)]
     pub use_sim_time: bool,
+    /// How the gripper is commanded: `topic` publishes the opening on the preset's gripper
+    /// topic (std_msgs/Float64); `actions` drives franka_gripper's move/grasp actions
+    /// (grasp width, epsilon, speed and force from the safety file's [grasp]).
+    #[arg(long, value_enum, default_value = "topic")]
+    pub gripper: GripperMode,
     #[command(flatten)]
     pub dds: DdsArgs,
+}
+
+/// How `--gripper` commands the hand.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum GripperMode {
+    /// The opening on the preset's gripper topic.
+    Topic,
+    /// franka_gripper's move and grasp actions.
+    Actions,
 }
 
 /// A key as a gate command: s/space start, p pause, x/Esc stop, r restart.
@@ -110,6 +124,7 @@ pub fn run(a: Args) -> Result<()> {
     spec.autostart = a.autostart;
     spec.duration_s = a.duration;
     spec.use_sim_time = a.use_sim_time;
+    spec.gripper_actions = a.gripper == GripperMode::Actions;
     // Every check (model version, arms, frames, command topics, calibration) before any
     // DDS entity.
     let mut plan = node::plan(&a.model, &a.preset)

@@ -83,6 +83,10 @@ pub struct Args {
     /// preset's and /tf_static's (see docs/commanding.md).
     #[arg(long)]
     pub calibration: Option<PathBuf>,
+    /// How the gripper is commanded: `topic` (the opening on the preset's gripper topic) or
+    /// `actions` (franka_gripper's move/grasp actions, grasping as the safety file's [grasp]).
+    #[arg(long, value_enum, default_value = "topic")]
+    pub gripper: super::deploy::GripperMode,
     #[command(flatten)]
     pub dds: DdsArgs,
 }
@@ -230,6 +234,7 @@ pub fn run(a: Args) -> Result<()> {
         use_sim_time: false,
     });
     spec.calibration = a.calibration.clone();
+    spec.gripper_actions = a.gripper == super::deploy::GripperMode::Actions;
     let stop = stop_flag()?;
     let (tx, rx) = mpsc::channel();
     let interactive = a.script.is_none() && std::io::stdin().is_terminal();

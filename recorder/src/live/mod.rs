@@ -36,6 +36,8 @@ use crate::topics::TopicMap;
 use crate::writer::{EpisodeMeta, EpisodeWriter, wall_now_ns};
 
 pub use dds::{DdsOptions, Payload, SubQos, TopicPublisher, TopicSubscriber};
+/// ros2-client, for the workflows' action clients (one copy of the DDS stack).
+pub use ros2_client;
 
 /// The topic a simulator publishes its time on (`rosgraph_msgs/msg/Clock`).
 pub const CLOCK_TOPIC: &str = "/clock";

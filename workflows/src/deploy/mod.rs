@@ -62,6 +62,9 @@ pub struct DeploySpec {
     /// control period each time the simulated time advances by a period, answered by
     /// setpoints for every arm; the watchdog's ages and `duration_s` are simulated seconds.
     pub use_sim_time: bool,
+    /// Drive each arm's Franka Hand through franka_gripper's `move`/`grasp` actions
+    /// (`--gripper actions`) instead of publishing the opening on the preset's gripper topic.
+    pub gripper_actions: bool,
 }
 
 impl DeploySpec {
@@ -78,6 +81,7 @@ impl DeploySpec {
             duration_s: None,
             status_every_s: 0.5,
             use_sim_time: false,
+            gripper_actions: false,
         }
     }
 }
@@ -108,6 +112,9 @@ pub struct DeployStatus {
     /// Per arm the frame its poses arrive in and commands go out in, and where its base
     /// came from (`left: left_fr3_link0 (/tf_static)`), or why its poses are refused.
     pub bases: Vec<String>,
+    /// With `--gripper actions`: per arm what its gripper's last goal did (`grasp ok`,
+    /// `grasp FAILED: …`).
+    pub grippers: Vec<String>,
 }
 
 impl DeployStatus {
@@ -136,6 +143,9 @@ impl DeployStatus {
         let mut out = vec![head, timing];
         if !self.bases.is_empty() {
             out.push(format!("  bases: {}", self.bases.join(" · ")));
+        }
+        if !self.grippers.is_empty() {
+            out.push(format!("  grippers: {}", self.grippers.join(" · ")));
         }
         for a in &self.arms {
             out.push(format!(

@@ -264,6 +264,16 @@ pub fn run(
     }
     pubs.push((STATUS_TOPIC.into(), MsgType::String, false));
     let publisher = TopicPublisher::new(dds, "dynamac_deploy", &pubs)?;
+    let mut grippers = if spec.gripper_actions {
+        let arms: Vec<String> = plan.commands.keys().cloned().collect();
+        Some(crate::gripper_actions::GripperActions::new(
+            dds,
+            &arms,
+            spec.safety.grasp,
+        )?)
+    } else {
+        None
+    };
 
     if spec.autostart {
         ctl.gate(GateCommand::Start, "--autostart")
@@ -495,10 +505,13 @@ pub fn run(
                             pose: RosPose::from_pose(&target),
                         }),
                     );
-                    send(
-                        &topics.gripper,
-                        Payload::Float(Float64 { data: out.gripper }),
-                    );
+                    match grippers.as_mut() {
+                        Some(g) => g.command(arm, out.gripper),
+                        None => send(
+                            &topics.gripper,
+                            Payload::Float(Float64 { data: out.gripper }),
+                        ),
+                    }
                     if let Some(t) = &topics.twist {
                         let (lin, ang) = last_setpoint.get(arm).map_or(
                             (nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros()),
@@ -574,6 +587,9 @@ pub fn run(
             ));
         }
 
+        if let Some(g) = grippers.as_mut() {
+            g.poll();
+        }
         let run_s = if spec.use_sim_time { now } else { wall_s };
         let done = control.is_cancelled() || spec.duration_s.is_some_and(|d| run_s >= d);
         if wall_s >= next_status || done {
@@ -613,6 +629,21 @@ pub fn run(
                         (None, None) => format!("{arm}: no pose yet"),
                     })
                     .collect(),
+                grippers: grippers.as_ref().map_or_else(Vec::new, |g| {
+                    g.states()
+                        .into_iter()
+                        .map(|s| {
+                            if s.failed_grasps > 0 {
+                                format!(
+                                    "{}: {} ({} failed grasps)",
+                                    s.arm, s.state, s.failed_grasps
+                                )
+                            } else {
+                                format!("{}: {}", s.arm, s.state)
+                            }
+                        })
+                        .collect()
+                }),
             };
             if let Ok(json) = serde_json::to_string(&status)
                 && let Err(e) =
