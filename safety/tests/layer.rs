@@ -552,7 +552,10 @@ fn the_shipped_safety_files_load_and_the_twin_boxes_hold_the_handover() {
 #[test]
 fn grasp_settings_default_and_are_checked() {
     let g = dynamac_safety::GraspConfig::default();
-    assert_eq!((g.width, g.epsilon_inner, g.epsilon_outer), (0.0, 0.005, 0.08));
+    assert_eq!(
+        (g.width, g.epsilon_inner, g.epsilon_outer),
+        (0.0, 0.005, 0.08)
+    );
     assert_eq!((g.speed, g.force), (0.1, 50.0));
     let dir = tempfile::tempdir().expect("tmp");
     let path = dir.path().join("s.toml");
