@@ -161,3 +161,43 @@ fn the_deploy_controller_solves_what_dynabench_solves() {
         );
     }
 }
+
+/// A simulator's reset moves the arms (a person may too): until the policy restarts on the
+/// new scene, each arm is held where the new scene has it, not pulled back to the old
+/// scene's setpoint. The physics twin's arms tripped their torque reflex on exactly that.
+#[test]
+fn after_a_scene_reset_the_arms_are_held_where_the_new_scene_has_them() {
+    let model = handover_model();
+    let mut ctl = Controller::new(&model, PolicyOptions::default(), sim_safety()).unwrap();
+    ctl.gate(GateCommand::Start, "test").unwrap();
+    let mut last = Observation::default();
+    let (_, steps) = controlled(
+        &mut ctl,
+        Condition::Static,
+        episode_seed(0, 0),
+        0.0,
+        &mut last,
+    );
+    let mut t = steps as f64 * DT + DT;
+    ctl.scene_reset(t);
+    // The new scene: every arm 30 cm away from where the old one ended; no object yet.
+    let mut moved = last.clone();
+    for p in moved.ee.values_mut() {
+        p.translation.vector.z += 0.3;
+    }
+    for _ in 0..3 {
+        t += DT;
+        for (arm, p) in &moved.ee {
+            ctl.feed_pose(&ee_input(arm), p, t);
+        }
+        let tick = ctl.tick(t, DT, &moved);
+        assert!(
+            ctl.awaiting_scene(t),
+            "the cube of the new scene has not been seen"
+        );
+        for (arm, out) in &tick.output.arms {
+            let d = (out.setpoint.translation.vector - moved.ee[arm].translation.vector).norm();
+            assert!(d < 1e-9, "{arm} held {d} m from where the new scene put it");
+        }
+    }
+}

@@ -171,6 +171,13 @@ impl Controller {
             self.safety.gate().is_running() && self.safety.watchdog().check(now).is_none();
         let mut policy = None;
         let mut policy_time = None;
+        if self.needs_reset && self.scene_at.is_some() {
+            // Until the policy restarts on the new scene, hold each arm where it is measured:
+            // a simulator's reset (or a person) moves an arm, and the old scene's setpoint
+            // would pull it back across the table (the physics twin's arms tripped their
+            // torque reflex on it).
+            self.safety.reset_setpoints(&obs.ee);
+        }
         if may_move && self.needs_reset {
             if self.awaiting_scene(now) {
                 may_move = false;

@@ -1,0 +1,89 @@
+//! Against the physics twin (`twin/`, MuJoCo + Cyclone DDS, no code shared with ours): five
+//! HandOver demonstrations taught kinesthetically in the twin and recorded over ROS 2 with
+//! `dynamac record --use-sim-time`, trained with `dynamac train`, then deployed closed-loop
+//! with `dynamac deploy --use-sim-time` through the safety layer, for DynaMAC and for static
+//! frames, in the static and the dynamic condition. This is `python -m dynamac_twin bench`
+//! at CI size, the path a lab uses.
+//!
+//! Needs the `dynamac` binary with feature `ros2` (see `cli_e2e.rs`) and a Python with the
+//! twin installed in `DYNAMAC_INTEROP_PYTHON` (`.ci/run` makes one); without that Python the
+//! test says so and passes, as the other interop tests do.
+#![cfg(feature = "ros2")]
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::Command;
+
+/// `(method, condition)` → (successes, episodes), from the bench's `results.csv`.
+fn results(csv: &Path) -> BTreeMap<(String, String), (u32, u32)> {
+    let text = std::fs::read_to_string(csv).expect("results.csv");
+    let mut out = BTreeMap::new();
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        assert!(
+            f.len() >= 6,
+            "a results.csv row has the bench's columns: {line}"
+        );
+        let k: u32 = f[4].parse().expect("successes");
+        let n: u32 = f[3].parse().expect("episodes");
+        out.insert((f[0].to_string(), f[2].to_string()), (k, n));
+    }
+    out
+}
+
+#[test]
+fn handover_taught_in_the_twin_recorded_trained_and_deployed() {
+    let Some(py) = std::env::var_os("DYNAMAC_INTEROP_PYTHON").filter(|p| !p.is_empty()) else {
+        eprintln!("DYNAMAC_INTEROP_PYTHON not set: skipping the physics-twin test");
+        return;
+    };
+    let bin = dynamac_e2e::dynamac_bin("deploy", "ros2");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("bench");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let run = Command::new(&py)
+        .current_dir(&root)
+        .env("MUJOCO_GL", "egl")
+        .args(["-m", "dynamac_twin", "bench", "--tasks", "handover"])
+        .args(["--episodes", "5", "--demos", "5", "--seed", "0"])
+        .args([
+            "--methods",
+            "dynamac,static_frames",
+            "--conditions",
+            "static,dynamic",
+        ])
+        .args(["--all-cells", "--loopback", "--domain", "117"])
+        .arg("--out")
+        .arg(&out)
+        .arg("--dynamac")
+        .arg(&bin)
+        .output()
+        .expect("run python -m dynamac_twin bench");
+    let say = format!(
+        "{}\n{}",
+        String::from_utf8_lossy(&run.stdout),
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(run.status.success(), "the twin bench failed:\n{say}");
+    let r = results(&out.join("results.csv"));
+    let get = |m: &str, c: &str| {
+        *r.get(&(m.to_string(), c.to_string()))
+            .unwrap_or_else(|| panic!("no {m} {c} cell in results.csv:\n{say}"))
+    };
+    let (k, n) = get("dynamac", "static");
+    assert_eq!(n, 5, "{say}");
+    assert!(k >= 4, "DynaMAC static: {k}/{n} (want >= 4)\n{say}");
+    let (kd, _) = get("dynamac", "dynamic");
+    let (ks, _) = get("static_frames", "dynamic");
+    assert!(
+        kd > ks,
+        "DynaMAC must succeed more often than static frames when the cube is pushed: {kd} vs {ks}\n{say}"
+    );
+    // The dataset is the one a lab would have: five episodes, recorded, not simulated.
+    let episodes = std::fs::read_dir(out.join("handover/dataset/episodes"))
+        .expect("episodes folder")
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().extension().is_some_and(|x| x == "mcap"))
+        .count();
+    assert_eq!(episodes, 5, "{say}");
+}
