@@ -39,32 +39,53 @@ pub struct RecordSetup {
     pub use_sim_time: bool,
 }
 
-/// How long a new dataset's recorder listens for the robot side's task announcement on
-/// [`TASK_TOPIC`] (transient-local: it arrives as soon as discovery has matched).
+/// How long a new dataset's recorder listens at most for the robot side's task announcement
+/// on [`TASK_TOPIC`] (transient-local: it arrives as soon as discovery has matched).
 pub const ANNOUNCE_WAIT: Duration = Duration::from_millis(1500);
 
-/// Listens on [`TASK_TOPIC`] for up to `wait` for an announcement of `task`.
-pub fn announced(dds: &DdsOptions, task: &str, wait: Duration) -> Result<Option<TaskAnnouncement>> {
+/// After the robot's first pose has arrived, how much longer an announcement is waited for:
+/// a robot side that announces does so from the same participant, discovered by then.
+pub const ANNOUNCE_AFTER_POSE: Duration = Duration::from_millis(200);
+
+/// Listens on [`TASK_TOPIC`] for an announcement of `task`: until it comes, or
+/// [`ANNOUNCE_AFTER_POSE`] after the first message on one of `poses` (the robot is up and
+/// did not announce), or `wait`.
+pub fn announced(
+    dds: &DdsOptions,
+    task: &str,
+    poses: &[String],
+    wait: Duration,
+) -> Result<Option<TaskAnnouncement>> {
     use dynamac_recorder::live::{Payload, SubQos, TopicSubscriber};
     use dynamac_recorder::msg::MsgType;
-    let sub = TopicSubscriber::with_qos(
-        dds,
-        "dynamac_recorder_task",
-        &[(TASK_TOPIC.into(), MsgType::String, SubQos::Latched)],
-    )?;
+    let mut topics = vec![(TASK_TOPIC.to_string(), MsgType::String, SubQos::Latched)];
+    topics.extend(
+        poses
+            .iter()
+            .map(|t| (t.clone(), MsgType::PoseStamped, SubQos::Stream)),
+    );
+    let sub = TopicSubscriber::with_qos(dds, "dynamac_recorder_task", &topics)?;
     let t0 = Instant::now();
     let mut found = None;
-    while found.is_none() && t0.elapsed() < wait {
-        sub.drain(&mut |_, p| {
-            if let Payload::Text(m) = p {
-                match TaskAnnouncement::parse(&m.data) {
-                    Ok(a) if a.task == task => found = Some(a),
-                    Ok(a) => tracing::info!(announced = %a.task, wanted = %task, "another task announced"),
-                    Err(e) => tracing::warn!("{e}"),
+    let mut robot_up: Option<Instant> = None;
+    while found.is_none()
+        && t0.elapsed() < wait
+        && robot_up.is_none_or(|t| t.elapsed() < ANNOUNCE_AFTER_POSE)
+    {
+        sub.drain(&mut |topic, p| match p {
+            Payload::Text(m) if topic == TASK_TOPIC => match TaskAnnouncement::parse(&m.data) {
+                Ok(a) if a.task == task => found = Some(a),
+                Ok(a) => {
+                    tracing::info!(announced = %a.task, wanted = %task, "another task announced")
                 }
+                Err(e) => tracing::warn!("{e}"),
+            },
+            Payload::Pose(_) => {
+                robot_up.get_or_insert_with(Instant::now);
             }
+            _ => {}
         });
-        std::thread::sleep(Duration::from_millis(20));
+        std::thread::sleep(Duration::from_millis(10));
     }
     Ok(found)
 }
@@ -214,13 +235,20 @@ pub const END_WAIT: Duration = Duration::from_secs(2);
 impl Session {
     /// Opens (or creates) the dataset and subscribes to its topics. A new dataset of a named
     /// task without `objects` first listens for the robot side's announcement of the task
-    /// ([`announced`], up to [`ANNOUNCE_WAIT`]): its objects become the dataset's frames and
+    /// ([`announced`]: until the robot's first pose and 200 ms more, at most
+    /// [`ANNOUNCE_WAIT`]): its objects become the dataset's frames and
     /// its symmetries the dataset's declarations in `annotations.toml` (never over a file
     /// that is there), so `dynamac train DATASET` uses them.
     pub fn open(setup: &RecordSetup, dds: DdsOptions, operator: &str) -> Result<Self> {
         let announcement = match (&setup.task, &setup.objects) {
             (Some(task), None) if !dataset::exists(&setup.dataset) => {
-                announced(&dds, task, ANNOUNCE_WAIT)?
+                let poses: Vec<String> = crate::deploy::node::load_preset(&setup.preset)?
+                    .topic_map(&[], &[])?
+                    .arms
+                    .values()
+                    .map(|t| t.ee_pose.clone())
+                    .collect();
+                announced(&dds, task, &poses, ANNOUNCE_WAIT)?
             }
             _ => None,
         };
