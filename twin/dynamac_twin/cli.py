@@ -223,14 +223,17 @@ def cmd_serve(a: argparse.Namespace) -> int:
         w = lab.world
         ok_since: float | None = None
         reason = ""
+        lost = 0
         waited_first = ep > 0
         while True:
             lab.publish(force=True)
             lab.node.publish_clock(lab.now_ns())
             if a.lockstep:
-                if not _await_answer(lab, a, first=not waited_first):
+                answer = _await_answer(lab, a, first=not waited_first)
+                if answer == "gone":
                     print("twin: deploy stopped answering; giving up", file=sys.stderr)
                     return 2
+                lost += answer == "lost"
                 waited_first = True
             offsets = pert.step(w)
             lab.apply_commands(offsets)
@@ -262,8 +265,9 @@ def cmd_serve(a: argparse.Namespace) -> int:
             failures.append(reason)
         fired = f", {pert.describe()} at {pert.fired_at:.1f} s" if pert.fired_at is not None \
             else ""
+        lost_note = f", {lost} answers lost" if lost else ""
         print(f"episode {ep}: {'success' if ok else 'failure: ' + reason} "
-              f"({w.time:.1f} s{fired})", flush=True)
+              f"({w.time:.1f} s{fired}{lost_note})", flush=True)
     wall = time.monotonic() - wall0
     print(f"served {a.episodes} episodes, {sim_total:.1f} s of sim time in {wall:.1f} s "
           f"({sim_total / max(wall, 1e-9):.1f}x real time)", flush=True)
@@ -303,26 +307,32 @@ def cmd_live(a: argparse.Namespace) -> int:
     return 0
 
 
-def _await_answer(lab: Lab, a: argparse.Namespace, first: bool) -> bool:
-    """Lockstep: block until deploy answered this control period for every arm. Before
-    deploy's first answer the lab stands still and keeps publishing, so deploy finds fresh
-    inputs when it starts."""
+def _await_answer(lab: Lab, a: argparse.Namespace, first: bool) -> str:
+    """Lockstep: block until deploy answered this control period for every arm: "answered".
+    Before deploy's first answer the lab stands still, republishing the instant, so deploy
+    finds fresh inputs when it starts. The instant is republished every 0.25 s of wall time
+    too, since a best-effort /clock can be lost; an answer still missing after
+    `--answer-timeout` is taken as lost ("lost": the last commands stand for this period,
+    and the episode line counts it); "gone" once nothing came for `--connect-timeout`."""
     assert lab.node is not None
-    deadline = time.monotonic() + (a.connect_timeout if first else a.answer_timeout)
-    said = time.monotonic()
+    start = time.monotonic()
+    said = republished = start
     while True:
-        if lab.node.wait_commands(0.2):
-            return True
+        if lab.node.wait_commands(0.05):
+            return "answered"
         now = time.monotonic()
-        if now > deadline:
-            return False
+        if now - start > a.connect_timeout:
+            return "gone"
+        if not first and now - start > a.answer_timeout:
+            return "lost"
+        if now - republished > 0.25:
+            republished = now
+            lab.publish(force=True)
+            lab.node.publish_clock(lab.now_ns())
         if now - said > 5.0:
             said = now
             print("twin: waiting for deploy's commands at sim time "
                   f"{lab.t:.2f} s", file=sys.stderr, flush=True)
-        if first:
-            lab.publish(force=True)
-            lab.node.publish_clock(lab.now_ns())
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -356,8 +366,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="seconds an episode may last (default: the task's)")
     ps.add_argument("--connect-timeout", type=float, default=120.0,
                     help="seconds to wait for deploy's first answer (default 120)")
-    ps.add_argument("--answer-timeout", type=float, default=5.0,
-                    help="seconds to wait for each later answer (default 5)")
+    ps.add_argument("--answer-timeout", type=float, default=0.5,
+                    help="wall seconds after which a missing answer counts as lost and the "
+                         "last commands stand (default 0.5)")
     ps.set_defaults(func=cmd_serve)
     pl = sub.add_parser("live", help="the lab in real time for `dynamac teleop` and the "
                                      "studio, until Ctrl-C")

@@ -58,9 +58,11 @@ def test_the_twin_waits_for_each_answer_and_then_steps_one_period():
                     if isinstance(s, m.PoseStamped):
                         last[a] = s
             got = [m.stamp_ns(s.clock) for s in clock.take(N=10) if isinstance(s, m.Clock)]
-            if got and got[-1] not in stamps:
+            fresh = bool(got) and got[-1] not in stamps
+            if fresh:
                 stamps.append(got[-1])
-            if len(last) == 2 and (answered == 0 or got):
+            # As deploy does: one answer per new instant (and one to start).
+            if len(last) == 2 and (answered == 0 or fresh):
                 for a in ARMS:
                     out[a].write(m.PoseStamped(header=last[a].header, pose=last[a].pose))
                 answered += 1
@@ -69,7 +71,7 @@ def test_the_twin_waits_for_each_answer_and_then_steps_one_period():
         assert proc.returncode == 0, text
         steps = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
         # Every new instant is exactly one 10 ms period after the one before.
-        assert steps and all(s == 10_000_000 for s in steps[1:]), steps[:20]
+        assert steps and all(s == 10_000_000 for s in steps[1:]), [s for s in steps if s != 10_000_000]
         assert "success 0/1" in text, text
     finally:
         if proc.poll() is None:
