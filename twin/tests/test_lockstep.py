@@ -71,7 +71,8 @@ def test_the_twin_waits_for_each_answer_and_then_steps_one_period():
         assert proc.returncode == 0, text
         steps = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
         # Every new instant is exactly one 10 ms period after the one before.
-        assert steps and all(s == 10_000_000 for s in steps[1:]), [s for s in steps if s != 10_000_000]
+        odd = [s for s in steps[1:] if s != 10_000_000]
+        assert steps and not odd, odd
         assert "success 0/1" in text, text
     finally:
         if proc.poll() is None:
