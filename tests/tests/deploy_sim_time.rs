@@ -50,6 +50,8 @@ struct Run {
     targets: Vec<BTreeMap<String, Pose>>,
     frames: BTreeMap<String, String>,
     statuses: Vec<DeployStatus>,
+    /// Targets received while the clock stood still (answers to a re-sent instant).
+    answered_again: usize,
 }
 
 /// The node in sim time against a lockstep robot: each period the robot publishes the
@@ -171,6 +173,7 @@ fn lockstep(
         targets: Vec::new(),
         frames: BTreeMap::new(),
         statuses: Vec::new(),
+        answered_again: 0,
     };
     // Before any clock: poses only, for a while (deploy must hold and say why).
     let t0_ns: i64 = 5_000_000_000;
@@ -183,9 +186,27 @@ fn lockstep(
     let mut waited_out = 0usize;
     while k < periods {
         let t_ns = t0_ns + k as i64 * 10_000_000;
-        if stop_clock_at.is_some_and(|s| k >= s) {
-            publish_state(&ee, t_ns);
+        if let Some(s) = stop_clock_at.filter(|s| k >= *s) {
+            let last_ns = t0_ns + (s as i64 - 1) * 10_000_000;
+            publish_state(&ee, last_ns);
+            // As the twin does while it waits: the instant it waits on, every 250 ms; the
+            // node answers it again (the same setpoints) and still holds on wall time.
+            if (k - s).is_multiple_of(25) {
+                publisher
+                    .publish(
+                        "/clock",
+                        Payload::Clock(Clock {
+                            clock: Time::from_nanos(last_ns),
+                        }),
+                    )
+                    .unwrap();
+            }
             std::thread::sleep(Duration::from_millis(10));
+            sub.drain(&mut |topic, m| {
+                if route.contains_key(topic) && matches!(m, Payload::Pose(_)) {
+                    run.answered_again += 1;
+                }
+            });
             k += 1;
             continue;
         }
@@ -322,7 +343,13 @@ fn a_stopped_clock_holds_within_100_ms_of_wall_time() {
         .and_then(|x| x.split(' ').next())
         .and_then(|x| x.parse().ok())
         .unwrap();
-    eprintln!("first hold: {} ", first.line());
+    eprintln!(
+        "first hold: {}; {} targets answered the re-sent instant",
+        first.line(),
+        run.answered_again
+    );
+    // 100 stalled periods of 10 ms: the instant re-sent 4 times, answered for both arms.
+    assert!(run.answered_again >= 2 * 3, "{}", run.answered_again);
     assert!(!first.moving);
     assert!(
         stalled_s <= 0.115,

@@ -302,6 +302,8 @@ pub fn run(
     let mut last_state = String::new();
     // Newest header stamp of each arm's pose (sim time: a period waits for them).
     let mut ee_stamp: BTreeMap<String, i64> = BTreeMap::new();
+    // Sim time: the last period's messages per topic, for a simulator that asks again.
+    let mut last_answer: BTreeMap<String, Payload> = BTreeMap::new();
     let t0 = Instant::now();
     let mut next_status = 0.0;
     let mut k: u64 = 0;
@@ -331,6 +333,7 @@ pub fn run(
             (false, _) => wall_s,
         };
         let mut now = feed_now(&clock);
+        let mut asked_again = false;
         subscriber.drain(&mut |topic, payload| match (topic, payload) {
             (CONTROL_TOPIC, Payload::Text(m)) => match m.data.parse::<GateCommand>() {
                 Ok(c) => gate_msgs.push((c, CONTROL_TOPIC)),
@@ -341,7 +344,13 @@ pub fn run(
                 Err(e) => tracing::warn!("{SCENE_TOPIC}: not a scene reset: {e}"),
             },
             (CLOCK_TOPIC, Payload::Clock(c)) => {
-                clock.feed(c.clock.as_nanos());
+                let ns = c.clock.as_nanos();
+                // The instant already answered, again: the simulator did not get the answer
+                // (best-effort) and asks once more.
+                if clock.last_tick_ns == Some(ns) {
+                    asked_again = true;
+                }
+                clock.feed(ns);
                 now = feed_now(&clock);
             }
             (TF_STATIC_TOPIC, Payload::Tf(m)) if !roles.contains_key(TF_STATIC_TOPIC) => {
@@ -475,6 +484,15 @@ pub fn run(
             (true, dt, None)
         };
 
+        // A simulator that re-sends the instant it waits on gets the same answer again.
+        if asked_again && !due {
+            for (topic, m) in &last_answer {
+                if let Err(e) = publisher.publish(topic, m.clone()) {
+                    tracing::debug!(%topic, error = %e, "publish failed");
+                }
+            }
+        }
+
         // Control.
         let mut tick_status = None;
         if due {
@@ -491,7 +509,10 @@ pub fn run(
                     let Some(topics) = plan.commands.get(arm) else {
                         continue;
                     };
-                    let send = |topic: &str, m: Payload| {
+                    let mut send = |topic: &str, m: Payload| {
+                        if spec.use_sim_time {
+                            last_answer.insert(topic.to_string(), m.clone());
+                        }
                         if let Err(e) = publisher.publish(topic, m) {
                             tracing::debug!(%topic, error = %e, "publish failed");
                         }
