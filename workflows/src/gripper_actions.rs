@@ -159,6 +159,19 @@ fn qos() -> ActionClientQosPolicies {
 }
 
 impl GripperActions {
+    /// The clients when `wanted` (`--gripper actions`), else `None`: the gripper is then
+    /// commanded on its topic.
+    pub fn when(
+        wanted: bool,
+        dds_opts: &DdsOptions,
+        arms: &[String],
+        config: GraspConfig,
+    ) -> Result<Option<Self>> {
+        wanted
+            .then(|| Self::new(dds_opts, arms, config))
+            .transpose()
+    }
+
     /// Action clients for each arm's `/{arm}/franka_gripper/move` and `grasp` (the
     /// namespace `{arm}` as in the presets: `franka-single`'s arm `arm` has none).
     pub fn new(dds_opts: &DdsOptions, arms: &[String], config: GraspConfig) -> Result<Self> {

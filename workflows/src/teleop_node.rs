@@ -218,15 +218,12 @@ pub fn run(
         pubs.push((c.gripper.clone(), MsgType::Float64, true));
     }
     let publisher = TopicPublisher::new(dds, "dynamac_teleop", &pubs)?;
-    let mut grippers = if spec.gripper_actions {
-        Some(crate::gripper_actions::GripperActions::new(
-            dds,
-            &arms,
-            spec.safety.grasp,
-        )?)
-    } else {
-        None
-    };
+    let mut grippers = crate::gripper_actions::GripperActions::when(
+        spec.gripper_actions,
+        dds,
+        &arms,
+        spec.safety.grasp,
+    )?;
     let mut gripper_said: Vec<String> = Vec::new();
 
     let period = Duration::from_secs_f64(1.0 / spec.rate_hz.clamp(1.0, 1000.0));

@@ -165,6 +165,17 @@ pub fn record(a: RecordArgs) -> Result<()> {
             break;
         }
     }
+    finish(session, discarded, episodes, &stop, &a.dataset)
+}
+
+/// Ends a recording session and says what it saved; discarded episodes fail the command.
+fn finish(
+    session: Session,
+    discarded: usize,
+    episodes: usize,
+    stop: &Cancel,
+    dataset: &std::path::Path,
+) -> Result<()> {
     let saved = session.saved();
     session.finish()?;
     if discarded > 0 {
@@ -173,7 +184,7 @@ pub fn record(a: RecordArgs) -> Result<()> {
     if stop.is_cancelled() {
         println!("interrupted: {saved} of {episodes} episodes saved");
     } else {
-        println!("{saved} episodes saved to {}", a.dataset.display());
+        println!("{saved} episodes saved to {}", dataset.display());
     }
     Ok(())
 }
@@ -246,17 +257,7 @@ fn record_marked(a: &RecordArgs) -> Result<()> {
             ),
         }
     }
-    let saved = session.saved();
-    session.finish()?;
-    if discarded > 0 {
-        bail!("{discarded} of {episodes} episodes discarded (see above)");
-    }
-    if stop.is_cancelled() {
-        println!("interrupted: {saved} of {episodes} episodes saved");
-    } else {
-        println!("{saved} episodes saved to {}", a.dataset.display());
-    }
-    Ok(())
+    finish(session, discarded, episodes, &stop, &a.dataset)
 }
 
 /// Arguments of `sim-robot`.

@@ -264,16 +264,13 @@ pub fn run(
     }
     pubs.push((STATUS_TOPIC.into(), MsgType::String, false));
     let publisher = TopicPublisher::new(dds, "dynamac_deploy", &pubs)?;
-    let mut grippers = if spec.gripper_actions {
-        let arms: Vec<String> = plan.commands.keys().cloned().collect();
-        Some(crate::gripper_actions::GripperActions::new(
-            dds,
-            &arms,
-            spec.safety.grasp,
-        )?)
-    } else {
-        None
-    };
+    let arms: Vec<String> = plan.commands.keys().cloned().collect();
+    let mut grippers = crate::gripper_actions::GripperActions::when(
+        spec.gripper_actions,
+        dds,
+        &arms,
+        spec.safety.grasp,
+    )?;
 
     if spec.autostart {
         ctl.gate(GateCommand::Start, "--autostart")
