@@ -186,6 +186,12 @@ def serve_cell(r: Runner, cell: Cell, model: Path, episodes: int, seed: int,
         text = r.run(f"{tag}-serve", r.twin("serve", "--task", cell.task, "--episodes",
                                             str(episodes), "--condition", cell.condition,
                                             "--seed", str(seed)), timeout=3600)
+    except SystemExit as e:
+        # The twin's side alone rarely says why: add what deploy last reported.
+        stop(dep)
+        log = r.logs / f"{tag}-deploy.log"
+        tail = log.read_text(errors="replace").splitlines()[-6:] if log.exists() else []
+        raise SystemExit(f"{e}\nlast lines of {log}:\n" + "\n".join(tail)) from None
     finally:
         stop(dep)
     for line in text.splitlines():

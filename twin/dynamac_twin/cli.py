@@ -219,6 +219,7 @@ def cmd_serve(a: argparse.Namespace) -> int:
         inst = t.sample(rng)
         pert = t.perturbation(a.condition, rng)
         lab.new_scene(inst)
+        lab.node.take_commands()  # the old scene's late answers are not for this one
         lab.node.scene(ep, lab.now_ns())
         w = lab.world
         ok_since: float | None = None
@@ -315,10 +316,11 @@ def _await_answer(lab: Lab, a: argparse.Namespace, first: bool) -> str:
     `--answer-timeout` is taken as lost ("lost": the last commands stand for this period,
     and the episode line counts it); "gone" once nothing came for `--connect-timeout`."""
     assert lab.node is not None
+    instant = lab.now_ns()
     start = time.monotonic()
     said = republished = start
     while True:
-        if lab.node.wait_commands(0.05):
+        if lab.node.wait_commands(0.05, at_ns=instant):
             return "answered"
         now = time.monotonic()
         if now - start > a.connect_timeout:

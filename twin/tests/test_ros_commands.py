@@ -110,3 +110,26 @@ def test_wait_commands_blocks_until_every_arm_answered():
     c = node.take_commands()
     assert (c["left"].equilibrium[2], c["right"].equilibrium[2]) == (3, 4)
     node.close()
+
+
+def test_in_lockstep_only_an_answer_to_the_instant_counts_and_a_late_old_one_is_ignored():
+    """Deploy answers a re-sent instant again, so an answer to an older instant can arrive
+    after the one to the current: it neither ends the wait nor replaces the newer target
+    (one stale answer at a scene change pulled the arms back into the old scene)."""
+    domain = fresh_domain()
+    node = TwinNode(domain, True, ["left", "right"], [])
+    d = Deploy(domain, ["left", "right"])
+    d.matched()
+    instant = 5_000_000
+    for a in ("left", "right"):
+        d.target(a, 0.1, instant - 10_000_000)  # answers to the previous instant
+    assert not node.wait_commands(0.3, at_ns=instant)
+    for a in ("left", "right"):
+        d.target(a, 0.2, instant)
+    assert node.wait_commands(2.0, at_ns=instant)
+    d.target("left", 0.1, instant - 10_000_000)  # the late duplicate
+    time.sleep(0.1)
+    c = node.take_commands()
+    assert c["left"].equilibrium[2] == instant and np.isclose(c["left"].equilibrium[0][0], 0.2)
+    assert c["right"].equilibrium[2] == instant
+    node.close()

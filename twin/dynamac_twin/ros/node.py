@@ -294,7 +294,12 @@ class TwinNode:
         for io in self._arm.values():
             for s in _valid(io.equilibrium_in.take(N=64)):
                 pos, quat = m.pose_arrays(s.pose)
-                io.pending.equilibrium = (pos, quat, m.stamp_ns(s.header.stamp))
+                stamp = m.stamp_ns(s.header.stamp)
+                # The newest stamp wins: a late duplicate of an older answer (deploy answers a
+                # re-sent instant again) must not replace the answer to the current one.
+                old = io.pending.equilibrium
+                if old is None or stamp >= old[2]:
+                    io.pending.equilibrium = (pos, quat, stamp)
             for s in _valid(io.gripper_in.take(N=64)):
                 io.pending.gripper = float(s.data)
             if _valid(io.recovery_in.take(N=64)):
@@ -310,15 +315,23 @@ class TwinNode:
             io.pending = Commands()
         return out
 
-    def wait_commands(self, timeout_s: float, arms: list[str] | None = None) -> bool:
+    def wait_commands(self, timeout_s: float, arms: list[str] | None = None,
+                      at_ns: int | None = None) -> bool:
         """Block until every arm (or `arms`) has a new equilibrium_pose since the last
-        `take_commands`, or `timeout_s` of wall time passed; True if they all have. Sleeps in
-        a Cyclone WaitSet on the readers' not-read conditions, not by polling."""
+        `take_commands` — stamped `at_ns` or later when given, so only an answer to that
+        instant counts in lockstep — or `timeout_s` of wall time passed; True if they all
+        have. Sleeps in a Cyclone WaitSet on the readers' not-read conditions, not by
+        polling."""
         want = [self._arm[a] for a in (arms or self.arms)]
         deadline = time.monotonic() + max(0.0, timeout_s)
+
+        def answered(io: _ArmIo) -> bool:
+            eq = io.pending.equilibrium
+            return eq is not None and (at_ns is None or eq[2] >= at_ns)
+
         while True:
             self._drain()
-            if all(io.pending.equilibrium is not None for io in want):
+            if all(answered(io) for io in want):
                 return True
             left = deadline - time.monotonic()
             if left <= 0:

@@ -427,6 +427,8 @@ pub fn run(
             ctl.scene_reset(now);
             scene_resets += 1;
             last_setpoint.clear();
+            // The old scene's setpoints are no answer to an instant of the new one.
+            last_answer.clear();
         }
         if let Some(rx) = keys {
             while let Ok(c) = rx.try_recv() {
