@@ -521,7 +521,13 @@ fn bad_config_files_name_the_file_and_the_problem() {
 #[test]
 fn the_shipped_safety_files_load_and_the_twin_boxes_hold_the_handover() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/safety");
-    for f in ["sim-robot.toml", "twin.toml"] {
+    for f in [
+        "sim-robot.toml",
+        "twin.toml",
+        "twin-store_item.toml",
+        "twin-sweep_blocks.toml",
+        "twin-lift_jointly.toml",
+    ] {
         SafetyConfig::load(&dir.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
     }
     let twin = SafetyConfig::load(&dir.join("twin.toml")).expect("twin.toml");

@@ -142,6 +142,14 @@ class Runner:
         return text
 
 
+def safety_file(task_name: str) -> Path:
+    """The shipped safety file for a twin task: its reach boxes are the task's (a box that
+    holds HandOver's arms away from the table would stop StoreItem's right hand above the
+    item it must pick), the speed limits the twin's."""
+    own = REPO / "assets" / "safety" / f"twin-{task_name}.toml"
+    return own if own.is_file() else REPO / "assets" / "safety" / "twin.toml"
+
+
 def stop(p: subprocess.Popen, timeout: float = 20.0) -> None:
     if p.poll() is None:
         p.send_signal(signal.SIGINT)
@@ -270,9 +278,10 @@ def cmd_bench(a) -> int:
         raise SystemExit(f"{out} is not empty; pick a new --out")
     out.mkdir(parents=True, exist_ok=True)
     runner = Runner(dynamac_binary(a.dynamac), out, a.domain, a.loopback)
-    safety = Path(a.safety)
-    if not safety.is_file():
-        raise SystemExit(f"no safety file at {safety}")
+    for name in tasks:
+        safety = Path(a.safety) if a.safety else safety_file(name)
+        if not safety.is_file():
+            raise SystemExit(f"no safety file at {safety}")
     wanted = None
     if a.conditions:
         wanted = {c.strip() for c in a.conditions.split(",") if c.strip()}
@@ -297,6 +306,7 @@ def cmd_bench(a) -> int:
         for c in conds:
             for m in methods:
                 model = out / name / f"{m}.dynamac.json"
+                safety = Path(a.safety) if a.safety else safety_file(name)
                 cell = serve_cell(runner, Cell(m, name, c), model, a.episodes, a.seed, safety)
                 cells.append(cell)
                 print(f"{m:>14} {name:>13} {c:>19}: {cell.successes}/{cell.episodes} "
@@ -329,7 +339,9 @@ def add_parser(sub) -> None:
                     help="also every condition beyond the paper's eight cells")
     pb.add_argument("--out", required=True, help="an empty or new folder")
     pb.add_argument("--dynamac", default=None, help="the dynamac binary (feature ros2)")
-    pb.add_argument("--safety", default=str(REPO / "assets" / "safety" / "twin.toml"))
+    pb.add_argument("--safety", default=None,
+                    help="one safety file for every task (default: each task's own, "
+                         "assets/safety/twin-<task>.toml, and twin.toml for handover)")
     pb.add_argument("--domain", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0")))
     pb.add_argument("--loopback", action="store_true")
     pb.set_defaults(func=cmd_bench)
