@@ -14,13 +14,16 @@ import csv
 import json
 import math
 import os
+import queue
 import re
 import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections import Counter
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from decimal import ROUND_HALF_UP, Decimal
 from pathlib import Path
@@ -107,9 +110,9 @@ class Runner:
         self.domain = domain
         self.loopback = loopback
 
-    def env(self) -> dict[str, str]:
+    def env(self, domain: int | None = None) -> dict[str, str]:
         e = dict(os.environ)
-        e["ROS_DOMAIN_ID"] = str(self.domain)
+        e["ROS_DOMAIN_ID"] = str(self.domain if domain is None else domain)
         return e
 
     def twin(self, *args: str) -> list[str]:
@@ -119,15 +122,15 @@ class Runner:
     def dyn(self, *args: str, ros: bool = False) -> list[str]:
         return [self.dynamac, *args, *(["--loopback"] if ros and self.loopback else [])]
 
-    def start(self, name: str, cmd: list[str]) -> subprocess.Popen:
+    def start(self, name: str, cmd: list[str], domain: int | None = None) -> subprocess.Popen:
         log = open(self.logs / f"{name}.log", "w")  # noqa: SIM115 (closed with the process)
         log.write(" ".join(cmd) + "\n")
         log.flush()
-        return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=self.env(),
-                                cwd=REPO, text=True)
+        return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                env=self.env(domain), cwd=REPO, text=True)
 
-    def run(self, name: str, cmd: list[str], timeout: float) -> str:
-        p = self.start(name, cmd)
+    def run(self, name: str, cmd: list[str], timeout: float, domain: int | None = None) -> str:
+        p = self.start(name, cmd, domain)
         try:
             p.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
@@ -184,16 +187,18 @@ _EPISODE = re.compile(r"^episode (\d+): (success|failure: (.*)) \(")
 
 
 def serve_cell(r: Runner, cell: Cell, model: Path, episodes: int, seed: int,
-               safety: Path) -> Cell:
+               safety: Path, domain: int | None = None) -> Cell:
+    """One cell: `dynamac deploy` and `python -m dynamac_twin serve` on `domain` (the
+    runner's when None), so cells on different domains can run side by side."""
     tag = f"{cell.task}-{cell.method}-{cell.condition}"
     t0 = time.monotonic()
     dep = r.start(f"{tag}-deploy", r.dyn("deploy", str(model), "--preset", "franka-bimanual",
                                          "--safety", str(safety), "--follow-jumps",
-                                         "--use-sim-time", "--autostart", ros=True))
+                                         "--use-sim-time", "--autostart", ros=True), domain)
     try:
         text = r.run(f"{tag}-serve", r.twin("serve", "--task", cell.task, "--episodes",
                                             str(episodes), "--condition", cell.condition,
-                                            "--seed", str(seed)), timeout=3600)
+                                            "--seed", str(seed)), timeout=3600, domain=domain)
     except SystemExit as e:
         # The twin's side alone rarely says why: add what deploy last reported.
         stop(dep)
@@ -273,6 +278,8 @@ def cmd_bench(a) -> int:
     for m in methods:
         if m not in ("dynamac", "static_frames"):
             raise SystemExit(f"--methods takes dynamac and static_frames, got {m!r}")
+    if a.jobs < 1:
+        raise SystemExit(f"--jobs takes 1 or more, got {a.jobs}")
     out = Path(a.out)
     if out.exists() and any(out.iterdir()):
         raise SystemExit(f"{out} is not empty; pick a new --out")
@@ -286,6 +293,7 @@ def cmd_bench(a) -> int:
     if a.conditions:
         wanted = {c.strip() for c in a.conditions.split(",") if c.strip()}
     cells: list[Cell] = []
+    todo: list[Cell] = []
     times: dict[str, float] = {}
     t_all = time.monotonic()
     for name in tasks:
@@ -303,15 +311,43 @@ def cmd_bench(a) -> int:
         conds = [c for c in t.conditions()
                  if (wanted is None or c in wanted)
                  and (a.all_cells or (name, c) in PAPER_CELLS)]
-        for c in conds:
-            for m in methods:
-                model = out / name / f"{m}.dynamac.json"
-                safety = Path(a.safety) if a.safety else safety_file(name)
-                cell = serve_cell(runner, Cell(m, name, c), model, a.episodes, a.seed, safety)
-                cells.append(cell)
-                print(f"{m:>14} {name:>13} {c:>19}: {cell.successes}/{cell.episodes} "
-                      f"({cell.wall_s:.0f} s)", flush=True)
-                write_results(cells, out, _meta(a, times, t_all))
+        todo += [Cell(m, name, c) for c in conds for m in methods]
+    t_cells = time.monotonic()
+    # Each cell is a ping-pong of two processes (the twin steps while deploy waits, and back),
+    # so one cell keeps about one core busy: `--jobs` cells run side by side, each on a
+    # domain of its own. Lockstep sim time makes every episode's physics independent of how
+    # fast the machine serves it.
+    free = queue.SimpleQueue()
+    for k in range(a.jobs):
+        free.put(a.domain + 1 + k)
+    lock = threading.Lock()
+
+    def serve(cell: Cell) -> Cell:
+        domain = free.get()
+        try:
+            model = out / cell.task / f"{cell.method}.dynamac.json"
+            safety = Path(a.safety) if a.safety else safety_file(cell.task)
+            serve_cell(runner, cell, model, a.episodes, a.seed, safety, domain)
+        finally:
+            free.put(domain)
+        with lock:
+            cells.append(cell)
+            cells.sort(key=todo.index)
+            print(f"{cell.method:>14} {cell.task:>13} {cell.condition:>19}: "
+                  f"{cell.successes}/{cell.episodes} ({cell.wall_s:.0f} s)", flush=True)
+            write_results(cells, out, _meta(a, times, t_all))
+        return cell
+
+    with ThreadPoolExecutor(max_workers=a.jobs) as pool:
+        futures = [pool.submit(serve, c) for c in todo]
+        try:
+            for f in futures:
+                f.result()
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
+    times["cells"] = round(time.monotonic() - t_cells, 1)
     write_results(cells, out, _meta(a, times, t_all))
     print(f"wrote {out / 'results.csv'} and {out / 'results.md'} "
           f"({time.monotonic() - t_all:.0f} s)")
@@ -344,4 +380,7 @@ def add_parser(sub) -> None:
                          "assets/safety/twin-<task>.toml, and twin.toml for handover)")
     pb.add_argument("--domain", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0")))
     pb.add_argument("--loopback", action="store_true")
+    pb.add_argument("--jobs", type=int, default=1,
+                    help="cells served side by side, each on its own domain (--domain + 1 "
+                         "+ k); teaching and recording use --domain")
     pb.set_defaults(func=cmd_bench)

@@ -49,6 +49,10 @@ class Leg:
     bow: float = 0.01
     #: Rest after the leg, seconds.
     rest: float = 0.0
+    #: The hand keeps its height (a brush on a surface): the bow and the person's scatter
+    #: stay horizontal, since a vertical bow of a few millimetres drives a tool into what it
+    #: slides over.
+    level: bool = False
 
 
 @dataclass
@@ -184,10 +188,16 @@ class Teacher:
         s.t0 = w.time
         s.start = self.ref[arm]
         goal_p, goal_q = leg.target(w)
-        s.goal = (np.asarray(goal_p, float) + s.rng.normal(0.0, 0.002, 3), np.asarray(goal_q))
+        scatter = s.rng.normal(0.0, 0.002, 3)
+        bend = s.rng.normal(size=3)
+        if leg.level:
+            scatter[2] = 0.0
+        s.goal = (np.asarray(goal_p, float) + scatter, np.asarray(goal_q))
         s.duration = leg.duration * s.rng.uniform(0.85, 1.2)
         d = s.goal[0] - s.start[0]
-        side = np.cross(d, s.rng.normal(size=3))
+        side = np.cross(d, bend)
+        if leg.level:
+            side[2] = 0.0
         n = np.linalg.norm(side)
         s.bow = side / n * s.rng.uniform(0.0, leg.bow) if n > 1e-9 else np.zeros(3)
         s.phase = "move"

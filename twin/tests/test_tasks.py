@@ -11,7 +11,7 @@ import pytest
 
 from dynamac_twin.conditions import Displace, Push, Teleport
 from dynamac_twin.control import Mode
-from dynamac_twin.geom import angle_between
+from dynamac_twin.geom import angle_between, quat_to_mat
 from dynamac_twin.scene import SceneSpec
 from dynamac_twin.tasks import task
 from dynamac_twin.teacher import Teacher, teach
@@ -212,3 +212,31 @@ def test_the_ground_truth_names_what_each_hand_grasped(name, held):
     kinds = {c["kind"] for c in truth["skill_changes"]}
     assert {"closed", "rest"} <= kinds
     assert all(g["end"] > g["start"] > lab.t_offset for g in truth["grasps"])
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_the_brush_does_not_turn_in_the_hand_while_sweeping(seed):
+    """The taught sweep holds the brush rigidly (within 5 mm and 2.9 degrees, the trainer's
+    co-motion tolerances are 1 cm and 0.05 rad): a bar run into the pan's lip turned it by
+    15-23 degrees in 3 of 5 lessons, which hid the brush's link from the trainer."""
+    t, w, inst, rng = placed("sweep_blocks", seed=seed)
+    for a in w.arms.values():
+        a.mode = Mode.GRAVITY
+    teacher = Teacher(w, t.lesson(w, inst, rng), rng)
+    rel = []
+
+    def watch():
+        if w.holding("left", "brush"):
+            p, q = w.tcp("left")
+            r = quat_to_mat(q)
+            b = w.data.body("brush")
+            rel.append((r.T @ (b.xpos - p), r.T @ b.xmat.reshape(3, 3)))
+
+    assert teach(w, teacher, on_tick=watch)
+    assert t.judge(w).success, t.judge(w)
+    assert len(rel) > 100
+    p0, r0 = rel[len(rel) // 2]
+    moved = max(float(np.linalg.norm(p - p0)) for p, _ in rel)
+    turned = max(math.degrees(math.acos(np.clip((np.trace(r0.T @ r) - 1) / 2, -1, 1)))
+                 for _, r in rel)
+    assert moved < 0.005 and turned < 2.9, (moved, turned)

@@ -38,11 +38,34 @@ BRUSH_START = ((0.38, 0.48), (0.20, 0.30))
 YAW = math.radians(10)
 #: Where the pan is held: its centre this far from the pile, lip toward it.
 PAN_OFFSET = 0.13
+#: The lip's ramp: its length in front of the plate and its thickness.
+RAMP_L = 0.02
+RAMP_T = 0.001
+#: How high the sweeping bar rides: 3 mm over the pan's plate, the hand's sag under the
+#: brush's drag and its tracking error (1-2 mm) included, and low on the 2 cm blocks.
+LIP = 2 * PLATE[2] + 0.003
 
 
 def _box(size, pos, rgba, mass, extra=""):
     return (f'<geom type="box" size="{size[0]} {size[1]} {size[2]}" '
             f'pos="{pos[0]} {pos[1]} {pos[2]}" rgba="{rgba}" mass="{mass}" {extra}/>')
+
+
+def _lip() -> str:
+    """The pan's bevelled lip: a thin ramp from the plate's top edge down to the table in
+    front of it, as a dustpan has, so blocks pushed at it slide onto the plate (against a
+    square 3 mm edge they jammed and the sweep twisted the brush in the hand)."""
+    px, py, pz = PLATE
+    t = RAMP_T / 2
+    rise = 2 * pz - RAMP_T  # the ramp's top from plate top down to RAMP_T above the table
+    theta = math.atan2(rise, RAMP_L)
+    half = 0.5 * math.hypot(RAMP_L, rise)
+    # Centre: the top surface's midpoint, then half the thickness down along the normal.
+    cx = px + RAMP_L / 2 - t * math.sin(theta)
+    cz = 2 * pz - rise / 2 - t * math.cos(theta)
+    return (f'<geom type="box" size="{half} {py} {t}" pos="{cx} 0 {cz}" '
+            f'euler="0 {theta} 0" rgba="0.55 0.6 0.65 1" mass="0.005" '
+            f'friction="0.3 0.005 0.0001"/>')
 
 
 class SweepBlocks(Task):
@@ -62,6 +85,7 @@ class SweepBlocks(Task):
             _box((px, 0.003, WALL_H), (0, -py, WALL_H), metal, PAN_MASS * 0.1),
             _box(FIN, (-px - FIN[0], 0, 2 * WALL_H - FIN[2] + 0.01), "0.2 0.2 0.2 1",
                  PAN_MASS * 0.15),
+            _lip(),
         ])
         brush = (
             _box(BAR, (0, 0, BAR[2]), "0.5 0.3 0.15 1", BRUSH_MASS * 0.7,
@@ -146,7 +170,7 @@ class SweepBlocks(Task):
             Leg("reach", fin_grasp("pan", pan_fin, "right", 0.08), 1.6, bow=0.03),
             Leg("descend", fin_grasp("pan", pan_fin, "right", 0.0), 0.9,
                 grip=Grip("grasp", 2 * FIN[1], force=40.0), bow=0.002),
-            Leg("slide", pan_to_pile, 1.8, bow=0.004, rest=0.2),
+            Leg("slide", pan_to_pile, 1.8, bow=0.004, rest=0.2, level=True),
             Leg("hold", from_here("right", (0.0, 0.0, 0.0)), 0.3, wait_for=("left", "sweep"),
                 bow=0.0),
         ]
@@ -156,8 +180,11 @@ class SweepBlocks(Task):
                 grip=Grip("grasp", 2 * BRUSH_FIN[1], force=40.0), bow=0.002),
             Leg("lift", from_here("left", (0.0, 0.0, 0.08)), 0.8, bow=0.005),
             Leg("behind", sweep(0.06, 0.06), 1.6, wait_for=("right", "slide"), bow=0.02),
-            Leg("lower", sweep(0.06, 0.0), 0.8, bow=0.002),
-            Leg("sweep", sweep(-PAN_OFFSET + 0.03, 0.0), 2.0, bow=0.004),
+            # The bar skims the pan's plate, level: a bar at table height, bowing a few mm up
+            # and down as the person's path did, ran into the plate's lip, and the push
+            # turned the brush by 15-23 degrees in the hand in 3 of 5 lessons.
+            Leg("lower", sweep(0.06, LIP), 0.8, bow=0.002, level=True),
+            Leg("sweep", sweep(-PAN_OFFSET + 0.03, LIP), 2.0, bow=0.004, level=True),
             Leg("raise", from_here("left", (0.0, 0.0, 0.08)), 0.8, bow=0.005),
         ]
         return {"left": left, "right": right}
