@@ -59,6 +59,8 @@ class Cell:
     successes: int = 0
     failures: list[str] = field(default_factory=list)
     wall_s: float = 0.0
+    #: Restarts of deploy and the twin after a lost DDS link (see serve_cell).
+    restarts: int = 0
 
     @property
     def rate(self) -> float:
@@ -186,35 +188,68 @@ def record_demonstrations(r: Runner, name: str, demos: int, seed: int, dataset: 
 _EPISODE = re.compile(r"^episode (\d+): (success|failure: (.*)) \(")
 
 
+#: How often a cell restarts deploy and the twin after their DDS link was lost.
+LINK_RETRIES = 3
+
+
 def serve_cell(r: Runner, cell: Cell, model: Path, episodes: int, seed: int,
                safety: Path, domain: int | None = None) -> Cell:
     """One cell: `dynamac deploy` and `python -m dynamac_twin serve` on `domain` (the
-    runner's when None), so cells on different domains can run side by side."""
-    tag = f"{cell.task}-{cell.method}-{cell.condition}"
+    runner's when None), so cells on different domains can run side by side.
+
+    When their DDS link is lost (the twin hears no answer for 30 s: it happens rarely, at
+    the start or after thousands of periods, and is not traced yet; see docs/twin.md), both
+    are restarted with fresh participants and serve the episodes not yet judged, the
+    interrupted one again from its start (episode k is the same scene whichever run serves
+    it). The restarts are counted on the cell and in results.md; a cell still without a
+    link after LINK_RETRIES restarts fails the bench."""
     t0 = time.monotonic()
-    dep = r.start(f"{tag}-deploy", r.dyn("deploy", str(model), "--preset", "franka-bimanual",
-                                         "--safety", str(safety), "--follow-jumps",
-                                         "--use-sim-time", "--autostart", ros=True), domain)
-    try:
-        text = r.run(f"{tag}-serve", r.twin("serve", "--task", cell.task, "--episodes",
-                                            str(episodes), "--condition", cell.condition,
-                                            "--seed", str(seed)), timeout=3600, domain=domain)
-    except SystemExit as e:
-        # The twin's side alone rarely says why: add what deploy last reported.
-        stop(dep)
-        log = r.logs / f"{tag}-deploy.log"
-        tail = log.read_text(errors="replace").splitlines()[-6:] if log.exists() else []
-        raise SystemExit(f"{e}\nlast lines of {log}:\n" + "\n".join(tail)) from None
-    finally:
-        stop(dep)
-    for line in text.splitlines():
-        m = _EPISODE.match(line)
-        if m:
-            cell.episodes += 1
-            if m.group(2) == "success":
-                cell.successes += 1
-            else:
-                cell.failures.append(m.group(3))
+    while True:
+        tag = f"{cell.task}-{cell.method}-{cell.condition}"
+        if cell.restarts:
+            tag += f"-restart{cell.restarts}"
+        done = cell.episodes
+        dep = r.start(f"{tag}-deploy", r.dyn("deploy", str(model), "--preset",
+                                             "franka-bimanual", "--safety", str(safety),
+                                             "--follow-jumps", "--use-sim-time", "--autostart",
+                                             ros=True), domain)
+        name = f"{tag}-serve"
+        try:
+            p = r.start(name, r.twin("serve", "--task", cell.task, "--episodes",
+                                     str(episodes - done), "--first-episode", str(done),
+                                     "--condition", cell.condition, "--seed", str(seed),
+                                     "--connect-timeout", "30"), domain)
+            try:
+                p.wait(timeout=3600)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                raise SystemExit(f"{name} took longer than 3600 s; see "
+                                 f"{r.logs / (name + '.log')}") from None
+        finally:
+            stop(dep)
+        text = (r.logs / f"{name}.log").read_text(errors="replace")
+        for line in text.splitlines():
+            m = _EPISODE.match(line)
+            if m:
+                cell.episodes += 1
+                if m.group(2) == "success":
+                    cell.successes += 1
+                else:
+                    cell.failures.append(m.group(3))
+        if p.returncode == 0:
+            break
+        lost = "deploy stopped answering" in text
+        if not lost or cell.restarts >= LINK_RETRIES:
+            log = r.logs / f"{tag}-deploy.log"
+            tail = log.read_text(errors="replace").splitlines()[-6:] if log.exists() else []
+            raise SystemExit(f"{name} failed ({p.returncode}); last lines of "
+                             f"{r.logs / (name + '.log')}:\n"
+                             + "\n".join(text.splitlines()[-15:])
+                             + f"\nlast lines of {log}:\n" + "\n".join(tail))
+        cell.restarts += 1
+        print(f"{cell.method:>14} {cell.task:>13} {cell.condition:>19}: the DDS link was "
+              f"lost after {cell.episodes - done} episodes; restart {cell.restarts}",
+              flush=True)
     cell.wall_s = time.monotonic() - t0
     return cell
 
@@ -264,7 +299,8 @@ def markdown(cells: list[Cell], meta: dict) -> str:
         reasons = "; ".join(f"{k} ×{n}" for k, n in Counter(c.failures).most_common(2)) or "–"
         out.append(f"| {c.method} | {c.task} | {c.condition} | {'yes' if c.paper else ''} | "
                    f"{c.successes}/{c.episodes} | {c.rate:.2f} [{lo:.2f}, {hi:.2f}] | "
-                   f"{reasons} | {c.wall_s:.0f} s |")
+                   f"{reasons} | {c.wall_s:.0f} s"
+                   f"{f' ({c.restarts} link restarts)' if c.restarts else ''} |")
     out += ["", "Times (wall, this machine): " + json.dumps(meta["times"])]
     return "\n".join(out) + "\n"
 

@@ -214,7 +214,7 @@ def cmd_serve(a: argparse.Namespace) -> int:
     failures: list[str] = []
     wall0 = time.monotonic()
     sim_total = 0.0
-    for ep in range(a.episodes):
+    for ep in range(a.first_episode, a.first_episode + a.episodes):
         rng = np.random.default_rng([a.seed, 1_000_000 + ep])
         inst = t.sample(rng)
         pert = t.perturbation(a.condition, rng)
@@ -223,9 +223,9 @@ def cmd_serve(a: argparse.Namespace) -> int:
         lab.node.scene(ep, lab.now_ns())
         w = lab.world
         ok_since: float | None = None
-        reason = ""
+        reason = detail = ""
         lost = 0
-        waited_first = ep > 0
+        waited_first = ep > a.first_episode
         while True:
             lab.publish(force=True)
             lab.node.publish_clock(lab.now_ns())
@@ -248,6 +248,7 @@ def cmd_serve(a: argparse.Namespace) -> int:
             else:
                 ok_since = None
                 reason = verdict.reason
+                detail = verdict.detail
             early = t.failed_early(w)
             if early:
                 reason = early
@@ -269,6 +270,8 @@ def cmd_serve(a: argparse.Namespace) -> int:
         lost_note = f", {lost} answers lost" if lost else ""
         print(f"episode {ep}: {'success' if ok else 'failure: ' + reason} "
               f"({w.time:.1f} s{fired}{lost_note})", flush=True)
+        if not ok and detail:
+            print(f"  {detail}", flush=True)
     wall = time.monotonic() - wall0
     print(f"served {a.episodes} episodes, {sim_total:.1f} s of sim time in {wall:.1f} s "
           f"({sim_total / max(wall, 1e-9):.1f}x real time)", flush=True)
@@ -366,6 +369,9 @@ def main(argv: list[str] | None = None) -> int:
     ps.add_argument("--camera", action="store_true", help="render the scene camera (slow)")
     ps.add_argument("--time-limit", type=float, default=0.0,
                     help="seconds an episode may last (default: the task's)")
+    ps.add_argument("--first-episode", type=int, default=0,
+                    help="index of the first episode (default 0): episode k is the same "
+                         "scene and perturbation whichever run serves it")
     ps.add_argument("--connect-timeout", type=float, default=120.0,
                     help="seconds to wait for deploy's first answer (default 120)")
     ps.add_argument("--answer-timeout", type=float, default=0.5,

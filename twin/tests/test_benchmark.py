@@ -1,6 +1,7 @@
 """The table's arithmetic: Wilson intervals and the paper's layout."""
 
 import math
+import sys
 
 from dynamac_twin.benchmark import PAPER_CELLS, Cell, markdown, wilson
 
@@ -21,3 +22,42 @@ def test_markdown_has_the_papers_cells_and_marks_them():
     assert "| paper: DynaMAC | 0.96 | 0.96 | 0.96 | 1.00 | 0.92 | 0.88 | 0.92 | 0.96 | 0.95 |" in md
     assert "| dynamac | lift_jointly | teleport |  | 20/25 |" in md
     assert "tray tilted 12 deg ×5" in md
+
+
+class _FakeRunner:
+    """serve_cell's bookkeeping without a network: deploy sleeps; the 'twin' loses its
+    link after its first episode on the first run, then serves what it is asked for."""
+
+    def __init__(self, tmp):
+        from dynamac_twin.benchmark import Runner
+        self.r = Runner("unused", tmp, 0, True)
+        self.state = tmp / "lost-once"
+        self.script = tmp / "twin.py"
+        self.script.write_text(
+            "import sys, pathlib\n"
+            "a = sys.argv[1:]\n"
+            "first = int(a[a.index('--first-episode') + 1])\n"
+            "n = int(a[a.index('--episodes') + 1])\n"
+            f"state = pathlib.Path({str(self.state)!r})\n"
+            "if not state.exists():\n"
+            "    state.write_text('x')\n"
+            "    print(f'episode {first}: success (1.0 s)')\n"
+            "    print('twin: deploy stopped answering; giving up', file=sys.stderr)\n"
+            "    sys.exit(2)\n"
+            "for k in range(first, first + n):\n"
+            "    said = 'success' if k % 2 else 'failure: dropped'\n"
+            "    print(f'episode {k}: {said} (1.0 s)')\n")
+        self.r.dyn = lambda *a, ros=False: [sys.executable, "-c", "import time; time.sleep(30)"]
+        self.r.twin = lambda *a: [sys.executable, str(self.script), *a]
+
+
+def test_a_lost_link_restarts_the_cell_and_serves_the_remaining_episodes(tmp_path):
+    from dynamac_twin.benchmark import serve_cell
+    f = _FakeRunner(tmp_path)
+    cell = serve_cell(f.r, Cell("dynamac", "handover", "static"), tmp_path / "m.json", 5, 0,
+                      tmp_path / "s.toml")
+    # Episode 0 judged before the link was lost; 1-4 by the restarted pair.
+    assert (cell.episodes, cell.successes, cell.restarts) == (5, 3, 1)
+    assert cell.failures == ["dropped", "dropped"]
+    served = (tmp_path / "logs" / "handover-dynamac-static-restart1-serve.log").read_text()
+    assert "--first-episode 1" in served and "--episodes 4" in served

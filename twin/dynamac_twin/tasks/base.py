@@ -27,6 +27,9 @@ class Verdict:
 
     success: bool
     reason: str = ""
+    #: Where things stand, for tracing a failure (not part of the reason, which the bench
+    #: counts across episodes).
+    detail: str = ""
 
 
 class Task(ABC):

@@ -220,12 +220,16 @@ class SweepBlocks(Task):
         pos, quat = world.object_pose("pan")
         r = quat_to_mat(quat)
         out = []
+        where = []
         for k in range(N_BLOCKS):
             b = r.T @ (world.object_pose(f"block{k}")[0] - pos)
             if not (abs(b[0]) < PLATE[0] and abs(b[1]) < PLATE[1] and b[2] > 2 * PLATE[2]):
                 out.append(k)
+                where.append(f"block{k} at ({1000 * b[0]:.0f}, {1000 * b[1]:.0f}, "
+                             f"{1000 * b[2]:.0f}) mm")
         if out:
-            return Verdict(False, f"{len(out)} of {N_BLOCKS} blocks not in the pan")
+            return Verdict(False, f"{len(out)} of {N_BLOCKS} blocks not in the pan",
+                           "in the pan's frame (plate |x| < 70, |y| < 80): " + ", ".join(where))
         return Verdict(True)
 
     def failed_early(self, world: World) -> str | None:
