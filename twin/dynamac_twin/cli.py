@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import argparse
+import csv
 import os
 import sys
 import time
@@ -214,6 +215,7 @@ def cmd_serve(a: argparse.Namespace) -> int:
     failures: list[str] = []
     wall0 = time.monotonic()
     sim_total = 0.0
+    trace = _Trace(a.trace, lab, t) if a.trace else None
     for ep in range(a.first_episode, a.first_episode + a.episodes):
         rng = np.random.default_rng([a.seed, 1_000_000 + ep])
         inst = t.sample(rng)
@@ -225,12 +227,22 @@ def cmd_serve(a: argparse.Namespace) -> int:
         ok_since: float | None = None
         reason = detail = ""
         lost = 0
+        lost_since: float | None = None
         waited_first = ep > a.first_episode
         while True:
             lab.publish(force=True)
             lab.node.publish_clock(lab.now_ns())
             if a.lockstep:
                 answer = _await_answer(lab, a, first=not waited_first)
+                # Answers lost one after another for --connect-timeout: deploy hears nothing
+                # any more (the link, not a late period), as bad as no answer at all.
+                now = time.monotonic()
+                if answer == "lost":
+                    lost_since = now if lost_since is None else lost_since
+                    if now - lost_since > a.connect_timeout:
+                        answer = "gone"
+                else:
+                    lost_since = None
                 if answer == "gone":
                     print("twin: deploy stopped answering; giving up", file=sys.stderr)
                     return 2
@@ -240,6 +252,8 @@ def cmd_serve(a: argparse.Namespace) -> int:
             lab.apply_commands(offsets)
             w.step(steps)
             pacer.wait(lab.t)
+            if trace is not None:
+                trace.row(ep)
             verdict = t.judge(w)
             if verdict.success:
                 ok_since = w.time if ok_since is None else ok_since
@@ -276,8 +290,44 @@ def cmd_serve(a: argparse.Namespace) -> int:
     print(f"served {a.episodes} episodes, {sim_total:.1f} s of sim time in {wall:.1f} s "
           f"({sim_total / max(wall, 1e-9):.1f}x real time)", flush=True)
     print(f"success {successes}/{a.episodes}", flush=True)
+    if trace is not None:
+        trace.close()
     lab.close()
     return 0
+
+
+class _Trace:
+    """`serve --trace FILE`: one CSV row per control period, for tracing a failed episode:
+    each arm's TCP, its commanded equilibrium and its hand's opening, and each tracked
+    object's true position (world frame, metres)."""
+
+    def __init__(self, path: str, lab: Lab, t: Task):
+        self.lab, self.task = lab, t
+        self.f = open(path, "w", newline="")  # noqa: SIM115 (closed in close())
+        self.w = csv.writer(self.f)
+        arms = list(lab.world.arms)
+        head = ["episode", "t"]
+        for n in arms:
+            head += [f"{n}_{k}" for k in ("x", "y", "z", "cmd_x", "cmd_y", "cmd_z", "width")]
+        for o in t.tracked:
+            head += [f"{o}_{k}" for k in ("x", "y", "z")]
+        self.w.writerow(head)
+
+    def row(self, ep: int) -> None:
+        w = self.lab.world
+        r: list = [ep, round(w.time, 4)]
+        for n, arm in w.arms.items():
+            p, _ = arm.tcp(w.data)
+            eq = arm.equilibrium[0] if arm.equilibrium is not None else (np.nan,) * 3
+            r += [*np.round(p, 5), *np.round(eq, 5),
+                  round(w.grippers[n].width(w.data), 5)]
+        truth = self.task.observe(w)
+        for o in self.task.tracked:
+            r += list(np.round(truth[o][0], 5))
+        self.w.writerow(r)
+
+    def close(self) -> None:
+        self.f.close()
 
 
 def cmd_live(a: argparse.Namespace) -> int:
@@ -369,6 +419,8 @@ def main(argv: list[str] | None = None) -> int:
     ps.add_argument("--camera", action="store_true", help="render the scene camera (slow)")
     ps.add_argument("--time-limit", type=float, default=0.0,
                     help="seconds an episode may last (default: the task's)")
+    ps.add_argument("--trace", default="",
+                    help="write a CSV row per control period (TCPs, commands, objects)")
     ps.add_argument("--first-episode", type=int, default=0,
                     help="index of the first episode (default 0): episode k is the same "
                          "scene and perturbation whichever run serves it")

@@ -77,3 +77,51 @@ def test_the_twin_waits_for_each_answer_and_then_steps_one_period():
     finally:
         if proc.poll() is None:
             proc.kill()
+
+
+def test_answers_that_stop_for_good_end_the_serve_instead_of_crawling_on():
+    """Each missing answer is taken as lost after 0.5 s, so a link that died mid-episode
+    once made the twin crawl on at one period per 0.5 s for ever; lost answers one after
+    another for --connect-timeout end it as "stopped answering" (the bench then restarts)."""
+    domain = dds.test_domain()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "dynamac_twin", "serve", "--task", "handover", "--episodes", "1",
+         "--loopback", "--domain", str(domain), "--connect-timeout", "3",
+         "--no-tracker-noise"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        dp = dds.participant(domain, True)
+        e = dds.Entities(dp)
+        clock = DataReader(dp, e.topic(dds.dds_topic_name("/clock"), m.Clock),
+                           qos=dds.best_effort(1))
+        poses = {a: DataReader(dp, e.topic(dds.dds_topic_name(
+            f"/{a}/franka_robot_state_broadcaster/current_pose"), m.PoseStamped),
+            qos=dds.best_effort(1)) for a in ARMS}
+        out = {a: DataWriter(dp, e.topic(dds.dds_topic_name(
+            f"/{a}/cartesian_impedance_controller/equilibrium_pose"), m.PoseStamped),
+            qos=dds.best_effort(1)) for a in ARMS}
+        last, seen, answered = {}, set(), 0
+        deadline = time.monotonic() + 30
+        while answered < 20 and time.monotonic() < deadline:
+            for a in ARMS:
+                for s in poses[a].take(N=10):
+                    if isinstance(s, m.PoseStamped):
+                        last[a] = s
+            fresh = [m.stamp_ns(s.clock) for s in clock.take(N=10) if isinstance(s, m.Clock)]
+            new = [t for t in fresh if t not in seen]
+            seen.update(fresh)
+            if len(last) == 2 and (answered == 0 or new):
+                for a in ARMS:
+                    out[a].write(m.PoseStamped(header=last[a].header, pose=last[a].pose))
+                answered += 1
+            time.sleep(0.0005)
+        assert answered == 20
+        t0 = time.monotonic()
+        text = proc.communicate(timeout=30)[0]
+        took = time.monotonic() - t0
+        assert proc.returncode == 2, text
+        assert "deploy stopped answering" in text
+        assert 2.5 < took < 10, took
+    finally:
+        if proc.poll() is None:
+            proc.kill()

@@ -179,12 +179,16 @@ class SweepBlocks(Task):
             Leg("descend", fin_grasp("brush", brush_fin, "left", 0.0), 0.9,
                 grip=Grip("grasp", 2 * BRUSH_FIN[1], force=40.0), bow=0.002),
             Leg("lift", from_here("left", (0.0, 0.0, 0.08)), 0.8, bow=0.005),
-            Leg("behind", sweep(0.06, 0.06), 1.6, wait_for=("right", "slide"), bow=0.02),
+            # Down to the plate's height well behind the pile, with a pause there, as a person
+            # does before the bar meets the blocks: a policy averages the demonstrations in
+            # time, and a corner right behind the pile came out as a slope that reached the
+            # blocks 2 cm up and passed over them.
+            Leg("behind", sweep(0.10, 0.06), 1.6, wait_for=("right", "slide"), bow=0.02),
             # The bar skims the pan's plate, level: a bar at table height, bowing a few mm up
             # and down as the person's path did, ran into the plate's lip, and the push
             # turned the brush by 15-23 degrees in the hand in 3 of 5 lessons.
-            Leg("lower", sweep(0.06, LIP), 0.8, bow=0.002, level=True),
-            Leg("sweep", sweep(-PAN_OFFSET + 0.03, LIP), 2.0, bow=0.004, level=True),
+            Leg("lower", sweep(0.10, LIP), 0.8, bow=0.002, level=True, rest=0.4),
+            Leg("sweep", sweep(-PAN_OFFSET + 0.03, LIP), 2.4, bow=0.004, level=True),
             Leg("raise", from_here("left", (0.0, 0.0, 0.08)), 0.8, bow=0.005),
         ]
         return {"left": left, "right": right}
