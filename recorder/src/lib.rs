@@ -42,8 +42,8 @@ pub use reader::{
 };
 pub use recover::{RecoveryReport, recover};
 pub use topics::{
-    ArmTopics, CameraKind, CameraTopic, CommandTopics, GROUND_TRUTH_TOPIC, ObjectSource, Preset,
-    TopicMap,
+    ArmTopics, CameraKind, CameraTopic, CommandTopics, GROUND_TRUTH_TOPIC, ObjectSource, Part,
+    Preset, TopicMap,
 };
 pub use writer::{
     EpisodeMeta, EpisodeWriter, write_demonstration, write_demonstration_with_cameras,

@@ -147,9 +147,54 @@ pub struct TopicMap {
 pub const GROUND_TRUTH_TOPIC: &str = "/dynamac/ground_truth";
 
 /// The role a topic plays, for error messages and type checks.
+/// What a topic carries, structured (the recorder's health block groups topics by it: one
+/// line per arm, with names that tell an arm's gripper topic from its joint states, which
+/// franka_ros2 both calls `joint_states`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Part {
+    /// An arm's end-effector pose.
+    Pose {
+        /// The arm.
+        arm: String,
+    },
+    /// An arm's gripper (its finger joints).
+    Gripper {
+        /// The arm.
+        arm: String,
+    },
+    /// An arm's joint states.
+    Joints {
+        /// The arm.
+        arm: String,
+    },
+    /// An object's pose.
+    Object {
+        /// The object.
+        name: String,
+    },
+    /// A camera's frames.
+    Camera {
+        /// The camera.
+        name: String,
+    },
+    /// The simulator's ground truth.
+    GroundTruth,
+}
+
+impl Part {
+    /// The arm it belongs to, if any.
+    pub fn arm(&self) -> Option<&str> {
+        match self {
+            Part::Pose { arm } | Part::Gripper { arm } | Part::Joints { arm } => Some(arm),
+            _ => None,
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub(crate) struct Role {
     pub what: String,
+    pub part: Part,
     pub msg_type: MsgType,
     /// Whether two roles may share the topic (TF topics carry many objects; a JointState
     /// topic may carry the fingers and the arm joints).
@@ -212,6 +257,7 @@ impl TopicMap {
                 t.ee_pose.clone(),
                 Role {
                     what: format!("arm {arm} end-effector pose"),
+                    part: Part::Pose { arm: arm.clone() },
                     msg_type: MsgType::PoseStamped,
                     shareable: false,
                     required: true,
@@ -221,6 +267,7 @@ impl TopicMap {
                 t.gripper.clone(),
                 Role {
                     what: format!("arm {arm} gripper"),
+                    part: Part::Gripper { arm: arm.clone() },
                     msg_type: MsgType::JointState,
                     shareable: true,
                     required: true,
@@ -231,6 +278,7 @@ impl TopicMap {
                     j.clone(),
                     Role {
                         what: format!("arm {arm} joint states"),
+                        part: Part::Joints { arm: arm.clone() },
                         msg_type: MsgType::JointState,
                         shareable: true,
                         required: false,
@@ -243,6 +291,7 @@ impl TopicMap {
                 src.topic().to_string(),
                 Role {
                     what: format!("object {name}"),
+                    part: Part::Object { name: name.clone() },
                     msg_type: src.msg_type(),
                     shareable: matches!(src, ObjectSource::Tf { .. }),
                     required: true,
@@ -254,6 +303,7 @@ impl TopicMap {
                 cam.topic.clone(),
                 Role {
                     what: format!("camera {name}"),
+                    part: Part::Camera { name: name.clone() },
                     msg_type: cam.msg_type(),
                     shareable: false,
                     required: false,
@@ -265,6 +315,7 @@ impl TopicMap {
                 t.clone(),
                 Role {
                     what: "ground truth".into(),
+                    part: Part::GroundTruth,
                     msg_type: MsgType::String,
                     shareable: false,
                     required: false,

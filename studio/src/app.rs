@@ -137,27 +137,6 @@ pub fn arm_color(arm: &str) -> Color32 {
     }
 }
 
-/// A stable colour per frame name.
-pub fn frame_color(name: &str) -> Color32 {
-    const PALETTE: [Color32; 8] = [
-        Color32::from_rgb(86, 180, 233),
-        Color32::from_rgb(230, 159, 0),
-        Color32::from_rgb(0, 158, 115),
-        Color32::from_rgb(204, 121, 167),
-        Color32::from_rgb(213, 94, 0),
-        Color32::from_rgb(240, 228, 66),
-        Color32::from_rgb(0, 114, 178),
-        Color32::from_rgb(170, 170, 170),
-    ];
-    if name == "world" {
-        return Color32::from_rgb(150, 150, 150);
-    }
-    let h = name
-        .bytes()
-        .fold(2166136261u32, |h, b| (h ^ b as u32).wrapping_mul(16777619));
-    PALETTE[(h as usize) % PALETTE.len()]
-}
-
 impl Studio {
     /// A studio in `ctx`, opening `options.dataset` if given.
     pub fn new(ctx: &egui::Context, options: StudioOptions) -> Self {

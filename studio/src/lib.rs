@@ -13,6 +13,8 @@ pub mod app;
 pub mod decimate;
 pub mod gamepad;
 pub mod jobs;
+pub mod labels;
+pub mod palette;
 pub mod recent;
 pub mod screens;
 pub mod view3d;

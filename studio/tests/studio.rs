@@ -550,3 +550,94 @@ fn teleoperates_ros2_arms_through_the_safety_layer() {
     stop.cancel();
     let _ = robot.join();
 }
+
+/// What the Review screen drew as labels (M plot lanes, ω chart) for each arm and skill of
+/// the open review at `width`: every pair is checked for overlap and each for lying inside
+/// its area and the window. Returns how many labels said "linked".
+fn check_review_labels(h: &mut Harness<'_, Studio>, width: f32) -> usize {
+    h.set_size(egui::vec2(width, 900.0));
+    h.run_steps(3);
+    let arms = h.state().review.review.as_ref().map_or(0, |r| r.arms.len());
+    let mut linked = 0;
+    for arm in 0..arms {
+        let skills = h
+            .state()
+            .review
+            .review
+            .as_ref()
+            .map_or(0, |r| r.arms[arm].skills.len());
+        for skill in 0..skills {
+            h.state_mut().review.arm = arm;
+            h.state_mut().review.skill = skill;
+            // One frame for the plot's axis, one more for the lanes it asked for.
+            h.run_steps(3);
+            let labels = &h.state().review.labels;
+            let window = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(width, 900.0));
+            assert!(
+                !labels.is_empty(),
+                "arm {arm} skill {skill}: no labels drawn"
+            );
+            for (i, a) in labels.iter().enumerate() {
+                assert!(
+                    a.area.expand(0.5).contains_rect(a.rect) && window.contains_rect(a.rect),
+                    "{width} px, arm {arm} skill {skill}: {:?} clipped ({:?} outside {:?})",
+                    a.text,
+                    a.rect,
+                    a.area
+                );
+                for b in &labels[i + 1..] {
+                    assert!(
+                        !a.rect.shrink(0.5).intersects(b.rect.shrink(0.5)),
+                        "{width} px, arm {arm} skill {skill}: {:?} at {:?} overlaps {:?} at {:?}",
+                        a.text,
+                        a.rect,
+                        b.text,
+                        b.rect
+                    );
+                }
+            }
+            linked += labels.iter().filter(|l| l.text.ends_with("linked")).count();
+        }
+    }
+    linked
+}
+
+#[test]
+fn lift_tray_review_has_distinct_colours_and_labels_that_never_overlap() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let ds = sim_dataset(tmp.path(), "lift_tray", 5);
+    let mut h = studio(Some(ds), Screen::Review);
+    settle(&mut h, Duration::from_secs(120));
+    let review = h.state().review.review.clone().expect("a review");
+    // Every frame its own colour, far from every other's (the hash put left_ee@skill2 and
+    // right_ee on one orange).
+    let palette = &h.state().review.palette;
+    let names = palette.names().to_vec();
+    for f in review
+        .arms
+        .iter()
+        .flat_map(|a| &a.skills)
+        .flat_map(|s| &s.frames)
+    {
+        assert!(
+            names.contains(&f.name),
+            "{} has no colour of its own",
+            f.name
+        );
+    }
+    for (i, a) in names.iter().enumerate() {
+        for b in &names[i + 1..] {
+            let d = dynamac_studio::palette::delta_e(palette.color(a), palette.color(b));
+            assert!(
+                d >= dynamac_studio::palette::MIN_DELTA_E,
+                "{a} and {b} look alike (ΔE {d:.1})"
+            );
+        }
+    }
+    // The two lift_tray arms are linked to the tray (and right_ee) at once somewhere: both
+    // names are drawn, apart, at every width down to 1280 px.
+    for width in [1280.0, 1400.0, 1680.0, 1920.0] {
+        let linked = check_review_labels(&mut h, width);
+        assert!(linked >= 2, "{width} px: {linked} link names drawn");
+    }
+}

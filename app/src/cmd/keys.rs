@@ -2,6 +2,7 @@
 //! workflows' recording session and key map.
 
 use std::io::Write;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
@@ -39,20 +40,47 @@ impl Drop for RawMode {
     }
 }
 
-/// A line above the status line (raw mode needs the carriage return).
-fn say(msg: &str) {
+/// Rows of the status block now on screen (the cursor rests on its last), so the next
+/// block or message starts where the block began.
+static SHOWN: AtomicUsize = AtomicUsize::new(0);
+
+/// Back to the first row of the status block on screen, cleared to the end.
+fn clear_block_on(e: &mut std::io::Stderr) {
+    let shown = SHOWN.swap(0, Ordering::Relaxed);
+    if shown > 1 {
+        let _ = write!(e, "\x1b[{}A", shown - 1);
+    }
+    let _ = write!(e, "\r\x1b[J");
+}
+
+/// Takes the status block off the screen, so a line printed next (on stdout) takes its
+/// place and the next block starts below it.
+pub(super) fn clear_block() {
     let mut e = std::io::stderr();
-    let _ = write!(e, "\r\x1b[2K{msg}\r\n");
+    clear_block_on(&mut e);
     let _ = e.flush();
 }
 
-/// The status line, cut to the terminal's width: a wrapped line cannot be redrawn in place
-/// (the carriage return only goes back to the start of the last row).
-fn status(msg: &str) {
-    let width = crossterm::terminal::size().map_or(80, |(w, _)| usize::from(w));
-    let line: String = msg.chars().take(width.saturating_sub(1)).collect();
+/// A line above the status block (raw mode needs the carriage return).
+pub(super) fn say(msg: &str) {
     let mut e = std::io::stderr();
-    let _ = write!(e, "\r\x1b[2K{line}");
+    clear_block_on(&mut e);
+    let _ = write!(e, "{msg}\r\n");
+    let _ = e.flush();
+}
+
+/// The status block redrawn in place, each line cut to the terminal's width: a wrapped line
+/// could not be redrawn (the cursor would not know how many rows to go back).
+pub(super) fn status(lines: &[String]) {
+    let width = crossterm::terminal::size().map_or(80, |(w, _)| usize::from(w));
+    let cut: Vec<String> = lines
+        .iter()
+        .map(|l| l.chars().take(width.saturating_sub(1)).collect())
+        .collect();
+    let mut e = std::io::stderr();
+    clear_block_on(&mut e);
+    let _ = write!(e, "{}", cut.join("\r\n"));
+    SHOWN.store(cut.len(), Ordering::Relaxed);
     let _ = e.flush();
 }
 
@@ -128,12 +156,11 @@ pub fn record_interactive(a: &RecordArgs) -> Result<()> {
         if last_status.elapsed() >= Duration::from_millis(500) {
             last_status = Instant::now();
             let h = session.health();
-            let line = if h.recording || h.silent_required.is_empty() {
-                h.status_line()
-            } else {
-                format!("idle | waiting for: {}", h.silent_required.join(", "))
-            };
-            status(&format!("[{} saved] {line}", session.saved()));
+            let mut lines = h.status_lines();
+            if let Some(first) = lines.first_mut() {
+                *first = format!("[{} saved] {first}", session.saved());
+            }
+            status(&lines);
         }
         match event::poll(Duration::from_millis(50)) {
             Ok(true) => {}

@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
 use dynamac_core::{Cancel, Control};
-use dynamac_recorder::live::DdsOptions;
+use dynamac_recorder::live::{DdsOptions, Health};
 use dynamac_workflows::record::{Marked, MarkedEvent, RecordSetup, Saved, Session};
 use dynamac_workflows::sim_robot::{self, SimRobotSpec};
 
@@ -105,6 +105,62 @@ impl RecordArgs {
     }
 }
 
+/// What `record` prints. On a terminal the health block ([`Health::status_lines`]: one
+/// line per arm) is redrawn in place below the messages; in a log each health update is
+/// one line.
+struct Out {
+    terminal: bool,
+}
+
+impl Out {
+    fn new() -> Self {
+        use std::io::IsTerminal;
+        Self {
+            terminal: std::io::stderr().is_terminal(),
+        }
+    }
+
+    /// A message on stderr, above the health block.
+    fn note(&self, m: String) {
+        if self.terminal {
+            super::keys::say(&m);
+        } else {
+            eprintln!("{m}");
+        }
+    }
+
+    /// A result on stdout, where the health block was.
+    fn print(&self, m: String) {
+        if self.terminal {
+            super::keys::clear_block();
+        }
+        println!("{m}");
+    }
+
+    /// The recorder's health after `prefix`.
+    fn health(&self, prefix: &str, h: &Health) {
+        if self.terminal {
+            let mut lines = h.status_lines();
+            if let Some(first) = lines.first_mut() {
+                *first = format!("{prefix} {first}");
+            }
+            super::keys::status(&lines);
+        } else {
+            eprintln!("{prefix} {}", h.status_line());
+        }
+    }
+}
+
+/// `eprintln!` through [`Out::note`].
+macro_rules! note {
+    ($out:expr, $($t:tt)*) => { $out.note(format!($($t)*)) };
+}
+
+/// `println!` through [`Out::print`].
+macro_rules! say_out {
+    ($out:expr, $($t:tt)*) => { $out.print(format!($($t)*)) };
+}
+
 /// Runs `record`: interactive (keys) when stdin is a terminal and neither --episodes nor
 /// --duration is given, else N episodes of a fixed length.
 pub fn record(a: RecordArgs) -> Result<()> {
@@ -124,6 +180,7 @@ pub fn record(a: RecordArgs) -> Result<()> {
         bail!("--duration must be positive, got {duration}");
     }
     let episodes = a.episodes.unwrap_or(1);
+    let out = Out::new();
     let mut session = Session::open(&a.setup(), a.dds.options(), &a.operator)?;
     let stop = stop_flag()?;
     let control = Control::none().with_cancel(&stop);
@@ -131,30 +188,32 @@ pub fn record(a: RecordArgs) -> Result<()> {
     for ep in 1..=episodes {
         let waited =
             session.wait_for_topics(Duration::from_secs_f64(a.wait), control, &mut |silent| {
-                eprintln!("[{ep}/{episodes}] waiting for: {}", silent.join(", "))
+                note!(out, "[{ep}/{episodes}] waiting for: {}", silent.join(", "))
             });
         match waited {
             Err(dynamac_workflows::Error::Cancelled) => break,
             other => other?,
         }
-        eprintln!("[{ep}/{episodes}] recording");
+        note!(out, "[{ep}/{episodes}] recording");
         let saved = session.record_for(Duration::from_secs_f64(duration), control, &mut |h| {
-            eprintln!("[{ep}/{episodes}] {}", h.status_line());
+            out.health(&format!("[{ep}/{episodes}]"), h);
         })?;
         match saved {
             Saved::Episode(s) => {
-                println!(
+                say_out!(
+                    out,
                     "saved {} ({:.1} s, {} messages, {} dropped)",
                     s.path.display(),
                     s.entry.duration_s,
                     s.entry.messages,
                     s.health.episode_drops()
                 );
-                println!("{}", super::keys::verdict(&a.dataset, &s.entry.file));
+                say_out!(out, "{}", super::keys::verdict(&a.dataset, &s.entry.file));
             }
             Saved::Discarded { path, silent } => {
                 discarded += 1;
-                eprintln!(
+                note!(
+                    out,
                     "episode {ep} discarded to {}: required topics silent: {}",
                     path.display(),
                     silent.join(", ")
@@ -165,7 +224,7 @@ pub fn record(a: RecordArgs) -> Result<()> {
             break;
         }
     }
-    finish(session, discarded, episodes, &stop, &a.dataset)
+    finish(session, discarded, episodes, &stop, &a.dataset, &out)
 }
 
 /// Ends a recording session and says what it saved; discarded episodes fail the command.
@@ -175,6 +234,7 @@ fn finish(
     episodes: usize,
     stop: &Cancel,
     dataset: &std::path::Path,
+    out: &Out,
 ) -> Result<()> {
     let saved = session.saved();
     session.finish()?;
@@ -182,9 +242,9 @@ fn finish(
         bail!("{discarded} of {episodes} episodes discarded (see above)");
     }
     if stop.is_cancelled() {
-        println!("interrupted: {saved} of {episodes} episodes saved");
+        say_out!(out, "interrupted: {saved} of {episodes} episodes saved");
     } else {
-        println!("{saved} episodes saved to {}", dataset.display());
+        say_out!(out, "{saved} episodes saved to {}", dataset.display());
     }
     Ok(())
 }
@@ -194,6 +254,7 @@ fn finish(
 /// nothing; an episode whose topics began late is discarded and does not count.
 fn record_marked(a: &RecordArgs) -> Result<()> {
     let episodes = a.episodes.unwrap_or(1);
+    let out = Out::new();
     let mut session = Session::open(&a.setup(), a.dds.options(), &a.operator)?;
     let stop = stop_flag()?;
     let control = Control::none().with_cancel(&stop);
@@ -202,44 +263,47 @@ fn record_marked(a: &RecordArgs) -> Result<()> {
     while ep <= episodes && !stop.is_cancelled() {
         let waited =
             session.wait_for_topics(Duration::from_secs_f64(a.wait), control, &mut |silent| {
-                eprintln!("[{ep}/{episodes}] waiting for: {}", silent.join(", "))
+                note!(out, "[{ep}/{episodes}] waiting for: {}", silent.join(", "))
             });
         match waited {
             Err(dynamac_workflows::Error::Cancelled) => break,
             other => other?,
         }
-        eprintln!(
+        note!(
+            out,
             "[{ep}/{episodes}] waiting for a start on {}",
             dynamac_recorder::EPISODE_TOPIC
         );
         let marked = session.record_marked(control, &mut |e| match e {
-            MarkedEvent::Waiting => eprintln!(
+            MarkedEvent::Waiting => note!(out,
                 "[{ep}/{episodes}] still waiting for a start on {} (a robot without markers needs --duration)",
                 dynamac_recorder::EPISODE_TOPIC
             ),
             MarkedEvent::Started(m) => {
-                eprintln!("[{ep}/{episodes}] recording (robot episode {})", m.episode)
+                note!(out, "[{ep}/{episodes}] recording (robot episode {})", m.episode)
             }
-            MarkedEvent::Recording(h) => eprintln!("[{ep}/{episodes}] {}", h.status_line()),
-            MarkedEvent::Ignored(why) => eprintln!("[{ep}/{episodes}] {why}"),
+            MarkedEvent::Recording(h) => out.health(&format!("[{ep}/{episodes}]"), h),
+            MarkedEvent::Ignored(why) => note!(out, "[{ep}/{episodes}] {why}"),
         });
         match marked {
             Err(dynamac_workflows::Error::Cancelled) => break,
             Err(e) => return Err(e.into()),
             Ok(Marked::Saved(Saved::Episode(s))) => {
-                println!(
+                say_out!(
+                    out,
                     "saved {} ({:.1} s, {} messages, {} dropped)",
                     s.path.display(),
                     s.entry.duration_s,
                     s.entry.messages,
                     s.health.episode_drops()
                 );
-                println!("{}", super::keys::verdict(&a.dataset, &s.entry.file));
+                say_out!(out, "{}", super::keys::verdict(&a.dataset, &s.entry.file));
                 ep += 1;
             }
             Ok(Marked::Saved(Saved::Discarded { path, silent })) => {
                 discarded += 1;
-                eprintln!(
+                note!(
+                    out,
                     "episode {ep} discarded to {}: required topics silent: {}",
                     path.display(),
                     silent.join(", ")
@@ -250,14 +314,15 @@ fn record_marked(a: &RecordArgs) -> Result<()> {
                 path,
                 topics,
                 late_s,
-            }) => eprintln!(
+            }) => note!(
+                out,
                 "[{ep}/{episodes}] not counted, discarded to {}: {} began {late_s:.2} s after the start marker (still being discovered); waiting for the next start",
                 path.display(),
                 topics.join(", ")
             ),
         }
     }
-    finish(session, discarded, episodes, &stop, &a.dataset)
+    finish(session, discarded, episodes, &stop, &a.dataset, &out)
 }
 
 /// Arguments of `sim-robot`.

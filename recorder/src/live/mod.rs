@@ -15,6 +15,7 @@
 //! `publish_time`, as rosbag2 does.
 
 pub mod dds;
+mod health;
 mod poses;
 
 use std::collections::{BTreeMap, VecDeque};
@@ -32,7 +33,7 @@ use crate::dataset::{DatasetConfig, DatasetDir, EpisodeEntry};
 use crate::error::{RecorderError, Result};
 use crate::markers::{EPISODE_TOPIC, EpisodeMarker};
 use crate::msg::MsgType;
-use crate::topics::TopicMap;
+use crate::topics::{Part, TopicMap};
 use crate::writer::{EpisodeMeta, EpisodeWriter, wall_now_ns};
 
 pub use dds::{DdsOptions, Payload, SubQos, TopicPublisher, TopicSubscriber};
@@ -41,6 +42,7 @@ pub use ros2_client;
 
 /// The topic a simulator publishes its time on (`rosgraph_msgs/msg/Clock`).
 pub const CLOCK_TOPIC: &str = "/clock";
+pub use health::{Health, TopicHealth};
 pub use poses::{LivePoses, live_poses};
 
 /// How the live recorder runs.
@@ -81,122 +83,11 @@ impl Default for LiveConfig {
     }
 }
 
-/// Live state of one topic.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TopicHealth {
-    /// Topic name.
-    pub topic: String,
-    /// Its message type.
-    pub msg_type: MsgType,
-    /// What the topic map uses it for (`arm left end-effector pose`, ...).
-    pub roles: Vec<String>,
-    /// Whether an episode without it is unusable (poses, grippers, objects; joint states
-    /// are optional).
-    pub required: bool,
-    /// Messages received since the recorder started.
-    pub received: u64,
-    /// Messages received during the current (or last) episode.
-    pub episode_messages: u64,
-    /// Messages received in the last second.
-    pub rate_hz: f64,
-    /// Time since the newest message (`None`: never heard).
-    pub newest_age: Option<Duration>,
-    /// Messages dropped because the queue was full, since the recorder started.
-    pub drops: u64,
-    /// Of those, during the current (or last) episode.
-    pub episode_drops: u64,
-}
-
-/// A snapshot of the live recorder, for a status line or the studio's health panel.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Health {
-    /// Per topic, in topic-name order.
-    pub topics: Vec<TopicHealth>,
-    /// Whether an episode is being recorded.
-    pub recording: bool,
-    /// Time since the current episode started.
-    pub episode_elapsed: Option<Duration>,
-    /// Bytes of the current (or last) episode file handed to the OS.
-    pub bytes_written: u64,
-    /// Messages waiting in the queue.
-    pub queue_len: usize,
-    /// The first write error of the current episode, if any.
-    pub write_error: Option<String>,
-    /// Required topics silent for longer than [`LiveConfig::silent_after`] (or never heard).
-    pub silent_required: Vec<String>,
-}
-
-impl Health {
-    /// Dropped messages over all topics since the recorder started.
-    pub fn drops(&self) -> u64 {
-        self.topics.iter().map(|t| t.drops).sum()
-    }
-
-    /// Dropped messages over all topics in the current (or last) episode.
-    pub fn episode_drops(&self) -> u64 {
-        self.topics.iter().map(|t| t.episode_drops).sum()
-    }
-
-    /// Messages of the current (or last) episode over all topics.
-    pub fn episode_messages(&self) -> u64 {
-        self.topics.iter().map(|t| t.episode_messages).sum()
-    }
-
-    /// Required topics that delivered nothing during the current (or last) episode.
-    pub fn required_unheard_in_episode(&self) -> Vec<String> {
-        self.topics
-            .iter()
-            .filter(|t| t.required && t.episode_messages == 0)
-            .map(|t| t.topic.clone())
-            .collect()
-    }
-
-    /// One line: state, time, messages, bytes, drops, per-topic rates, silent topics.
-    pub fn status_line(&self) -> String {
-        let state = if self.recording {
-            format!(
-                "REC {:5.1} s",
-                self.episode_elapsed.map_or(0.0, |d| d.as_secs_f64())
-            )
-        } else {
-            "idle".to_string()
-        };
-        let rates: Vec<String> = self
-            .topics
-            .iter()
-            .map(|t| format!("{}={:.0}Hz", short_topic(&t.topic), t.rate_hz))
-            .collect();
-        let mut line = format!(
-            "{state} | {} msgs | {:.1} MiB | drops {} | {}",
-            self.episode_messages(),
-            self.bytes_written as f64 / (1024.0 * 1024.0),
-            self.episode_drops(),
-            rates.join(" ")
-        );
-        if !self.silent_required.is_empty() {
-            line.push_str(&format!(" | SILENT: {}", self.silent_required.join(", ")));
-        }
-        if let Some(e) = &self.write_error {
-            line.push_str(&format!(" | WRITE ERROR: {e}"));
-        }
-        line
-    }
-}
-
-/// `/left/franka_robot_state_broadcaster/current_pose` → `left/current_pose`.
-fn short_topic(t: &str) -> String {
-    let parts: Vec<&str> = t.trim_start_matches('/').split('/').collect();
-    match parts.as_slice() {
-        [one] => (*one).to_string(),
-        [first, .., last] => format!("{first}/{last}"),
-        [] => t.to_string(),
-    }
-}
-
 struct TopicStats {
     topic: String,
     msg_type: MsgType,
     roles: Vec<String>,
+    parts: Vec<Part>,
     required: bool,
     received: u64,
     episode_messages: u64,
@@ -328,17 +219,27 @@ impl std::fmt::Debug for LiveRecorder {
 /// topic (franka_gripper's 15 Hz), well under the robot side's second of hold.
 pub const LATE_START_S: f64 = 0.25;
 
+/// A topic, its type, its roles, whether it is required, and what it carries.
+type TableRow = (String, MsgType, Vec<String>, bool, Vec<Part>);
+
 /// Topics of a map with their roles and whether they are required.
-fn topic_table(topics: &TopicMap) -> Vec<(String, MsgType, Vec<String>, bool)> {
-    let mut out: Vec<(String, MsgType, Vec<String>, bool)> = Vec::new();
+fn topic_table(topics: &TopicMap) -> Vec<TableRow> {
+    let mut out: Vec<TableRow> = Vec::new();
     for (topic, role) in topics.roles() {
         let required = role.required;
         match out.iter_mut().find(|(t, ..)| *t == topic) {
             Some(e) => {
                 e.2.push(role.what);
                 e.3 |= required;
+                e.4.push(role.part);
             }
-            None => out.push((topic, role.msg_type, vec![role.what], required)),
+            None => out.push((
+                topic,
+                role.msg_type,
+                vec![role.what],
+                required,
+                vec![role.part],
+            )),
         }
     }
     out.sort_by(|a, b| a.0.cmp(&b.0));
@@ -394,10 +295,11 @@ impl LiveRecorder {
             stats: Mutex::new(
                 table
                     .iter()
-                    .map(|(topic, t, roles, required)| TopicStats {
+                    .map(|(topic, t, roles, required, parts)| TopicStats {
                         topic: topic.clone(),
                         msg_type: *t,
                         roles: roles.clone(),
+                        parts: parts.clone(),
                         required: *required,
                         received: 0,
                         episode_messages: 0,
@@ -827,6 +729,7 @@ impl LiveRecorder {
                 topic: s.topic.clone(),
                 msg_type: s.msg_type,
                 roles: s.roles.clone(),
+                parts: s.parts.clone(),
                 required: s.required,
                 received: s.received,
                 episode_messages: s.episode_messages,
