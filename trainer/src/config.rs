@@ -211,7 +211,12 @@ impl Default for LinkConfig {
             tau_m: 0.01,
             min_fraction: 0.5,
             co_motion_position: 0.01,
-            co_motion_rotation: 0.05,
+            // A held object turns in the hand as it is dragged or pushed: 1.5-2.7 degrees
+            // for the twin's dustpan slid on the table, with a motion-capture error of 0.5
+            // degrees per axis on top (docs/twin.md). At 0.05 rad (2.9 degrees) the pan showed
+            // co-motion in 3 of 5 taught demos, stayed a candidate, and the arm followed its
+            // own pan's frame and never slid it; 0.1 rad holds it in 5 of 5.
+            co_motion_rotation: 0.1,
             co_motion_min_travel: 0.05,
             co_motion_demos: 0.8,
             co_motion_steps: 0.9,
