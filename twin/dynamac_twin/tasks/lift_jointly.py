@@ -117,8 +117,10 @@ class LiftJointly(Task):
         r = quat_to_mat(quat)
         tilt = math.acos(max(-1.0, min(1.0, r[2, 2])))
         if pos[2] - PLATE[2] < UP:
-            return Verdict(False, f"tray {100 * (pos[2] - PLATE[2]):.0f} cm up, not "
-                                  f"{100 * UP:.0f}")
+            # Whole centimetres, and 0 for a tray resting on (or pressed into) the table,
+            # since the reasons are counted across episodes: "-0 cm" and "0 cm" are one.
+            up = max(0, round(100 * (pos[2] - PLATE[2])))
+            return Verdict(False, f"tray {up} cm up, not {100 * UP:.0f}")
         if tilt > TILT:
             return Verdict(False, f"tray tilted {math.degrees(tilt):.0f} deg")
         for arm in ("left", "right"):
