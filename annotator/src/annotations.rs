@@ -231,193 +231,22 @@ pub fn load(path: &Path, ctx: &DatasetContext) -> Result<Resolved, AnnotationErr
 }
 
 /// Checks the annotations `text` (of the file at `path`) against the dataset and resolves
-/// them for training.
+/// them for training: symmetries, excluded episodes, boundary edits, link and frame
+/// overrides, each checked by a function of its own with the file and line of what is wrong.
 pub fn resolve(path: &Path, text: &str, ctx: &DatasetContext) -> Result<Resolved, AnnotationError> {
-    let fail = |line: Option<usize>, problem: String| AnnotationError {
-        path: path.into(),
-        line,
-        problem,
-    };
+    let cx = Checker { path, text, ctx };
     let file: File = toml::from_str(text).map_err(|e| {
         let line = e.span().map(|s| line_of(text, s.start));
-        fail(line, e.message().to_string())
+        cx.fail(line, e.message().to_string())
     })?;
-    let line = |s: std::ops::Range<usize>| Some(line_of(text, s.start));
-    let episode_index = |name: &str, at: Option<usize>| {
-        ctx.episodes
-            .iter()
-            .position(|(e, _)| e == name)
-            .ok_or_else(|| {
-                let known: Vec<&str> = ctx.episodes.iter().map(|e| e.0.as_str()).collect();
-                fail(
-                    at,
-                    format!(
-                        "no episode `{name}` in the dataset (it has {})",
-                        known.join(", ")
-                    ),
-                )
-            })
-    };
-    let check_arm = |arm: &str, at: Option<usize>| {
-        if ctx.arms.iter().any(|a| a == arm) {
-            Ok(())
-        } else {
-            Err(fail(
-                at,
-                format!(
-                    "no arm `{arm}` in the dataset (it has {})",
-                    ctx.arms.join(", ")
-                ),
-            ))
-        }
-    };
-
-    for (name, n) in &file.symmetries {
-        if !ctx.frames.contains(name) {
-            return Err(fail(
-                line(n.span()),
-                format!(
-                    "symmetry of `{name}`: no such frame (the dataset has {})",
-                    ctx.frames.join(", ")
-                ),
-            ));
-        }
-    }
-
-    let mut excluded = Vec::new();
-    let mut excluded_at: BTreeMap<usize, usize> = BTreeMap::new();
-    for e in &file.exclude {
-        let at = line(e.span());
-        let i = episode_index(&e.get_ref().episode, at)?;
-        if excluded_at.insert(i, at.unwrap_or(0)).is_some() {
-            return Err(fail(
-                at,
-                format!("episode `{}` is excluded twice", e.get_ref().episode),
-            ));
-        }
-        excluded.push(Excluded {
-            episode: e.get_ref().episode.clone(),
-            reason: e.get_ref().reason.clone(),
-        });
-    }
+    check_symmetries(&cx, &file)?;
+    let (excluded, excluded_at) = resolve_excluded(&cx, &file)?;
     let kept: Vec<usize> = (0..ctx.episodes.len())
         .filter(|i| !excluded_at.contains_key(i))
         .collect();
-
-    // Per arm, per dataset episode: the edits in file order.
-    let mut edits: BTreeMap<String, BTreeMap<usize, Vec<BoundaryEdit>>> = BTreeMap::new();
-    let mut boundary_lines = Vec::new();
-    for (arm, lists) in &file.boundaries {
-        let at = line(lists.span());
-        check_arm(arm, at)?;
-        let lists = lists.get_ref();
-        if lists.len() != ctx.episodes.len() {
-            return Err(fail(
-                at,
-                format!(
-                    "[boundaries] {arm}: {} lists for {} episodes; this first-format table gives every episode's boundaries by position, so it must list them all (or use [[boundary]] entries, which name episodes)",
-                    lists.len(),
-                    ctx.episodes.len()
-                ),
-            ));
-        }
-        for (i, times) in lists.iter().enumerate() {
-            check_times(times, ctx.episodes[i].1)
-                .map_err(|p| fail(at, format!("{arm}, {}: {p}", ctx.episodes[i].0)))?;
-            edits
-                .entry(arm.clone())
-                .or_default()
-                .entry(i)
-                .or_default()
-                .push(BoundaryEdit::Set(times.clone()));
-            boundary_lines.push((arm.clone(), ctx.episodes[i].0.clone(), at.unwrap_or(0)));
-        }
-    }
-    for b in &file.boundary {
-        let at = line(b.span());
-        let e = b.get_ref();
-        let i = episode_index(&e.episode, at)?;
-        check_arm(&e.arm, at)?;
-        if let Some(ex) = excluded_at.get(&i) {
-            return Err(fail(
-                at,
-                format!(
-                    "episode `{}` is excluded (line {ex}); a boundary edit of it would have no effect",
-                    e.episode
-                ),
-            ));
-        }
-        let duration = ctx.episodes[i].1;
-        let edit = match (&e.move_, e.add, e.remove, &e.set) {
-            (Some([from, to]), None, None, None) => BoundaryEdit::Move {
-                from: *from,
-                to: *to,
-            },
-            (None, Some(t), None, None) => BoundaryEdit::Add(t),
-            (None, None, Some(t), None) => BoundaryEdit::Remove(t),
-            (None, None, None, Some(ts)) => BoundaryEdit::Set(ts.clone()),
-            _ => {
-                return Err(fail(
-                    at,
-                    format!(
-                        "boundary edit of `{}` arm `{}` needs exactly one of move = [from, to], add = t, remove = t, set = [t, …]",
-                        e.episode, e.arm
-                    ),
-                ));
-            }
-        };
-        let times: Vec<f64> = match &edit {
-            BoundaryEdit::Move { from, to } => vec![*from, *to],
-            BoundaryEdit::Add(t) | BoundaryEdit::Remove(t) => vec![*t],
-            BoundaryEdit::Set(ts) => ts.clone(),
-        };
-        let ordered = matches!(edit, BoundaryEdit::Set(_));
-        let check = if ordered {
-            check_times(&times, duration)
-        } else {
-            times.iter().try_for_each(|t| check_times(&[*t], duration))
-        };
-        check.map_err(|p| fail(at, format!("`{}` arm `{}`: {p}", e.episode, e.arm)))?;
-        edits
-            .entry(e.arm.clone())
-            .or_default()
-            .entry(i)
-            .or_default()
-            .push(edit);
-        boundary_lines.push((e.arm.clone(), e.episode.clone(), at.unwrap_or(0)));
-    }
-
-    let mut link_lines = Vec::new();
-    for l in &file.links {
-        let at = line(l.span());
-        let e = l.get_ref();
-        check_arm(&e.arm, at)?;
-        link_lines.push((
-            LinkOverride {
-                arm: e.arm.clone(),
-                skill: e.skill,
-                frame: e.frame.clone(),
-                linked: e.linked,
-            },
-            at.unwrap_or(0),
-        ));
-    }
-    let mut frame_lines = Vec::new();
-    for f in &file.frames {
-        let at = line(f.span());
-        let e = f.get_ref();
-        check_arm(&e.arm, at)?;
-        frame_lines.push((
-            FrameOverride {
-                arm: e.arm.clone(),
-                skill: e.skill,
-                frame: e.frame.clone(),
-                selected: e.selected,
-            },
-            at.unwrap_or(0),
-        ));
-    }
-
+    let (edits, boundary_lines) = resolve_boundaries(&cx, &file, &excluded_at)?;
+    let link_lines = resolve_links(&cx, &file)?;
+    let frame_lines = resolve_frames(&cx, &file)?;
     let boundary_edits = edits
         .into_iter()
         .map(|(arm, per_episode)| {
@@ -450,6 +279,244 @@ pub fn resolve(path: &Path, text: &str, ctx: &DatasetContext) -> Result<Resolved
         frame_lines,
         boundary_lines,
     })
+}
+
+/// Per arm, per dataset episode, the boundary edits in file order.
+type Edits = BTreeMap<String, BTreeMap<usize, Vec<BoundaryEdit>>>;
+
+/// The file being resolved, for errors with its path and line and for names checked
+/// against the dataset.
+struct Checker<'a> {
+    path: &'a Path,
+    text: &'a str,
+    ctx: &'a DatasetContext,
+}
+
+impl Checker<'_> {
+    fn fail(&self, line: Option<usize>, problem: String) -> AnnotationError {
+        AnnotationError {
+            path: self.path.into(),
+            line,
+            problem,
+        }
+    }
+
+    fn line(&self, s: std::ops::Range<usize>) -> Option<usize> {
+        Some(line_of(self.text, s.start))
+    }
+
+    fn episode_index(&self, name: &str, at: Option<usize>) -> Result<usize, AnnotationError> {
+        self.ctx
+            .episodes
+            .iter()
+            .position(|(e, _)| e == name)
+            .ok_or_else(|| {
+                let known: Vec<&str> = self.ctx.episodes.iter().map(|e| e.0.as_str()).collect();
+                self.fail(
+                    at,
+                    format!(
+                        "no episode `{name}` in the dataset (it has {})",
+                        known.join(", ")
+                    ),
+                )
+            })
+    }
+
+    fn check_arm(&self, arm: &str, at: Option<usize>) -> Result<(), AnnotationError> {
+        if self.ctx.arms.iter().any(|a| a == arm) {
+            Ok(())
+        } else {
+            Err(self.fail(
+                at,
+                format!(
+                    "no arm `{arm}` in the dataset (it has {})",
+                    self.ctx.arms.join(", ")
+                ),
+            ))
+        }
+    }
+}
+
+/// Every symmetry names a frame of the dataset.
+fn check_symmetries(cx: &Checker<'_>, file: &File) -> Result<(), AnnotationError> {
+    for (name, n) in &file.symmetries {
+        if !cx.ctx.frames.contains(name) {
+            return Err(cx.fail(
+                cx.line(n.span()),
+                format!(
+                    "symmetry of `{name}`: no such frame (the dataset has {})",
+                    cx.ctx.frames.join(", ")
+                ),
+            ));
+        }
+    }
+
+    Ok(())
+}
+
+/// The excluded episodes, and each one's index with the line that excludes it.
+fn resolve_excluded(
+    cx: &Checker<'_>,
+    file: &File,
+) -> Result<(Vec<Excluded>, BTreeMap<usize, usize>), AnnotationError> {
+    let mut excluded = Vec::new();
+    let mut excluded_at: BTreeMap<usize, usize> = BTreeMap::new();
+    for e in &file.exclude {
+        let at = cx.line(e.span());
+        let i = cx.episode_index(&e.get_ref().episode, at)?;
+        if excluded_at.insert(i, at.unwrap_or(0)).is_some() {
+            return Err(cx.fail(
+                at,
+                format!("episode `{}` is excluded twice", e.get_ref().episode),
+            ));
+        }
+        excluded.push(Excluded {
+            episode: e.get_ref().episode.clone(),
+            reason: e.get_ref().reason.clone(),
+        });
+    }
+    Ok((excluded, excluded_at))
+}
+
+/// The boundary edits of both formats (by position and by episode), checked against each
+/// episode's duration; an edit of an excluded episode is refused.
+#[allow(clippy::type_complexity)]
+fn resolve_boundaries(
+    cx: &Checker<'_>,
+    file: &File,
+    excluded_at: &BTreeMap<usize, usize>,
+) -> Result<(Edits, Vec<(String, String, usize)>), AnnotationError> {
+    // Per arm, per dataset episode: the edits in file order.
+    let mut edits: Edits = BTreeMap::new();
+    let mut boundary_lines = Vec::new();
+    for (arm, lists) in &file.boundaries {
+        let at = cx.line(lists.span());
+        cx.check_arm(arm, at)?;
+        let lists = lists.get_ref();
+        if lists.len() != cx.ctx.episodes.len() {
+            return Err(cx.fail(
+                at,
+                format!(
+                    "[boundaries] {arm}: {} lists for {} episodes; this first-format table gives every episode's boundaries by position, so it must list them all (or use [[boundary]] entries, which name episodes)",
+                    lists.len(),
+                    cx.ctx.episodes.len()
+                ),
+            ));
+        }
+        for (i, times) in lists.iter().enumerate() {
+            check_times(times, cx.ctx.episodes[i].1)
+                .map_err(|p| cx.fail(at, format!("{arm}, {}: {p}", cx.ctx.episodes[i].0)))?;
+            edits
+                .entry(arm.clone())
+                .or_default()
+                .entry(i)
+                .or_default()
+                .push(BoundaryEdit::Set(times.clone()));
+            boundary_lines.push((arm.clone(), cx.ctx.episodes[i].0.clone(), at.unwrap_or(0)));
+        }
+    }
+    for b in &file.boundary {
+        let at = cx.line(b.span());
+        let e = b.get_ref();
+        let i = cx.episode_index(&e.episode, at)?;
+        cx.check_arm(&e.arm, at)?;
+        if let Some(ex) = excluded_at.get(&i) {
+            return Err(cx.fail(
+                at,
+                format!(
+                    "episode `{}` is excluded (line {ex}); a boundary edit of it would have no effect",
+                    e.episode
+                ),
+            ));
+        }
+        let duration = cx.ctx.episodes[i].1;
+        let edit = match (&e.move_, e.add, e.remove, &e.set) {
+            (Some([from, to]), None, None, None) => BoundaryEdit::Move {
+                from: *from,
+                to: *to,
+            },
+            (None, Some(t), None, None) => BoundaryEdit::Add(t),
+            (None, None, Some(t), None) => BoundaryEdit::Remove(t),
+            (None, None, None, Some(ts)) => BoundaryEdit::Set(ts.clone()),
+            _ => {
+                return Err(cx.fail(
+                    at,
+                    format!(
+                        "boundary edit of `{}` arm `{}` needs exactly one of move = [from, to], add = t, remove = t, set = [t, …]",
+                        e.episode, e.arm
+                    ),
+                ));
+            }
+        };
+        let times: Vec<f64> = match &edit {
+            BoundaryEdit::Move { from, to } => vec![*from, *to],
+            BoundaryEdit::Add(t) | BoundaryEdit::Remove(t) => vec![*t],
+            BoundaryEdit::Set(ts) => ts.clone(),
+        };
+        let ordered = matches!(edit, BoundaryEdit::Set(_));
+        let check = if ordered {
+            check_times(&times, duration)
+        } else {
+            times.iter().try_for_each(|t| check_times(&[*t], duration))
+        };
+        check.map_err(|p| cx.fail(at, format!("`{}` arm `{}`: {p}", e.episode, e.arm)))?;
+        edits
+            .entry(e.arm.clone())
+            .or_default()
+            .entry(i)
+            .or_default()
+            .push(edit);
+        boundary_lines.push((e.arm.clone(), e.episode.clone(), at.unwrap_or(0)));
+    }
+
+    Ok((edits, boundary_lines))
+}
+
+/// The link overrides with their lines.
+fn resolve_links(
+    cx: &Checker<'_>,
+    file: &File,
+) -> Result<Vec<(LinkOverride, usize)>, AnnotationError> {
+    let mut link_lines = Vec::new();
+    for l in &file.links {
+        let at = cx.line(l.span());
+        let e = l.get_ref();
+        cx.check_arm(&e.arm, at)?;
+        link_lines.push((
+            LinkOverride {
+                arm: e.arm.clone(),
+                skill: e.skill,
+                frame: e.frame.clone(),
+                linked: e.linked,
+            },
+            at.unwrap_or(0),
+        ));
+    }
+    Ok(link_lines)
+}
+
+/// The frame overrides with their lines.
+fn resolve_frames(
+    cx: &Checker<'_>,
+    file: &File,
+) -> Result<Vec<(FrameOverride, usize)>, AnnotationError> {
+    let mut frame_lines = Vec::new();
+    for f in &file.frames {
+        let at = cx.line(f.span());
+        let e = f.get_ref();
+        cx.check_arm(&e.arm, at)?;
+        frame_lines.push((
+            FrameOverride {
+                arm: e.arm.clone(),
+                skill: e.skill,
+                frame: e.frame.clone(),
+                selected: e.selected,
+            },
+            at.unwrap_or(0),
+        ));
+    }
+
+    Ok(frame_lines)
 }
 
 /// Boundary times must lie inside the episode and, listed together, strictly increase (skills

@@ -423,6 +423,9 @@ impl ArmPolicy {
 
     /// The command for the current step and whether the end-effector lags the previous
     /// command (by more than `wait_when_lagging`, and not yet held for `max_wait_steps`).
+    ///
+    /// In four parts, in the order of a step: the frames' current poses, the hand variant at
+    /// a skill's start, the fused command, and whether to hold the step.
     fn command(
         &mut self,
         obs: &Observation,
@@ -436,153 +439,30 @@ impl ArmPolicy {
             .get(&self.name)
             .ok_or_else(|| PolicyError::MissingArm(self.name.clone()))?;
         check(&self.name, &ee)?;
-        let frames_obs = st.snapshot.as_ref().unwrap_or(obs);
         let skill = &self.skills[st.skill];
-        let t = st.step;
-        // The current frame poses (symmetric frames unturned); this skill's own virtual frame
-        // is filled in below once its hand variant is known.
-        for f in &skill.frames {
-            let frame =
-                match &f.source {
-                    Source::World => Some(Pose::identity()),
-                    Source::Object(n) => Some(*frames_obs.frames.get(n).ok_or_else(|| {
-                        PolicyError::MissingFrame {
-                            arm: self.name.clone(),
-                            frame: n.clone(),
-                            skill: st.skill,
-                        }
-                    })?),
-                    Source::OtherArm(a) => Some(
-                        *frames_obs
-                            .ee
-                            .get(a)
-                            .ok_or_else(|| PolicyError::MissingFrame {
-                                arm: self.name.clone(),
-                                frame: format!("{a}_ee"),
-                                skill: st.skill,
-                            })?
-                            * if st.snapshot.is_some() {
-                                Pose::identity()
-                            } else {
-                                others.hand(a)
-                            },
-                    ),
-                    Source::Virtual(j) if *j == st.skill && st.choose_variants => None,
-                    Source::Virtual(j) => {
-                        Some(st.virtuals[*j].ok_or_else(|| PolicyError::MissingFrame {
-                            arm: self.name.clone(),
-                            frame: format!("{}_ee@skill{j}", self.name),
-                            skill: st.skill,
-                        })?)
-                    }
-                };
-            if let Some(p) = &frame {
-                check(&self.name, p)?;
-            }
-            poses.push(frame);
-        }
+        frame_poses(&self.name, skill, st, obs, &others, &mut poses)?;
         if st.choose_variants {
-            let offsets = match &skill.hand {
-                // Closed jaws keep the previous skill's offset.
-                Hand::Kept => vec![st.hand],
-                Hand::Carried { frame, .. } => {
-                    // The grasp the arm actually has: the object as observed now, not frozen.
-                    let object =
-                        obs.frames
-                            .get(frame)
-                            .ok_or_else(|| PolicyError::MissingFrame {
-                                arm: self.name.clone(),
-                                frame: frame.clone(),
-                                skill: st.skill,
-                            })?;
-                    check(&self.name, object)?;
-                    skill.hand.offsets(Some(object), &ee)
-                }
-                hand => hand.offsets(None, &ee),
-            };
-            let c = choose_at_skill_start(
+            choose_hand(
+                &self.name,
                 skill,
-                &poses,
-                &offsets,
+                st,
+                obs,
                 &ee,
                 &self.opts.product,
-                &mut st.variants,
+                &mut poses,
                 &mut self.buf,
-            );
-            st.virtuals[st.skill] = Some(ee * c);
-            st.hand = c;
-            if matches!(skill.hand, Hand::Jaws { .. }) {
-                st.jaw = c;
-            }
-            st.hand_inv = (c != Pose::identity()).then(|| c.inverse());
-            for p in poses.iter_mut().filter(|p| p.is_none()) {
-                *p = Some(ee * c);
-            }
-            st.choose_variants = false;
+            )?;
         }
-        self.buf.clear();
-        for ((f, p), v) in skill.frames.iter().zip(&poses).zip(&st.variants) {
-            let frame = p.unwrap_or(ee);
-            let frame = if f.symmetry > 1 {
-                frame * crate::symmetry::variant(f.symmetry, *v)
-            } else {
-                frame
-            };
-            self.buf.push(expert_to_world(&f.experts[t], &frame));
-        }
-        let mut fused = fuse(&self.buf, &self.opts.product).map_err(|e| PolicyError::Fusion {
-            arm: self.name.clone(),
-            problem: e.to_string(),
-        })?;
-        if let Some(inv) = &st.hand_inv {
-            // The streams fused the modelled pose; the arm is commanded where its
-            // end-effector must be for that pose.
-            fused = fused.right_mul(inv);
-        }
-        let cmd = Command {
-            target: fused.mean,
-            gripper: skill.gripper[t],
-            fused,
-            skill: st.skill,
-            step: t,
-            finished: st.finished,
-        };
-
-        let lagging = match (self.opts.wait_when_lagging, st.last_target) {
-            (Some(thr), Some(prev)) => {
-                pose::distance(&ee, &prev).0 > thr && st.waited < self.opts.max_wait_steps
-            }
-            _ => false,
-        };
-        // The gripper acts only once the end-effector has arrived: hold the step before a
-        // change of the gripper command while the arm is further than `settle` from it.
-        let next_gripper = skill.gripper.get(t + 1).or_else(|| {
-            self.skills
-                .get(st.skill + 1)
-                .and_then(|s| s.gripper.first())
-        });
-        let settling = match (self.opts.settle_before_gripper, next_gripper) {
-            (Some(tol), Some(g)) if *g != skill.gripper[t] => {
-                pose::distance(&ee, &cmd.target).0 > tol && st.waited < self.opts.max_wait_steps
-            }
-            _ => false,
-        };
-        // ...and the change itself is sent only while the arm is there: should the target move
-        // away at the last moment (the cup jumps as the jaws are about to close), the gripper
-        // keeps its state and the step holds until the arm has caught up.
-        let mut cmd = cmd;
-        let arriving = match (self.opts.settle_before_gripper, st.gripper_sent) {
-            (Some(tol), Some(sent)) if cmd.gripper != sent => {
-                pose::distance(&ee, &cmd.target).0 > tol && st.waited < self.opts.max_wait_steps
-            }
-            _ => false,
-        };
-        if arriving {
-            cmd.gripper = st.gripper_sent.unwrap_or(cmd.gripper);
-        }
-        st.gripper_sent = Some(cmd.gripper);
-        let lagging = lagging || settling || arriving;
-        st.last_target = Some(cmd.target);
+        let cmd = fused_command(
+            &self.name,
+            skill,
+            st,
+            &poses,
+            &ee,
+            &self.opts.product,
+            &mut self.buf,
+        )?;
+        let (cmd, lagging) = hold(&self.opts, &self.skills, st, &ee, cmd);
         self.poses = poses;
         Ok((cmd, lagging))
     }
@@ -609,6 +489,203 @@ impl ArmPolicy {
         }
         st.finished
     }
+}
+
+/// The current pose of each frame of `skill` (symmetric frames unturned), into `poses`;
+/// this skill's own virtual frame stays `None` until its hand variant is known.
+fn frame_poses(
+    name: &str,
+    skill: &RtSkill,
+    st: &State,
+    obs: &Observation,
+    others: &OtherHands<'_>,
+    poses: &mut Vec<Option<Pose>>,
+) -> Result<(), PolicyError> {
+    let frames_obs = st.snapshot.as_ref().unwrap_or(obs);
+    for f in &skill.frames {
+        let frame = match &f.source {
+            Source::World => Some(Pose::identity()),
+            Source::Object(n) => {
+                Some(
+                    *frames_obs
+                        .frames
+                        .get(n)
+                        .ok_or_else(|| PolicyError::MissingFrame {
+                            arm: name.to_string(),
+                            frame: n.clone(),
+                            skill: st.skill,
+                        })?,
+                )
+            }
+            Source::OtherArm(a) => Some(
+                *frames_obs
+                    .ee
+                    .get(a)
+                    .ok_or_else(|| PolicyError::MissingFrame {
+                        arm: name.to_string(),
+                        frame: format!("{a}_ee"),
+                        skill: st.skill,
+                    })?
+                    * if st.snapshot.is_some() {
+                        Pose::identity()
+                    } else {
+                        others.hand(a)
+                    },
+            ),
+            Source::Virtual(j) if *j == st.skill && st.choose_variants => None,
+            Source::Virtual(j) => {
+                Some(st.virtuals[*j].ok_or_else(|| PolicyError::MissingFrame {
+                    arm: name.to_string(),
+                    frame: format!("{name}_ee@skill{j}"),
+                    skill: st.skill,
+                })?)
+            }
+        };
+        if let Some(p) = &frame {
+            check(name, p)?;
+        }
+        poses.push(frame);
+    }
+    Ok(())
+}
+
+/// At a skill's start: the hand variant (jaw turn, carried object's grasp) under which the
+/// streams agree, this skill's virtual frame where the arm is, and the frames' symmetry
+/// turns (into `st`), filling the virtual frame into `poses`.
+#[allow(clippy::too_many_arguments)]
+fn choose_hand(
+    name: &str,
+    skill: &RtSkill,
+    st: &mut State,
+    obs: &Observation,
+    ee: &Pose,
+    product: &ProductOptions,
+    poses: &mut [Option<Pose>],
+    buf: &mut Vec<Expert>,
+) -> Result<(), PolicyError> {
+    let ee = *ee;
+    let offsets = match &skill.hand {
+        // Closed jaws keep the previous skill's offset.
+        Hand::Kept => vec![st.hand],
+        Hand::Carried { frame, .. } => {
+            // The grasp the arm actually has: the object as observed now, not frozen.
+            let object = obs
+                .frames
+                .get(frame)
+                .ok_or_else(|| PolicyError::MissingFrame {
+                    arm: name.to_string(),
+                    frame: frame.clone(),
+                    skill: st.skill,
+                })?;
+            check(name, object)?;
+            skill.hand.offsets(Some(object), &ee)
+        }
+        hand => hand.offsets(None, &ee),
+    };
+    let c = choose_at_skill_start(skill, poses, &offsets, &ee, product, &mut st.variants, buf);
+    st.virtuals[st.skill] = Some(ee * c);
+    st.hand = c;
+    if matches!(skill.hand, Hand::Jaws { .. }) {
+        st.jaw = c;
+    }
+    st.hand_inv = (c != Pose::identity()).then(|| c.inverse());
+    for p in poses.iter_mut().filter(|p| p.is_none()) {
+        *p = Some(ee * c);
+    }
+    st.choose_variants = false;
+    Ok(())
+}
+
+/// Every selected frame's step Gaussian moved into the world by the frame's pose (turned by
+/// its symmetry variant), fused, and taken back through the hand: the step's command.
+fn fused_command(
+    name: &str,
+    skill: &RtSkill,
+    st: &State,
+    poses: &[Option<Pose>],
+    ee: &Pose,
+    product: &ProductOptions,
+    buf: &mut Vec<Expert>,
+) -> Result<Command, PolicyError> {
+    let ee = *ee;
+    let t = st.step;
+    buf.clear();
+    for ((f, p), v) in skill.frames.iter().zip(poses).zip(&st.variants) {
+        let frame = p.unwrap_or(ee);
+        let frame = if f.symmetry > 1 {
+            frame * crate::symmetry::variant(f.symmetry, *v)
+        } else {
+            frame
+        };
+        buf.push(expert_to_world(&f.experts[t], &frame));
+    }
+    let mut fused = fuse(buf, product).map_err(|e| PolicyError::Fusion {
+        arm: name.to_string(),
+        problem: e.to_string(),
+    })?;
+    if let Some(inv) = &st.hand_inv {
+        // The streams fused the modelled pose; the arm is commanded where its
+        // end-effector must be for that pose.
+        fused = fused.right_mul(inv);
+    }
+    Ok(Command {
+        target: fused.mean,
+        gripper: skill.gripper[t],
+        fused,
+        skill: st.skill,
+        step: t,
+        finished: st.finished,
+    })
+}
+
+/// Whether the step holds (the end-effector lags the previous target, or must settle
+/// before a gripper change, or has not yet arrived for one), and the command with the
+/// gripper kept as sent while arriving.
+fn hold(
+    opts: &PolicyOptions,
+    skills: &[RtSkill],
+    st: &mut State,
+    ee: &Pose,
+    cmd: Command,
+) -> (Command, bool) {
+    let ee = *ee;
+    let t = st.step;
+    let skill = &skills[st.skill];
+    let lagging = match (opts.wait_when_lagging, st.last_target) {
+        (Some(thr), Some(prev)) => {
+            pose::distance(&ee, &prev).0 > thr && st.waited < opts.max_wait_steps
+        }
+        _ => false,
+    };
+    // The gripper acts only once the end-effector has arrived: hold the step before a
+    // change of the gripper command while the arm is further than `settle` from it.
+    let next_gripper = skill
+        .gripper
+        .get(t + 1)
+        .or_else(|| skills.get(st.skill + 1).and_then(|s| s.gripper.first()));
+    let settling = match (opts.settle_before_gripper, next_gripper) {
+        (Some(tol), Some(g)) if *g != skill.gripper[t] => {
+            pose::distance(&ee, &cmd.target).0 > tol && st.waited < opts.max_wait_steps
+        }
+        _ => false,
+    };
+    // ...and the change itself is sent only while the arm is there: should the target move
+    // away at the last moment (the cup jumps as the jaws are about to close), the gripper
+    // keeps its state and the step holds until the arm has caught up.
+    let mut cmd = cmd;
+    let arriving = match (opts.settle_before_gripper, st.gripper_sent) {
+        (Some(tol), Some(sent)) if cmd.gripper != sent => {
+            pose::distance(&ee, &cmd.target).0 > tol && st.waited < opts.max_wait_steps
+        }
+        _ => false,
+    };
+    if arriving {
+        cmd.gripper = st.gripper_sent.unwrap_or(cmd.gripper);
+    }
+    st.gripper_sent = Some(cmd.gripper);
+    let lagging = lagging || settling || arriving;
+    st.last_target = Some(cmd.target);
+    (cmd, lagging)
 }
 
 /// The policies of all arms of a model, stepped together.
