@@ -97,6 +97,34 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     sync_folder(folder).map_err(fail(WriteStep::SyncFolder))
 }
 
+/// Renames `from`, a file its writer has written and synced (`sync_all`) itself, to `to`,
+/// then syncs the folder of `to` (and of `from`, if another), so the rename survives a power
+/// cut. For files written as a stream (an episode's MCAP as it records, a recovered
+/// episode), which [`write_atomic`] cannot hold in memory; a failed folder sync is
+/// [`WriteStep::SyncFolder`], after which `to` exists but may not survive a power cut.
+pub fn rename_durable(from: &Path, to: &Path) -> Result<(), WriteError> {
+    let fail = |step| {
+        move |source| WriteError {
+            path: to.to_path_buf(),
+            step,
+            source,
+        }
+    };
+    let folder_of = |p: &'_ Path| -> std::path::PathBuf {
+        match p.parent() {
+            Some(f) if !f.as_os_str().is_empty() => f.to_path_buf(),
+            _ => Path::new(".").to_path_buf(),
+        }
+    };
+    std::fs::rename(from, to).map_err(fail(WriteStep::Rename))?;
+    let (dst, src) = (folder_of(to), folder_of(from));
+    sync_folder(&dst).map_err(fail(WriteStep::SyncFolder))?;
+    if src != dst {
+        sync_folder(&src).map_err(fail(WriteStep::SyncFolder))?;
+    }
+    Ok(())
+}
+
 /// Makes a rename in `folder` durable (a no-op where folders cannot be opened as files).
 fn sync_folder(folder: &Path) -> std::io::Result<()> {
     #[cfg(unix)]
@@ -126,6 +154,19 @@ mod tests {
             .map(|e| e.expect("entry").file_name())
             .collect();
         assert_eq!(names, vec![std::ffi::OsString::from("a.json")]);
+    }
+
+    #[test]
+    fn rename_durable_moves_the_file_and_names_the_target_when_it_fails() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let from = dir.path().join("0000.mcap.partial");
+        let to = dir.path().join("0000.mcap");
+        std::fs::write(&from, b"episode").expect("write");
+        rename_durable(&from, &to).expect("rename");
+        assert_eq!(std::fs::read(&to).expect("read"), b"episode");
+        assert!(!from.exists());
+        let e = rename_durable(&from, &to).expect_err("nothing to rename");
+        assert_eq!((e.step, e.path), (WriteStep::Rename, to));
     }
 
     #[test]

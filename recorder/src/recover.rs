@@ -213,8 +213,9 @@ pub fn recover_to(path: &Path, output: &Path) -> Result<RecoveryReport> {
     file.sync_all()
         .map_err(|e| RecorderError::io(&tmp, "syncing", e))?;
     drop(file);
-    std::fs::rename(&tmp, output)
-        .map_err(|e| RecorderError::io(&tmp, "renaming recovered episode", e))?;
+    // The rename and the folder synced: the recovered episode survives a power cut.
+    dynamac_core::atomic::rename_durable(&tmp, output)
+        .map_err(|e| RecorderError::io(&tmp, "renaming recovered episode", e.into()))?;
     let report = RecoveryReport {
         messages_kept: kept,
         chunks_kept: s.chunks_kept,

@@ -525,8 +525,9 @@ impl EpisodeWriter {
         file.sync_all()
             .map_err(|e| RecorderError::io(&p, "syncing", e))?;
         drop(file);
-        std::fs::rename(&p, &self.final_path)
-            .map_err(|e| RecorderError::io(&p, "renaming finished episode", e))?;
+        // The rename and the folder synced: a finished episode survives a power cut.
+        dynamac_core::atomic::rename_durable(&p, &self.final_path)
+            .map_err(|e| RecorderError::io(&p, "renaming finished episode", e.into()))?;
         tracing::info!(path = %self.final_path.display(), messages = count, "episode finished");
         Ok(self.final_path.clone())
     }
