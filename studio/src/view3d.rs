@@ -206,13 +206,15 @@ pub fn show(
         ));
     }
     let text = ui.visuals().text_color();
+    // Labels are placed after every shape, each clear of those before it: a tray held by
+    // both hands had its name printed over the grippers' (lift_tray).
+    let mut labels = Labels::default();
     for (name, pose) in &scene.frames {
         triad(&painter, cam, rect, pose, 0.06, 2.0);
-        painter.text(
+        labels.add(
             cam.project(rect, &Point3::from(pose.translation.vector)) + Vec2::new(6.0, -6.0),
             egui::Align2::LEFT_BOTTOM,
-            name,
-            egui::FontId::proportional(12.0),
+            name.clone(),
             text,
         );
     }
@@ -228,24 +230,53 @@ pub fn show(
                 Stroke::new(4.0, g.color),
             );
         }
-        painter.text(
+        labels.add(
             cam.project(rect, &Point3::from(g.pose.translation.vector)) + Vec2::new(8.0, 8.0),
             egui::Align2::LEFT_TOP,
             format!("{} ({:.0} mm)", g.name, g.opening * 1000.0),
-            egui::FontId::proportional(12.0),
             g.color,
         );
     }
     if let Some((pose, label)) = &scene.marker {
         let c = cam.project(rect, &Point3::from(pose.translation.vector));
         painter.circle_stroke(c, 7.0, Stroke::new(2.0, Color32::from_rgb(240, 180, 40)));
-        painter.text(
+        labels.add(
             c + Vec2::new(9.0, -9.0),
             egui::Align2::LEFT_BOTTOM,
-            label,
-            egui::FontId::proportional(11.0),
+            label.clone(),
             Color32::from_rgb(240, 180, 40),
         );
     }
+    labels.paint(&painter);
     response
+}
+
+/// Text labels of the 3D view, painted so that none covers another.
+#[derive(Default)]
+struct Labels {
+    items: Vec<(Pos2, egui::Align2, String, Color32)>,
+}
+
+impl Labels {
+    fn add(&mut self, at: Pos2, align: egui::Align2, text: String, color: Color32) {
+        self.items.push((at, align, text, color));
+    }
+
+    /// Paints each label where it was asked for, or moved down, a line at a time, until it
+    /// clears every label already painted (at most eight lines).
+    fn paint(self, painter: &egui::Painter) {
+        let mut placed: Vec<Rect> = Vec::new();
+        for (at, align, text, color) in self.items {
+            let galley = painter.layout_no_wrap(text, egui::FontId::proportional(12.0), color);
+            let mut r = align.anchor_size(at, galley.size());
+            for _ in 0..8 {
+                match placed.iter().find(|p| p.intersects(r)) {
+                    Some(p) => r = r.translate(Vec2::new(0.0, p.bottom() - r.top() + 1.0)),
+                    None => break,
+                }
+            }
+            placed.push(r);
+            painter.galley(r.min, galley, color);
+        }
+    }
 }

@@ -1,27 +1,43 @@
-//! Screenshots of the Review, Record, Teleoperate and Evaluate screens on a handover dataset,
-//! rendered by the real studio on wgpu (Mesa's software rasterizer on CI). Each is checked
-//! for being a drawn screen (not blank); with `DYNAMAC_UPDATE_SCREENSHOTS=1` they are written
-//! to `docs/screenshots/`, which the README shows.
+//! Every screen of the studio for each of DynaBench's eight tasks, rendered by the real
+//! studio on wgpu (Mesa's software rasterizer on CI), compared against stored snapshots as
+//! egui's own tests do (`try_snapshot_options`), and written where a person can look at
+//! them.
+//!
+//! Datasets, Review, Train and Export & evaluate are deterministic (seeded demos, seeded
+//! evaluation) and are compared with egui_kittest's per-pixel tolerance; what varies from
+//! run to run (the temporary folder's path, wall-clock and fit times) is masked first.
+//! Record and Teleoperate show the sim robot running on the wall clock, so their pictures
+//! differ every run: they are checked for being drawn and written beside the others, not
+//! compared. `UPDATE_SNAPSHOTS=1` rewrites the stored snapshots (`studio/tests/snapshots/`);
+//! `DYNAMAC_UPDATE_SCREENSHOTS=1` also writes handover's to `docs/screenshots/`, which the
+//! README shows. Every picture also goes to `$TMPDIR/dynamac-screenshots/`.
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use dynamac_sim::DemoOptions;
 use dynamac_studio::{Screen, Studio};
-use egui_kittest::Harness;
-use egui_kittest::kittest::Queryable;
+use egui_kittest::kittest::{Queryable, by};
+use egui_kittest::{Harness, SnapshotOptions};
 
 mod common;
 
-fn harness(dataset: PathBuf, screen: Screen) -> Harness<'static, Studio> {
-    common::studio(Some(dataset), screen)
-}
+/// Per-pixel colour tolerance: egui's fallback (0.6) holds across wgpu backends; text
+/// antialiasing on Mesa's llvmpipe against the GPU backends needs a little more.
+const THRESHOLD: f32 = 1.0;
+/// Pixels that may exceed it (a handful of antialiased glyph edges on a 1400 × 900 screen).
+const MAX_FAILED_PIXELS: usize = 40;
 
 fn settle(h: &mut Harness<'_, Studio>) {
     common::settle(h, Duration::from_secs(180));
 }
 
-/// Renders, checks that the screen is drawn, and writes it where asked.
+/// Where every picture goes for a person to look at.
+fn picture_dir() -> PathBuf {
+    std::env::temp_dir().join("dynamac-screenshots")
+}
+
+/// Renders, checks that the screen is drawn, and writes it for viewing.
 fn shoot(h: &mut Harness<'_, Studio>, name: &str) {
     h.remove_cursor();
     h.run_steps(2);
@@ -35,52 +51,88 @@ fn shoot(h: &mut Harness<'_, Studio>, name: &str) {
         "{name}: only {} colours: a blank screen?",
         colours.len()
     );
-    let dir = if std::env::var_os("DYNAMAC_UPDATE_SCREENSHOTS").is_some() {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/screenshots")
-    } else {
-        std::env::temp_dir().join("dynamac-screenshots")
-    };
+    let dir = picture_dir();
     std::fs::create_dir_all(&dir).expect("screenshot folder");
     img.save(dir.join(format!("{name}.png"))).expect("png");
+    if std::env::var_os("DYNAMAC_UPDATE_SCREENSHOTS").is_some() && name.starts_with("handover-") {
+        let docs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/screenshots");
+        std::fs::create_dir_all(&docs).expect("docs/screenshots");
+        let short = name.trim_start_matches("handover-");
+        img.save(docs.join(format!("{short}.png"))).expect("png");
+    }
 }
 
-#[test]
-fn screens_of_a_handover_dataset() {
-    let tmp = tempfile::tempdir().expect("tmp");
-    let ds = tmp.path().join("handover");
-    let task = dynamac_sim::task("handover").expect("task");
-    dynamac_workflows::sim_data::simulate_dataset(
-        &ds,
-        task.as_ref(),
-        5,
-        0,
-        &DemoOptions::default(),
-    )
-    .expect("dataset");
+/// Masks what differs between runs (the dataset's temporary path, times), then compares
+/// the screen with its stored snapshot; a failure is returned, so every screen of every
+/// task is compared before the test fails.
+fn compare(h: &mut Harness<'_, Studio>, name: &str, volatile: &[&str]) -> Option<String> {
+    shoot(h, name);
+    let rects: Vec<egui::Rect> = h
+        .query_all(by().predicate(|n| {
+            let label = n.label().unwrap_or_default();
+            let value = n.value().unwrap_or_default();
+            volatile
+                .iter()
+                .any(|v| label.contains(v) || value.contains(v))
+        }))
+        .map(|n| n.rect())
+        .collect();
+    // To the right edge: how wide a time is must not move what follows it either.
+    for r in rects {
+        h.mask(egui::Rect::from_min_max(
+            r.min - egui::vec2(2.0, 2.0),
+            egui::pos2(f32::MAX / 4.0, r.max.y + 2.0),
+        ));
+    }
+    let options = SnapshotOptions::new()
+        .threshold(THRESHOLD)
+        .max_failed_pixels(MAX_FAILED_PIXELS)
+        .output_path(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/snapshots"));
+    h.try_snapshot_options(name, &options)
+        .err()
+        .map(|e| format!("{name}: {e}"))
+}
 
-    let mut h = harness(ds.clone(), Screen::Datasets);
+/// Every screen of `task`'s dataset of 5 demos (in the current folder, so its path reads
+/// the same on every machine); returns the snapshots that differ.
+fn screens_of(task: &str) -> Vec<String> {
+    let ds = PathBuf::from(task);
+    let t = dynamac_sim::task(task).expect("task");
+    dynamac_workflows::sim_data::simulate_dataset(&ds, t.as_ref(), 5, 0, &DemoOptions::default())
+        .expect("dataset");
+    let path = ds.display().to_string();
+    // Texts that change from run to run: the folder, wall-clock and fit times.
+    let volatile = [
+        path.as_str(),
+        " ms",
+        "opened ",
+        "trained ",
+        "evaluated ",
+        "…",
+    ];
+    let mut failed = Vec::new();
+    let mut h = common::studio(Some(ds.clone()), Screen::Datasets);
     settle(&mut h);
-    shoot(&mut h, "datasets");
+    failed.extend(compare(&mut h, &format!("{task}-datasets"), &volatile));
     h.state_mut().screen = Screen::Review;
     h.run_steps(2);
     h.state_mut().review.cursor_t = 3.0;
-    h.run_steps(2);
-    shoot(&mut h, "review");
+    h.run_steps(3);
+    failed.extend(compare(&mut h, &format!("{task}-review"), &volatile));
 
-    // Train and evaluate (10 episodes per condition keeps the test short).
     h.state_mut().screen = Screen::Train;
     h.run_steps(2);
     h.get_by_label("▶ Train").click();
     settle(&mut h);
-    shoot(&mut h, "train");
+    failed.extend(compare(&mut h, &format!("{task}-train"), &volatile));
     h.state_mut().screen = Screen::Evaluate;
-    h.state_mut().evaluate.episodes = 10;
+    h.state_mut().evaluate.episodes = 3;
     h.run_steps(2);
     h.get_by_label("Save model").click();
     h.run_steps(2);
     h.get_by_label("Evaluate").click();
     settle(&mut h);
-    shoot(&mut h, "evaluate");
+    failed.extend(compare(&mut h, &format!("{task}-evaluate"), &volatile));
 
     // The sim robot mid-episode.
     h.state_mut().screen = Screen::Record;
@@ -95,9 +147,9 @@ fn screens_of_a_handover_dataset() {
             .as_ref()
             .is_some_and(|s| s.snapshot().recorded_s >= 4.0)
     });
-    shoot(&mut h, "record");
+    shoot(&mut h, &format!("{task}-record"));
 
-    // Teleoperation: the recording above is saved, then the left arm is driven with the
+    // Teleoperation: the recording above is saved, then the first arm is driven with the
     // deadman held and a new episode records it.
     h.state_mut().disconnect_sim();
     h.state_mut().screen = Screen::Teleoperate;
@@ -106,14 +158,31 @@ fn screens_of_a_handover_dataset() {
     h.run_steps(2);
     h.key_press(egui::Key::Space);
     h.run_steps(2);
-    // Shift (the deadman) held down, then W: as a keyboard sends them.
     h.event(egui::Event::ModifiersChanged(egui::Modifiers::SHIFT));
     h.key_down(egui::Key::W);
     common::step_for(&mut h, Duration::from_millis(800));
     let snap = common::snapshot(&h);
-    assert!(snap.teleop_enabled, "the deadman is held");
-    shoot(&mut h, "teleoperate");
+    assert!(snap.teleop_enabled, "{task}: the deadman is held");
+    shoot(&mut h, &format!("{task}-teleoperate"));
     h.key_up(egui::Key::W);
     h.event(egui::Event::ModifiersChanged(egui::Modifiers::NONE));
     h.state_mut().shut_down();
+    failed
+}
+
+#[test]
+fn every_screen_of_every_task_matches_its_snapshot() {
+    // The one test of this binary, so changing its folder affects no other.
+    let tmp = tempfile::tempdir().expect("tmp");
+    std::env::set_current_dir(tmp.path()).expect("cd");
+    let mut failed = Vec::new();
+    for task in dynamac_sim::task_names() {
+        failed.extend(screens_of(task));
+    }
+    assert!(
+        failed.is_empty(),
+        "{} snapshots differ:\n{}",
+        failed.len(),
+        failed.join("\n")
+    );
 }

@@ -110,7 +110,11 @@ impl Studio {
         let palette = &self.review.palette;
         ui.heading(format!("{arm_name} skill {k}: frames"));
         let mut decision: Option<(String, Decision)> = None;
-        egui::Grid::new("frames").striped(true).num_columns(2).show(ui, |ui| {
+        egui::Grid::new("frames")
+            .striped(true)
+            .num_columns(2)
+            .max_col_width(190.0)
+            .show(ui, |ui| {
             for f in &skill.frames {
                 let name = RichText::new(&f.name).color(palette.color(&f.name));
                 let menu = ui.menu_button(name, |ui| {
@@ -131,7 +135,9 @@ impl Studio {
                 menu.response.on_hover_text("Click to force or suppress a link, or to pin or exclude the frame (saved to annotations.toml)");
                 // The decision in the words of the report's summary (its one `Display`); what
                 // else applied, on hover.
-                let label = ui.label(format!("ω {:.2} · {}", f.omega, f.decision));
+                // Wrapped: the panel is 330 points wide and a decision says its ω and τ_ω
+                // (it ran off the panel's edge).
+                let label = ui.add(egui::Label::new(f.decision.to_string()).wrap());
                 if !f.history.is_empty() {
                     let also: Vec<String> = f.history.iter().map(ToString::to_string).collect();
                     label.on_hover_text(format!("also: {}", also.join("; ")));
