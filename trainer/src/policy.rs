@@ -128,6 +128,11 @@ struct State {
     gripper_sent: Option<f64>,
     snapshot: Option<Observation>,
     waited: usize,
+    /// The arm trailed its command for `max_wait_steps` in a row: something holds it off its
+    /// path (a person's hand, an obstacle), so its steps go on by time, without waiting, until
+    /// it is back within `wait_when_lagging` of its command. Waiting again at every step
+    /// would crawl one step per `max_wait_steps` and never reach the grasp or release.
+    held_off: bool,
     last_target: Option<Pose>,
     finished: bool,
     /// Per frame of the current skill, the turn of a symmetric frame (chosen at skill start).
@@ -359,6 +364,7 @@ impl ArmPolicy {
             gripper_sent: None,
             snapshot: (!self.dynamic).then(|| obs.clone()),
             waited: 0,
+            held_off: false,
             last_target: None,
             finished: false,
             variants: Vec::new(),
@@ -651,10 +657,19 @@ fn hold(
     let ee = *ee;
     let t = st.step;
     let skill = &skills[st.skill];
-    let lagging = match (opts.wait_when_lagging, st.last_target) {
-        (Some(thr), Some(prev)) => {
-            pose::distance(&ee, &prev).0 > thr && st.waited < opts.max_wait_steps
-        }
+    if st.waited >= opts.max_wait_steps {
+        st.held_off = true;
+    }
+    let lag = st.last_target.map(|prev| pose::distance(&ee, &prev).0);
+    if let (Some(thr), Some(d)) = (opts.wait_when_lagging, lag)
+        && d <= thr
+    {
+        st.held_off = false;
+    }
+    // May this step still be held? Not past the budget, nor while the arm is held off.
+    let may_wait = st.waited < opts.max_wait_steps && !st.held_off;
+    let lagging = match (opts.wait_when_lagging, lag) {
+        (Some(thr), Some(d)) => d > thr && may_wait,
         _ => false,
     };
     // The gripper acts only once the end-effector has arrived: hold the step before a
@@ -665,7 +680,7 @@ fn hold(
         .or_else(|| skills.get(st.skill + 1).and_then(|s| s.gripper.first()));
     let settling = match (opts.settle_before_gripper, next_gripper) {
         (Some(tol), Some(g)) if *g != skill.gripper[t] => {
-            pose::distance(&ee, &cmd.target).0 > tol && st.waited < opts.max_wait_steps
+            pose::distance(&ee, &cmd.target).0 > tol && may_wait
         }
         _ => false,
     };
@@ -675,7 +690,7 @@ fn hold(
     let mut cmd = cmd;
     let arriving = match (opts.settle_before_gripper, st.gripper_sent) {
         (Some(tol), Some(sent)) if cmd.gripper != sent => {
-            pose::distance(&ee, &cmd.target).0 > tol && st.waited < opts.max_wait_steps
+            pose::distance(&ee, &cmd.target).0 > tol && may_wait
         }
         _ => false,
     };
