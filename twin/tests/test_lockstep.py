@@ -15,6 +15,22 @@ from dynamac_twin.ros import msgs as m
 ARMS = ("left", "right")
 
 
+def _controller(domain: int):
+    """deploy's side of the wire: a /clock reader, each arm's pose reader and command
+    writer."""
+    dp = dds.participant(domain, True)
+    e = dds.Entities(dp)
+    clock = DataReader(dp, e.topic(dds.dds_topic_name("/clock"), m.Clock),
+                       qos=dds.best_effort(1))
+    poses = {a: DataReader(dp, e.topic(dds.dds_topic_name(
+        f"/{a}/franka_robot_state_broadcaster/current_pose"), m.PoseStamped),
+        qos=dds.best_effort(1)) for a in ARMS}
+    out = {a: DataWriter(dp, e.topic(dds.dds_topic_name(
+        f"/{a}/cartesian_impedance_controller/equilibrium_pose"), m.PoseStamped),
+        qos=dds.best_effort(1)) for a in ARMS}
+    return clock, poses, out
+
+
 def test_the_twin_waits_for_each_answer_and_then_steps_one_period():
     domain = dds.test_domain()
     proc = subprocess.Popen(
@@ -23,16 +39,7 @@ def test_the_twin_waits_for_each_answer_and_then_steps_one_period():
          "30", "--no-tracker-noise"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        dp = dds.participant(domain, True)
-        e = dds.Entities(dp)
-        clock = DataReader(dp, e.topic(dds.dds_topic_name("/clock"), m.Clock),
-                           qos=dds.best_effort(1))
-        poses = {a: DataReader(dp, e.topic(dds.dds_topic_name(
-            f"/{a}/franka_robot_state_broadcaster/current_pose"), m.PoseStamped),
-            qos=dds.best_effort(1)) for a in ARMS}
-        out = {a: DataWriter(dp, e.topic(dds.dds_topic_name(
-            f"/{a}/cartesian_impedance_controller/equilibrium_pose"), m.PoseStamped),
-            qos=dds.best_effort(1)) for a in ARMS}
+        clock, poses, out = _controller(domain)
 
         def clock_stamps(seconds):
             seen = set()
@@ -90,16 +97,7 @@ def test_answers_that_stop_for_good_end_the_serve_instead_of_crawling_on():
          "--no-tracker-noise"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        dp = dds.participant(domain, True)
-        e = dds.Entities(dp)
-        clock = DataReader(dp, e.topic(dds.dds_topic_name("/clock"), m.Clock),
-                           qos=dds.best_effort(1))
-        poses = {a: DataReader(dp, e.topic(dds.dds_topic_name(
-            f"/{a}/franka_robot_state_broadcaster/current_pose"), m.PoseStamped),
-            qos=dds.best_effort(1)) for a in ARMS}
-        out = {a: DataWriter(dp, e.topic(dds.dds_topic_name(
-            f"/{a}/cartesian_impedance_controller/equilibrium_pose"), m.PoseStamped),
-            qos=dds.best_effort(1)) for a in ARMS}
+        clock, poses, out = _controller(domain)
         last, seen, answered = {}, set(), 0
         deadline = time.monotonic() + 30
         while answered < 20 and time.monotonic() < deadline:
