@@ -188,14 +188,14 @@ class Teacher:
         s.t0 = w.time
         s.start = self.ref[arm]
         goal_p, goal_q = leg.target(w)
+        # Draws in this order, so a level leg changes no other leg's lesson.
         scatter = s.rng.normal(0.0, 0.002, 3)
-        bend = s.rng.normal(size=3)
         if leg.level:
             scatter[2] = 0.0
         s.goal = (np.asarray(goal_p, float) + scatter, np.asarray(goal_q))
         s.duration = leg.duration * s.rng.uniform(0.85, 1.2)
         d = s.goal[0] - s.start[0]
-        side = np.cross(d, bend)
+        side = np.cross(d, s.rng.normal(size=3))
         if leg.level:
             side[2] = 0.0
         n = np.linalg.norm(side)
