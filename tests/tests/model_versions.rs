@@ -76,12 +76,14 @@ fn version_1_files_load_and_step_as_before() {
     //   there (`stale::deselect_derived`);
     // - an arm on its way to a later goal that follows this one is no longer followed back
     //   (`stale::deselect_followers`).
-    // - co-motion's rotation tolerance, 0.1 rad since the twin's dustpan turned in the hand
-    //   (the sample's links are the same under both).
+    // - co-motion's tolerances, 2 cm and 0.1 rad since the twin's held objects slid and
+    //   turned in the hand (the sample's links are the same under both).
     let mut expected = v1.clone();
     expected.version = now.version;
     assert_eq!(expected.config.links.co_motion_rotation, 0.05);
+    assert_eq!(expected.config.links.co_motion_position, 0.01);
     expected.config.links.co_motion_rotation = 0.1;
+    expected.config.links.co_motion_position = 0.02;
     let mut changes = (0, 0);
     for ((e, n), r) in expected.arms.iter_mut().zip(&now.arms).zip(&report.arms) {
         for ((es, ns), rs) in e.skills.iter_mut().zip(&n.skills).zip(&r.skills) {

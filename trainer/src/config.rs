@@ -210,7 +210,11 @@ impl Default for LinkConfig {
         Self {
             tau_m: 0.01,
             min_fraction: 0.5,
-            co_motion_position: 0.01,
+            // A held object also slides a few millimetres in the hand: the twin's StoreItem
+            // item 5-8 mm in 2 of 5 lessons, with 1 mm of motion-capture error per axis on
+            // top. At 1 cm co-motion held in 3 or 4 of 5 demos depending on the recording,
+            // and the arm then followed its own item's frame and never carried it.
+            co_motion_position: 0.02,
             // A held object turns in the hand as it is dragged or pushed: 1.5-2.7 degrees
             // for the twin's dustpan slid on the table, with a motion-capture error of 0.5
             // degrees per axis on top (docs/twin.md). At 0.05 rad (2.9 degrees) the pan showed

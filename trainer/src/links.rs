@@ -7,9 +7,9 @@
 //!   dips (the approach converges onto the grasp pose for a few steps) do not.
 //!   Depends on how repeatable grasps are across demos.
 //! * **co-motion** (within each demo, independent of the number of demos): the
-//!   end-effector→frame pose stays constant (within 1 cm / 0.1 rad, since a held object
-//!   turns a little in the hand, for 90 % of the skill's steps) while the end-effector
-//!   travels. A link shows in a fraction of demos ≥ `co_motion_demos`.
+//!   end-effector→frame pose stays constant (within 2 cm / 0.1 rad, since a held object
+//!   slides and turns a little in the hand, for 90 % of the skill's steps) while the
+//!   end-effector travels. A link shows in a fraction of demos ≥ `co_motion_demos`.
 
 use dynamac_core::pose::{self, Pose};
 use serde::{Deserialize, Serialize};
