@@ -13,8 +13,10 @@ use dynamac_workflows::sim_robot::{self, SimRobotSpec};
 /// Where DDS talks, shared by `record` and `sim-robot`.
 #[derive(Debug, clap::Args)]
 pub struct DdsArgs {
-    /// ROS 2 domain id.
-    #[arg(long, env = "ROS_DOMAIN_ID", default_value_t = 0)]
+    /// ROS 2 domain id, 0 to 232 (the RTPS port mapping, 7400 + 250 × id, runs past port
+    /// 65535 above that).
+    #[arg(long, env = "ROS_DOMAIN_ID", default_value_t = 0,
+          value_parser = clap::value_parser!(u16).range(0..=i64::from(dynamac_recorder::live::dds::MAX_DOMAIN_ID)))]
     pub domain_id: u16,
     /// Use only the loopback interface (a simulated robot on this machine).
     #[arg(long)]

@@ -42,8 +42,22 @@ pub(crate) fn dds_err(
     }
 }
 
+/// The largest domain id the RTPS port mapping allows: its ports are 7400 + 250 × id + a
+/// few, and above 232 they run past 65535 (RustDDS would panic).
+pub const MAX_DOMAIN_ID: u16 = 232;
+
 /// A ROS 2 context on the configured domain and interfaces.
 pub fn context(opts: &DdsOptions) -> Result<Context> {
+    if opts.domain_id > MAX_DOMAIN_ID {
+        return Err(dds_err(
+            "creating the DDS participant",
+            None,
+            format!(
+                "domain id {} is above {MAX_DOMAIN_ID}: its RTPS ports (7400 + 250 x id) run past 65535",
+                opts.domain_id
+            ),
+        ));
+    }
     let mut b = DomainParticipantBuilder::new(opts.domain_id);
     if opts.loopback_only {
         b = b.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
@@ -574,5 +588,23 @@ impl TopicSubscriber {
             }
         }
         bad
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Above 232 the RTPS ports overflow and RustDDS panics: the error comes first, naming
+    /// the id.
+    #[test]
+    fn a_domain_id_above_232_is_an_error_not_a_panic() {
+        let err = context(&DdsOptions {
+            domain_id: MAX_DOMAIN_ID + 1,
+            loopback_only: true,
+        })
+        .err()
+        .expect("domain 233 refused");
+        assert!(err.to_string().contains("domain id 233"), "{err}");
     }
 }
