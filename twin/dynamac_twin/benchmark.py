@@ -41,6 +41,8 @@ PAPER_CELLS = (
     ("handover", "coordination_left"),
     ("handover", "coordination_right"),
 )
+#: The paper's four tasks, each once, in its column order.
+PAPER_TASKS = tuple(dict.fromkeys(t for t, _ in PAPER_CELLS))
 #: The paper's numbers for those cells (MiDiGaP is vanilla MiDiGaP with frames frozen at
 #: t = 0, our `static_frames`).
 PAPER = {
@@ -306,7 +308,8 @@ def markdown(cells: list[Cell], meta: dict) -> str:
 
 
 def cmd_bench(a) -> int:
-    tasks = [t.strip() for t in a.tasks.split(",") if t.strip()]
+    # Each task once, in the order given: a task named twice would be taught and served twice.
+    tasks = list(dict.fromkeys(t.strip() for t in a.tasks.split(",") if t.strip()))
     for t in tasks:
         if t not in TASKS:
             raise SystemExit(f"unknown twin task {t!r}; tasks: {', '.join(sorted(TASKS))}")
@@ -399,7 +402,7 @@ def _meta(a, times, t_all) -> dict:
 def add_parser(sub) -> None:
     pb = sub.add_parser("bench", help="the paper's real-world table: teach, record, train, "
                                       "and deploy every method in every condition")
-    pb.add_argument("--tasks", default=",".join(t for t, _ in dict.fromkeys(PAPER_CELLS)),
+    pb.add_argument("--tasks", default=",".join(PAPER_TASKS),
                     help="comma-separated (default: the paper's four)")
     pb.add_argument("--episodes", type=int, default=25, help="per cell (default 25)")
     pb.add_argument("--demos", type=int, default=5, help="taught per task (default 5)")

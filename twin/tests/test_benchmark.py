@@ -61,3 +61,16 @@ def test_a_lost_link_restarts_the_cell_and_serves_the_remaining_episodes(tmp_pat
     assert cell.failures == ["dropped", "dropped"]
     served = (tmp_path / "logs" / "handover-dynamac-static-restart1-serve.log").read_text()
     assert "--first-episode 1" in served and "--episodes 4" in served
+
+
+def test_the_default_tasks_are_the_papers_four_each_once():
+    """The default once listed a task per paper cell (HandOver four times, StoreItem twice),
+    so a default run taught and served them again and again."""
+    import argparse
+
+    from dynamac_twin.benchmark import PAPER_TASKS, add_parser
+    p = argparse.ArgumentParser()
+    add_parser(p.add_subparsers())
+    a = p.parse_args(["bench", "--out", "x"])
+    assert a.tasks.split(",") == list(PAPER_TASKS)
+    assert PAPER_TASKS == ("store_item", "handover", "sweep_blocks", "lift_jointly")
