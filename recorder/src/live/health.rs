@@ -262,30 +262,39 @@ mod tests {
     use super::*;
     use crate::topics::Preset;
 
+    /// Every topic of `map`, `received` messages (half of them this episode) at `rate`.
+    fn heard(
+        map: &crate::topics::TopicMap,
+        received: u64,
+        rate: f64,
+        newest_age: Option<Duration>,
+    ) -> Vec<TopicHealth> {
+        super::super::topic_table(map)
+            .into_iter()
+            .map(|(topic, msg_type, roles, required, parts)| TopicHealth {
+                topic,
+                msg_type,
+                roles,
+                parts,
+                required,
+                received,
+                episode_messages: received / 2,
+                rate_hz: rate,
+                newest_age,
+                drops: 0,
+                episode_drops: 0,
+            })
+            .collect()
+    }
+
     /// The health of the franka-bimanual preset with two objects and a camera, every topic
     /// heard at `rate`, the left gripper silent.
     fn bimanual(rate: f64) -> Health {
         let map = Preset::builtin("franka-bimanual")
             .and_then(|p| p.topic_map(&[], &["cup", "tray"]))
             .expect("preset");
-        let table = super::super::topic_table(&map);
         Health {
-            topics: table
-                .into_iter()
-                .map(|(topic, msg_type, roles, required, parts)| TopicHealth {
-                    topic,
-                    msg_type,
-                    roles,
-                    parts,
-                    required,
-                    received: 10_000,
-                    episode_messages: 5_000,
-                    rate_hz: rate,
-                    newest_age: Some(Duration::from_millis(1)),
-                    drops: 0,
-                    episode_drops: 0,
-                })
-                .collect(),
+            topics: heard(&map, 10_000, rate, Some(Duration::from_millis(1))),
             recording: true,
             episode_elapsed: Some(Duration::from_secs_f64(123.4)),
             bytes_written: 123 << 20,
@@ -351,24 +360,8 @@ mod tests {
         for t in map.arms.values_mut() {
             t.joint_states = Some(t.gripper.clone());
         }
-        let table = super::super::topic_table(&map);
         let mut h = bimanual(15.0);
-        h.topics = table
-            .into_iter()
-            .map(|(topic, msg_type, roles, required, parts)| TopicHealth {
-                topic,
-                msg_type,
-                roles,
-                parts,
-                required,
-                received: 0,
-                episode_messages: 0,
-                rate_hz: 15.0,
-                newest_age: None,
-                drops: 0,
-                episode_drops: 0,
-            })
-            .collect();
+        h.topics = heard(&map, 0, 15.0, None);
         let lines = h.status_lines();
         assert!(
             lines
