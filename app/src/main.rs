@@ -41,6 +41,10 @@ enum Command {
     /// teleoperation in one window.
     #[cfg(feature = "gui")]
     Studio(cmd::studio::Args),
+    /// Export a dataset to another tool's format: `export lerobot DATASET -o OUT` writes a
+    /// LeRobot v3.0 dataset.
+    #[cfg(feature = "lerobot")]
+    Export(cmd::export::Args),
     /// Validate a model file and print its arms, skills and selected frames (exit 1 with the
     /// named problem on an invalid file).
     Inspect(cmd::inspect::Args),
@@ -95,6 +99,8 @@ fn main() -> std::process::ExitCode {
         Command::Train(a) => cmd::train::run(a),
         Command::Review(a) => cmd::review::run(a),
         Command::Inspect(a) => cmd::inspect::run(a),
+        #[cfg(feature = "lerobot")]
+        Command::Export(a) => cmd::export::run(a),
         Command::Evaluate(a) => cmd::evaluate::run(a),
         #[cfg(feature = "gui")]
         Command::Studio(a) => cmd::studio::run(a),

@@ -28,7 +28,9 @@ use dynamac_core::pose::from_parts_checked;
 use dynamac_core::{ArmTrack, Demonstration, GroundTruth, Pose, PoseTrack, ScalarTrack};
 
 use crate::error::{RecorderError, Result};
-use crate::msg::{MESSAGE_ENCODING, MsgType, RosMessage, RosPose, StringMsg, TfMessage};
+use crate::msg::{
+    JointState, MESSAGE_ENCODING, MsgType, RosMessage, RosPose, StringMsg, TfMessage,
+};
 use crate::predecode::{Decoded, Reading, Samples, TopicDecoders, Want, stamp_or_log, wants_of};
 use crate::scan::{self, Decoding, Predecode, Scan, ScannedMessage};
 use crate::topics::{ObjectSource, TopicMap};
@@ -101,6 +103,115 @@ pub fn read_episode_with_cameras(path: &Path) -> Result<(Episode, Vec<CameraFram
     let ep = episode_from_scan(path, &mut scan)?.ok_or_else(|| unread(path))?;
     let frames = camera_frames(path, &scan, &ep.topics, ep.time_origin_ns)?;
     Ok((ep, frames))
+}
+
+/// One arm's joint positions as its `joint_states` topic recorded them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointTrack {
+    /// Joint names, in the order of the topic's first message.
+    pub names: Vec<String>,
+    /// Seconds from the episode's time origin (as the demonstration's tracks), increasing.
+    pub t: Vec<f64>,
+    /// Per sample the position of each of `names` (rad, or m for fingers).
+    pub positions: Vec<Vec<f64>>,
+}
+
+impl JointTrack {
+    /// The positions at time `x`, linear between samples and held at the ends (as the
+    /// demonstration's scalar tracks are resampled).
+    pub fn sample(&self, x: f64) -> Vec<f64> {
+        let n = self.t.len();
+        if n == 0 {
+            return vec![f64::NAN; self.names.len()];
+        }
+        if x <= self.t[0] || n == 1 {
+            return self.positions[0].clone();
+        }
+        if x >= self.t[n - 1] {
+            return self.positions[n - 1].clone();
+        }
+        let i = self.t.partition_point(|v| *v <= x) - 1;
+        let a = (x - self.t[i]) / (self.t[i + 1] - self.t[i]);
+        self.positions[i]
+            .iter()
+            .zip(&self.positions[i + 1])
+            .map(|(p, q)| p + a * (q - p))
+            .collect()
+    }
+}
+
+/// [`read_episode`] and, per arm whose topic map names a `joint_states` topic that the file
+/// holds, that topic's joint positions (for exports that carry the arm's joints; training
+/// never reads them). Messages lacking one of the first message's joints, and stamps that do
+/// not increase, are skipped and counted in a warning.
+pub fn read_episode_with_joints(path: &Path) -> Result<(Episode, BTreeMap<String, JointTrack>)> {
+    let mut scan = scan::scan_file(path, scan::Payloads::SkipImages, Predecode::Off)?;
+    let ep = episode_from_scan(path, &mut scan)?.ok_or_else(|| unread(path))?;
+    let joints = joint_tracks(path, &scan, &ep.topics, ep.time_origin_ns)?;
+    Ok((ep, joints))
+}
+
+fn joint_tracks(
+    path: &Path,
+    scan: &Scan,
+    topics: &TopicMap,
+    origin: i64,
+) -> Result<BTreeMap<String, JointTrack>> {
+    let mut out = BTreeMap::new();
+    for (arm, t) in &topics.arms {
+        let Some(topic) = &t.joint_states else {
+            continue;
+        };
+        let channels: Vec<u16> = scan
+            .channels
+            .iter()
+            .filter(|(_, c)| &c.topic == topic)
+            .map(|(id, _)| *id)
+            .collect();
+        let mut track = JointTrack {
+            names: Vec::new(),
+            t: Vec::new(),
+            positions: Vec::new(),
+        };
+        let mut skipped = 0usize;
+        for (index, m) in scan.messages.iter().enumerate() {
+            if !channels.contains(&m.channel_id) {
+                continue;
+            }
+            let js = JointState::from_cdr(&m.data).map_err(|source| RecorderError::Cdr {
+                path: path.to_path_buf(),
+                topic: topic.clone(),
+                index,
+                log_time_ns: m.log_time,
+                source,
+            })?;
+            if track.names.is_empty() {
+                track.names = js.name.clone();
+            }
+            let stamp = js.header.stamp.as_nanos();
+            let stamp = if stamp == 0 {
+                i64::try_from(m.log_time).unwrap_or(i64::MAX)
+            } else {
+                stamp
+            };
+            let t_s = stamp.saturating_sub(origin) as f64 * 1e-9;
+            let pos: Option<Vec<f64>> = track.names.iter().map(|n| js.position_of(n)).collect();
+            match pos {
+                Some(p) if track.t.last().is_none_or(|last| t_s > *last) => {
+                    track.t.push(t_s);
+                    track.positions.push(p);
+                }
+                _ => skipped += 1,
+            }
+        }
+        if skipped > 0 {
+            tracing::warn!(path = %path.display(), topic, skipped, "joint_states messages lacking a joint or out of order were skipped");
+        }
+        if !track.t.is_empty() {
+            out.insert(arm.clone(), track);
+        }
+    }
+    Ok(out)
 }
 
 /// A scan that kept every payload cannot need reading again; this names the file if it did.

@@ -89,6 +89,14 @@ pub enum Error {
         /// The silent topics.
         topics: Vec<String>,
     },
+    /// An export that cannot be written as asked (nothing was written).
+    #[error("{path}: {problem}")]
+    Export {
+        /// The dataset, episode or output concerned.
+        path: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
     /// The caller cancelled.
     #[error("cancelled")]
     Cancelled,

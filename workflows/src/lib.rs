@@ -15,6 +15,7 @@
 //! * [`evaluate`] — a model on DynaBench, one condition at a time;
 //! * [`bench`] — the benchmark grid (a plain [`bench::BenchSpec`]) and its tables;
 //! * [`import`] — rosbag2 bags from elsewhere as dataset episodes;
+//! * `lerobot` (feature `lerobot`) — a dataset exported as a LeRobot v3.0 dataset;
 //! * [`agent`] — a trained policy as a DynaBench agent;
 //! * [`check`] — a new episode checked against its dataset (gripper events, skills, frames,
 //!   length), while the operator is still at the robot;
@@ -54,6 +55,8 @@ pub mod gamepad;
 pub mod gripper_actions;
 pub mod import;
 pub mod keys;
+#[cfg(feature = "lerobot")]
+pub mod lerobot;
 #[cfg(feature = "ros2")]
 pub mod record;
 pub mod review;

@@ -5,6 +5,8 @@ pub mod demo;
 #[cfg(feature = "ros2")]
 pub mod deploy;
 pub mod evaluate;
+#[cfg(feature = "lerobot")]
+pub mod export;
 pub mod inspect;
 #[cfg(feature = "ros2")]
 pub mod keys;
