@@ -38,7 +38,7 @@ pub use import::import_bag;
 pub use markers::{EPISODE_TOPIC, EpisodeMarker, MarkerEvent, TASK_TOPIC, TaskAnnouncement};
 pub use reader::{
     CameraFrame, CameraImage, Episode, JointTrack, ReadReport, read_episode, read_episode_with,
-    read_episode_with_cameras, read_episode_with_joints,
+    read_episode_with_cameras, read_episode_with_joints, read_joint_states,
 };
 pub use recover::{RecoveryReport, recover};
 pub use topics::{

@@ -151,6 +151,26 @@ pub fn read_episode_with_joints(path: &Path) -> Result<(Episode, BTreeMap<String
     Ok((ep, joints))
 }
 
+/// Per arm of `topics` whose `joint_states` topic the episode file at `path` holds, that
+/// topic's joint positions on the episode's time axis, keeping no other payload: what an
+/// export reads when the demonstration itself comes from the resample cache. (A file
+/// without a time origin in its episode record is read whole, as [`read_episode`] does.)
+pub fn read_joint_states(path: &Path, topics: &TopicMap) -> Result<BTreeMap<String, JointTrack>> {
+    let wanted: std::collections::BTreeSet<String> = topics
+        .arms
+        .values()
+        .filter_map(|a| a.joint_states.clone())
+        .collect();
+    if wanted.is_empty() {
+        return Ok(BTreeMap::new());
+    }
+    let scan = scan::scan_file(path, scan::Payloads::Only(wanted), Predecode::Off)?;
+    match episode_meta(path, &scan)?.and_then(|(m, _, _)| m.time_origin_ns) {
+        Some(origin) => joint_tracks(path, &scan, topics, origin),
+        None => read_episode_with_joints(path).map(|(_, j)| j),
+    }
+}
+
 fn joint_tracks(
     path: &Path,
     scan: &Scan,

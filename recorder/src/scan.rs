@@ -228,23 +228,28 @@ impl Scan {
         self.metadata.iter().rev().find(|m| m.name == name)
     }
 
-    /// Whether payloads of `channel_id` are dropped under [`Payloads::SkipImages`].
+    /// Whether payloads of `channel_id` are dropped under [`Payloads::SkipImages`] or
+    /// [`Payloads::Only`].
     fn skips(&mut self, channel_id: u16) -> bool {
-        if self.payloads != Payloads::SkipImages {
+        if self.payloads == Payloads::All {
             return false;
         }
         if let Some(s) = self.skipped_channels.get(&channel_id) {
             return *s;
         }
-        let Some(schema) = self.channels.get(&channel_id).map(|c| c.schema_id) else {
+        let Some(channel) = self.channels.get(&channel_id) else {
             // Not known yet (a message before its channel): decide again later.
             return false;
         };
-        let skip = self
-            .schemas
-            .get(&schema)
-            .and_then(|sc| crate::msg::MsgType::from_name(&sc.name))
-            .is_some_and(|t| t.is_image());
+        let skip = match &self.payloads {
+            Payloads::All => false,
+            Payloads::Only(topics) => !topics.contains(&channel.topic),
+            Payloads::SkipImages => self
+                .schemas
+                .get(&channel.schema_id)
+                .and_then(|sc| crate::msg::MsgType::from_name(&sc.name))
+                .is_some_and(|t| t.is_image()),
+        };
         self.skipped_channels.insert(channel_id, skip);
         skip
     }
@@ -452,7 +457,7 @@ fn chunk_records(buf: &[u8]) -> std::result::Result<Vec<InChunk<'_>>, String> {
 const WANTED: [u8; 7] = [0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x0C];
 
 /// What to keep of message payloads.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub(crate) enum Payloads {
     /// Every payload (recovery rewrites them all).
     #[default]
@@ -461,6 +466,9 @@ pub(crate) enum Payloads {
     /// times and sequence numbers stay): the demonstration reader never decodes pixels, and
     /// a minute of 640×480 RGB at 30 fps is 1.6 GB it would otherwise hold in memory.
     SkipImages,
+    /// Only the payloads of these topics (an export that reads the arms' joints after the
+    /// demonstration came from the resample cache needs nothing else of the file).
+    Only(std::collections::BTreeSet<String>),
 }
 
 /// Scans a file record by record from disk: memory holds one record (at most one chunk,

@@ -300,3 +300,25 @@ fn bad_input_is_refused_by_name_and_writes_nothing() {
         .collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
 }
+
+/// Any dataset, e.g. one of your lab's: `DYNAMAC_LEROBOT_DATASET=DIR cargo test -p dynamac-e2e
+/// --features lerobot --test lerobot_export -- --ignored` exports it and checks every frame
+/// (joints too, when its topic map records them) with the Pythons that are set.
+#[test]
+#[ignore = "needs DYNAMAC_LEROBOT_DATASET"]
+fn the_dataset_named_by_the_environment_exports_as_our_reader_reads_it() {
+    let data = std::path::PathBuf::from(
+        std::env::var_os("DYNAMAC_LEROBOT_DATASET").expect("DYNAMAC_LEROBOT_DATASET"),
+    );
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("lerobot");
+    let s =
+        lerobot::export(&data, &out, &ExportOptions::default(), Control::none()).expect("export");
+    let joints = s.features.iter().any(|(k, _)| k == lerobot::JOINTS);
+    let task = dynamac_recorder::DatasetDir::open(&data)
+        .expect("open")
+        .config()
+        .task;
+    let expected = lerobot_check::expected(&data, 30, &task, joints);
+    interop(&out, &expected);
+}

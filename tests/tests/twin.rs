@@ -10,9 +10,46 @@
 //! test says so and passes, as the other interop tests do.
 #![cfg(feature = "ros2")]
 
+#[cfg(feature = "lerobot")]
+#[path = "lerobot_check/mod.rs"]
+mod lerobot_check;
+
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command;
+
+/// The live-recorded dataset exported with `dynamac export lerobot`, read back by HF
+/// `datasets` (and lerobot's `LeRobotDataset` with `DYNAMAC_LEROBOT_PYTHON`): every feature of
+/// every frame, the arms' joints included, as our reader resamples the recording.
+#[cfg(feature = "lerobot")]
+fn the_recorded_dataset_exports_to_lerobot(dataset: &Path, tmp: &Path, py: &Path) {
+    let bin = dynamac_e2e::dynamac_bin("export", "lerobot");
+    let out = tmp.join("lerobot");
+    let task = "hand the cube over";
+    let run = Command::new(&bin)
+        .args(["export", "lerobot"])
+        .arg(dataset)
+        .arg("-o")
+        .arg(&out)
+        .args(["--task-text", task])
+        .output()
+        .expect("run dynamac export lerobot");
+    assert!(
+        run.status.success(),
+        "export failed:\n{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let said = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        said.contains("observation.joints"),
+        "no joints exported:\n{said}"
+    );
+    let expected = lerobot_check::expected(dataset, 30, task, true);
+    lerobot_check::check(py, &out, &expected, &[]);
+    if let Some(lr) = lerobot_check::python("DYNAMAC_LEROBOT_PYTHON") {
+        lerobot_check::check(&lr, &out, &expected, &["--lerobot"]);
+    }
+}
 
 /// `(method, condition)` → (successes, episodes), from the bench's `results.csv`.
 fn results(csv: &Path) -> BTreeMap<(String, String), (u32, u32)> {
@@ -86,4 +123,10 @@ fn handover_taught_in_the_twin_recorded_trained_and_deployed() {
         .filter(|e| e.path().extension().is_some_and(|x| x == "mcap"))
         .count();
     assert_eq!(episodes, 5, "{say}");
+    #[cfg(feature = "lerobot")]
+    the_recorded_dataset_exports_to_lerobot(
+        &out.join("handover/dataset"),
+        dir.path(),
+        Path::new(&py),
+    );
 }

@@ -217,9 +217,9 @@ pub fn export(
     let wants_joints = cfg.topics.arms.values().any(|a| a.joint_states.is_some());
     let mut notes = Vec::new();
     let joints: Option<Vec<(f64, BTreeMap<String, JointTrack>)>> = if wants_joints {
+        let read = read_joint_states(&paths, &cfg.topics)?;
         let mut all = Vec::with_capacity(chosen.len());
-        for (&i, p) in chosen.iter().zip(&paths) {
-            let (_, js) = dynamac_recorder::read_episode_with_joints(p)?;
+        for (&i, js) in chosen.iter().zip(read) {
             all.push((loaded.raw_spans[i].0, js));
             tick(&control)?;
         }
@@ -233,12 +233,21 @@ pub fn export(
     let demos: Vec<&dynamac_core::Demonstration> =
         chosen.iter().map(|&i| &loaded.dataset.demos[i]).collect();
     let columns = features::columns(&demos, joints.as_deref(), f64::from(options.fps));
-    if wants_joints && !columns.features.iter().any(|f| f.key == JOINTS) {
-        notes.push(
-            "observation.joints left out: not every episode recorded every arm's joint_states \
-             with the same joints"
-                .to_string(),
-        );
+    if let Some(js) = &joints
+        && !columns.features.iter().any(|f| f.key == JOINTS)
+    {
+        let with = js.iter().filter(|(_, j)| !j.is_empty()).count();
+        notes.push(if with == 0 {
+            "observation.joints left out: the topic map names joint_states topics, but no \
+             episode holds a message of them"
+                .to_string()
+        } else {
+            format!(
+                "observation.joints left out: {with} of {} episodes hold joint_states, and \
+                 only an export where every episode has every arm's same joints carries them",
+                js.len()
+            )
+        });
     }
 
     let parent = out
@@ -469,6 +478,42 @@ pub fn export(
         notes,
         bytes,
     })
+}
+
+/// The arms' joints of every episode file, read on every core (a file is scanned whole even
+/// though only its joint topics are kept, so one thread leaves the others idle).
+fn read_joint_states(
+    paths: &[PathBuf],
+    topics: &dynamac_recorder::TopicMap,
+) -> Result<Vec<BTreeMap<String, JointTrack>>> {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, usize::from)
+        .min(paths.len())
+        .max(1);
+    let mut done: Vec<(usize, Result<BTreeMap<String, JointTrack>>)> = std::thread::scope(|s| {
+        let workers: Vec<_> = (0..threads)
+            .map(|w| {
+                s.spawn(move || {
+                    (w..paths.len())
+                        .step_by(threads)
+                        .map(|i| {
+                            let r = dynamac_recorder::read_joint_states(&paths[i], topics);
+                            (i, r.map_err(Error::from))
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|h| match h.join() {
+                Ok(v) => v,
+                Err(p) => std::panic::resume_unwind(p),
+            })
+            .collect()
+    });
+    done.sort_by_key(|(i, _)| *i);
+    done.into_iter().map(|(_, r)| r).collect()
 }
 
 fn write_json(path: &Path, v: &Value) -> Result<()> {
