@@ -4,7 +4,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use dynamac_annotator::review::{ArmReview, Boundary, DemoBoundaries, Review};
-use dynamac_studio::{Screen, Studio, StudioOptions};
+use dynamac_studio::{Studio, StudioOptions, Tab};
 use dynamac_trainer::FrameKind;
 use dynamac_trainer::decision::{Decision, Dropped, Linked, Selected};
 use dynamac_trainer::report::{FrameReport, SkillReport};
@@ -91,7 +91,7 @@ fn bench(c: &mut Criterion) {
     let mut studio = Studio::new(
         &ctx,
         StudioOptions {
-            screen: Some(Screen::Review),
+            screen: Some(Tab::Review),
             ..Default::default()
         },
     );

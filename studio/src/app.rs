@@ -1,21 +1,22 @@
-//! The studio window: a row of screens over one open dataset, a status line, and a help
-//! screen. Each screen lives in `screens/`; everything they do is a `dynamac-workflows` call,
-//! so a headless user can do the same.
+//! The studio window: a row of tabs over one open dataset, a status line, and a help
+//! screen. Each screen lives in `screens/` behind the [`Screen`] trait and owns its state;
+//! what they share is the [`StudioContext`]. The window loops over them and names none but
+//! for the keys. Everything they do is a `dynamac-workflows` call, so a headless user can do
+//! the same.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use dynamac_workflows::dataset::{self, Loaded};
 use egui::{Color32, RichText};
 
-use crate::jobs::Job;
+use crate::context::StudioContext;
 use crate::screens::{
-    datasets::DatasetsState, evaluate::EvalState, record::RecordState, review::ReviewState,
+    Screen, datasets::DatasetsState, evaluate::EvalState, record::RecordState, review::ReviewState,
     teleop::TeleopState, train::TrainState,
 };
 
-/// The screens, in the order of the work.
+/// The screens' tabs, in the order of the work.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Screen {
+pub enum Tab {
     /// Open or create a dataset; episodes.
     Datasets,
     /// Record episodes from the sim robot.
@@ -30,37 +31,37 @@ pub enum Screen {
     Teleoperate,
 }
 
-impl Screen {
+impl Tab {
     /// Every screen, in tab order.
-    pub const ALL: [Screen; 6] = [
-        Screen::Datasets,
-        Screen::Record,
-        Screen::Review,
-        Screen::Train,
-        Screen::Evaluate,
-        Screen::Teleoperate,
+    pub const ALL: [Tab; 6] = [
+        Tab::Datasets,
+        Tab::Record,
+        Tab::Review,
+        Tab::Train,
+        Tab::Evaluate,
+        Tab::Teleoperate,
     ];
 
     /// Tab label.
     pub fn label(self) -> &'static str {
         match self {
-            Screen::Datasets => "Datasets",
-            Screen::Record => "Record",
-            Screen::Review => "Review",
-            Screen::Train => "Train",
-            Screen::Evaluate => "Export & evaluate",
-            Screen::Teleoperate => "Teleoperate",
+            Tab::Datasets => "Datasets",
+            Tab::Record => "Record",
+            Tab::Review => "Review",
+            Tab::Train => "Train",
+            Tab::Evaluate => "Export & evaluate",
+            Tab::Teleoperate => "Teleoperate",
         }
     }
 
     fn key(self) -> egui::Key {
         match self {
-            Screen::Datasets => egui::Key::F2,
-            Screen::Record => egui::Key::F3,
-            Screen::Review => egui::Key::F4,
-            Screen::Train => egui::Key::F5,
-            Screen::Evaluate => egui::Key::F6,
-            Screen::Teleoperate => egui::Key::F7,
+            Tab::Datasets => egui::Key::F2,
+            Tab::Record => egui::Key::F3,
+            Tab::Review => egui::Key::F4,
+            Tab::Train => egui::Key::F5,
+            Tab::Evaluate => egui::Key::F6,
+            Tab::Teleoperate => egui::Key::F7,
         }
     }
 }
@@ -75,47 +76,21 @@ pub struct StudioOptions {
     /// Seed of sim scenes and evaluation episodes.
     pub seed: u64,
     /// Screen shown first.
-    pub screen: Option<Screen>,
+    pub screen: Option<Tab>,
 }
 
-/// One line of the status log.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Message {
-    /// Whether it reports a failure.
-    pub error: bool,
-    /// The text (errors name the file and the problem).
-    pub text: String,
-}
-
-/// The open dataset.
-#[derive(Debug)]
-pub struct OpenDataset {
-    /// Its folder.
-    pub path: PathBuf,
-    /// Its episodes, annotations and demos.
-    pub loaded: Loaded,
-}
-
-/// The studio's state.
+/// The studio's state: the tab shown, what the screens share, and each screen.
 #[derive(Debug)]
 pub struct Studio {
-    /// Screen shown.
-    pub screen: Screen,
-    /// How it was started.
-    pub options: StudioOptions,
-    /// Recently opened datasets, newest first.
-    pub recent: Vec<PathBuf>,
-    /// The open dataset.
-    pub open: Option<OpenDataset>,
-    /// A dataset being opened.
-    pub opening: Option<Job<Result<Loaded, String>>>,
-    /// Status log, oldest first.
-    pub messages: Vec<Message>,
+    /// Tab shown.
+    pub tab: Tab,
+    /// What the screens share.
+    pub ctx: StudioContext,
     /// Whether the help screen is shown.
     pub help_open: bool,
     /// Datasets screen.
     pub datasets: DatasetsState,
-    /// Record screen (and the sim robot).
+    /// Record screen.
     pub record: RecordState,
     /// Review screen.
     pub review: ReviewState,
@@ -125,7 +100,6 @@ pub struct Studio {
     pub evaluate: EvalState,
     /// Teleoperate screen.
     pub teleop: TeleopState,
-    pub(crate) ctx: egui::Context,
 }
 
 /// Colour of an arm in every plot and view.
@@ -151,110 +125,79 @@ impl Studio {
                 }],
             ));
         }
-        let recent = options
-            .recent_file
-            .as_deref()
-            .map(crate::recent::load)
-            .unwrap_or_default();
+        let seed = options.seed;
         let mut s = Self {
-            screen: options.screen.unwrap_or(Screen::Datasets),
-            recent,
-            open: None,
-            opening: None,
-            messages: Vec::new(),
+            tab: options.screen.unwrap_or(Tab::Datasets),
             help_open: false,
             datasets: DatasetsState::default(),
             record: RecordState::default(),
             review: ReviewState::default(),
             train: TrainState::default(),
-            evaluate: EvalState::new(options.seed),
+            evaluate: EvalState::new(seed),
             teleop: TeleopState::default(),
-            ctx: ctx.clone(),
-            options,
+            ctx: StudioContext::new(ctx, options),
         };
-        if let Some(p) = s.options.dataset.clone() {
-            s.open_dataset(&p);
+        if let Some(p) = s.ctx.options.dataset.clone() {
+            s.ctx.open_dataset(&p);
         }
         s
     }
 
-    /// Whether background work is running (opening, reviewing, training, evaluating); tests
-    /// step the window until this is false.
+    /// The context and every screen with its tab, in tab order (as egui's demo app hands
+    /// out its demos).
+    pub fn screens_mut(&mut self) -> (&mut StudioContext, [(Tab, &mut dyn Screen); 6]) {
+        let Self {
+            ctx,
+            datasets,
+            record,
+            review,
+            train,
+            evaluate,
+            teleop,
+            ..
+        } = self;
+        (
+            ctx,
+            [
+                (Tab::Datasets, datasets as &mut dyn Screen),
+                (Tab::Record, record),
+                (Tab::Review, review),
+                (Tab::Train, train),
+                (Tab::Evaluate, evaluate),
+                (Tab::Teleoperate, teleop),
+            ],
+        )
+    }
+
+    /// Every screen, in tab order.
+    fn screens(&self) -> [&dyn Screen; 6] {
+        [
+            &self.datasets,
+            &self.record,
+            &self.review,
+            &self.train,
+            &self.evaluate,
+            &self.teleop,
+        ]
+    }
+
+    /// Whether background work is running (opening, or any screen's jobs: creating,
+    /// reviewing, training, evaluating); tests step the window until this is false.
     pub fn busy(&self) -> bool {
-        self.opening.is_some()
-            || self.review.job.is_some()
-            || self.review.pending
-            || self.review.pictures_job.is_some()
-            || self.train.job.is_some()
-            || self.evaluate.job.is_some()
+        self.ctx.busy() || self.screens().iter().any(|s| s.busy())
     }
 
-    /// Adds a status line.
-    pub fn info(&mut self, text: impl Into<String>) {
-        let text = text.into();
-        tracing::info!("{text}");
-        self.messages.push(Message { error: false, text });
-    }
-
-    /// Adds an error line.
-    pub fn error(&mut self, text: impl Into<String>) {
-        let text = text.into();
-        tracing::warn!("{text}");
-        self.messages.push(Message { error: true, text });
-    }
-
-    /// Starts opening the dataset at `path` off the UI thread.
-    pub fn open_dataset(&mut self, path: &Path) {
-        let p = path.to_path_buf();
-        let ctx = self.ctx.clone();
-        self.opening = Some(Job::spawn(
-            "opening",
-            move || ctx.request_repaint(),
-            move |_| dataset::open(&p).map_err(|e| e.to_string()),
-        ));
-        self.datasets.opening_path = Some(path.to_path_buf());
-    }
-
-    fn poll_opening(&mut self) {
-        let Some(job) = self.opening.as_mut() else {
-            return;
-        };
-        let Some(result) = job.poll() else {
-            return;
-        };
-        let took = job.elapsed_s();
-        self.opening = None;
-        let path = self.datasets.opening_path.take().unwrap_or_default();
-        match result {
-            Ok(loaded) => {
-                self.info(format!(
-                    "opened {} in {took:.1} s ({} episodes, {} trained on)",
-                    path.display(),
-                    loaded.dir.episodes().len(),
-                    loaded.dataset.demos.len()
-                ));
-                let same = self.open.as_ref().is_some_and(|o| o.path == path);
-                self.open = Some(OpenDataset {
-                    path: path.clone(),
-                    loaded,
-                });
-                if !same {
-                    self.review = ReviewState::default();
-                    self.train = TrainState::default();
-                }
-                // Read the saved model and report again (they may have changed on disk).
-                self.train.saved = None;
-                self.review.pending = true;
-                self.recent.retain(|r| r != &path);
-                self.recent.insert(0, path);
-                self.recent.truncate(10);
-                if let Some(f) = self.options.recent_file.clone()
-                    && let Err(e) = crate::recent::save(&f, &self.recent)
-                {
-                    self.error(e);
-                }
+    /// What runs every frame before anything is drawn: the dataset being opened, the sim
+    /// robot's outcomes, then every screen's jobs.
+    fn logic(&mut self) {
+        let opened = self.ctx.poll_opening();
+        self.ctx.poll_sim();
+        let (ctx, screens) = self.screens_mut();
+        for (_, s) in screens {
+            if let Some(same) = opened {
+                s.opened(same);
             }
-            Err(e) => self.error(format!("could not open {}: {e}", path.display())),
+            s.logic(ctx);
         }
     }
 
@@ -264,9 +207,9 @@ impl Studio {
             if i.consume_key(egui::Modifiers::NONE, egui::Key::F1) {
                 self.help_open = !self.help_open;
             }
-            for s in Screen::ALL {
+            for s in Tab::ALL {
                 if i.consume_key(egui::Modifiers::NONE, s.key()) {
-                    self.screen = s;
+                    self.tab = s;
                 }
             }
         });
@@ -274,9 +217,9 @@ impl Studio {
             return;
         }
         if ctx.input_mut(|i| i.consume_key(egui::Modifiers::CTRL, egui::Key::T))
-            && self.screen != Screen::Record
+            && self.tab != Tab::Record
         {
-            self.start_training();
+            self.train.start_training(&mut self.ctx);
         }
     }
 
@@ -284,14 +227,14 @@ impl Studio {
         ui.horizontal(|ui| {
             ui.heading("DynaMAC Studio");
             ui.separator();
-            for s in Screen::ALL {
+            for s in Tab::ALL {
                 let key = format!("{:?}", s.key());
                 if ui
-                    .selectable_label(self.screen == s, s.label())
+                    .selectable_label(self.tab == s, s.label())
                     .on_hover_text(format!("{} ({key})", s.label()))
                     .clicked()
                 {
-                    self.screen = s;
+                    self.tab = s;
                 }
             }
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
@@ -302,7 +245,7 @@ impl Studio {
                 {
                     self.help_open = !self.help_open;
                 }
-                match &self.open {
+                match &self.ctx.open {
                     Some(o) => {
                         ui.label(
                             RichText::new(format!(
@@ -324,26 +267,27 @@ impl Studio {
 
     fn status(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
-            if let Some(job) = &self.opening {
+            if let Some(o) = &self.ctx.opening {
                 // A ticking clock rather than a spinner: a spinner repaints every frame, and
                 // on a software renderer that took a core from the decode (a lab-scale first
                 // open: 5.8 s with it, docs/perf.md).
-                let what = match &self.datasets.opening_path {
-                    Some(p) => format!("{} {}", job.what, p.display()),
-                    None => job.what.to_string(),
-                };
-                ui.label(format!("{what} … {:.1} s", job.elapsed_s()));
+                ui.label(format!(
+                    "{} {} … {:.1} s",
+                    o.job.what,
+                    o.path.display(),
+                    o.job.elapsed_s()
+                ));
                 ui.ctx()
                     .request_repaint_after(std::time::Duration::from_millis(250));
             }
-            match self.messages.last() {
+            match self.ctx.messages.last() {
                 Some(m) if m.error => {
                     ui.colored_label(ui.visuals().error_fg_color, &m.text);
                 }
                 Some(m) => {
                     ui.label(&m.text);
                 }
-                None if self.open.is_none() => {
+                None if self.ctx.open.is_none() => {
                     ui.weak("Open a dataset (Datasets, F2), or create one from the sim.");
                 }
                 None => {
@@ -377,50 +321,44 @@ impl Studio {
 
     /// One frame of the window.
     pub fn frame(&mut self, ui: &mut egui::Ui) {
-        let ctx = ui.ctx().clone();
-        self.poll_opening();
-        self.poll_review();
-        self.poll_pictures();
-        self.poll_training();
-        self.poll_evaluation();
-        self.poll_sim();
-        self.shortcuts(&ctx);
+        let egui_ctx = ui.ctx().clone();
+        self.logic();
+        self.shortcuts(&egui_ctx);
         egui::Panel::top("tabs").show(ui, |ui| self.tabs(ui));
         egui::Panel::bottom("status").show(ui, |ui| self.status(ui));
-        egui::CentralPanel::default().show(ui, |ui| match self.screen {
-            Screen::Datasets => self.datasets_ui(ui),
-            Screen::Record => self.record_ui(ui),
-            Screen::Review => self.review_ui(ui),
-            Screen::Train => self.train_ui(ui),
-            Screen::Evaluate => self.evaluate_ui(ui),
-            Screen::Teleoperate => self.teleop_ui(ui),
+        let shown = self.tab;
+        egui::CentralPanel::default().show(ui, |ui| {
+            let (ctx, screens) = self.screens_mut();
+            for (tab, s) in screens {
+                if tab == shown {
+                    s.ui(ui, ctx);
+                }
+            }
         });
-        if self.help_open {
-            self.help(&ctx);
+        if let Some(t) = self.ctx.goto.take() {
+            self.tab = t;
         }
-        if self.record.session.is_some() || self.ros_connected() {
+        if self.help_open {
+            self.help(&egui_ctx);
+        }
+        if self.ctx.recording.sim.is_some() || self.screens().iter().any(|s| s.live()) {
             // Live data: redraw at ~30 fps.
-            ctx.request_repaint_after(std::time::Duration::from_millis(30));
+            egui_ctx.request_repaint_after(std::time::Duration::from_millis(30));
         } else if self.busy() {
             // A background job: its clock and progress need a few frames a second, and each
             // job asks for a frame when it finishes. At 30 fps a software renderer took a core
             // from the job itself (a lab-scale first open: 4.8 s at 30 fps, docs/perf.md).
-            ctx.request_repaint_after(std::time::Duration::from_millis(250));
+            egui_ctx.request_repaint_after(std::time::Duration::from_millis(250));
         }
     }
 
     /// Ends what runs in the background; a recording in progress is saved first.
     pub fn shut_down(&mut self) {
-        #[cfg(feature = "ros2")]
-        self.disconnect_ros();
-        self.record.shut_down();
-        self.teleop.shut_down();
-        if let Some(j) = &self.train.job {
-            j.cancel();
+        let (ctx, screens) = self.screens_mut();
+        for (_, s) in screens {
+            s.shut_down(ctx);
         }
-        if let Some(j) = &self.evaluate.job {
-            j.cancel();
-        }
+        self.ctx.recording.shut_down();
     }
 }
 
@@ -431,5 +369,18 @@ impl eframe::App for Studio {
 
     fn on_exit(&mut self, _gl: Option<&eframe::glow::Context>) {
         self.shut_down();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_screens_come_in_tab_order() {
+        let mut studio = Studio::new(&egui::Context::default(), StudioOptions::default());
+        let (_, screens) = studio.screens_mut();
+        let tabs: Vec<Tab> = screens.iter().map(|(t, _)| *t).collect();
+        assert_eq!(tabs, Tab::ALL);
     }
 }

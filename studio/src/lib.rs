@@ -4,22 +4,27 @@
 //! own. Datasets, recording from the built-in sim robot, the review of what training decided
 //! (the paper's Fig. 3 and Fig. 5, live, with corrections written to `annotations.toml`),
 //! training, export and DynaBench evaluation, and teleoperation of the sim robot are each a
-//! screen over `dynamac-workflows`.
+//! screen over `dynamac-workflows`, behind the [`Screen`] trait, over a shared
+//! [`StudioContext`].
 //!
 //! `core`, `trainer` and the policy runtime never depend on this crate or on egui.
 #![warn(missing_docs)]
 
 pub mod app;
+pub mod context;
 pub mod decimate;
 pub mod gamepad;
 pub mod jobs;
 pub mod labels;
 pub mod palette;
 pub mod recent;
+pub mod recording;
 pub mod screens;
 pub mod view3d;
 
-pub use app::{Screen, Studio, StudioOptions};
+pub use app::{Studio, StudioOptions, Tab};
+pub use context::StudioContext;
+pub use screens::Screen;
 
 /// Every key of the studio, for the help screen and tooltips.
 pub const HELP_KEYS: &[(&str, &str)] = &[

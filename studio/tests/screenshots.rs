@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use dynamac_sim::DemoOptions;
-use dynamac_studio::{Screen, Studio};
+use dynamac_studio::{Studio, Tab};
 use egui_kittest::kittest::{Queryable, by};
 use egui_kittest::{Harness, SnapshotOptions};
 
@@ -111,21 +111,21 @@ fn screens_of(task: &str) -> Vec<String> {
         "…",
     ];
     let mut failed = Vec::new();
-    let mut h = common::studio(Some(ds.clone()), Screen::Datasets);
+    let mut h = common::studio(Some(ds.clone()), Tab::Datasets);
     settle(&mut h);
     failed.extend(compare(&mut h, &format!("{task}-datasets"), &volatile));
-    h.state_mut().screen = Screen::Review;
+    h.state_mut().tab = Tab::Review;
     h.run_steps(2);
     h.state_mut().review.cursor_t = 3.0;
     h.run_steps(3);
     failed.extend(compare(&mut h, &format!("{task}-review"), &volatile));
 
-    h.state_mut().screen = Screen::Train;
+    h.state_mut().tab = Tab::Train;
     h.run_steps(2);
     h.get_by_label("▶ Train").click();
     settle(&mut h);
     failed.extend(compare(&mut h, &format!("{task}-train"), &volatile));
-    h.state_mut().screen = Screen::Evaluate;
+    h.state_mut().tab = Tab::Evaluate;
     h.state_mut().evaluate.episodes = 3;
     h.run_steps(2);
     h.get_by_label("Save model").click();
@@ -135,15 +135,16 @@ fn screens_of(task: &str) -> Vec<String> {
     failed.extend(compare(&mut h, &format!("{task}-evaluate"), &volatile));
 
     // The sim robot mid-episode.
-    h.state_mut().screen = Screen::Record;
-    h.state_mut().record.speed = 4.0;
+    h.state_mut().tab = Tab::Record;
+    h.state_mut().ctx.recording.speed = 4.0;
     h.run_steps(2);
     h.get_by_label("Connect to the sim robot").click();
     h.run_steps(2);
     h.key_press(egui::Key::Space);
     common::step_until(&mut h, Duration::from_secs(30), |s| {
-        s.record
-            .session
+        s.ctx
+            .recording
+            .sim
             .as_ref()
             .is_some_and(|s| s.snapshot().recorded_s >= 4.0)
     });
@@ -151,8 +152,8 @@ fn screens_of(task: &str) -> Vec<String> {
 
     // Teleoperation: the recording above is saved, then the first arm is driven with the
     // deadman held and a new episode records it.
-    h.state_mut().disconnect_sim();
-    h.state_mut().screen = Screen::Teleoperate;
+    h.state_mut().ctx.disconnect_sim();
+    h.state_mut().tab = Tab::Teleoperate;
     h.run_steps(2);
     h.get_by_label("Connect to the sim robot").click();
     h.run_steps(2);

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use dynamac_sim::DemoOptions;
-use dynamac_studio::{Screen, Studio};
+use dynamac_studio::{Studio, Tab};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 
@@ -38,9 +38,9 @@ fn selected_frames(h: &Harness<'_, Studio>) -> usize {
 fn opens_a_sim_dataset_and_lists_its_episodes() {
     let tmp = tempfile::tempdir().expect("tmp");
     let ds = sim_dataset(tmp.path(), "handover", 3);
-    let mut h = studio(Some(ds), Screen::Datasets);
+    let mut h = studio(Some(ds), Tab::Datasets);
     settle(&mut h, Duration::from_secs(60));
-    assert!(h.state().open.is_some(), "{:?}", h.state().messages);
+    assert!(h.state().ctx.open.is_some(), "{:?}", h.state().ctx.messages);
     for e in ["0000.mcap", "0001.mcap", "0002.mcap"] {
         h.get_by_label(e);
     }
@@ -48,6 +48,7 @@ fn opens_a_sim_dataset_and_lists_its_episodes() {
     h.get_by_label("Delete 0001.mcap"); // present, not pressed
     let before = h
         .state()
+        .ctx
         .open
         .as_ref()
         .map(|o| o.loaded.dataset.demos.len());
@@ -58,6 +59,7 @@ fn opens_a_sim_dataset_and_lists_its_episodes() {
     settle(&mut h, Duration::from_secs(60));
     let after = h
         .state()
+        .ctx
         .open
         .as_ref()
         .map(|o| o.loaded.dataset.demos.len());
@@ -75,7 +77,7 @@ fn opens_a_sim_dataset_and_lists_its_episodes() {
 fn moving_tau_omega_changes_the_selection() {
     let tmp = tempfile::tempdir().expect("tmp");
     let ds = sim_dataset(tmp.path(), "handover", 4);
-    let mut h = studio(Some(ds), Screen::Review);
+    let mut h = studio(Some(ds), Tab::Review);
     settle(&mut h, Duration::from_secs(60));
     let default = selected_frames(&h);
     h.get_all_by_label("τ_ω (selection)")
@@ -83,7 +85,7 @@ fn moving_tau_omega_changes_the_selection() {
         .expect("the τ_ω slider")
         .set_value_accesskit(0.0);
     settle(&mut h, Duration::from_secs(60));
-    assert!((h.state().review.tau_omega - 0.0).abs() < 1e-9);
+    assert!((h.state().ctx.settings.tau_omega - 0.0).abs() < 1e-9);
     let all = selected_frames(&h);
     assert!(
         all > default,
@@ -95,7 +97,7 @@ fn moving_tau_omega_changes_the_selection() {
 fn dragging_a_boundary_writes_annotations_toml() {
     let tmp = tempfile::tempdir().expect("tmp");
     let ds = sim_dataset(tmp.path(), "handover", 3);
-    let mut h = studio(Some(ds.clone()), Screen::Review);
+    let mut h = studio(Some(ds.clone()), Tab::Review);
     settle(&mut h, Duration::from_secs(60));
     let label = "boundary 0 of 0001.mcap (left)";
     let rect = h.get_by_label(label).rect();
@@ -130,7 +132,7 @@ fn dragging_a_boundary_writes_annotations_toml() {
 fn train_then_export_writes_a_model_that_loads() {
     let tmp = tempfile::tempdir().expect("tmp");
     let ds = sim_dataset(tmp.path(), "handover", 3);
-    let mut h = studio(Some(ds.clone()), Screen::Train);
+    let mut h = studio(Some(ds.clone()), Tab::Train);
     settle(&mut h, Duration::from_secs(60));
     h.get_by_label_contains("This dataset has no model yet");
     h.get_by_label("▶ Train").click();
@@ -152,7 +154,7 @@ fn train_then_export_writes_a_model_that_loads() {
     settle(&mut h, Duration::from_secs(120));
     h.get_by_label_contains("Same decisions as the previous model");
     // A new session on the dataset shows the saved model and its report before training.
-    let mut h = studio(Some(ds.clone()), Screen::Train);
+    let mut h = studio(Some(ds.clone()), Tab::Train);
     settle(&mut h, Duration::from_secs(60));
     h.get_by_label_contains("Saved model:");
     h.get_by_label_contains("Its report (");
@@ -162,9 +164,9 @@ fn train_then_export_writes_a_model_that_loads() {
 fn a_key_during_sim_recording_saves_an_episode() {
     let tmp = tempfile::tempdir().expect("tmp");
     let ds = sim_dataset(tmp.path(), "handover", 2);
-    let mut h = studio(Some(ds.clone()), Screen::Record);
+    let mut h = studio(Some(ds.clone()), Tab::Record);
     settle(&mut h, Duration::from_secs(60));
-    h.state_mut().record.speed = 10.0;
+    h.state_mut().ctx.recording.speed = 10.0;
     h.get_by_label("Connect to the sim robot").click();
     h.run_steps(2);
     h.key_press(egui::Key::Space);
@@ -185,9 +187,9 @@ fn a_key_during_sim_recording_saves_an_episode() {
     }
     h.key_press(egui::Key::ArrowRight);
     step_until(&mut h, Duration::from_secs(30), |s| {
-        !s.record.verdicts.is_empty()
+        !s.ctx.recording.verdicts.is_empty()
     });
-    let v = h.state().record.verdicts[0].clone();
+    let v = h.state().ctx.recording.verdicts[0].clone();
     assert!(v.ok(), "{v}");
     let dir = dynamac_recorder::DatasetDir::open(&ds).expect("dataset");
     assert_eq!(
@@ -240,7 +242,7 @@ fn the_scrubber_shows_the_camera_frame_at_the_cursor() {
             .expect("write");
         ds.add_episode(&path).expect("add");
     }
-    let mut h = studio(Some(root), Screen::Review);
+    let mut h = studio(Some(root), Tab::Review);
     settle(&mut h, Duration::from_secs(60));
     h.get_by_label_contains("camera wrist · frame at 0.50 s");
     h.state_mut().review.cursor_t = 1.9;
@@ -281,14 +283,14 @@ fn records_from_a_ros2_robot_on_loopback() {
             )
         })
     };
-    let mut h = studio(None, Screen::Record);
+    let mut h = studio(None, Tab::Record);
     {
         let s = h.state_mut();
         s.record.source = dynamac_studio::screens::record::Source::Ros;
         s.record.loopback = true;
         s.record.domain_id = 91;
-        s.record.new_path = ds.display().to_string();
-        s.record.task = "handover".into();
+        s.ctx.recording.new_path = ds.display().to_string();
+        s.ctx.recording.task = "handover".into();
     }
     h.run_steps(2);
     h.get_by_label("Connect to ROS 2").click();
@@ -348,10 +350,10 @@ fn records_from_a_ros2_robot_on_loopback() {
     stop.cancel();
     let _ = robot.join();
     assert_eq!(
-        h.state().record.verdicts.len(),
+        h.state().ctx.recording.verdicts.len(),
         1,
         "{:?}",
-        h.state().messages
+        h.state().ctx.messages
     );
     let dir = dynamac_recorder::DatasetDir::open(&ds).expect("dataset");
     assert_eq!(dir.episodes().len(), 1);
@@ -367,7 +369,7 @@ fn records_from_a_ros2_robot_on_loopback() {
 fn delete_asks_first_moves_to_discarded_and_undo_brings_it_back() {
     let tmp = tempfile::tempdir().expect("tmp");
     let ds = sim_dataset(tmp.path(), "handover", 3);
-    let mut h = studio(Some(ds.clone()), Screen::Datasets);
+    let mut h = studio(Some(ds.clone()), Tab::Datasets);
     settle(&mut h, Duration::from_secs(60));
     h.get_by_label("Delete 0001.mcap").click();
     h.run_steps(2);
@@ -383,6 +385,7 @@ fn delete_asks_first_moves_to_discarded_and_undo_brings_it_back() {
     assert!(ds.join("discarded/0001.mcap").exists());
     assert_eq!(
         h.state()
+            .ctx
             .open
             .as_ref()
             .map(|o| o.loaded.dataset.demos.len()),
@@ -393,10 +396,11 @@ fn delete_asks_first_moves_to_discarded_and_undo_brings_it_back() {
     assert!(
         ds.join("episodes/0001.mcap").exists(),
         "{:?}",
-        h.state().messages
+        h.state().ctx.messages
     );
     assert_eq!(
         h.state()
+            .ctx
             .open
             .as_ref()
             .map(|o| o.loaded.dataset.demos.len()),
@@ -408,7 +412,7 @@ fn delete_asks_first_moves_to_discarded_and_undo_brings_it_back() {
 fn teleoperated_episode_moves_within_the_limits_and_saves() {
     let tmp = tempfile::tempdir().expect("tmp");
     let ds = sim_dataset(tmp.path(), "handover", 2);
-    let mut h = studio(Some(ds.clone()), Screen::Teleoperate);
+    let mut h = studio(Some(ds.clone()), Tab::Teleoperate);
     settle(&mut h, Duration::from_secs(60));
     h.get_by_label("Connect to the sim robot").click();
     h.run_steps(3);
@@ -437,7 +441,7 @@ fn teleoperated_episode_moves_within_the_limits_and_saves() {
     h.run_steps(2);
     h.key_press(egui::Key::ArrowRight);
     step_until(&mut h, Duration::from_secs(30), |s| {
-        !s.record.verdicts.is_empty()
+        !s.ctx.recording.verdicts.is_empty()
     });
     let dir = dynamac_recorder::DatasetDir::open(&ds).expect("dataset");
     assert_eq!(dir.episodes().len(), 3);
@@ -484,7 +488,7 @@ fn teleoperates_ros2_arms_through_the_safety_layer() {
         });
         last
     };
-    let mut h = studio(None, Screen::Teleoperate);
+    let mut h = studio(None, Tab::Teleoperate);
     {
         let s = h.state_mut();
         s.teleop.ros_domain = 92;
@@ -606,7 +610,7 @@ fn check_review_labels(h: &mut Harness<'_, Studio>, width: f32) -> usize {
 fn lift_tray_review_has_distinct_colours_and_labels_that_never_overlap() {
     let tmp = tempfile::tempdir().expect("tmp");
     let ds = sim_dataset(tmp.path(), "lift_tray", 5);
-    let mut h = studio(Some(ds), Screen::Review);
+    let mut h = studio(Some(ds), Tab::Review);
     settle(&mut h, Duration::from_secs(120));
     let review = h.state().review.review.clone().expect("a review");
     // Every frame its own colour, far from every other's (the hash put left_ee@skill2 and

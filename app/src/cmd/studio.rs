@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::{Result, anyhow};
-use dynamac_studio::{Screen, StudioOptions};
+use dynamac_studio::{StudioOptions, Tab};
 
 /// Arguments of `studio`.
 #[derive(Debug, clap::Args)]
@@ -38,12 +38,12 @@ pub enum ScreenArg {
 /// Runs `studio`.
 pub fn run(a: Args) -> Result<()> {
     let screen = a.screen.map(|s| match s {
-        ScreenArg::Datasets => Screen::Datasets,
-        ScreenArg::Record => Screen::Record,
-        ScreenArg::Review => Screen::Review,
-        ScreenArg::Train => Screen::Train,
-        ScreenArg::Evaluate => Screen::Evaluate,
-        ScreenArg::Teleoperate => Screen::Teleoperate,
+        ScreenArg::Datasets => Tab::Datasets,
+        ScreenArg::Record => Tab::Record,
+        ScreenArg::Review => Tab::Review,
+        ScreenArg::Train => Tab::Train,
+        ScreenArg::Evaluate => Tab::Evaluate,
+        ScreenArg::Teleoperate => Tab::Teleoperate,
     });
     dynamac_studio::run(StudioOptions {
         dataset: a.dataset,

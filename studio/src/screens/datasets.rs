@@ -9,8 +9,10 @@ use dynamac_sim::DemoOptions;
 use dynamac_workflows::sim_data;
 use egui::RichText;
 
-use crate::app::{Screen, Studio};
+use crate::app::Tab;
+use crate::context::StudioContext;
 use crate::jobs::Job;
+use crate::screens::Screen;
 
 /// State of the Datasets screen.
 #[derive(Debug)]
@@ -23,7 +25,6 @@ pub struct DatasetsState {
     pub demos: usize,
     /// Folder of a new sim dataset.
     pub new_path: String,
-    pub(crate) opening_path: Option<PathBuf>,
     pub(crate) creating: Option<Job<Result<PathBuf, String>>>,
     /// Episode asked to be deleted (waiting for the confirmation).
     pub confirm_delete: Option<String>,
@@ -38,7 +39,6 @@ impl Default for DatasetsState {
             task: "handover".into(),
             demos: 5,
             new_path: "dynamac-dataset".into(),
-            opening_path: None,
             creating: None,
             confirm_delete: None,
             deleted: Vec::new(),
@@ -46,81 +46,91 @@ impl Default for DatasetsState {
     }
 }
 
-impl Studio {
-    /// Creates a dataset of `demos` scripted demos of `task` at `path` and opens it.
-    pub fn create_sim_dataset(&mut self, path: PathBuf, task: &str, demos: usize) {
-        let ctx = self.ctx.clone();
-        let task = task.to_string();
-        let seed = self.options.seed;
-        self.datasets.creating = Some(Job::spawn(
-            "creating",
-            move || ctx.request_repaint(),
-            move |_| {
-                let t = dynamac_sim::task(&task).map_err(|e| e.to_string())?;
-                sim_data::simulate_dataset(&path, t.as_ref(), demos, seed, &DemoOptions::default())
-                    .map_err(|e| e.to_string())?;
-                Ok(path)
-            },
-        ));
+impl Screen for DatasetsState {
+    fn ui(&mut self, ui: &mut egui::Ui, ctx: &mut StudioContext) {
+        self.datasets_ui(ui, ctx);
     }
 
-    fn poll_creating(&mut self) {
-        let Some(r) = self.datasets.creating.as_mut().and_then(Job::poll) else {
+    /// A dataset made from the sim is opened once written.
+    fn logic(&mut self, ctx: &mut StudioContext) {
+        self.poll_creating(ctx);
+    }
+
+    fn busy(&self) -> bool {
+        self.creating.is_some()
+    }
+}
+
+impl DatasetsState {
+    /// Creates a dataset of `demos` scripted demos of `task` at `path` and opens it.
+    pub fn create_sim_dataset(
+        &mut self,
+        ctx: &StudioContext,
+        path: PathBuf,
+        task: &str,
+        demos: usize,
+    ) {
+        let task = task.to_string();
+        let seed = ctx.options.seed;
+        self.creating = Some(Job::spawn("creating", ctx.repaint(), move |_| {
+            let t = dynamac_sim::task(&task).map_err(|e| e.to_string())?;
+            sim_data::simulate_dataset(&path, t.as_ref(), demos, seed, &DemoOptions::default())
+                .map_err(|e| e.to_string())?;
+            Ok(path)
+        }));
+    }
+
+    fn poll_creating(&mut self, ctx: &mut StudioContext) {
+        let Some(r) = self.creating.as_mut().and_then(Job::poll) else {
             return;
         };
-        self.datasets.creating = None;
+        self.creating = None;
         match r {
             Ok(p) => {
-                self.info(format!("created {}", p.display()));
-                self.open_dataset(&p);
+                ctx.info(format!("created {}", p.display()));
+                ctx.open_dataset(&p);
             }
-            Err(e) => self.error(format!("could not create the dataset: {e}")),
-        }
-    }
-
-    fn reopen(&mut self) {
-        if let Some(p) = self.open.as_ref().map(|o| o.path.clone()) {
-            self.open_dataset(&p);
+            Err(e) => ctx.error(format!("could not create the dataset: {e}")),
         }
     }
 
     /// Excludes (`true`) or includes an episode, through `annotations.toml`.
-    pub fn set_excluded(&mut self, episode: &str, excluded: bool) {
-        let Some(o) = &self.open else { return };
+    pub fn set_excluded(ctx: &mut StudioContext, episode: &str, excluded: bool) {
+        let Some(o) = &ctx.open else { return };
         let path = o.loaded.dir.annotations_path();
-        let ctx = o.loaded.context.clone();
+        let context = o.loaded.context.clone();
         let result = Editor::open(&path).and_then(|mut ed| {
             if excluded {
                 ed.exclude(episode, "marked in the studio")?;
             } else {
                 ed.include(episode)?;
             }
-            ed.save(&ctx)
+            ed.save(&context)
         });
         match result {
             Ok(_) => {
-                self.info(format!(
+                ctx.info(format!(
                     "{episode} {} ({})",
                     if excluded { "excluded" } else { "included" },
                     path.display()
                 ));
-                self.reopen();
+                ctx.reopen();
             }
-            Err(e) => self.error(e.to_string()),
+            Err(e) => ctx.error(e.to_string()),
         }
     }
 
     /// Moves an episode to `discarded/`. Refused while `annotations.toml` names it (those
     /// entries would no longer fit the dataset).
-    pub fn delete_episode(&mut self, episode: &str) {
-        let Some(o) = self.open.as_mut() else { return };
+    pub fn delete_episode(&mut self, ctx: &mut StudioContext, episode: &str) {
+        let Some(o) = ctx.open.as_mut() else { return };
         let ann = o.loaded.dir.annotations_path();
         let text = std::fs::read_to_string(&ann).unwrap_or_default();
         if let Some(line) = text
             .lines()
             .position(|l| l.contains(&format!("\"{episode}\"")))
         {
-            self.error(format!(
+            ctx.error(format!(
                 "{}:{}: names {episode}; remove those entries first, or exclude the episode instead",
                 ann.display(),
                 line + 1
@@ -129,61 +139,60 @@ impl Studio {
         }
         match o.loaded.dir.discard_episode(episode) {
             Ok(()) => {
-                self.datasets.deleted.push(episode.to_string());
-                self.info(format!(
+                self.deleted.push(episode.to_string());
+                ctx.info(format!(
                     "{episode} moved to discarded/ (Undo brings it back)"
                 ));
-                self.reopen();
+                ctx.reopen();
             }
-            Err(e) => self.error(e.to_string()),
+            Err(e) => ctx.error(e.to_string()),
         }
     }
 
     /// Brings the last deleted episode back.
-    pub fn undo_delete(&mut self) {
-        let Some(file) = self.datasets.deleted.pop() else {
+    pub fn undo_delete(&mut self, ctx: &mut StudioContext) {
+        let Some(file) = self.deleted.pop() else {
             return;
         };
-        let Some(o) = self.open.as_mut() else { return };
+        let Some(o) = ctx.open.as_mut() else { return };
         match o.loaded.dir.restore_episode(&file) {
             Ok(e) => {
-                self.info(format!("{file} restored as {}", e.file));
-                self.reopen();
+                ctx.info(format!("{file} restored as {}", e.file));
+                ctx.reopen();
             }
             Err(e) => {
-                self.datasets.deleted.push(file);
-                self.error(e.to_string());
+                self.deleted.push(file);
+                ctx.error(e.to_string());
             }
         }
     }
 
-    pub(crate) fn datasets_ui(&mut self, ui: &mut egui::Ui) {
-        self.poll_creating();
+    fn datasets_ui(&mut self, ui: &mut egui::Ui, ctx: &mut StudioContext) {
         ui.columns(2, |cols| {
             let ui = &mut cols[0];
             ui.heading("Open");
             ui.horizontal(|ui| {
                 let label = ui.label("Folder:");
                 ui.add(
-                    egui::TextEdit::singleline(&mut self.datasets.path)
+                    egui::TextEdit::singleline(&mut self.path)
                         .hint_text("path/to/dataset")
                         .desired_width(280.0),
                 )
                 .labelled_by(label.id);
-                if ui.button("Open").clicked() && !self.datasets.path.trim().is_empty() {
-                    let p = PathBuf::from(self.datasets.path.trim());
-                    self.open_dataset(&p);
+                if ui.button("Open").clicked() && !self.path.trim().is_empty() {
+                    let p = PathBuf::from(self.path.trim());
+                    ctx.open_dataset(&p);
                 }
             });
-            if !self.recent.is_empty() {
+            if !ctx.recent.is_empty() {
                 ui.label("Recent:");
-                for p in self.recent.clone() {
+                for p in ctx.recent.clone() {
                     if ui
                         .link(p.display().to_string())
                         .on_hover_text("Open this dataset")
                         .clicked()
                     {
-                        self.open_dataset(&p);
+                        ctx.open_dataset(&p);
                     }
                 }
             }
@@ -192,48 +201,46 @@ impl Studio {
             egui::Grid::new("create").num_columns(2).show(ui, |ui| {
                 let task_label = ui.label("Task");
                 egui::ComboBox::from_id_salt("task")
-                    .selected_text(&self.datasets.task)
+                    .selected_text(&self.task)
                     .show_ui(ui, |ui| {
                         for t in dynamac_sim::task_names() {
-                            ui.selectable_value(&mut self.datasets.task, t.to_string(), *t);
+                            ui.selectable_value(&mut self.task, t.to_string(), *t);
                         }
                     })
                     .response
                     .labelled_by(task_label.id);
                 ui.end_row();
                 ui.label("Scripted demos");
-                ui.add(egui::Slider::new(&mut self.datasets.demos, 1..=20).text("demos"));
+                ui.add(egui::Slider::new(&mut self.demos, 1..=20).text("demos"));
                 ui.end_row();
                 let label = ui.label("Folder");
-                ui.add(
-                    egui::TextEdit::singleline(&mut self.datasets.new_path).desired_width(220.0),
-                )
-                .labelled_by(label.id);
+                ui.add(egui::TextEdit::singleline(&mut self.new_path).desired_width(220.0))
+                    .labelled_by(label.id);
                 ui.end_row();
             });
-            if let Some(j) = &self.datasets.creating {
+            if let Some(j) = &self.creating {
                 crate::jobs::progress_ui(ui, j);
             } else if ui
                 .add(egui::Button::new("Create and open").min_size(egui::vec2(140.0, 0.0)))
                 .on_hover_text(format!(
                     "Headless: dynamac demo --task {} --demos {} --out DIR",
-                    self.datasets.task, self.datasets.demos
+                    self.task, self.demos
                 ))
                 .clicked()
             {
-                let p = PathBuf::from(self.datasets.new_path.trim());
-                let task = self.datasets.task.clone();
-                self.create_sim_dataset(p, &task, self.datasets.demos);
+                let p = PathBuf::from(self.new_path.trim());
+                let task = self.task.clone();
+                self.create_sim_dataset(ctx, p, &task, self.demos);
             }
             ui.weak("Or record episodes yourself on the Record or Teleoperate screen.");
         });
         ui.separator();
-        self.episode_table(ui);
-        self.delete_dialog(ui);
+        self.episode_table(ui, ctx);
+        self.delete_dialog(ui, ctx);
     }
 
-    fn episode_table(&mut self, ui: &mut egui::Ui) {
-        let Some(o) = &self.open else {
+    fn episode_table(&mut self, ui: &mut egui::Ui, ctx: &mut StudioContext) {
+        let Some(o) = &ctx.open else {
             ui.weak("No dataset open.");
             return;
         };
@@ -242,22 +249,22 @@ impl Studio {
         let title = format!("Episodes of {}", o.path.display());
         ui.horizontal(|ui| {
             ui.heading(title);
-            if !self.datasets.deleted.is_empty()
+            if !self.deleted.is_empty()
                 && ui
                     .button(format!(
                         "Undo delete of {}",
-                        self.datasets.deleted.last().map_or("", |s| s.as_str())
+                        self.deleted.last().map_or("", |s| s.as_str())
                     ))
                     .clicked()
             {
-                self.undo_delete();
+                self.undo_delete(ctx);
             }
             if ui
                 .button("Review →")
                 .on_hover_text("Review screen (F4)")
                 .clicked()
             {
-                self.screen = Screen::Review;
+                ctx.goto = Some(Tab::Review);
             }
         });
         let mut toggle: Option<(String, bool)> = None;
@@ -322,15 +329,15 @@ impl Studio {
                 });
         });
         if let Some((ep, ex)) = toggle {
-            self.set_excluded(&ep, ex);
+            Self::set_excluded(ctx, &ep, ex);
         }
         if delete.is_some() {
-            self.datasets.confirm_delete = delete;
+            self.confirm_delete = delete;
         }
     }
 
-    fn delete_dialog(&mut self, ui: &mut egui::Ui) {
-        let Some(ep) = self.datasets.confirm_delete.clone() else {
+    fn delete_dialog(&mut self, ui: &mut egui::Ui, ctx: &mut StudioContext) {
+        let Some(ep) = self.confirm_delete.clone() else {
             return;
         };
         let mut decided: Option<bool> = None;
@@ -347,9 +354,9 @@ impl Studio {
             });
         });
         if let Some(d) = decided {
-            self.datasets.confirm_delete = None;
+            self.confirm_delete = None;
             if d {
-                self.delete_episode(&ep);
+                self.delete_episode(ctx, &ep);
             }
         }
     }

@@ -9,8 +9,9 @@ use dynamac_trainer::{Model, PolicyOptions};
 use dynamac_workflows::evaluate;
 use egui::RichText;
 
-use crate::app::Studio;
+use crate::context::StudioContext;
 use crate::jobs::{Job, progress_ui};
+use crate::screens::Screen;
 
 /// One row of the success table.
 #[derive(Debug, Clone)]
@@ -52,11 +53,31 @@ impl EvalState {
     }
 }
 
-impl Studio {
+impl Screen for EvalState {
+    fn ui(&mut self, ui: &mut egui::Ui, ctx: &mut StudioContext) {
+        self.evaluate_ui(ui, ctx);
+    }
+
+    fn logic(&mut self, ctx: &mut StudioContext) {
+        self.poll_evaluation(ctx);
+    }
+
+    fn busy(&self) -> bool {
+        self.job.is_some()
+    }
+
+    fn shut_down(&mut self, _ctx: &mut StudioContext) {
+        if let Some(j) = &self.job {
+            j.cancel();
+        }
+    }
+}
+
+impl EvalState {
     /// Saves the trained model (and its report) into the dataset's `models/`.
-    pub fn export_model(&mut self) {
-        let (Some(o), Some(t)) = (&self.open, &self.train.result) else {
-            self.error("train a model first (Train, F5)");
+    pub fn export_model(&mut self, ctx: &mut StudioContext) {
+        let (Some(o), Some(t)) = (&ctx.open, &ctx.trained) else {
+            ctx.error("train a model first (Train, F5)");
             return;
         };
         let path = dynamac_workflows::dataset::model_path(&o.loaded.dir, &o.loaded.dataset.task);
@@ -67,108 +88,99 @@ impl Studio {
         match r {
             Ok(_) => {
                 let size = std::fs::metadata(&path).map_or(0, |m| m.len());
-                self.info(format!(
+                ctx.info(format!(
                     "model saved to {} ({size} bytes, re-read and checked)",
                     path.display()
                 ));
-                self.evaluate.saved = Some((path, size));
+                self.saved = Some((path, size));
             }
-            Err(e) => self.error(e.to_string()),
+            Err(e) => ctx.error(e.to_string()),
         }
     }
 
     /// Runs DynaBench for the trained model (and static frames) off the UI thread.
-    pub fn start_evaluation(&mut self) {
-        let (Some(o), Some(t)) = (&self.open, &self.train.result) else {
-            self.error("train a model first (Train, F5)");
+    pub fn start_evaluation(&mut self, ctx: &mut StudioContext) {
+        let (Some(o), Some(t)) = (&ctx.open, &ctx.trained) else {
+            ctx.error("train a model first (Train, F5)");
             return;
         };
         let task_name = o.loaded.dataset.task.clone();
         let model = t.model.clone();
         let demos = o.loaded.dataset.demos.clone();
         let rate = o.loaded.dataset.rate_hz;
-        let (episodes, seed, baseline) = (
-            self.evaluate.episodes,
-            self.evaluate.seed,
-            self.evaluate.baseline,
-        );
-        let ctx = self.ctx.clone();
-        self.evaluate.job = Some(Job::spawn(
-            "evaluating",
-            move || ctx.request_repaint(),
-            move |control| {
-                let task = dynamac_sim::task(&task_name)
-                    .map_err(|e| format!("DynaBench has no task {task_name:?}: {e}"))?;
-                let conditions = Condition::for_task(task.as_ref());
-                let mut models = vec![("dynamac (this model)".to_string(), model)];
-                if baseline {
-                    let (m, _) = evaluate::fit(
+        let (episodes, seed, baseline) = (self.episodes, self.seed, self.baseline);
+        self.job = Some(Job::spawn("evaluating", ctx.repaint(), move |control| {
+            let task = dynamac_sim::task(&task_name)
+                .map_err(|e| format!("DynaBench has no task {task_name:?}: {e}"))?;
+            let conditions = Condition::for_task(task.as_ref());
+            let mut models = vec![("dynamac (this model)".to_string(), model)];
+            if baseline {
+                let (m, _) = evaluate::fit(
+                    task.as_ref(),
+                    &demos,
+                    dynamac_trainer::Method::StaticFrames,
+                    rate,
+                    evaluate::Study::default(),
+                )
+                .map_err(|e| e.to_string())?;
+                models.push(("static frames (vanilla)".into(), m));
+            }
+            let total = models.len() * conditions.len() * episodes;
+            let mut rows = Vec::new();
+            for (mi, (name, m)) in models.iter().enumerate() {
+                let mut cells = Vec::new();
+                for (ci, c) in conditions.iter().enumerate() {
+                    let base = (mi * conditions.len() + ci) * episodes;
+                    let progress = |d: usize, _n: usize| control.report(base + d, total);
+                    let inner = dynamac_core::Control::none().with_progress(&progress);
+                    let inner = match control.cancel_flag() {
+                        Some(flag) => inner.with_cancel(flag),
+                        None => inner,
+                    };
+                    let s = evaluate::evaluate(
                         task.as_ref(),
-                        &demos,
-                        dynamac_trainer::Method::StaticFrames,
-                        rate,
-                        evaluate::Study::default(),
+                        m,
+                        *c,
+                        episodes,
+                        seed,
+                        PolicyOptions::default(),
+                        inner,
                     )
                     .map_err(|e| e.to_string())?;
-                    models.push(("static frames (vanilla)".into(), m));
+                    cells.push((c.as_str().to_string(), evaluate::cell(&s), s.rate));
                 }
-                let total = models.len() * conditions.len() * episodes;
-                let mut rows = Vec::new();
-                for (mi, (name, m)) in models.iter().enumerate() {
-                    let mut cells = Vec::new();
-                    for (ci, c) in conditions.iter().enumerate() {
-                        let base = (mi * conditions.len() + ci) * episodes;
-                        let progress = |d: usize, _n: usize| control.report(base + d, total);
-                        let inner = dynamac_core::Control::none().with_progress(&progress);
-                        let inner = match control.cancel_flag() {
-                            Some(flag) => inner.with_cancel(flag),
-                            None => inner,
-                        };
-                        let s = evaluate::evaluate(
-                            task.as_ref(),
-                            m,
-                            *c,
-                            episodes,
-                            seed,
-                            PolicyOptions::default(),
-                            inner,
-                        )
-                        .map_err(|e| e.to_string())?;
-                        cells.push((c.as_str().to_string(), evaluate::cell(&s), s.rate));
-                    }
-                    rows.push(EvalRow {
-                        name: name.clone(),
-                        cells,
-                    });
-                }
-                Ok(rows)
-            },
-        ));
+                rows.push(EvalRow {
+                    name: name.clone(),
+                    cells,
+                });
+            }
+            Ok(rows)
+        }));
     }
 
-    pub(crate) fn poll_evaluation(&mut self) {
-        let Some(job) = self.evaluate.job.as_mut() else {
+    fn poll_evaluation(&mut self, ctx: &mut StudioContext) {
+        let Some(job) = self.job.as_mut() else {
             return;
         };
         let Some(r) = job.poll() else { return };
         let secs = job.elapsed_s();
-        self.evaluate.job = None;
+        self.job = None;
         match r {
             Ok(rows) => {
-                self.info(format!("evaluated in {secs:.1} s"));
-                self.evaluate.rows = rows;
+                ctx.info(format!("evaluated in {secs:.1} s"));
+                self.rows = rows;
             }
-            Err(e) => self.error(format!("evaluation stopped: {e}")),
+            Err(e) => ctx.error(format!("evaluation stopped: {e}")),
         }
     }
 
-    pub(crate) fn evaluate_ui(&mut self, ui: &mut egui::Ui) {
+    fn evaluate_ui(&mut self, ui: &mut egui::Ui, ctx: &mut StudioContext) {
         if ui.input(|i| i.key_pressed(egui::Key::Escape))
-            && let Some(j) = &self.evaluate.job
+            && let Some(j) = &self.job
         {
             j.cancel();
         }
-        let trained = self.train.result.is_some();
+        let trained = ctx.trained.is_some();
         ui.heading("Export");
         ui.horizontal(|ui| {
             if ui
@@ -178,9 +190,9 @@ impl Studio {
                 )
                 .clicked()
             {
-                self.export_model();
+                self.export_model(ctx);
             }
-            match &self.evaluate.saved {
+            match &self.saved {
                 Some((p, size)) => {
                     ui.monospace(format!("{} · {size} bytes", p.display()));
                 }
@@ -193,30 +205,24 @@ impl Studio {
         ui.separator();
         ui.heading("Evaluate on DynaBench");
         ui.horizontal(|ui| {
-            ui.add(
-                egui::Slider::new(&mut self.evaluate.episodes, 5..=100)
-                    .text("episodes per condition"),
-            );
-            ui.add(egui::DragValue::new(&mut self.evaluate.seed).prefix("seed "))
+            ui.add(egui::Slider::new(&mut self.episodes, 5..=100).text("episodes per condition"));
+            ui.add(egui::DragValue::new(&mut self.seed).prefix("seed "))
                 .on_hover_text("Seed of the evaluation episodes");
-            ui.checkbox(&mut self.evaluate.baseline, "also static frames (vanilla)");
+            ui.checkbox(&mut self.baseline, "also static frames (vanilla)");
         });
         ui.horizontal(|ui| {
             if ui
-                .add_enabled(
-                    trained && self.evaluate.job.is_none(),
-                    egui::Button::new("Evaluate"),
-                )
+                .add_enabled(trained && self.job.is_none(), egui::Button::new("Evaluate"))
                 .on_hover_text("Static and dynamic scenes, off the UI thread (Esc cancels)")
                 .clicked()
             {
-                self.start_evaluation();
+                self.start_evaluation(ctx);
             }
-            if let Some(j) = &self.evaluate.job {
+            if let Some(j) = &self.job {
                 progress_ui(ui, j);
             }
         });
-        if let Some(o) = &self.open {
+        if let Some(o) = &ctx.open {
             let model =
                 dynamac_workflows::dataset::model_path(&o.loaded.dir, &o.loaded.dataset.task);
             ui.label("Headless:");
@@ -224,24 +230,16 @@ impl Studio {
             ui.monospace(format!(
                 "dynamac evaluate {} --episodes {} --seed {}{}",
                 model.display(),
-                self.evaluate.episodes,
-                self.evaluate.seed,
-                if self.evaluate.baseline {
-                    " --baseline"
-                } else {
-                    ""
-                }
+                self.episodes,
+                self.seed,
+                if self.baseline { " --baseline" } else { "" }
             ));
         }
-        if self.evaluate.rows.is_empty() {
+        if self.rows.is_empty() {
             return;
         }
         ui.separator();
-        let conditions: Vec<String> = self.evaluate.rows[0]
-            .cells
-            .iter()
-            .map(|c| c.0.clone())
-            .collect();
+        let conditions: Vec<String> = self.rows[0].cells.iter().map(|c| c.0.clone()).collect();
         egui::Grid::new("eval")
             .striped(true)
             .num_columns(conditions.len() + 1)
@@ -251,7 +249,7 @@ impl Studio {
                     ui.label(RichText::new(c).strong());
                 }
                 ui.end_row();
-                for r in &self.evaluate.rows {
+                for r in &self.rows {
                     ui.label(&r.name);
                     for (_, text, rate) in &r.cells {
                         let color = if *rate >= 0.9 {

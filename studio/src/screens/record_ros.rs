@@ -9,7 +9,8 @@ use dynamac_recorder::live::DdsOptions;
 use dynamac_workflows::record::{RecordSetup, Saved, Session};
 use egui::RichText;
 
-use crate::app::Studio;
+use crate::context::StudioContext;
+use crate::screens::record::RecordState;
 
 /// A ROS 2 recording session.
 #[derive(Debug)]
@@ -20,75 +21,75 @@ pub struct RosRecording {
     pub dataset: PathBuf,
 }
 
-impl Studio {
+impl RecordState {
     /// Subscribes to the preset's topics and opens (or creates) the dataset.
-    pub fn connect_ros(&mut self) {
-        let (dataset, task) = match &self.open {
+    pub fn connect_ros(&mut self, ctx: &mut StudioContext) {
+        let (dataset, task) = match &ctx.open {
             Some(o) => (o.path.clone(), Some(o.loaded.dataset.task.clone())),
             None => (
-                PathBuf::from(self.record.new_path.trim()),
-                Some(self.record.task.clone()),
+                PathBuf::from(ctx.recording.new_path.trim()),
+                Some(ctx.recording.task.clone()),
             ),
         };
         let setup = RecordSetup {
             dataset: dataset.clone(),
-            preset: self.record.preset.clone(),
+            preset: self.preset.clone(),
             task,
             objects: None,
             rate_hz: dynamac_workflows::sim_data::SIM_RATE_HZ,
-            ground_truth: self.record.ground_truth,
+            ground_truth: self.ground_truth,
             calibration: None,
             use_sim_time: false,
         };
         let dds = DdsOptions {
-            domain_id: self.record.domain_id,
-            loopback_only: self.record.loopback,
+            domain_id: self.domain_id,
+            loopback_only: self.loopback,
         };
-        match Session::open(&setup, dds, &self.record.operator) {
+        match Session::open(&setup, dds, &ctx.recording.operator) {
             Ok(session) => {
-                self.info(format!(
+                ctx.info(format!(
                     "listening on ROS 2 domain {} ({}); recording into {}",
-                    self.record.domain_id,
-                    if self.record.loopback {
+                    self.domain_id,
+                    if self.loopback {
                         "loopback"
                     } else {
                         "all interfaces"
                     },
                     dataset.display()
                 ));
-                self.record.ros = Some(RosRecording { session, dataset });
+                self.ros = Some(RosRecording { session, dataset });
             }
-            Err(e) => self.error(format!("could not start recording from ROS 2: {e}")),
+            Err(e) => ctx.error(format!("could not start recording from ROS 2: {e}")),
         }
     }
 
     /// Ends the ROS 2 session; an episode in progress is saved.
-    pub fn disconnect_ros(&mut self) {
-        let Some(r) = self.record.ros.take() else {
+    pub fn disconnect_ros(&mut self, ctx: &mut StudioContext) {
+        let Some(r) = self.ros.take() else {
             return;
         };
         match r.session.finish() {
-            Ok(Some(saved)) => self.saved_ros(&r.dataset, saved),
+            Ok(Some(saved)) => Self::saved_ros(ctx, &r.dataset, saved),
             Ok(None) => {}
-            Err(e) => self.error(e.to_string()),
+            Err(e) => ctx.error(e.to_string()),
         }
     }
 
-    fn saved_ros(&mut self, dataset: &std::path::Path, saved: Saved) {
+    fn saved_ros(ctx: &mut StudioContext, dataset: &std::path::Path, saved: Saved) {
         match saved {
             Saved::Episode(s) => {
-                self.record.saved += 1;
+                ctx.recording.saved += 1;
                 match dynamac_workflows::check::check_saved(dataset, &s.entry.file) {
                     Ok(v) => {
-                        self.info(v.to_string());
-                        self.record.verdicts.push(v);
+                        ctx.info(v.to_string());
+                        ctx.recording.verdicts.push(v);
                     }
-                    Err(e) => self.error(format!("could not check {}: {e}", s.entry.file)),
+                    Err(e) => ctx.error(format!("could not check {}: {e}", s.entry.file)),
                 }
                 let p = dataset.to_path_buf();
-                self.open_dataset(&p);
+                ctx.open_dataset(&p);
             }
-            Saved::Discarded { path, silent } => self.error(format!(
+            Saved::Discarded { path, silent } => ctx.error(format!(
                 "episode discarded to {}: required topics silent: {}",
                 path.display(),
                 silent.join(", ")
@@ -97,41 +98,41 @@ impl Studio {
     }
 
     /// Start (`Some(true)`), save (`Some(false)`) or drop (`None`) an episode.
-    pub(crate) fn ros_action(&mut self, what: Option<bool>) {
-        let Some(r) = self.record.ros.as_mut() else {
+    pub(crate) fn ros_action(&mut self, ctx: &mut StudioContext, what: Option<bool>) {
+        let Some(r) = self.ros.as_mut() else {
             return;
         };
         let dataset = r.dataset.clone();
         match what {
             Some(true) => {
                 if let Err(e) = r.session.start_episode() {
-                    self.error(e.to_string());
+                    ctx.error(e.to_string());
                 }
             }
             Some(false) => match r.session.save() {
-                Ok(saved) => self.saved_ros(&dataset, saved),
-                Err(e) => self.error(e.to_string()),
+                Ok(saved) => Self::saved_ros(ctx, &dataset, saved),
+                Err(e) => ctx.error(e.to_string()),
             },
             None => match r.session.discard() {
-                Ok(Some(f)) => self.info(format!("{f} discarded")),
+                Ok(Some(f)) => ctx.info(format!("{f} discarded")),
                 Ok(None) => {}
-                Err(e) => self.error(e.to_string()),
+                Err(e) => ctx.error(e.to_string()),
             },
         }
     }
 
-    pub(crate) fn ros_settings_ui(&mut self, ui: &mut egui::Ui) {
-        let connected = self.record.ros.is_some();
+    pub(crate) fn ros_settings_ui(&mut self, ui: &mut egui::Ui, ctx: &mut StudioContext) {
+        let connected = self.ros.is_some();
         egui::Grid::new("ros-settings")
             .num_columns(2)
             .show(ui, |ui| {
                 ui.label("Preset");
                 ui.add_enabled_ui(!connected, |ui| {
                     egui::ComboBox::from_id_salt("ros-preset")
-                        .selected_text(&self.record.preset)
+                        .selected_text(&self.preset)
                         .show_ui(ui, |ui| {
                             for p in dynamac_recorder::Preset::builtin_names() {
-                                ui.selectable_value(&mut self.record.preset, p.to_string(), p);
+                                ui.selectable_value(&mut self.preset, p.to_string(), p);
                             }
                         });
                 });
@@ -139,7 +140,7 @@ impl Studio {
                 ui.label("Domain");
                 ui.add_enabled(
                     !connected,
-                    egui::DragValue::new(&mut self.record.domain_id).range(0..=232),
+                    egui::DragValue::new(&mut self.domain_id).range(0..=232),
                 )
                 .on_hover_text("ROS_DOMAIN_ID");
                 ui.end_row();
@@ -147,16 +148,13 @@ impl Studio {
         ui.add_enabled(
             !connected,
             egui::Checkbox::new(
-                &mut self.record.loopback,
+                &mut self.loopback,
                 "loopback only (a robot on this machine)",
             ),
         );
         ui.add_enabled(
             !connected,
-            egui::Checkbox::new(
-                &mut self.record.ground_truth,
-                "record a simulator's ground truth",
-            ),
+            egui::Checkbox::new(&mut self.ground_truth, "record a simulator's ground truth"),
         );
         if connected {
             if ui
@@ -164,15 +162,15 @@ impl Studio {
                 .on_hover_text("An episode in progress is saved")
                 .clicked()
             {
-                self.disconnect_ros();
+                self.disconnect_ros(ctx);
             }
         } else if ui.button("Connect to ROS 2").clicked() {
-            self.connect_ros();
+            self.connect_ros(ctx);
         }
     }
 
-    pub(crate) fn ros_status_ui(&mut self, ui: &mut egui::Ui) {
-        let Some(r) = &self.record.ros else { return };
+    pub(crate) fn ros_status_ui(&mut self, ui: &mut egui::Ui, ctx: &mut StudioContext) {
+        let Some(r) = &self.ros else { return };
         let h = r.session.health();
         let episodes = r.session.dataset().episodes().len();
         let recording = h.recording;
@@ -201,7 +199,7 @@ impl Studio {
             .on_hover_text("Drop the episode being recorded (asks first)")
             .clicked()
         {
-            self.record.confirm_discard = Some(false);
+            ctx.recording.confirm_discard = Some(false);
         }
         let state = if recording {
             RichText::new(format!(
@@ -215,13 +213,13 @@ impl Studio {
         ui.label(state.size(16.0));
         ui.label(format!(
             "episode counter: {} in the dataset · {} saved this session",
-            episodes, self.record.saved
+            episodes, ctx.recording.saved
         ));
         if let Some(e) = &h.write_error {
             ui.colored_label(ui.visuals().error_fg_color, format!("writing: {e}"));
         }
         if let Some(a) = act {
-            self.ros_action(a);
+            self.ros_action(ctx, a);
         }
     }
 

@@ -12,7 +12,8 @@ use dynamac_sim::Driver;
 use dynamac_workflows::teleop::{CommandFrame, Teleop, TeleopInput};
 use nalgebra::Vector3;
 
-use crate::app::Studio;
+use crate::context::StudioContext;
+use crate::screens::Screen;
 use crate::screens::record::scene_of;
 use crate::view3d;
 
@@ -86,9 +87,13 @@ impl Default for TeleopState {
     }
 }
 
-impl TeleopState {
-    /// Ends the ROS 2 session, if any (the sim robot belongs to Record).
-    pub fn shut_down(&mut self) {
+impl Screen for TeleopState {
+    fn ui(&mut self, ui: &mut egui::Ui, ctx: &mut StudioContext) {
+        self.teleop_ui(ui, ctx);
+    }
+
+    /// Ends the ROS 2 session, if any (the sim robot is the context's).
+    fn shut_down(&mut self, _ctx: &mut StudioContext) {
         #[cfg(feature = "ros2")]
         if let Some(mut r) = self.ros.take() {
             r.shut_down();
@@ -110,16 +115,16 @@ fn keyboard_input(i: &egui::InputState) -> TeleopInput {
     }
 }
 
-impl Studio {
-    pub(crate) fn teleop_ui(&mut self, ui: &mut egui::Ui) {
+impl TeleopState {
+    fn teleop_ui(&mut self, ui: &mut egui::Ui, ctx: &mut StudioContext) {
         // One snapshot of the sim robot for the whole frame.
-        let snap = self.record.session.as_ref().map(|s| s.snapshot());
+        let snap = ctx.recording.sim.as_ref().map(|s| s.snapshot());
         let arms: Vec<String> = snap
             .as_ref()
             .map(|s| s.ee.keys().cloned().collect())
             .unwrap_or_default();
-        if !arms.is_empty() && !arms.contains(&self.teleop.arm) {
-            self.teleop.arm = arms[0].clone();
+        if !arms.is_empty() && !arms.contains(&self.arm) {
+            self.arm = arms[0].clone();
         }
         // Settings and input go to the sim robot's thread every frame.
         let typing = ui.ctx().egui_wants_keyboard_input();
@@ -131,13 +136,13 @@ impl Studio {
         if !typing {
             ui.input_mut(|i| {
                 if i.consume_key(egui::Modifiers::NONE, egui::Key::O) {
-                    self.teleop.gripper_open = true;
+                    self.gripper_open = true;
                 }
                 if i.consume_key(egui::Modifiers::NONE, egui::Key::C) {
-                    self.teleop.gripper_open = false;
+                    self.gripper_open = false;
                 }
                 if i.consume_key(egui::Modifiers::NONE, egui::Key::T) {
-                    self.teleop.frame = match self.teleop.frame {
+                    self.frame = match self.frame {
                         CommandFrame::World => CommandFrame::Tool,
                         CommandFrame::Tool => CommandFrame::World,
                     };
@@ -145,84 +150,80 @@ impl Studio {
                 if i.consume_key(egui::Modifiers::NONE, egui::Key::Plus)
                     || i.consume_key(egui::Modifiers::NONE, egui::Key::Equals)
                 {
-                    self.teleop.speed_scale = (self.teleop.speed_scale * 1.25).min(1.0);
+                    self.speed_scale = (self.speed_scale * 1.25).min(1.0);
                 }
                 if i.consume_key(egui::Modifiers::NONE, egui::Key::Minus) {
-                    self.teleop.speed_scale = (self.teleop.speed_scale / 1.25).max(0.05);
+                    self.speed_scale = (self.speed_scale / 1.25).max(0.05);
                 }
             });
         }
         #[cfg(feature = "gamepad")]
-        if self.record.session.is_some() {
-            let pad = self.teleop.pad.get_or_insert_with(crate::gamepad::Pad::new);
+        if ctx.recording.sim.is_some() {
+            let pad = self.pad.get_or_insert_with(crate::gamepad::Pad::new);
             match pad {
                 Ok(pad) => match pad.state() {
                     Some((name, state)) => {
-                        self.teleop.pad_status =
+                        self.pad_status =
                             format!("gamepad: {name} (hold LB to move; A open, B close)");
                         let pad_input = crate::gamepad::input_of(&state);
                         if let Some(open) = pad_input.gripper_open {
-                            self.teleop.gripper_open = open;
+                            self.gripper_open = open;
                         }
                         if pad_input.deadman {
                             input = pad_input;
                         }
                     }
-                    None => self.teleop.pad_status = "gamepad: none connected".into(),
+                    None => self.pad_status = "gamepad: none connected".into(),
                 },
-                Err(e) => self.teleop.pad_status = e.clone(),
+                Err(e) => self.pad_status = e.clone(),
             }
         }
-        if self.teleop.drag.norm() > 0.0 {
+        if self.drag.norm() > 0.0 {
             // A gizmo drag moves the target at the speed the hand moved, within the limits.
             let dt = ui.input(|i| i.stable_dt).max(1e-3) as f64;
-            let top = 0.25 * self.teleop.speed_scale.max(1e-3);
-            input.linear = (self.teleop.drag / dt / top).map(|x| x.clamp(-1.0, 1.0));
+            let top = 0.25 * self.speed_scale.max(1e-3);
+            input.linear = (self.drag / dt / top).map(|x| x.clamp(-1.0, 1.0));
             input.deadman = true;
-            self.teleop.drag = Vector3::zeros();
+            self.drag = Vector3::zeros();
         }
-        input.gripper_open = Some(self.teleop.gripper_open);
+        input.gripper_open = Some(self.gripper_open);
         #[cfg(feature = "ros2")]
-        let ros_driving = self.drive_ros(ui, input);
+        let ros_driving = self.drive_ros(ui, ctx, input);
         #[cfg(not(feature = "ros2"))]
         let ros_driving = false;
         if ros_driving {
-            self.teleop.sent = None;
-        } else if let Some(s) = &self.record.session {
-            let want = (
-                self.teleop.arm.clone(),
-                self.teleop.frame,
-                self.teleop.speed_scale,
-            );
-            if self.teleop.sent.as_ref() != Some(&want) {
+            self.sent = None;
+        } else if let Some(s) = &ctx.recording.sim {
+            let want = (self.arm.clone(), self.frame, self.speed_scale);
+            if self.sent.as_ref() != Some(&want) {
                 let mut t = Teleop::new(&want.0);
                 t.frame = want.1;
                 t.speed_scale = want.2;
                 s.set_teleop(t);
-                self.teleop.sent = Some(want);
+                self.sent = Some(want);
             }
             s.input(input);
-            self.recording_keys(ui, Driver::Teleop);
+            ctx.recording.keys(ui, Driver::Teleop);
         } else {
-            self.teleop.sent = None;
+            self.sent = None;
         }
-        self.teleop.last_input = input;
+        self.last_input = input;
 
         egui::Panel::left("teleop-controls")
             .resizable(false)
             .exact_size(380.0)
             .show(ui, |ui| {
                 ui.heading("Sim robot");
-                match &self.record.session {
+                match &ctx.recording.sim {
                     None => {
                         ui.label("Teleoperate the built-in sim robot and record what you do.");
                         if ui.button("Connect to the sim robot").clicked() {
-                            self.connect_sim();
+                            ctx.connect_sim();
                         }
                     }
                     Some(_) => {
                         if ui.button("Disconnect").clicked() {
-                            self.disconnect_sim();
+                            ctx.disconnect_sim();
                         }
                     }
                 }
@@ -237,10 +238,10 @@ impl Studio {
                     .show(ui, |ui| {
                         let arm_label = ui.label("Arm");
                         egui::ComboBox::from_id_salt("teleop-arm")
-                            .selected_text(&self.teleop.arm)
+                            .selected_text(&self.arm)
                             .show_ui(ui, |ui| {
                                 for a in &arms {
-                                    ui.selectable_value(&mut self.teleop.arm, a.clone(), a);
+                                    ui.selectable_value(&mut self.arm, a.clone(), a);
                                 }
                             })
                             .response
@@ -248,19 +249,15 @@ impl Studio {
                         ui.end_row();
                         ui.label("Command frame");
                         ui.horizontal(|ui| {
-                            ui.selectable_value(
-                                &mut self.teleop.frame,
-                                CommandFrame::World,
-                                "world",
-                            )
-                            .on_hover_text("Keys move along world axes (T toggles)");
-                            ui.selectable_value(&mut self.teleop.frame, CommandFrame::Tool, "tool")
+                            ui.selectable_value(&mut self.frame, CommandFrame::World, "world")
+                                .on_hover_text("Keys move along world axes (T toggles)");
+                            ui.selectable_value(&mut self.frame, CommandFrame::Tool, "tool")
                                 .on_hover_text("Keys move along the tool's axes (T toggles)");
                         });
                         ui.end_row();
                         ui.label("Speed");
                         ui.add(
-                            egui::Slider::new(&mut self.teleop.speed_scale, 0.05..=1.0)
+                            egui::Slider::new(&mut self.speed_scale, 0.05..=1.0)
                                 .text("× top")
                                 .fixed_decimals(2),
                         )
@@ -270,9 +267,9 @@ impl Studio {
                         ui.end_row();
                         ui.label("Gripper");
                         ui.horizontal(|ui| {
-                            ui.selectable_value(&mut self.teleop.gripper_open, true, "open")
+                            ui.selectable_value(&mut self.gripper_open, true, "open")
                                 .on_hover_text("O");
-                            ui.selectable_value(&mut self.teleop.gripper_open, false, "closed")
+                            ui.selectable_value(&mut self.gripper_open, false, "closed")
                                 .on_hover_text("C");
                         });
                         ui.end_row();
@@ -287,10 +284,10 @@ impl Studio {
                     "Keys: W/S x, A/D y, R/F z; J/L roll, I/K pitch, Q/E yaw; O/C gripper; \
                      Shift-drag in the view moves the target.",
                 );
-                ui.weak(&self.teleop.pad_status);
+                ui.weak(&self.pad_status);
                 ui.separator();
                 if let Some(snap) = &snap {
-                    self.recording_buttons(ui, snap, Driver::Teleop);
+                    ctx.recording.buttons(ui, snap, Driver::Teleop);
                 }
             });
         egui::CentralPanel::default().show(ui, |ui| {
@@ -299,8 +296,8 @@ impl Studio {
                 return;
             };
             let mut scene = scene_of(snap);
-            if let Some(p) = snap.ee.get(&self.teleop.arm) {
-                scene.marker = Some((*p, format!("driving {}", self.teleop.arm)));
+            if let Some(p) = snap.ee.get(&self.arm) {
+                scene.marker = Some((*p, format!("driving {}", self.arm)));
             }
             let size = ui.available_size();
             let mut drag = Vector3::zeros();
@@ -308,38 +305,40 @@ impl Studio {
             view3d::show(
                 ui,
                 &scene,
-                &mut self.record.camera,
+                &mut ctx.recording.camera,
                 size,
                 Some(&mut on_drag),
             );
-            self.teleop.drag += drag;
-            self.discard_dialog(ui, Driver::Teleop);
+            self.drag += drag;
+            if let Some(again) = ctx.recording.discard_dialog(ui) {
+                ctx.recording.discard_sim(again, Driver::Teleop);
+            }
         });
     }
 }
 
 #[cfg(feature = "ros2")]
-impl Studio {
+impl TeleopState {
     /// Sends this frame's input to the ROS 2 session; whether one is driving.
-    fn drive_ros(&mut self, ui: &egui::Ui, input: TeleopInput) -> bool {
+    fn drive_ros(&mut self, ui: &egui::Ui, ctx: &mut StudioContext, input: TeleopInput) -> bool {
         use dynamac_workflows::keys::Key;
         use dynamac_workflows::teleop_node::TeleopEvent;
-        let Some(r) = self.teleop.ros.as_mut() else {
+        let Some(r) = self.ros.as_mut() else {
             return false;
         };
         if r.poll_ended() {
             let why = r.ended.clone().unwrap_or_default();
-            self.error(format!("ROS 2 teleoperation: {why}"));
-            self.teleop.ros = None;
+            ctx.error(format!("ROS 2 teleoperation: {why}"));
+            self.ros = None;
             return false;
         }
-        let want = (self.teleop.frame, self.teleop.speed_scale);
-        if self.teleop.ros_sent != Some(want) {
+        let want = (self.frame, self.speed_scale);
+        if self.ros_sent != Some(want) {
             r.send(TeleopEvent::Settings {
                 frame: want.0,
                 speed_scale: want.1,
             });
-            self.teleop.ros_sent = Some(want);
+            self.ros_sent = Some(want);
         }
         r.send(TeleopEvent::Input(input));
         let keys: Vec<Key> = ui.input_mut(|i| {
@@ -358,7 +357,7 @@ impl Studio {
         }
         let msgs = r.take_messages();
         for m in msgs {
-            self.info(m);
+            ctx.info(m);
         }
         true
     }
@@ -369,26 +368,26 @@ impl Studio {
         use dynamac_workflows::teleop_node::TeleopEvent;
         ui.separator();
         ui.heading("Real arms (ROS 2)");
-        match &self.teleop.ros {
+        match &self.ros {
             None => {
                 egui::Grid::new("teleop-ros").num_columns(2).show(ui, |ui| {
                     let l = ui.label("Preset");
                     egui::ComboBox::from_id_salt("teleop-ros-preset")
-                        .selected_text(&self.teleop.ros_preset)
+                        .selected_text(&self.ros_preset)
                         .show_ui(ui, |ui| {
                             for p in dynamac_recorder::Preset::builtin_names() {
-                                ui.selectable_value(&mut self.teleop.ros_preset, p.into(), p);
+                                ui.selectable_value(&mut self.ros_preset, p.into(), p);
                             }
                         })
                         .response
                         .labelled_by(l.id);
                     ui.end_row();
                     let l = ui.label("Domain");
-                    ui.add(egui::DragValue::new(&mut self.teleop.ros_domain).range(0..=232))
+                    ui.add(egui::DragValue::new(&mut self.ros_domain).range(0..=232))
                         .labelled_by(l.id);
                     ui.end_row();
                     ui.label("Network");
-                    ui.checkbox(&mut self.teleop.ros_loopback, "loopback only");
+                    ui.checkbox(&mut self.ros_loopback, "loopback only");
                     ui.end_row();
                 });
                 if ui
@@ -399,16 +398,16 @@ impl Studio {
                     .clicked()
                 {
                     let dds = dynamac_recorder::live::DdsOptions {
-                        domain_id: self.teleop.ros_domain,
-                        loopback_only: self.teleop.ros_loopback,
+                        domain_id: self.ros_domain,
+                        loopback_only: self.ros_loopback,
                     };
-                    self.teleop.ros = Some(crate::screens::teleop_ros::RosTeleop::connect(
-                        &self.teleop.ros_preset,
-                        &self.teleop.arm,
+                    self.ros = Some(crate::screens::teleop_ros::RosTeleop::connect(
+                        &self.ros_preset,
+                        &self.arm,
                         dds,
                         None,
                     ));
-                    self.teleop.ros_sent = None;
+                    self.ros_sent = None;
                 }
             }
             Some(r) => {
@@ -469,7 +468,7 @@ impl Studio {
                     r.send(TeleopEvent::Gate(c));
                 }
                 if ui.button("Disconnect ROS 2").clicked()
-                    && let Some(mut r) = self.teleop.ros.take()
+                    && let Some(mut r) = self.ros.take()
                 {
                     r.shut_down();
                 }

@@ -7,46 +7,61 @@ use dynamac_workflows::describe::{self, ModelDescription};
 use dynamac_workflows::training::TrainOptions;
 use egui::RichText;
 
-use crate::app::Studio;
+use crate::context::{StudioContext, Trained};
 use crate::jobs::{Job, progress_ui};
+use crate::screens::Screen;
 
-/// A finished training.
-#[derive(Debug)]
-pub struct Trained {
-    /// The model.
-    pub model: Model,
-    /// Its report.
-    pub report: TrainReport,
-    /// Wall time, seconds.
-    pub seconds: f64,
-    /// Differences to the model before it (this session's or the saved file).
-    pub changes: Option<Vec<String>>,
-}
-
-/// State of the Train screen.
+/// State of the Train screen (the model it trains goes to the context, for Export &
+/// evaluate).
 #[derive(Debug, Default)]
 pub struct TrainState {
     /// Training running.
     pub job: Option<Job<Result<(Model, TrainReport), String>>>,
-    /// The last result.
-    pub result: Option<Trained>,
     previous: Option<ModelDescription>,
     /// The open dataset's saved model and report, read once it is open (the inner `None`:
     /// it has no model file).
     pub(crate) saved: Option<Option<dynamac_workflows::training::Saved>>,
 }
 
-impl Studio {
+impl Screen for TrainState {
+    fn ui(&mut self, ui: &mut egui::Ui, ctx: &mut StudioContext) {
+        self.train_ui(ui, ctx);
+    }
+
+    fn logic(&mut self, ctx: &mut StudioContext) {
+        self.poll_training(ctx);
+    }
+
+    fn busy(&self) -> bool {
+        self.job.is_some()
+    }
+
+    /// The saved model and report are read again (they may have changed on disk).
+    fn opened(&mut self, same: bool) {
+        if !same {
+            *self = Self::default();
+        }
+        self.saved = None;
+    }
+
+    fn shut_down(&mut self, _ctx: &mut StudioContext) {
+        if let Some(j) = &self.job {
+            j.cancel();
+        }
+    }
+}
+
+impl TrainState {
     /// Trains the open dataset with the Review screen's settings, off the UI thread.
-    pub fn start_training(&mut self) {
-        if self.train.job.is_some() {
+    pub fn start_training(&mut self, ctx: &mut StudioContext) {
+        if self.job.is_some() {
             return;
         }
-        let Some(o) = &self.open else {
-            self.error("open a dataset first (Datasets, F2)");
+        let Some(o) = &ctx.open else {
+            ctx.error("open a dataset first (Datasets, F2)");
             return;
         };
-        self.train.previous = match &self.train.result {
+        self.previous = match &ctx.trained {
             Some(t) => Some(describe::describe(&t.model)),
             None => {
                 let p =
@@ -55,68 +70,62 @@ impl Studio {
             }
         };
         let options = TrainOptions {
-            config: Some(self.review.config_for(o.loaded.dataset.rate_hz)),
+            config: Some(ctx.settings.config_for(o.loaded.dataset.rate_hz)),
             method: None,
             base: None,
         };
         // A copy of the demos: the window keeps showing (and editing) the dataset meanwhile.
         let dataset = o.loaded.dataset.clone();
         let overrides = o.loaded.overrides.clone();
-        let ctx = self.ctx.clone();
-        self.train.job = Some(Job::spawn(
-            "training",
-            move || ctx.request_repaint(),
-            move |control| {
-                let cfg = options.config_for(dataset.rate_hz);
-                dynamac_trainer::train_with(
-                    &dynamac_trainer::stream::ConfiguredBase::from(&cfg),
-                    &dataset,
-                    &cfg,
-                    &overrides,
-                    control,
-                )
-                .map_err(|e| e.to_string())
-            },
-        ));
+        self.job = Some(Job::spawn("training", ctx.repaint(), move |control| {
+            let cfg = options.config_for(dataset.rate_hz);
+            dynamac_trainer::train_with(
+                &dynamac_trainer::stream::ConfiguredBase::from(&cfg),
+                &dataset,
+                &cfg,
+                &overrides,
+                control,
+            )
+            .map_err(|e| e.to_string())
+        }));
     }
 
-    pub(crate) fn poll_training(&mut self) {
-        let Some(job) = self.train.job.as_mut() else {
+    fn poll_training(&mut self, ctx: &mut StudioContext) {
+        let Some(job) = self.job.as_mut() else {
             return;
         };
         let Some(r) = job.poll() else { return };
         let seconds = job.elapsed_s();
-        self.train.job = None;
+        self.job = None;
         match r {
             Ok((model, report)) => {
                 let changes = self
-                    .train
                     .previous
                     .as_ref()
                     .map(|old| describe::changes(old, &describe::describe(&model)));
-                self.info(format!(
+                ctx.info(format!(
                     "trained {} demos in {seconds:.2} s (fit {:.0} ms)",
                     report.n_demos, report.fit_ms
                 ));
-                self.train.result = Some(Trained {
+                ctx.trained = Some(Trained {
                     model,
                     report,
                     seconds,
                     changes,
                 });
             }
-            Err(e) => self.error(format!("training failed: {e}")),
+            Err(e) => ctx.error(format!("training failed: {e}")),
         }
     }
 
-    pub(crate) fn train_ui(&mut self, ui: &mut egui::Ui) {
+    fn train_ui(&mut self, ui: &mut egui::Ui, ctx: &mut StudioContext) {
         if ui.input(|i| i.key_pressed(egui::Key::Escape))
-            && let Some(j) = &self.train.job
+            && let Some(j) = &self.job
         {
             j.cancel();
         }
         ui.horizontal(|ui| {
-            let enabled = self.open.is_some() && self.train.job.is_none();
+            let enabled = ctx.open.is_some() && self.job.is_none();
             if ui
                 .add_enabled(
                     enabled,
@@ -126,46 +135,29 @@ impl Studio {
                 .on_hover_text("Train the open dataset with the Review screen's settings (Ctrl+T)")
                 .clicked()
             {
-                self.start_training();
+                self.start_training(ctx);
             }
-            if let Some(o) = &self.open {
+            if let Some(o) = &ctx.open {
                 ui.monospace(format!("headless: dynamac train {}", o.path.display()));
             }
         });
-        let d = crate::screens::review::ReviewState::default();
-        let r = &self.review;
-        let mut changed = Vec::new();
-        if r.tau_m != d.tau_m {
-            changed.push(format!("links.tau_m = {}", r.tau_m));
-        }
-        if r.tau_omega != d.tau_omega {
-            changed.push(format!("tau_omega = {}", r.tau_omega));
-        }
-        if r.speed_minima != d.speed_minima {
-            changed.push(format!("segmentation.speed_minima = {}", r.speed_minima));
-        }
-        if r.min_skill_duration != d.min_skill_duration {
-            changed.push(format!(
-                "segmentation.min_skill_duration = {}",
-                r.min_skill_duration
-            ));
-        }
+        let changed = ctx.settings.changed();
         ui.horizontal(|ui| {
             if changed.is_empty() {
                 ui.weak("Trains with the Review screen's settings (the defaults).");
             } else {
-                let rate = self.open.as_ref().map_or(20.0, |o| o.loaded.dataset.rate_hz);
+                let rate = ctx.open.as_ref().map_or(20.0, |o| o.loaded.dataset.rate_hz);
                 ui.label(format!(
                     "Trains with the Review screen's settings; headless, put them in a --config TOML: rate_hz = {rate}, {}",
                     changed.join(", ")
                 ));
             }
         });
-        if let Some(j) = &self.train.job {
+        if let Some(j) = &self.job {
             progress_ui(ui, j);
         }
-        let Some(t) = &self.train.result else {
-            self.saved_ui(ui);
+        let Some(t) = &ctx.trained else {
+            self.saved_ui(ui, ctx);
             return;
         };
         ui.separator();
@@ -198,13 +190,12 @@ impl Studio {
 
     /// Before anything is trained in this session: the dataset's saved model and its report,
     /// so a dataset that has a model does not look untrained.
-    fn saved_ui(&mut self, ui: &mut egui::Ui) {
-        let Some(o) = &self.open else {
+    fn saved_ui(&mut self, ui: &mut egui::Ui, ctx: &StudioContext) {
+        let Some(o) = &ctx.open else {
             ui.weak("Open a dataset to train it.");
             return;
         };
         let saved = self
-            .train
             .saved
             .get_or_insert_with(|| dynamac_workflows::training::saved(&o.loaded));
         let Some(s) = saved else {

@@ -4,11 +4,11 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use dynamac_studio::{Screen, Studio, StudioOptions};
+use dynamac_studio::{Studio, StudioOptions, Tab};
 use egui_kittest::Harness;
 
 /// The studio at 1400 × 900 on wgpu, opening `dataset`, showing `screen`.
-pub fn studio(dataset: Option<PathBuf>, screen: Screen) -> Harness<'static, Studio> {
+pub fn studio(dataset: Option<PathBuf>, screen: Tab) -> Harness<'static, Studio> {
     Harness::builder()
         .with_size([1400.0, 900.0])
         .wgpu()
@@ -63,7 +63,7 @@ pub fn step_until(
         assert!(
             t0.elapsed() < limit,
             "not done after {limit:?}: {:?}",
-            h.state().messages
+            h.state().ctx.messages
         );
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -72,8 +72,9 @@ pub fn step_until(
 /// The sim robot's latest snapshot (the test connected it).
 pub fn snapshot(h: &Harness<'_, Studio>) -> dynamac_workflows::sim_session::Snapshot {
     h.state()
-        .record
-        .session
+        .ctx
+        .recording
+        .sim
         .as_ref()
         .expect("the sim robot is connected")
         .snapshot()

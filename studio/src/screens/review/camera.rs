@@ -3,28 +3,29 @@
 
 use dynamac_annotator::pictures::Pixels;
 
-use crate::app::Studio;
+use super::ReviewState;
+use crate::context::StudioContext;
 use crate::jobs::Job;
 
-impl Studio {
+impl ReviewState {
     /// Reads the camera frames of the demo under the cursor (off the UI thread) when the
     /// dataset has cameras.
-    pub(crate) fn poll_pictures(&mut self) {
-        if let Some(job) = self.review.pictures_job.as_mut()
+    pub(super) fn poll_pictures(&mut self, ctx: &mut StudioContext) {
+        if let Some(job) = self.pictures_job.as_mut()
             && let Some(r) = job.poll()
         {
-            self.review.pictures_job = None;
+            self.pictures_job = None;
             match r {
-                Ok(p) => self.review.pictures = Some(p),
-                Err(e) => self.error(format!("camera frames: {e}")),
+                Ok(p) => self.pictures = Some(p),
+                Err(e) => ctx.error(format!("camera frames: {e}")),
             }
         }
-        let Some(o) = &self.open else { return };
-        if o.loaded.dir.config().topics.cameras.is_empty() || self.review.pictures_job.is_some() {
+        let Some(o) = &ctx.open else { return };
+        if o.loaded.dir.config().topics.cameras.is_empty() || self.pictures_job.is_some() {
             return;
         }
-        let demo = self.review.demo;
-        if self.review.pictures.as_ref().is_some_and(|p| p.0 == demo) {
+        let demo = self.demo;
+        if self.pictures.as_ref().is_some_and(|p| p.0 == demo) {
             return;
         }
         let Some(episode) = o.loaded.episodes.get(demo) else {
@@ -32,10 +33,9 @@ impl Studio {
         };
         let path = o.loaded.dir.episodes_dir().join(episode);
         let start = o.loaded.raw_spans.get(demo).map_or(0.0, |s| s.0);
-        let ctx = self.ctx.clone();
-        self.review.pictures_job = Some(Job::spawn(
+        self.pictures_job = Some(Job::spawn(
             "reading camera frames",
-            move || ctx.request_repaint(),
+            ctx.repaint(),
             move |_| {
                 dynamac_workflows::review::camera_pictures(&path, start)
                     .map(|p| (demo, p))
@@ -46,8 +46,8 @@ impl Studio {
 
     /// The camera frame nearest the cursor, per camera.
     pub(super) fn camera_ui(&mut self, ui: &mut egui::Ui) {
-        let Some((demo, pictures)) = &self.review.pictures else {
-            if self.review.pictures_job.is_some() {
+        let Some((demo, pictures)) = &self.pictures else {
+            if self.pictures_job.is_some() {
                 ui.horizontal(|ui| {
                     ui.spinner();
                     ui.label("reading camera frames…");
@@ -55,11 +55,11 @@ impl Studio {
             }
             return;
         };
-        if *demo != self.review.demo || pictures.is_empty() {
+        if *demo != self.demo || pictures.is_empty() {
             return;
         }
         let demo = *demo;
-        let t = self.review.cursor_t;
+        let t = self.cursor_t;
         let mut cameras: Vec<&str> = pictures.iter().map(|p| p.camera.as_str()).collect();
         cameras.sort_unstable();
         cameras.dedup();
@@ -82,7 +82,7 @@ impl Studio {
                 p.t
             ));
             let key = (demo, i);
-            if self.review.texture.as_ref().map(|x| x.0) != Some(key) {
+            if self.texture.as_ref().map(|x| x.0) != Some(key) {
                 match color_image(&p.pixels) {
                     Ok(img) => {
                         let tex = ui.ctx().load_texture(
@@ -90,7 +90,7 @@ impl Studio {
                             img,
                             egui::TextureOptions::LINEAR,
                         );
-                        self.review.texture = Some(Shown(key, tex));
+                        self.texture = Some(Shown(key, tex));
                     }
                     Err(e) => {
                         ui.colored_label(ui.visuals().error_fg_color, e);
@@ -98,7 +98,7 @@ impl Studio {
                     }
                 }
             }
-            if let Some(Shown(_, tex)) = &self.review.texture {
+            if let Some(Shown(_, tex)) = &self.texture {
                 let size = tex.size_vec2();
                 let w = ui.available_width().min(300.0);
                 let scale = if size.x > 0.0 { w / size.x } else { 1.0 };

@@ -9,8 +9,8 @@
 use egui::{Color32, FontId, Pos2, Rect, Sense, Vec2};
 use egui_plot::{HLine, Legend, Line, LineStyle, Plot, PlotPoints, PlotTransform, Span, VLine};
 
-use super::CURVE_POINTS;
-use crate::app::Studio;
+use super::{CURVE_POINTS, ReviewState};
+use crate::context::Settings;
 use crate::decimate;
 use crate::labels::{self, Drawn};
 
@@ -29,18 +29,18 @@ struct LinkSpan {
     color: Color32,
 }
 
-impl Studio {
+impl ReviewState {
     /// The M plot in `height` points (the lanes of link names included).
-    pub(super) fn m_plot(&mut self, ui: &mut egui::Ui, height: f32) {
-        let Some(r) = &self.review.review else { return };
-        let Some(arm) = r.arms.get(self.review.arm) else {
+    pub(super) fn m_plot(&mut self, ui: &mut egui::Ui, settings: &Settings, height: f32) {
+        let Some(r) = &self.review else { return };
+        let Some(arm) = r.arms.get(self.arm) else {
             return;
         };
-        let palette = &self.review.palette;
-        let demo = self.review.demo;
+        let palette = &self.palette;
+        let demo = self.demo;
         let episode = r.episodes.get(demo).cloned().unwrap_or_default();
-        let log_tau = self.review.tau_m.log10();
-        let cursor = self.review.cursor_t;
+        let log_tau = settings.tau_m.log10();
+        let cursor = self.cursor_t;
         let links: Vec<LinkSpan> = arm
             .skills
             .iter()
@@ -62,7 +62,7 @@ impl Studio {
         // The plot's x axis is known once it is shown: the lanes come from the previous
         // frame's axis (or, at first, the demo across the whole width); a change of lanes
         // asks for one more frame.
-        let guess = self.review.m_transform.unwrap_or_else(|| {
+        let guess = self.m_transform.unwrap_or_else(|| {
             let left = ui.cursor().left();
             PlotTransform::new(
                 Rect::from_min_size(Pos2::new(left, 0.0), Vec2::new(width, 100.0)),
@@ -78,7 +78,7 @@ impl Studio {
         let (strip, _) =
             ui.allocate_exact_size(Vec2::new(width, n_lanes as f32 * LANE_H), Sense::hover());
         let plot_h = (height - strip.height()).max(MIN_PLOT_H);
-        let resp = Plot::new(("m-curves", self.review.arm))
+        let resp = Plot::new(("m-curves", self.arm))
             .height(plot_h)
             .legend(Legend::default())
             .x_axis_label(format!("time in {episode} (s)"))
@@ -169,15 +169,13 @@ impl Studio {
                 link.color.gamma_multiply(0.15),
             );
             painter.galley(min, galley, link.color);
-            self.review
-                .labels
-                .push(Drawn::new(text.clone(), min, size, area));
+            self.labels.push(Drawn::new(text.clone(), min, size, area));
         }
-        self.review.m_transform = Some(resp.transform);
+        self.m_transform = Some(resp.transform);
         if resp.response.clicked()
             && let Some(p) = resp.inner
         {
-            self.review.cursor_t = p.x.max(0.0);
+            self.cursor_t = p.x.max(0.0);
         }
     }
 }

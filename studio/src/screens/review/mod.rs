@@ -16,14 +16,16 @@ use std::sync::Arc;
 use dynamac_annotator::annotations::Editor;
 use dynamac_annotator::pictures::Picture;
 use dynamac_annotator::review::{Review, Reviewer};
+use dynamac_trainer::TrainReport;
 use dynamac_trainer::overrides::BoundaryEdit;
-use dynamac_trainer::{TrainConfig, TrainReport};
 use egui::{RichText, Vec2};
 
-use crate::app::{Studio, arm_color};
+use crate::app::arm_color;
+use crate::context::StudioContext;
 use crate::jobs::Job;
 use crate::labels::Drawn;
 use crate::palette::FramePalette;
+use crate::screens::Screen;
 use crate::view3d::{self, Camera};
 
 mod camera;
@@ -39,17 +41,10 @@ const CURVE_POINTS: usize = 600;
 /// The camera frames of one demo: (demo index, frames).
 pub type DemoPictures = (usize, Vec<Picture>);
 
-/// State of the Review screen.
+/// State of the Review screen (its sliders' settings are the context's, which Train trains
+/// with).
 #[derive(Debug)]
 pub struct ReviewState {
-    /// τ_M, the link threshold on `M_t` (m / rad).
-    pub tau_m: f64,
-    /// τ_ω, the selection threshold on relative precision.
-    pub tau_omega: f64,
-    /// Also split skills at end-effector speed minima.
-    pub speed_minima: bool,
-    /// Shortest skill, seconds.
-    pub min_skill_duration: f64,
     /// The review being computed.
     pub job: Option<Job<Result<(Review, TrainReport), String>>>,
     /// A recompute is wanted (settings or annotations changed).
@@ -83,12 +78,7 @@ pub struct ReviewState {
 
 impl Default for ReviewState {
     fn default() -> Self {
-        let d = TrainConfig::default();
         Self {
-            tau_m: d.links.tau_m,
-            tau_omega: d.tau_omega,
-            speed_minima: d.segmentation.speed_minima,
-            min_skill_duration: d.segmentation.min_skill_duration,
             job: None,
             pending: false,
             review: None,
@@ -109,50 +99,56 @@ impl Default for ReviewState {
     }
 }
 
-impl ReviewState {
-    /// The training configuration the sliders give for a dataset at `rate_hz` (Train uses it
-    /// too, so the model is the one reviewed).
-    pub fn config_for(&self, rate_hz: f64) -> TrainConfig {
-        let mut cfg = TrainConfig {
-            rate_hz,
-            ..TrainConfig::default()
-        };
-        cfg.links.tau_m = self.tau_m;
-        cfg.tau_omega = self.tau_omega;
-        cfg.segmentation.speed_minima = self.speed_minima;
-        cfg.segmentation.min_skill_duration = self.min_skill_duration;
-        cfg
+impl Screen for ReviewState {
+    fn ui(&mut self, ui: &mut egui::Ui, ctx: &mut StudioContext) {
+        self.review_ui(ui, ctx);
+    }
+
+    /// The review is recomputed when asked for, and the camera frames of the demo under
+    /// the cursor are read.
+    fn logic(&mut self, ctx: &mut StudioContext) {
+        self.poll_review(ctx);
+        self.poll_pictures(ctx);
+    }
+
+    fn busy(&self) -> bool {
+        self.job.is_some() || self.pending || self.pictures_job.is_some()
+    }
+
+    /// Reviewed again; another dataset starts from a fresh screen.
+    fn opened(&mut self, same: bool) {
+        if !same {
+            *self = Self::default();
+        }
+        self.pending = true;
     }
 }
 
-impl Studio {
+impl ReviewState {
     /// Asks for a recompute of the review (it runs when the current one ends).
     pub fn request_review(&mut self) {
-        self.review.pending = true;
+        self.pending = true;
     }
 
-    pub(crate) fn poll_review(&mut self) {
-        if let Some(job) = self.review.job.as_mut()
+    fn poll_review(&mut self, ctx: &mut StudioContext) {
+        if let Some(job) = self.job.as_mut()
             && let Some(r) = job.poll()
         {
-            self.review.job = None;
+            self.job = None;
             match r {
                 Ok((review, _)) => {
                     let arms = review.arms.len().max(1);
-                    self.review.arm = self.review.arm.min(arms - 1);
-                    self.review.demo = self
-                        .review
-                        .demo
-                        .min(review.episodes.len().saturating_sub(1));
-                    self.review.palette = FramePalette::of_review(&review);
-                    self.review.review = Some(review);
+                    self.arm = self.arm.min(arms - 1);
+                    self.demo = self.demo.min(review.episodes.len().saturating_sub(1));
+                    self.palette = FramePalette::of_review(&review);
+                    self.review = Some(review);
                 }
-                Err(e) => self.error(format!("review: {e}")),
+                Err(e) => ctx.error(format!("review: {e}")),
             }
         }
-        if self.review.pending && self.review.job.is_none() && self.opening.is_none() {
-            self.review.pending = false;
-            let Some(o) = &self.open else { return };
+        if self.pending && self.job.is_none() && ctx.opening.is_none() {
+            self.pending = false;
+            let Some(o) = &ctx.open else { return };
             if o.loaded.dataset.demos.is_empty() {
                 return;
             }
@@ -160,28 +156,26 @@ impl Studio {
             let episodes = o.loaded.episodes.clone();
             let overrides = o.loaded.overrides.clone();
             let excluded = o.loaded.excluded();
-            let cfg = self.review.config_for(dataset.rate_hz);
-            let reviewer = Arc::clone(&self.review.reviewer);
-            let ctx = self.ctx.clone();
-            self.review.job = Some(Job::spawn(
-                "reviewing",
-                move || ctx.request_repaint(),
-                move |control| {
-                    let (mut review, report) = reviewer
-                        .review(&dataset, &episodes, &overrides, &cfg, control)
-                        .map_err(|e| e.to_string())?;
-                    review.excluded = excluded;
-                    Ok((review, report))
-                },
-            ));
+            let cfg = ctx.settings.config_for(dataset.rate_hz);
+            let reviewer = Arc::clone(&self.reviewer);
+            self.job = Some(Job::spawn("reviewing", ctx.repaint(), move |control| {
+                let (mut review, report) = reviewer
+                    .review(&dataset, &episodes, &overrides, &cfg, control)
+                    .map_err(|e| e.to_string())?;
+                review.excluded = excluded;
+                Ok((review, report))
+            }));
         }
     }
 
-    /// Reads the camera frames of the demo under the cursor (off the UI thread) when the
-    /// dataset has cameras.
     /// Writes one edit of `annotations.toml` (checked, then saved atomically) and recomputes.
-    fn annotate(&mut self, what: &str, edit: impl FnOnce(&mut Editor) -> Result<(), String>) {
-        let Some(o) = self.open.as_mut() else { return };
+    fn annotate(
+        &mut self,
+        ctx: &mut StudioContext,
+        what: &str,
+        edit: impl FnOnce(&mut Editor) -> Result<(), String>,
+    ) {
+        let Some(o) = ctx.open.as_mut() else { return };
         let path = o.loaded.dir.annotations_path();
         let result = Editor::open(&path)
             .map_err(|e| e.to_string())
@@ -193,21 +187,29 @@ impl Studio {
             Ok(resolved) => {
                 let in_place = o.loaded.reannotate(resolved);
                 let p = o.path.clone();
-                self.info(format!("{what} (saved {})", path.display()));
+                ctx.info(format!("{what} (saved {})", path.display()));
                 if in_place {
                     self.request_review();
                 } else {
-                    self.open_dataset(&p);
+                    ctx.open_dataset(&p);
                 }
             }
-            Err(e) => self.error(format!("{what}: {e}")),
+            Err(e) => ctx.error(format!("{what}: {e}")),
         }
     }
 
     /// Moves a boundary of `episode` for `arm` from `from` to `to` seconds.
-    pub fn move_boundary(&mut self, episode: &str, arm: &str, from: f64, to: f64) {
+    pub fn move_boundary(
+        &mut self,
+        ctx: &mut StudioContext,
+        episode: &str,
+        arm: &str,
+        from: f64,
+        to: f64,
+    ) {
         let (episode, arm) = (episode.to_string(), arm.to_string());
         self.annotate(
+            ctx,
             &format!("{arm} boundary of {episode} moved {from:.2} s → {to:.2} s"),
             |ed| {
                 ed.edit_boundary(&episode, &arm, &BoundaryEdit::Move { from, to })
@@ -217,14 +219,21 @@ impl Studio {
     }
 
     /// Sets (`Some`) or clears a link decision.
-    pub fn decide_link(&mut self, arm: &str, skill: usize, frame: &str, linked: Option<bool>) {
+    pub fn decide_link(
+        &mut self,
+        ctx: &mut StudioContext,
+        arm: &str,
+        skill: usize,
+        frame: &str,
+        linked: Option<bool>,
+    ) {
         let (a, f) = (arm.to_string(), frame.to_string());
         let what = match linked {
             Some(true) => format!("{arm} skill {skill}: link to {frame} forced"),
             Some(false) => format!("{arm} skill {skill}: link to {frame} suppressed"),
             None => format!("{arm} skill {skill}: link to {frame} decided by training"),
         };
-        self.annotate(&what, |ed| {
+        self.annotate(ctx, &what, |ed| {
             match linked {
                 Some(l) => ed.set_link(&a, skill, &f, l),
                 None => ed.clear_link(&a, skill, &f).map(|_| ()),
@@ -234,14 +243,21 @@ impl Studio {
     }
 
     /// Pins (`Some(true)`), excludes (`Some(false)`) or frees a frame.
-    pub fn decide_frame(&mut self, arm: &str, skill: usize, frame: &str, selected: Option<bool>) {
+    pub fn decide_frame(
+        &mut self,
+        ctx: &mut StudioContext,
+        arm: &str,
+        skill: usize,
+        frame: &str,
+        selected: Option<bool>,
+    ) {
         let (a, f) = (arm.to_string(), frame.to_string());
         let what = match selected {
             Some(true) => format!("{arm} skill {skill}: {frame} pinned"),
             Some(false) => format!("{arm} skill {skill}: {frame} excluded"),
             None => format!("{arm} skill {skill}: {frame} selected by ω"),
         };
-        self.annotate(&what, |ed| {
+        self.annotate(ctx, &what, |ed| {
             match selected {
                 Some(s) => ed.set_frame(&a, skill, &f, s),
                 None => ed.clear_frame(&a, skill, &f).map(|_| ()),
@@ -250,9 +266,9 @@ impl Studio {
         });
     }
 
-    pub(crate) fn review_ui(&mut self, ui: &mut egui::Ui) {
-        self.review.labels.clear();
-        if self.open.is_none() && self.review.review.is_none() {
+    fn review_ui(&mut self, ui: &mut egui::Ui, ctx: &mut StudioContext) {
+        self.labels.clear();
+        if ctx.open.is_none() && self.review.is_none() {
             ui.weak("Open a dataset first (Datasets, F2).");
             return;
         }
@@ -261,14 +277,14 @@ impl Studio {
             .exact_size(330.0)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| {
-                    self.settings_ui(ui);
+                    self.settings_ui(ui, ctx);
                     ui.separator();
-                    self.frames_ui(ui);
+                    self.frames_ui(ui, ctx);
                     self.camera_ui(ui);
                 });
             });
         egui::CentralPanel::default().show(ui, |ui| {
-            let Some(r) = &self.review.review else {
+            let Some(r) = &self.review else {
                 ui.horizontal(|ui| {
                     ui.spinner();
                     ui.label("reviewing…");
@@ -277,52 +293,49 @@ impl Studio {
             };
             let arms: Vec<String> = r.arms.iter().map(|a| a.arm.clone()).collect();
             let episodes = r.episodes.clone();
-            let n_skills = r.arms.get(self.review.arm).map_or(0, |a| a.skills.len());
+            let n_skills = r.arms.get(self.arm).map_or(0, |a| a.skills.len());
             let duration = r
                 .arms
-                .get(self.review.arm)
-                .and_then(|a| a.demos.get(self.review.demo))
+                .get(self.arm)
+                .and_then(|a| a.demos.get(self.demo))
                 .map_or(1.0, |d| d.duration_s);
             ui.horizontal(|ui| {
                 ui.label("Arm:");
                 for (i, a) in arms.iter().enumerate() {
                     if ui
-                        .selectable_label(
-                            self.review.arm == i,
-                            RichText::new(a).color(arm_color(a)),
-                        )
+                        .selectable_label(self.arm == i, RichText::new(a).color(arm_color(a)))
                         .clicked()
                     {
-                        self.review.arm = i;
-                        self.review.skill = 0;
+                        self.arm = i;
+                        self.skill = 0;
                     }
                 }
                 ui.separator();
                 ui.label("Skill:");
                 for k in 0..n_skills {
                     if ui
-                        .selectable_label(self.review.skill == k, format!("skill {k}"))
+                        .selectable_label(self.skill == k, format!("skill {k}"))
                         .clicked()
                     {
-                        self.review.skill = k;
+                        self.skill = k;
                     }
                 }
             });
-            self.timeline_ui(ui);
+            self.timeline_ui(ui, ctx);
             ui.horizontal(|ui| {
                 let demo_label = ui.label("Demo:");
                 egui::ComboBox::from_id_salt("review-demo")
-                    .selected_text(episodes.get(self.review.demo).cloned().unwrap_or_default())
+                    .selected_text(episodes.get(self.demo).cloned().unwrap_or_default())
                     .show_ui(ui, |ui| {
                         for (i, e) in episodes.iter().enumerate() {
-                            ui.selectable_value(&mut self.review.demo, i, e);
+                            ui.selectable_value(&mut self.demo, i, e);
                         }
                     })
                     .response
                     .labelled_by(demo_label.id);
                 ui.spacing_mut().slider_width = (ui.available_width() - 120.0).max(100.0);
                 ui.add(
-                    egui::Slider::new(&mut self.review.cursor_t, 0.0..=duration)
+                    egui::Slider::new(&mut self.cursor_t, 0.0..=duration)
                         .text("cursor (s)")
                         .fixed_decimals(2),
                 )
@@ -330,16 +343,16 @@ impl Studio {
             });
             let h = ui.available_height();
             let m_h = (h * 0.55).max(160.0);
-            self.m_plot(ui, m_h);
+            self.m_plot(ui, &ctx.settings, m_h);
             let w = ui.available_width();
             let bottom = (ui.available_height() - 8.0).max(140.0);
             ui.horizontal(|ui| {
-                self.omega_chart(ui, w * 0.5, bottom);
-                let scene = self.scene_at_cursor();
+                self.omega_chart(ui, &ctx.settings, w * 0.5, bottom);
+                let scene = self.scene_at_cursor(ctx);
                 view3d::show(
                     ui,
                     &scene,
-                    &mut self.review.camera,
+                    &mut self.camera,
                     Vec2::new(w * 0.5 - 8.0, bottom),
                     None,
                 );

@@ -8,7 +8,8 @@
 
 use egui::{Color32, FontId, Pos2, Rect, Sense, Stroke, Vec2};
 
-use crate::app::Studio;
+use super::ReviewState;
+use crate::context::Settings;
 use crate::labels::{self, Drawn, GAP};
 
 /// Tallest row, points.
@@ -18,19 +19,25 @@ pub(super) const MIN_ROW_H: f32 = 16.0;
 /// Room above and below the rows (title and ticks), points.
 pub(super) const CHROME_H: f32 = 48.0;
 
-impl Studio {
+impl ReviewState {
     /// The ω chart of the shown skill in `width` × `height` points (taller when its rows
     /// need it).
-    pub(super) fn omega_chart(&mut self, ui: &mut egui::Ui, width: f32, height: f32) {
-        let Some(r) = &self.review.review else { return };
-        let Some(arm) = r.arms.get(self.review.arm) else {
+    pub(super) fn omega_chart(
+        &mut self,
+        ui: &mut egui::Ui,
+        settings: &Settings,
+        width: f32,
+        height: f32,
+    ) {
+        let Some(r) = &self.review else { return };
+        let Some(arm) = r.arms.get(self.arm) else {
             return;
         };
-        let Some(sk) = arm.skills.get(self.review.skill) else {
+        let Some(sk) = arm.skills.get(self.skill) else {
             return;
         };
-        let palette = &self.review.palette;
-        let tau = self.review.tau_omega;
+        let palette = &self.palette;
+        let tau = settings.tau_omega;
         let n = sk.frames.len().max(1);
         let height = height.max(CHROME_H + n as f32 * MIN_ROW_H);
         let (rect, _) = ui.allocate_exact_size(Vec2::new(width, height), Sense::hover());
@@ -135,9 +142,7 @@ impl Studio {
                 let also: Vec<String> = f.history.iter().map(ToString::to_string).collect();
                 hover.push_str(&format!("\nalso: {}", also.join("; ")));
             }
-            let id = ui
-                .scope_id()
-                .with(("omega-row", self.review.arm, sk.index, j));
+            let id = ui.scope_id().with(("omega-row", self.arm, sk.index, j));
             let resp = ui.interact(row, id, Sense::hover());
             resp.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Label, true, &label));
             resp.on_hover_text(hover);
@@ -163,6 +168,6 @@ impl Studio {
                 Pos2::new(x - w * 0.5, bottom + 3.0),
             );
         }
-        self.review.labels.extend(drawn);
+        self.labels.extend(drawn);
     }
 }

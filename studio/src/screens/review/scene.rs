@@ -2,18 +2,20 @@
 
 use nalgebra::Point3;
 
-use crate::app::{Studio, arm_color};
+use super::ReviewState;
+use crate::app::arm_color;
+use crate::context::StudioContext;
 use crate::view3d::{Gripper, Scene};
 
-impl Studio {
-    pub(super) fn scene_at_cursor(&self) -> Scene {
+impl ReviewState {
+    pub(super) fn scene_at_cursor(&self, ctx: &StudioContext) -> Scene {
         let mut scene = Scene::default();
-        let Some(o) = &self.open else { return scene };
-        let Some(d) = o.loaded.dataset.demos.get(self.review.demo) else {
+        let Some(o) = &ctx.open else { return scene };
+        let Some(d) = o.loaded.dataset.demos.get(self.demo) else {
             return scene;
         };
         // Loaded demos are resampled: their time is the review's.
-        let t = self.review.cursor_t;
+        let t = self.cursor_t;
         for (name, a) in &d.arms {
             scene.grippers.push(Gripper {
                 name: name.clone(),

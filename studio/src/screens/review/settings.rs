@@ -3,16 +3,16 @@
 
 use egui::RichText;
 
-use super::Decision;
-use crate::app::Studio;
+use super::{Decision, ReviewState};
+use crate::context::StudioContext;
 
-impl Studio {
-    pub(super) fn settings_ui(&mut self, ui: &mut egui::Ui) {
+impl ReviewState {
+    pub(super) fn settings_ui(&mut self, ui: &mut egui::Ui, ctx: &mut StudioContext) {
         ui.heading("Settings");
         let mut changed = false;
         changed |= ui
             .add(
-                egui::Slider::new(&mut self.review.tau_m, 1e-4..=0.1)
+                egui::Slider::new(&mut ctx.settings.tau_m, 1e-4..=0.1)
                     .logarithmic(true)
                     .text("τ_M (links)")
                     .custom_formatter(|v, _| format!("{v:.4}")),
@@ -22,27 +22,27 @@ impl Studio {
             )
             .changed();
         changed |= ui
-            .add(egui::Slider::new(&mut self.review.tau_omega, 0.0..=1.0).text("τ_ω (selection)"))
+            .add(egui::Slider::new(&mut ctx.settings.tau_omega, 0.0..=1.0).text("τ_ω (selection)"))
             .on_hover_text("Selection threshold on relative precision ω")
             .changed();
         changed |= ui
-            .checkbox(&mut self.review.speed_minima, "split at speed minima")
+            .checkbox(&mut ctx.settings.speed_minima, "split at speed minima")
             .changed();
         changed |= ui
             .add(
-                egui::Slider::new(&mut self.review.min_skill_duration, 0.1..=3.0)
+                egui::Slider::new(&mut ctx.settings.min_skill_duration, 0.1..=3.0)
                     .text("shortest skill (s)"),
             )
             .changed();
         if changed {
             self.request_review();
         }
-        if let Some(j) = &self.review.job {
+        if let Some(j) = &self.job {
             ui.horizontal(|ui| {
                 ui.spinner();
                 ui.label(format!("recomputing… {:.2} s", j.elapsed_s()));
             });
-        } else if let Some(r) = &self.review.review {
+        } else if let Some(r) = &self.review {
             ui.label(format!(
                 "fit {:.0} ms · {} demos at {} Hz",
                 r.fit_ms,
@@ -50,7 +50,7 @@ impl Studio {
                 r.rate_hz
             ));
         }
-        if let Some(s) = self.review.review.as_ref().and_then(|r| r.scores.as_ref()) {
+        if let Some(s) = self.review.as_ref().and_then(|r| r.scores.as_ref()) {
             ui.label(format!(
                 "vs simulator truth: links {} found, {} false, {} missed · boundaries median {:.3} s, p95 {:.3} s, {} missed, {} extra",
                 s.links.true_positives,
@@ -62,7 +62,7 @@ impl Studio {
                 s.boundaries.extra
             ));
         }
-        if let Some(o) = &self.open {
+        if let Some(o) = &ctx.open {
             ui.monospace(format!("headless: dynamac review {}", o.path.display()));
         }
         #[cfg(feature = "rerun")]
@@ -73,41 +73,41 @@ impl Studio {
             )
             .clicked()
         {
-            self.open_in_rerun();
+            self.open_in_rerun(ctx);
         }
     }
 
     #[cfg(feature = "rerun")]
-    fn open_in_rerun(&mut self) {
-        let (Some(o), Some(r)) = (&self.open, &self.review.review) else {
+    fn open_in_rerun(&self, ctx: &mut StudioContext) {
+        let (Some(o), Some(r)) = (&ctx.open, &self.review) else {
             return;
         };
         let path = o.path.join("review.rrd");
         let result = dynamac_workflows::review::write_rrd(&o.loaded, r, &path)
             .and_then(|()| dynamac_workflows::review::spawn_viewer(&path));
         match result {
-            Ok(()) => self.info(format!(
+            Ok(()) => ctx.info(format!(
                 "wrote {} and started the rerun viewer",
                 path.display()
             )),
-            Err(e) => self.error(format!(
+            Err(e) => ctx.error(format!(
                 "rerun: {e} (the recording is at {})",
                 path.display()
             )),
         }
     }
 
-    pub(super) fn frames_ui(&mut self, ui: &mut egui::Ui) {
-        let Some(r) = &self.review.review else { return };
-        let Some(arm) = r.arms.get(self.review.arm) else {
+    pub(super) fn frames_ui(&mut self, ui: &mut egui::Ui, ctx: &mut StudioContext) {
+        let Some(r) = &self.review else { return };
+        let Some(arm) = r.arms.get(self.arm) else {
             return;
         };
-        let Some(skill) = arm.skills.get(self.review.skill) else {
+        let Some(skill) = arm.skills.get(self.skill) else {
             return;
         };
         let arm_name = arm.arm.clone();
         let k = skill.index;
-        let palette = &self.review.palette;
+        let palette = &self.palette;
         ui.heading(format!("{arm_name} skill {k}: frames"));
         let mut decision: Option<(String, Decision)> = None;
         egui::Grid::new("frames")
@@ -146,8 +146,8 @@ impl Studio {
             }
         });
         match decision {
-            Some((f, Decision::Link(l))) => self.decide_link(&arm_name, k, &f, l),
-            Some((f, Decision::Frame(s))) => self.decide_frame(&arm_name, k, &f, s),
+            Some((f, Decision::Link(l))) => self.decide_link(ctx, &arm_name, k, &f, l),
+            Some((f, Decision::Frame(s))) => self.decide_frame(ctx, &arm_name, k, &f, s),
             None => {}
         }
     }

@@ -2,15 +2,15 @@
 
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
 
-use super::cause_text;
-use crate::app::Studio;
+use super::{ReviewState, cause_text};
+use crate::context::StudioContext;
 
-impl Studio {
+impl ReviewState {
     /// The skill timeline of one arm: one row per demo, skills as coloured spans, boundaries
     /// as handles to drag, the simulator's true skill changes as ticks, the cursor as a line.
-    pub(super) fn timeline_ui(&mut self, ui: &mut egui::Ui) {
-        let Some(r) = &self.review.review else { return };
-        let Some(arm) = r.arms.get(self.review.arm) else {
+    pub(super) fn timeline_ui(&mut self, ui: &mut egui::Ui, ctx: &mut StudioContext) {
+        let Some(r) = &self.review else { return };
+        let Some(arm) = r.arms.get(self.arm) else {
             return;
         };
         let row_h = 22.0;
@@ -45,7 +45,7 @@ impl Studio {
                 egui::Align2::LEFT_CENTER,
                 &d.episode,
                 egui::FontId::monospace(11.0),
-                if n == self.review.demo {
+                if n == self.demo {
                     ui.visuals().strong_text_color()
                 } else {
                     weak
@@ -58,7 +58,7 @@ impl Studio {
                 let (a, b) = (edges[k], edges[k + 1]);
                 let seg = Rect::from_x_y_ranges(x_of(a)..=x_of(b), row.y_range());
                 let mut fill = skill_fill[k % skill_fill.len()];
-                if k == self.review.skill {
+                if k == self.skill {
                     fill = fill.gamma_multiply(1.4);
                 }
                 painter.rect_filled(seg, 2.0, fill);
@@ -80,7 +80,7 @@ impl Studio {
                 );
             }
             for (i, b) in d.boundaries.iter().enumerate() {
-                let dragging_this = self.review.dragging.filter(|g| g.0 == n && g.1 == i);
+                let dragging_this = self.dragging.filter(|g| g.0 == n && g.1 == i);
                 let t = dragging_this.map_or(b.t, |g| g.2);
                 let x = x_of(t);
                 let handle =
@@ -97,15 +97,15 @@ impl Studio {
                     cause_text(b.cause)
                 ));
                 if resp.drag_started() {
-                    self.review.dragging = Some((n, i, b.t));
+                    self.dragging = Some((n, i, b.t));
                 }
                 if resp.dragged()
                     && let Some(p) = resp.interact_pointer_pos()
                 {
-                    self.review.dragging = Some((n, i, t_of(p.x)));
+                    self.dragging = Some((n, i, t_of(p.x)));
                 }
                 if resp.drag_stopped()
-                    && let Some((_, _, to)) = self.review.dragging.take()
+                    && let Some((_, _, to)) = self.dragging.take()
                     && (to - b.t).abs() > 0.5 / r.rate_hz
                 {
                     moved = Some((d.episode.clone(), b.t, to));
@@ -120,8 +120,8 @@ impl Studio {
                     Stroke::new(3.0, color),
                 );
             }
-            if n == self.review.demo {
-                let x = x_of(self.review.cursor_t);
+            if n == self.demo {
+                let x = x_of(self.cursor_t);
                 painter.line_segment(
                     [
                         Pos2::new(x, row.top() - 2.0),
@@ -159,18 +159,18 @@ impl Studio {
             }
         }
         if let Some((n, t)) = pick {
-            self.review.demo = n;
-            self.review.cursor_t = t;
+            self.demo = n;
+            self.cursor_t = t;
             if let Some(k) = arm
                 .skills
                 .iter()
                 .position(|s| s.spans.get(n).is_some_and(|sp| t >= sp.0 && t <= sp.1))
             {
-                self.review.skill = k;
+                self.skill = k;
             }
         }
         if let Some((ep, from, to)) = moved {
-            self.move_boundary(&ep, &arm_name, from, to);
+            self.move_boundary(ctx, &ep, &arm_name, from, to);
         }
     }
 }
