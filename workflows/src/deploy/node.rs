@@ -12,15 +12,15 @@ use dynamac_recorder::live::{
     CLOCK_TOPIC, DdsOptions, Payload, SubQos, TopicPublisher, TopicSubscriber,
 };
 use dynamac_recorder::msg::{
-    Float64, Float64MultiArray, Header, MsgType, PoseStamped, RosPose, StringMsg, TwistStamped,
-    Vector3,
+    Float64, Float64MultiArray, Header, MsgType, PoseStamped, RosPose, StringMsg, TfMessage,
+    TwistStamped, Vector3,
 };
 use dynamac_recorder::writer::wall_now_ns;
 use dynamac_recorder::{Bases, CalibrationFile, CommandTopics, ObjectSource, Preset, TopicMap};
-use dynamac_safety::{GateCommand, Status};
-use dynamac_trainer::{Model, Observation};
+use dynamac_safety::{ArmOutput, GateCommand, Status};
+use dynamac_trainer::{Command, Model, Observation};
 
-use super::controller::{Controller, ee_input, frame_input, model_objects};
+use super::controller::{Controller, Tick, ee_input, frame_input, model_objects};
 use super::timing::LoopTiming;
 use super::{CONTROL_TOPIC, DeploySpec, DeployStatus, SCENE_TOPIC, STATUS_TOPIC, SceneReset};
 use crate::{Error, Result};
@@ -213,124 +213,312 @@ impl SimClock {
     fn secs(&self, ns: i64) -> f64 {
         (ns - self.first_ns.unwrap_or(ns)) as f64 * 1e-9
     }
-}
 
-/// Runs the node until cancelled or `spec.duration_s` has passed. Gate commands arrive from
-/// `keys` (the terminal) and from [`CONTROL_TOPIC`]; `on_status` is told every
-/// `spec.status_every_s` (wall time).
-///
-/// Each arm's poses are read through its base ([`Bases`]: the plan's explicit bases, else
-/// world-frame poses as they are, else `/tf_static`), and its setpoints go out in the frame
-/// its poses arrive in (the base frame the Cartesian impedance controller takes), the
-/// twist turned with it.
-pub fn run(
-    spec: &DeploySpec,
-    plan: &Plan,
-    dds: &DdsOptions,
-    control: Control<'_>,
-    keys: Option<&Receiver<GateCommand>>,
-    on_status: &mut dyn FnMut(&DeployStatus),
-) -> Result<DeployStatus> {
-    if !(spec.rate_hz.is_finite() && spec.rate_hz > 0.0 && spec.rate_hz <= 2000.0) {
-        return Err(Error::Invalid {
-            field: "rate_hz",
-            problem: format!("must be in (0, 2000] Hz, got {}", spec.rate_hz),
-        });
-    }
-    let mut ctl = Controller::new(&plan.model, spec.policy, spec.safety.clone())?;
-    let mut bases = Bases::new(&plan.topics.world_frame, &plan.topics.bases)?;
-    let roles = roles(&plan.topics);
-    let mut subs: Vec<(String, MsgType, SubQos)> = roles
-        .keys()
-        .map(|t| {
-            let ty = plan.topics.topic_type(t).unwrap_or(MsgType::PoseStamped);
-            (t.clone(), ty, SubQos::Stream)
-        })
-        .collect();
-    subs.push((CONTROL_TOPIC.into(), MsgType::String, SubQos::Stream));
-    subs.push((SCENE_TOPIC.into(), MsgType::String, SubQos::Stream));
-    if !roles.contains_key(TF_STATIC_TOPIC) {
-        subs.push((TF_STATIC_TOPIC.into(), MsgType::TfMessage, SubQos::Latched));
-    }
-    if spec.use_sim_time {
-        subs.push((CLOCK_TOPIC.into(), MsgType::Clock, SubQos::Clock));
-    }
-    let subscriber = TopicSubscriber::with_qos(dds, "dynamac_deploy_in", &subs)?;
-    let mut pubs: Vec<(String, MsgType, bool)> = Vec::new();
-    for c in plan.commands.values() {
-        for (t, ty) in c.channels() {
-            pubs.push((t, ty, true));
-        }
-    }
-    pubs.push((STATUS_TOPIC.into(), MsgType::String, false));
-    let publisher = TopicPublisher::new(dds, "dynamac_deploy", &pubs)?;
-    let arms: Vec<String> = plan.commands.keys().cloned().collect();
-    let mut grippers = crate::gripper_actions::GripperActions::when(
-        spec.gripper_actions,
-        dds,
-        &arms,
-        spec.safety.grasp,
-    )?;
-
-    if spec.autostart {
-        ctl.gate(GateCommand::Start, "--autostart")
-            .map_err(|problem| Error::Invalid {
-                field: "autostart",
-                problem,
-            })?;
-    }
-    let period = Duration::from_secs_f64(1.0 / spec.rate_hz);
-    let dt = period.as_secs_f64();
-    let period_ns = period.as_nanos() as i64;
-    // How long to busy-wait before each deadline. A core idle for most of a long period
-    // wakes late (measured here: p99 0.5 ms at 100 Hz with 150 µs of spin, 3 µs at 1 kHz),
-    // so a tenth of the period, between 150 µs and 1 ms: 10 % of a core at 100 Hz, 15 % at
-    // 1 kHz.
-    let spin = (period / 10).clamp(Duration::from_micros(150), Duration::from_millis(1));
-    // In sim time a stopped /clock holds within the watchdog's timeout of wall time.
-    let clock_timeout = Duration::from_secs_f64(spec.safety.watchdog.timeout_s);
-    let mut inputs = Inputs::default();
-    let mut timing = LoopTiming::default();
-    let mut scene_resets = 0u64;
-    let mut last_setpoint: BTreeMap<String, Pose> = BTreeMap::new();
-    let mut last_status = None;
-    let mut refused_bases: BTreeMap<String, String> = BTreeMap::new();
-    let mut clock = SimClock::default();
-    let mut last_state = String::new();
-    // Newest header stamp of each arm's pose (sim time: a period waits for them).
-    let mut ee_stamp: BTreeMap<String, i64> = BTreeMap::new();
-    // Sim time: the last period's messages per topic, for a simulator that asks again.
-    let mut last_answer: BTreeMap<String, Payload> = BTreeMap::new();
-    let t0 = Instant::now();
-    let mut next_status = 0.0;
-    let mut k: u64 = 0;
-    loop {
-        let woke;
-        let deadline;
-        if spec.use_sim_time {
-            // Driven by /clock: look for input often, never for longer than a period.
-            std::thread::sleep(Duration::from_micros(200));
-            woke = Instant::now();
-            deadline = woke;
-        } else {
-            k += 1;
-            deadline = t0 + period.mul_f64(k as f64);
-            sleep_until(deadline, spin);
-            woke = Instant::now();
-        }
-        let wall_s = (woke - t0).as_secs_f64();
-
-        // Inputs. In sim time their ages are in the clock's seconds: stamp them with the
-        // newest /clock (a pose arriving between two periods is as old as that clock).
-        let mut gate_msgs: Vec<(GateCommand, &'static str)> = Vec::new();
-        let mut scene: Option<SceneReset> = None;
-        let feed_now = |clock: &SimClock| match (spec.use_sim_time, clock.now_ns) {
-            (true, Some(ns)) => clock.secs(ns),
+    /// The node's time for inputs: in sim time the newest `/clock`'s seconds (0 before
+    /// the first), else `wall_s`.
+    fn now_s(&self, use_sim_time: bool, wall_s: f64) -> f64 {
+        match (use_sim_time, self.now_ns) {
+            (true, Some(ns)) => self.secs(ns),
             (true, None) => 0.0,
             (false, _) => wall_s,
+        }
+    }
+}
+
+/// When a period began: the deadline it was due at and when the loop woke for it.
+#[derive(Debug, Clone, Copy)]
+struct Wake {
+    /// When the period was due (sim time: when the loop woke).
+    deadline: Instant,
+    /// When the loop woke.
+    woke: Instant,
+    /// Wall seconds since the node started.
+    wall_s: f64,
+}
+
+/// What draining the inputs found out about time.
+#[derive(Debug, Clone, Copy)]
+struct Drained {
+    /// The node's time for the inputs (sim time: the newest `/clock`'s seconds).
+    now: f64,
+    /// The simulator published the instant already answered again (it missed the answer).
+    asked_again: bool,
+}
+
+/// Whether a control period is due, with its `dt`, and why the arms hold in sim time.
+#[derive(Debug, Clone)]
+struct Due {
+    due: bool,
+    dt: f64,
+    clock_problem: Option<String>,
+}
+
+/// What one control period did, for the status: whether the arms may move, and which were
+/// clamped into the workspace.
+type Ticked = (bool, Vec<String>);
+
+/// The status's summary of a period.
+fn ticked(tick: &Tick) -> Ticked {
+    let clamped = tick
+        .output
+        .arms
+        .iter()
+        .filter(|(_, o)| o.clamped)
+        .map(|(a, _)| a.clone())
+        .collect();
+    (tick.output.status.moving_allowed(), clamped)
+}
+
+/// The inputs side of the node: the latest observation, the arms' bases, and what was
+/// refused. Fed by [`Node::drain_inputs`], one message at a time.
+#[derive(Debug)]
+struct Received {
+    inputs: Inputs,
+    bases: Bases,
+    /// Per arm, why its latest pose's frame could not be resolved to a base.
+    refused_bases: BTreeMap<String, String>,
+    /// Newest header stamp of each arm's pose (sim time: a period waits for them).
+    ee_stamp: BTreeMap<String, i64>,
+}
+
+impl Received {
+    /// A `PoseStamped` on a topic with `roles`: an arm's pose (through its base) or an
+    /// object's.
+    fn pose(&mut self, ctl: &mut Controller, roles: &[Role], m: &PoseStamped, now: f64) {
+        let stamp = m.header.stamp.as_nanos();
+        for role in roles {
+            match role {
+                Role::Ee(arm) => match self.bases.resolve(arm, &m.header.frame_id) {
+                    Ok(r) => {
+                        self.refused_bases.remove(arm);
+                        if let Some(p) =
+                            self.inputs
+                                .take_pose(ctl, ee_input(arm), &m.pose, stamp, now, &r.base)
+                        {
+                            self.inputs.obs.ee.insert(arm.clone(), p);
+                            self.bases.remember(arm, r);
+                            let e = self.ee_stamp.entry(arm.clone()).or_insert(stamp);
+                            *e = (*e).max(stamp);
+                        }
+                    }
+                    Err(problem) => {
+                        self.inputs.refused += 1;
+                        if self
+                            .refused_bases
+                            .insert(arm.clone(), problem.clone())
+                            .is_none()
+                        {
+                            tracing::warn!("{problem}");
+                        }
+                    }
+                },
+                Role::Object(name, None) => {
+                    if let Some(p) = self.inputs.take_pose(
+                        ctl,
+                        frame_input(name),
+                        &m.pose,
+                        stamp,
+                        now,
+                        &Pose::identity(),
+                    ) {
+                        self.inputs.obs.frames.insert(name.clone(), p);
+                    }
+                }
+                Role::Object(_, Some(_)) => {}
+            }
+        }
+    }
+
+    /// A `TFMessage` on a topic with `roles`: the transforms of the objects read from TF.
+    fn tf(&mut self, ctl: &mut Controller, roles: &[Role], m: &TfMessage, now: f64) {
+        for role in roles {
+            let Role::Object(name, Some((child, parent))) = role else {
+                continue;
+            };
+            for tr in m.transforms.iter().filter(|tr| {
+                &tr.child_frame_id == child
+                    && parent.as_ref().is_none_or(|p| &tr.header.frame_id == p)
+            }) {
+                let stamp = tr.header.stamp.as_nanos();
+                if let Some(p) = self.inputs.take_pose(
+                    ctl,
+                    frame_input(name),
+                    &tr.transform,
+                    stamp,
+                    now,
+                    &Pose::identity(),
+                ) {
+                    self.inputs.obs.frames.insert(name.clone(), p);
+                }
+            }
+        }
+    }
+}
+
+/// The running node: its DDS entities, the controller, and what it remembers between
+/// periods. [`run`] drives it one period at a time: wait → drain inputs → control →
+/// publish → status.
+struct Node<'a> {
+    spec: &'a DeploySpec,
+    plan: &'a Plan,
+    ctl: Controller,
+    roles: BTreeMap<String, Vec<Role>>,
+    subscriber: TopicSubscriber,
+    publisher: TopicPublisher,
+    grippers: Option<crate::gripper_actions::GripperActions>,
+    received: Received,
+    clock: SimClock,
+    timing: LoopTiming,
+    period: Duration,
+    /// How long to busy-wait before each deadline.
+    spin: Duration,
+    /// In sim time, a `/clock` stopped for longer than this (wall time) holds the arms.
+    clock_timeout: Duration,
+    t0: Instant,
+    /// Periods since the start (wall time).
+    k: u64,
+    scene_resets: u64,
+    /// Each arm's last setpoint, for the twist.
+    last_setpoint: BTreeMap<String, Pose>,
+    /// Sim time: the last period's messages per topic, for a simulator that asks again.
+    last_answer: BTreeMap<String, Payload>,
+    /// The last period's state, as the status says it.
+    last_state: String,
+    last_status: Option<DeployStatus>,
+}
+
+impl<'a> Node<'a> {
+    /// Checks the rate, creates the controller, subscribes to every input topic and the
+    /// control, scene, `/tf_static` (and `/clock`) topics, offers every command topic, and
+    /// starts the gate with `--autostart`.
+    fn open(spec: &'a DeploySpec, plan: &'a Plan, dds: &DdsOptions) -> Result<Self> {
+        if !(spec.rate_hz.is_finite() && spec.rate_hz > 0.0 && spec.rate_hz <= 2000.0) {
+            return Err(Error::Invalid {
+                field: "rate_hz",
+                problem: format!("must be in (0, 2000] Hz, got {}", spec.rate_hz),
+            });
+        }
+        let mut ctl = Controller::new(&plan.model, spec.policy, spec.safety.clone())?;
+        let bases = Bases::new(&plan.topics.world_frame, &plan.topics.bases)?;
+        let roles = roles(&plan.topics);
+        let mut subs: Vec<(String, MsgType, SubQos)> = roles
+            .keys()
+            .map(|t| {
+                let ty = plan.topics.topic_type(t).unwrap_or(MsgType::PoseStamped);
+                (t.clone(), ty, SubQos::Stream)
+            })
+            .collect();
+        subs.push((CONTROL_TOPIC.into(), MsgType::String, SubQos::Stream));
+        subs.push((SCENE_TOPIC.into(), MsgType::String, SubQos::Stream));
+        if !roles.contains_key(TF_STATIC_TOPIC) {
+            subs.push((TF_STATIC_TOPIC.into(), MsgType::TfMessage, SubQos::Latched));
+        }
+        if spec.use_sim_time {
+            subs.push((CLOCK_TOPIC.into(), MsgType::Clock, SubQos::Clock));
+        }
+        let subscriber = TopicSubscriber::with_qos(dds, "dynamac_deploy_in", &subs)?;
+        let mut pubs: Vec<(String, MsgType, bool)> = Vec::new();
+        for c in plan.commands.values() {
+            for (t, ty) in c.channels() {
+                pubs.push((t, ty, true));
+            }
+        }
+        pubs.push((STATUS_TOPIC.into(), MsgType::String, false));
+        let publisher = TopicPublisher::new(dds, "dynamac_deploy", &pubs)?;
+        let arms: Vec<String> = plan.commands.keys().cloned().collect();
+        let grippers = crate::gripper_actions::GripperActions::when(
+            spec.gripper_actions,
+            dds,
+            &arms,
+            spec.safety.grasp,
+        )?;
+        if spec.autostart {
+            ctl.gate(GateCommand::Start, "--autostart")
+                .map_err(|problem| Error::Invalid {
+                    field: "autostart",
+                    problem,
+                })?;
+        }
+        let period = Duration::from_secs_f64(1.0 / spec.rate_hz);
+        Ok(Self {
+            spec,
+            plan,
+            ctl,
+            roles,
+            subscriber,
+            publisher,
+            grippers,
+            received: Received {
+                inputs: Inputs::default(),
+                bases,
+                refused_bases: BTreeMap::new(),
+                ee_stamp: BTreeMap::new(),
+            },
+            clock: SimClock::default(),
+            timing: LoopTiming::default(),
+            period,
+            // A core idle for most of a long period wakes late (measured here: p99 0.5 ms
+            // at 100 Hz with 150 µs of spin, 3 µs at 1 kHz), so a tenth of the period,
+            // between 150 µs and 1 ms: 10 % of a core at 100 Hz, 15 % at 1 kHz.
+            spin: (period / 10).clamp(Duration::from_micros(150), Duration::from_millis(1)),
+            // In sim time a stopped /clock holds within the watchdog's timeout of wall time.
+            clock_timeout: Duration::from_secs_f64(spec.safety.watchdog.timeout_s),
+            t0: Instant::now(),
+            k: 0,
+            scene_resets: 0,
+            last_setpoint: BTreeMap::new(),
+            last_answer: BTreeMap::new(),
+            last_state: String::new(),
+            last_status: None,
+        })
+    }
+
+    /// The period's `dt`, seconds.
+    fn dt(&self) -> f64 {
+        self.period.as_secs_f64()
+    }
+
+    /// Waits for the next period: its deadline on the wall clock, or (sim time, driven by
+    /// `/clock`) a short look for input, never longer than a period.
+    fn wait_for_period(&mut self) -> Wake {
+        let (deadline, woke) = if self.spec.use_sim_time {
+            std::thread::sleep(Duration::from_micros(200));
+            let woke = Instant::now();
+            (woke, woke)
+        } else {
+            self.k += 1;
+            let deadline = self.t0 + self.period.mul_f64(self.k as f64);
+            sleep_until(deadline, self.spin);
+            (deadline, Instant::now())
         };
-        let mut now = feed_now(&clock);
+        Wake {
+            deadline,
+            woke,
+            wall_s: (woke - self.t0).as_secs_f64(),
+        }
+    }
+
+    /// Takes every message received since the last period: poses and TF into the
+    /// observation (fed to the watchdog), `/clock`, `/tf_static` into the bases, a scene
+    /// reset, and gate commands from the control topic and from `keys`, which are applied.
+    /// In sim time the inputs' ages are in the clock's seconds: each is stamped with the
+    /// newest `/clock` (a pose arriving between two periods is as old as that clock).
+    fn drain_inputs(&mut self, keys: Option<&Receiver<GateCommand>>, wall_s: f64) -> Drained {
+        let Self {
+            spec,
+            ctl,
+            roles,
+            subscriber,
+            received,
+            clock,
+            ..
+        } = self;
+        let use_sim_time = spec.use_sim_time;
+        let mut gate_msgs: Vec<(GateCommand, &'static str)> = Vec::new();
+        let mut scene: Option<SceneReset> = None;
+        let mut now = clock.now_s(use_sim_time, wall_s);
         let mut asked_again = false;
+        let tf_static_is_input = roles.contains_key(TF_STATIC_TOPIC);
         subscriber.drain(&mut |topic, payload| match (topic, payload) {
             (CONTROL_TOPIC, Payload::Text(m)) => match m.data.parse::<GateCommand>() {
                 Ok(c) => gate_msgs.push((c, CONTROL_TOPIC)),
@@ -348,87 +536,21 @@ pub fn run(
                     asked_again = true;
                 }
                 clock.feed(ns);
-                now = feed_now(&clock);
+                now = clock.now_s(use_sim_time, wall_s);
             }
-            (TF_STATIC_TOPIC, Payload::Tf(m)) if !roles.contains_key(TF_STATIC_TOPIC) => {
-                bases.add_tf(&m);
+            (TF_STATIC_TOPIC, Payload::Tf(m)) if !tf_static_is_input => {
+                received.bases.add_tf(&m);
             }
             (t, Payload::Pose(m)) => {
-                for role in roles.get(t).into_iter().flatten() {
-                    let stamp = m.header.stamp.as_nanos();
-                    match role {
-                        Role::Ee(arm) => match bases.resolve(arm, &m.header.frame_id) {
-                            Ok(r) => {
-                                refused_bases.remove(arm);
-                                if let Some(p) = inputs.take_pose(
-                                    &mut ctl,
-                                    ee_input(arm),
-                                    &m.pose,
-                                    stamp,
-                                    now,
-                                    &r.base,
-                                ) {
-                                    inputs.obs.ee.insert(arm.clone(), p);
-                                    bases.remember(arm, r);
-                                    let e = ee_stamp.entry(arm.clone()).or_insert(stamp);
-                                    *e = (*e).max(stamp);
-                                }
-                            }
-                            Err(problem) => {
-                                inputs.refused += 1;
-                                if refused_bases.insert(arm.clone(), problem.clone()).is_none() {
-                                    tracing::warn!("{problem}");
-                                }
-                            }
-                        },
-                        Role::Object(name, None) => {
-                            if let Some(p) = inputs.take_pose(
-                                &mut ctl,
-                                frame_input(name),
-                                &m.pose,
-                                stamp,
-                                now,
-                                &Pose::identity(),
-                            ) {
-                                inputs.obs.frames.insert(name.clone(), p);
-                            }
-                        }
-                        Role::Object(_, Some(_)) => {}
-                    }
-                }
+                received.pose(ctl, roles.get(t).map_or(&[], Vec::as_slice), &m, now);
             }
             (t, Payload::Tf(m)) => {
-                for role in roles.get(t).into_iter().flatten() {
-                    let Role::Object(name, Some((child, parent))) = role else {
-                        continue;
-                    };
-                    for tr in m.transforms.iter().filter(|tr| {
-                        &tr.child_frame_id == child
-                            && parent.as_ref().is_none_or(|p| &tr.header.frame_id == p)
-                    }) {
-                        let stamp = tr.header.stamp.as_nanos();
-                        if let Some(p) = inputs.take_pose(
-                            &mut ctl,
-                            frame_input(name),
-                            &tr.transform,
-                            stamp,
-                            now,
-                            &Pose::identity(),
-                        ) {
-                            inputs.obs.frames.insert(name.clone(), p);
-                        }
-                    }
-                }
+                received.tf(ctl, roles.get(t).map_or(&[], Vec::as_slice), &m, now);
             }
             _ => {}
         });
         if let Some(s) = scene {
-            inputs.scene_stamp = s.stamp_ns;
-            ctl.scene_reset(now);
-            scene_resets += 1;
-            last_setpoint.clear();
-            // The old scene's setpoints are no answer to an instant of the new one.
-            last_answer.clear();
+            self.reset_scene(&s, now);
         }
         if let Some(rx) = keys {
             while let Ok(c) = rx.try_recv() {
@@ -436,247 +558,360 @@ pub fn run(
             }
         }
         for (c, who) in gate_msgs {
-            if let Err(e) = ctl.gate(c, who) {
+            if let Err(e) = self.ctl.gate(c, who) {
                 tracing::warn!("{who}: {e}");
             }
         }
+        Drained { now, asked_again }
+    }
 
-        // Whether a control period is due: every period of wall time, or each time the
-        // simulated clock has advanced by one (to within 1 µs of rounding).
-        let (due, dt_now, clock_problem) = if spec.use_sim_time {
-            match (clock.now_ns, clock.advanced) {
-                (None, _) | (_, None) => (
-                    false,
-                    dt,
-                    Some(format!(
-                        "holding: no {CLOCK_TOPIC} yet (--use-sim-time: nothing moves until a simulator publishes rosgraph_msgs/msg/Clock)"
-                    )),
-                ),
-                (Some(ns), Some(at)) => {
-                    let stalled = at.elapsed();
-                    let problem = (stalled > clock_timeout).then(|| {
-                        format!(
-                            "holding: {CLOCK_TOPIC} stopped {:.2} s ago (wall time)",
-                            stalled.as_secs_f64()
-                        )
-                    });
-                    // The arms' poses of this step are published with the clock: wait for
-                    // them briefly (20 ms of wall time), so what a period sees does not
-                    // depend on which message the machine happened to deliver first.
-                    let poses_in = plan
-                        .commands
-                        .keys()
-                        .all(|arm| ee_stamp.get(arm).is_some_and(|s| *s >= ns - period_ns / 2))
-                        || stalled > Duration::from_millis(20);
-                    match clock.last_tick_ns {
-                        None => (poses_in, dt, problem),
-                        Some(last) if ns - last >= period_ns - 1_000 => (
-                            poses_in,
-                            ((ns - last) as f64 * 1e-9).min(10.0 * dt),
-                            problem,
-                        ),
-                        Some(_) => (false, dt, problem),
-                    }
-                }
-            }
-        } else {
-            (true, dt, None)
+    /// A new scene: poses stamped before it are refused, the controller waits for every
+    /// input of the new scene, and the old scene's setpoints are forgotten (they are no
+    /// answer to an instant of the new one).
+    fn reset_scene(&mut self, s: &SceneReset, now: f64) {
+        self.received.inputs.scene_stamp = s.stamp_ns;
+        self.ctl.scene_reset(now);
+        self.scene_resets += 1;
+        self.last_setpoint.clear();
+        self.last_answer.clear();
+    }
+
+    /// Whether a control period is due: every period of wall time, or each time the
+    /// simulated clock has advanced by one (to within 1 µs of rounding).
+    fn period_due(&self) -> Due {
+        let dt = self.dt();
+        if !self.spec.use_sim_time {
+            return Due {
+                due: true,
+                dt,
+                clock_problem: None,
+            };
+        }
+        let (Some(ns), Some(at)) = (self.clock.now_ns, self.clock.advanced) else {
+            return Due {
+                due: false,
+                dt,
+                clock_problem: Some(format!(
+                    "holding: no {CLOCK_TOPIC} yet (--use-sim-time: nothing moves until a simulator publishes rosgraph_msgs/msg/Clock)"
+                )),
+            };
         };
+        let stalled = at.elapsed();
+        let clock_problem = (stalled > self.clock_timeout).then(|| {
+            format!(
+                "holding: {CLOCK_TOPIC} stopped {:.2} s ago (wall time)",
+                stalled.as_secs_f64()
+            )
+        });
+        // The arms' poses of this step are published with the clock: wait for them briefly
+        // (20 ms of wall time), so what a period sees does not depend on which message the
+        // machine happened to deliver first.
+        let period_ns = self.period.as_nanos() as i64;
+        let poses_in = self.plan.commands.keys().all(|arm| {
+            self.received
+                .ee_stamp
+                .get(arm)
+                .is_some_and(|s| *s >= ns - period_ns / 2)
+        }) || stalled > Duration::from_millis(20);
+        let (due, dt) = match self.clock.last_tick_ns {
+            None => (poses_in, dt),
+            Some(last) if ns - last >= period_ns - 1_000 => {
+                (poses_in, ((ns - last) as f64 * 1e-9).min(10.0 * dt))
+            }
+            Some(_) => (false, dt),
+        };
+        Due {
+            due,
+            dt,
+            clock_problem,
+        }
+    }
 
-        // A simulator that re-sends the instant it waits on gets the same answer again.
-        if asked_again && !due {
-            for (topic, m) in &last_answer {
-                if let Err(e) = publisher.publish(topic, m.clone()) {
-                    tracing::debug!(%topic, error = %e, "publish failed");
-                }
+    /// A simulator that re-sends the instant it waits on gets the same answer again.
+    fn answer_again(&self) {
+        for (topic, m) in &self.last_answer {
+            if let Err(e) = self.publisher.publish(topic, m.clone()) {
+                tracing::debug!(%topic, error = %e, "publish failed");
             }
         }
+    }
 
-        // Control.
-        let mut tick_status = None;
-        if due {
+    /// One control period: the policy behind the safety layer on the latest observation.
+    fn control(&mut self, now: f64, dt: f64) -> Tick {
+        if self.spec.use_sim_time {
+            self.clock.last_tick_ns = self.clock.now_ns;
+        }
+        let tick = self.ctl.tick(now, dt, &self.received.inputs.obs);
+        self.last_state = if self.ctl.awaiting_scene(now) {
+            format!(
+                "{} (waiting for every input from the new scene)",
+                tick.output.status
+            )
+        } else {
+            tick.output.status.to_string()
+        };
+        tick
+    }
+
+    /// Publishes a period's setpoints (and covariances), stamped with the clock's time in
+    /// sim time, unless the gate is idle: an idle node commands nothing.
+    fn publish(&mut self, tick: &Tick, dt: f64) {
+        if matches!(tick.output.status, Status::Idle) {
+            return;
+        }
+        let stamp = match (self.spec.use_sim_time, self.clock.now_ns) {
+            (true, Some(ns)) => ns,
+            _ => wall_now_ns(),
+        };
+        for (arm, out) in &tick.output.arms {
+            self.publish_arm(arm, out, stamp, dt);
+        }
+        if let Some(cmds) = &tick.policy {
+            self.publish_covariances(cmds);
+        }
+    }
+
+    /// Records the period's timing once its setpoints are out: how late it woke, the
+    /// policy's time, and whether it overran into the next period (sim time: the policy's
+    /// time only, a clocked loop has no deadline to miss).
+    fn record_timing(&mut self, tick: &Tick, wake: &Wake) {
+        if self.spec.use_sim_time {
+            self.timing
+                .record(Duration::ZERO, tick.policy_time, self.period, false);
+        } else {
+            let missed = Instant::now() > wake.deadline + self.period;
+            self.timing.record(
+                wake.woke - wake.deadline,
+                tick.policy_time,
+                self.period,
+                missed,
+            );
+        }
+    }
+
+    /// Publishes one arm's setpoint, in the frame its poses arrive in (its base frame for
+    /// franka_ros2), its gripper (as an action or an opening), and its twist (the setpoint's
+    /// change over `dt`, turned with the frame).
+    fn publish_arm(&mut self, arm: &str, out: &ArmOutput, stamp: i64, dt: f64) {
+        let Some(topics) = self.plan.commands.get(arm) else {
+            return;
+        };
+        let Self {
+            spec,
+            publisher,
+            grippers,
+            received,
+            last_setpoint,
+            last_answer,
+            ..
+        } = self;
+        let mut send = |topic: &str, m: Payload| {
             if spec.use_sim_time {
-                clock.last_tick_ns = clock.now_ns;
+                last_answer.insert(topic.to_string(), m.clone());
             }
-            let tick = ctl.tick(now, dt_now, &inputs.obs);
-            let stamp = match (spec.use_sim_time, clock.now_ns) {
-                (true, Some(ns)) => ns,
-                _ => wall_now_ns(),
+            if let Err(e) = publisher.publish(topic, m) {
+                tracing::debug!(%topic, error = %e, "publish failed");
+            }
+        };
+        let (frame, target) = received.bases.to_command(arm, &out.setpoint);
+        send(
+            &topics.target_pose,
+            Payload::Pose(PoseStamped {
+                header: Header::new(stamp, &frame),
+                pose: RosPose::from_pose(&target),
+            }),
+        );
+        match grippers.as_mut() {
+            Some(g) => g.command(arm, out.gripper),
+            None => send(
+                &topics.gripper,
+                Payload::Float(Float64 { data: out.gripper }),
+            ),
+        }
+        if let Some(t) = &topics.twist {
+            let (lin, ang) = last_setpoint.get(arm).map_or(
+                (nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros()),
+                |prev| {
+                    (
+                        (out.setpoint.translation.vector - prev.translation.vector) / dt,
+                        (out.setpoint.rotation * prev.rotation.inverse()).scaled_axis() / dt,
+                    )
+                },
+            );
+            let (lin, ang) = received.bases.velocity_to_command(arm, &lin, &ang);
+            let v = |v: nalgebra::Vector3<f64>| Vector3 {
+                x: v.x,
+                y: v.y,
+                z: v.z,
             };
-            if !matches!(tick.output.status, Status::Idle) {
-                for (arm, out) in &tick.output.arms {
-                    let Some(topics) = plan.commands.get(arm) else {
-                        continue;
-                    };
-                    let mut send = |topic: &str, m: Payload| {
-                        if spec.use_sim_time {
-                            last_answer.insert(topic.to_string(), m.clone());
-                        }
-                        if let Err(e) = publisher.publish(topic, m) {
-                            tracing::debug!(%topic, error = %e, "publish failed");
-                        }
-                    };
-                    // In the frame the arm's poses arrive in: its base frame for franka_ros2.
-                    let (frame, target) = bases.to_command(arm, &out.setpoint);
-                    send(
-                        &topics.target_pose,
-                        Payload::Pose(PoseStamped {
-                            header: Header::new(stamp, &frame),
-                            pose: RosPose::from_pose(&target),
-                        }),
-                    );
-                    match grippers.as_mut() {
-                        Some(g) => g.command(arm, out.gripper),
-                        None => send(
-                            &topics.gripper,
-                            Payload::Float(Float64 { data: out.gripper }),
-                        ),
-                    }
-                    if let Some(t) = &topics.twist {
-                        let (lin, ang) = last_setpoint.get(arm).map_or(
-                            (nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros()),
-                            |prev| {
-                                (
-                                    (out.setpoint.translation.vector - prev.translation.vector)
-                                        / dt_now,
-                                    (out.setpoint.rotation * prev.rotation.inverse()).scaled_axis()
-                                        / dt_now,
-                                )
-                            },
-                        );
-                        let (lin, ang) = bases.velocity_to_command(arm, &lin, &ang);
-                        let v = |v: nalgebra::Vector3<f64>| Vector3 {
-                            x: v.x,
-                            y: v.y,
-                            z: v.z,
-                        };
-                        send(
-                            t,
-                            Payload::Twist(TwistStamped {
-                                header: Header::new(stamp, &frame),
-                                linear: v(lin),
-                                angular: v(ang),
-                            }),
-                        );
-                    }
-                    last_setpoint.insert(arm.clone(), out.setpoint);
-                }
-                if let Some(cmds) = &tick.policy {
-                    for (arm, c) in cmds {
-                        let Some(t) = plan.commands.get(arm).and_then(|c| c.covariance.as_ref())
-                        else {
-                            continue;
-                        };
-                        let cov = &c.fused.cov;
-                        let data: Vec<f64> = (0..6)
-                            .flat_map(|r| (0..6).map(move |col| cov[(r, col)]))
-                            .collect();
-                        if let Err(e) = publisher.publish(
-                            t,
-                            Payload::FloatArray(Float64MultiArray::matrix(6, 6, data)),
-                        ) {
-                            tracing::debug!(topic = %t, error = %e, "publish failed");
-                        }
-                    }
-                }
+            send(
+                t,
+                Payload::Twist(TwistStamped {
+                    header: Header::new(stamp, &frame),
+                    linear: v(lin),
+                    angular: v(ang),
+                }),
+            );
+        }
+        last_setpoint.insert(arm.to_string(), out.setpoint);
+    }
+
+    /// The fused command's covariance, row-major 6 × 6, for each arm with a covariance
+    /// topic (a compliant controller).
+    fn publish_covariances(&self, cmds: &[(String, Command)]) {
+        for (arm, c) in cmds {
+            let Some(t) = self
+                .plan
+                .commands
+                .get(arm)
+                .and_then(|c| c.covariance.as_ref())
+            else {
+                continue;
+            };
+            let cov = &c.fused.cov;
+            let data: Vec<f64> = (0..6)
+                .flat_map(|r| (0..6).map(move |col| cov[(r, col)]))
+                .collect();
+            if let Err(e) = self.publisher.publish(
+                t,
+                Payload::FloatArray(Float64MultiArray::matrix(6, 6, data)),
+            ) {
+                tracing::debug!(topic = %t, error = %e, "publish failed");
             }
-            if spec.use_sim_time {
-                // A clocked loop has no deadline to miss: only the policy's time counts.
-                timing.record(Duration::ZERO, tick.policy_time, period, false);
-            } else {
-                let missed = Instant::now() > deadline + period;
-                timing.record(woke - deadline, tick.policy_time, period, missed);
-            }
-            let moving = tick.output.status.moving_allowed();
-            last_state = if ctl.awaiting_scene(now) {
-                format!(
-                    "{} (waiting for every input from the new scene)",
-                    tick.output.status
+        }
+    }
+
+    /// The status at `run_s`: the clock's problem wins, else this period's state (or the
+    /// last one's when no period ran), with the arms' phases, timing, bases and grippers.
+    fn status(
+        &self,
+        run_s: f64,
+        clock_problem: Option<String>,
+        ticked: Option<Ticked>,
+    ) -> DeployStatus {
+        let (moving, clamped) = match (&clock_problem, ticked) {
+            (Some(_), _) => (false, Vec::new()),
+            (None, Some(t)) => t,
+            (None, None) => (
+                self.last_status.as_ref().is_some_and(|s| s.moving),
+                Vec::new(),
+            ),
+        };
+        let state = match clock_problem {
+            Some(p) => p,
+            None if self.last_state.is_empty() => "starting".to_string(),
+            None => self.last_state.clone(),
+        };
+        let r = &self.received;
+        DeployStatus {
+            t_s: run_s,
+            state,
+            moving,
+            arms: self.ctl.phases(moving),
+            timing: self.timing.summary(),
+            jumps_followed: self.ctl.safety().jumps_followed(),
+            scene_resets: self.scene_resets,
+            refused_inputs: r.inputs.refused,
+            finished: self.ctl.finished(),
+            clamped,
+            bases: self
+                .plan
+                .commands
+                .keys()
+                .map(
+                    |arm| match (r.refused_bases.get(arm), r.bases.resolved(arm)) {
+                        (Some(problem), _) => problem.clone(),
+                        (None, Some(b)) => format!("{arm}: {} ({})", b.frame, b.source),
+                        (None, None) => format!("{arm}: no pose yet"),
+                    },
                 )
-            } else {
-                tick.output.status.to_string()
-            };
-            tick_status = Some((
-                moving,
-                tick.output
-                    .arms
-                    .iter()
-                    .filter(|(_, o)| o.clamped)
-                    .map(|(a, _)| a.clone())
-                    .collect::<Vec<_>>(),
-            ));
+                .collect(),
+            grippers: self.grippers.as_ref().map_or_else(Vec::new, |g| {
+                g.states()
+                    .into_iter()
+                    .map(|s| {
+                        if s.failed_grasps > 0 {
+                            format!("{}: {} ({} failed grasps)", s.arm, s.state, s.failed_grasps)
+                        } else {
+                            format!("{}: {}", s.arm, s.state)
+                        }
+                    })
+                    .collect()
+            }),
         }
+    }
 
-        if let Some(g) = grippers.as_mut() {
+    /// Moves the gripper actions' goals and results on, every loop, due or not.
+    fn poll_grippers(&mut self) {
+        if let Some(g) = self.grippers.as_mut() {
             g.poll();
         }
-        let run_s = if spec.use_sim_time { now } else { wall_s };
+    }
+
+    /// Publishes the status on [`STATUS_TOPIC`] as JSON, tells `on_status`, and keeps it.
+    fn publish_status(&mut self, status: DeployStatus, on_status: &mut dyn FnMut(&DeployStatus)) {
+        if let Ok(json) = serde_json::to_string(&status)
+            && let Err(e) = self
+                .publisher
+                .publish(STATUS_TOPIC, Payload::Text(StringMsg { data: json }))
+        {
+            tracing::debug!(error = %e, "status publish failed");
+        }
+        on_status(&status);
+        self.last_status = Some(status);
+    }
+}
+
+/// Runs the node until cancelled or `spec.duration_s` has passed. Gate commands arrive from
+/// `keys` (the terminal) and from [`CONTROL_TOPIC`]; `on_status` is told every
+/// `spec.status_every_s` (wall time).
+///
+/// Each arm's poses are read through its base ([`Bases`]: the plan's explicit bases, else
+/// world-frame poses as they are, else `/tf_static`), and its setpoints go out in the frame
+/// its poses arrive in (the base frame the Cartesian impedance controller takes), the
+/// twist turned with it.
+///
+/// Each period hands off to one function per step: wait for it, drain the inputs, and
+/// when a period is due control, publish and record its timing; then the status, when it
+/// is time.
+pub fn run(
+    spec: &DeploySpec,
+    plan: &Plan,
+    dds: &DdsOptions,
+    control: Control<'_>,
+    keys: Option<&Receiver<GateCommand>>,
+    on_status: &mut dyn FnMut(&DeployStatus),
+) -> Result<DeployStatus> {
+    let mut node = Node::open(spec, plan, dds)?;
+    let mut next_status = 0.0;
+    loop {
+        let wake = node.wait_for_period();
+        let drained = node.drain_inputs(keys, wake.wall_s);
+        let due = node.period_due();
+        if drained.asked_again && !due.due {
+            node.answer_again();
+        }
+        let ticked = due.due.then(|| {
+            let tick = node.control(drained.now, due.dt);
+            node.publish(&tick, due.dt);
+            node.record_timing(&tick, &wake);
+            ticked(&tick)
+        });
+        node.poll_grippers();
+        let run_s = if spec.use_sim_time {
+            drained.now
+        } else {
+            wake.wall_s
+        };
         let done = control.is_cancelled() || spec.duration_s.is_some_and(|d| run_s >= d);
-        if wall_s >= next_status || done {
-            next_status = wall_s + spec.status_every_s;
-            let (moving, clamped) = match (&clock_problem, tick_status) {
-                (Some(_), _) => (false, Vec::new()),
-                (None, Some(t)) => t,
-                (None, None) => (
-                    last_status
-                        .as_ref()
-                        .is_some_and(|s: &DeployStatus| s.moving),
-                    Vec::new(),
-                ),
-            };
-            let state = match &clock_problem {
-                Some(p) => p.clone(),
-                None if last_state.is_empty() => "starting".to_string(),
-                None => last_state.clone(),
-            };
-            let status = DeployStatus {
-                t_s: run_s,
-                state,
-                moving,
-                arms: ctl.phases(moving),
-                timing: timing.summary(),
-                jumps_followed: ctl.safety().jumps_followed(),
-                scene_resets,
-                refused_inputs: inputs.refused,
-                finished: ctl.finished(),
-                clamped,
-                bases: plan
-                    .commands
-                    .keys()
-                    .map(|arm| match (refused_bases.get(arm), bases.resolved(arm)) {
-                        (Some(problem), _) => problem.clone(),
-                        (None, Some(r)) => format!("{arm}: {} ({})", r.frame, r.source),
-                        (None, None) => format!("{arm}: no pose yet"),
-                    })
-                    .collect(),
-                grippers: grippers.as_ref().map_or_else(Vec::new, |g| {
-                    g.states()
-                        .into_iter()
-                        .map(|s| {
-                            if s.failed_grasps > 0 {
-                                format!(
-                                    "{}: {} ({} failed grasps)",
-                                    s.arm, s.state, s.failed_grasps
-                                )
-                            } else {
-                                format!("{}: {}", s.arm, s.state)
-                            }
-                        })
-                        .collect()
-                }),
-            };
-            if let Ok(json) = serde_json::to_string(&status)
-                && let Err(e) =
-                    publisher.publish(STATUS_TOPIC, Payload::Text(StringMsg { data: json }))
-            {
-                tracing::debug!(error = %e, "status publish failed");
-            }
-            on_status(&status);
-            last_status = Some(status);
+        if wake.wall_s >= next_status || done {
+            next_status = wake.wall_s + spec.status_every_s;
+            let status = node.status(run_s, due.clock_problem, ticked);
+            node.publish_status(status, on_status);
         }
         if done {
             break;
         }
     }
-    last_status.ok_or(Error::Cancelled)
+    node.last_status.ok_or(Error::Cancelled)
 }
