@@ -160,6 +160,38 @@ fn train_then_export_writes_a_model_that_loads() {
     h.get_by_label_contains("Its report (");
 }
 
+#[cfg(feature = "lerobot")]
+#[test]
+fn export_to_lerobot_writes_the_dataset_lerobot_reads() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let ds = sim_dataset(tmp.path(), "handover", 2);
+    let mut h = studio(Some(ds.clone()), Tab::Evaluate);
+    settle(&mut h, Duration::from_secs(60));
+    // The headless command beside the button names the default folder.
+    let out = dynamac_studio::screens::lerobot::default_out(&ds);
+    h.get_by_label_contains(&format!("-o {} --fps 30", out.display()));
+    h.get_by_label("Export to LeRobot").click();
+    settle(&mut h, Duration::from_secs(60));
+    assert!(
+        h.state().evaluate.lerobot.last.is_some(),
+        "{:?}",
+        h.state().ctx.messages
+    );
+    h.get_by_label_contains("2 episodes,");
+    let info: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("meta/info.json")).expect("info.json written"),
+    )
+    .expect("json");
+    assert_eq!(info["codebase_version"], "v3.0");
+    assert_eq!(info["total_episodes"], 2);
+    assert!(out.join("data/chunk-000/file-000.parquet").is_file());
+    // A second export into the same, now full, folder is refused and says why.
+    h.get_by_label("Export to LeRobot").click();
+    settle(&mut h, Duration::from_secs(60));
+    let last = h.state().ctx.messages.last().expect("a message");
+    assert!(last.error && last.text.contains("is not empty"), "{last:?}");
+}
+
 #[test]
 fn a_key_during_sim_recording_saves_an_episode() {
     let tmp = tempfile::tempdir().expect("tmp");

@@ -11,6 +11,7 @@ its frames, tasks and decoded video frames, and its statistics against lerobot's
 `compute_episode_stats` and `aggregate_stats` on the same frames.
 """
 
+import itertools
 import json
 import sys
 from pathlib import Path
@@ -149,7 +150,7 @@ def check_with_lerobot(out, expected, keys, lengths, stats):
                 for k in keys + DEFAULTS}
     hf = ds.hf_dataset.with_format("numpy")[:]
     per_episode = []
-    for a, b in zip(starts[:-1], starts[1:]):
+    for a, b in itertools.pairwise(starts):
         data = {k: np.asarray(hf[k][a:b]) for k in keys + DEFAULTS}
         per_episode.append(compute_episode_stats(data, features))
     theirs = aggregate_stats(per_episode)

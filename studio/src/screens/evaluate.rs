@@ -37,6 +37,9 @@ pub struct EvalState {
     pub rows: Vec<EvalRow>,
     /// Where the model was saved.
     pub saved: Option<(PathBuf, u64)>,
+    /// The dataset exported as a LeRobot dataset.
+    #[cfg(feature = "lerobot")]
+    pub lerobot: crate::screens::lerobot::LerobotExport,
 }
 
 impl EvalState {
@@ -49,6 +52,8 @@ impl EvalState {
             job: None,
             rows: Vec::new(),
             saved: None,
+            #[cfg(feature = "lerobot")]
+            lerobot: Default::default(),
         }
     }
 }
@@ -60,14 +65,24 @@ impl Screen for EvalState {
 
     fn logic(&mut self, ctx: &mut StudioContext) {
         self.poll_evaluation(ctx);
+        #[cfg(feature = "lerobot")]
+        self.lerobot.poll(ctx);
     }
 
     fn busy(&self) -> bool {
+        #[cfg(feature = "lerobot")]
+        if self.lerobot.job.is_some() {
+            return true;
+        }
         self.job.is_some()
     }
 
     fn shut_down(&mut self, _ctx: &mut StudioContext) {
         if let Some(j) = &self.job {
+            j.cancel();
+        }
+        #[cfg(feature = "lerobot")]
+        if let Some(j) = &self.lerobot.job {
             j.cancel();
         }
     }
@@ -202,6 +217,11 @@ impl EvalState {
                 None => {}
             }
         });
+        #[cfg(feature = "lerobot")]
+        {
+            ui.add_space(4.0);
+            self.lerobot.ui(ui, ctx);
+        }
         ui.separator();
         ui.heading("Evaluate on DynaBench");
         ui.horizontal(|ui| {

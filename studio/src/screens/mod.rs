@@ -8,6 +8,8 @@ use crate::context::StudioContext;
 
 pub mod datasets;
 pub mod evaluate;
+#[cfg(feature = "lerobot")]
+pub mod lerobot;
 pub mod record;
 #[cfg(feature = "ros2")]
 pub mod record_ros;
