@@ -317,6 +317,115 @@ impl SteppedEpisode {
     }
 }
 
+/// One evaluation episode stepped one control period at a time by a policy that lives
+/// outside this crate's agent loop (a Python environment's `step`). It is [`run_episode`]
+/// turned inside out: the same scene for the same seed, the same physics between commands,
+/// success checked at the same control steps, failures and the time limit the same, so its
+/// results equal [`run_episode`]'s for the same commands.
+pub struct ControlledEpisode {
+    task: Box<dyn Task>,
+    world: crate::world::World,
+    dynamics: Dynamics,
+    step: usize,
+    max_steps: usize,
+    result: Option<EpisodeResult>,
+}
+
+impl std::fmt::Debug for ControlledEpisode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ControlledEpisode")
+            .field("task", &self.task.name())
+            .field("step", &self.step)
+            .field("result", &self.result)
+            .finish_non_exhaustive()
+    }
+}
+
+impl ControlledEpisode {
+    /// The scene of `task` under `condition` for episode seed `seed` (see [`episode_seed`]),
+    /// at its first control step.
+    pub fn new(task: Box<dyn Task>, condition: Condition, seed: u64) -> Result<Self, SimError> {
+        let (world, dynamics) = setup(task.as_ref(), condition, seed)?;
+        let max_steps = (task.time_limit() / crate::world::DT).round() as usize;
+        let mut e = Self {
+            task,
+            world,
+            dynamics,
+            step: 0,
+            max_steps,
+            result: None,
+        };
+        e.at_control_step();
+        Ok(e)
+    }
+
+    /// The task.
+    pub fn task(&self) -> &dyn Task {
+        self.task.as_ref()
+    }
+
+    /// What the policy sees now.
+    pub fn observe(&self) -> Observation {
+        self.world.observe()
+    }
+
+    /// Physics steps simulated so far.
+    pub fn steps(&self) -> usize {
+        self.step
+    }
+
+    /// The result, once the episode is over.
+    pub fn result(&self) -> Option<&EpisodeResult> {
+        self.result.as_ref()
+    }
+
+    fn end(&mut self, failure: Option<String>) {
+        self.result = Some(crate::episode::outcome(
+            self.task.as_ref(),
+            &self.world,
+            self.step,
+            self.max_steps,
+            failure,
+        ));
+    }
+
+    /// At a control step, as [`run_episode`]'s loop: success ends the episode before the
+    /// policy acts, and at the time limit it ends after the policy's (then unused) act.
+    fn at_control_step(&mut self) {
+        if self.task.success(&self.world) || self.step >= self.max_steps {
+            self.end(None);
+        }
+    }
+
+    /// Applies the policy's command for this control period (arms it does not name keep
+    /// theirs) and simulates up to the next control step; the result once the episode is
+    /// over (then commands change nothing).
+    pub fn act(&mut self, cmd: &Command) -> Option<&EpisodeResult> {
+        if self.result.is_some() {
+            return self.result.as_ref();
+        }
+        self.world.command(cmd);
+        loop {
+            if self.step >= self.max_steps {
+                self.end(None);
+                break;
+            }
+            self.dynamics.apply(&mut self.world);
+            self.world.step();
+            self.step += 1;
+            if let Some(f) = self.task.failure(&self.world) {
+                self.end(Some(f));
+                break;
+            }
+            if self.step.is_multiple_of(crate::world::CONTROL_EVERY) {
+                self.at_control_step();
+                break;
+            }
+        }
+        self.result.as_ref()
+    }
+}
+
 /// The task's scripted expert as an [`Agent`]: it re-plans its human-like variation at
 /// every reset from `seed` and the first observation, so it sees only what a policy sees.
 /// In static scenes it solves every task; under dynamics it is a reactive upper baseline.
@@ -372,6 +481,49 @@ impl Agent for ExpertAgent {
                 self.script
                     .as_mut()
                     .map_or_else(Command::new, |s| s.act(obs))
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod controlled_tests {
+    use super::*;
+
+    /// Driven by the same agent, a controlled episode ends exactly as [`run_episode`] does:
+    /// the scripted expert (which re-plans from what it observes) in every condition of two
+    /// tasks, and the agent that never moves (which times out).
+    #[test]
+    fn a_controlled_episode_ends_as_the_agent_loop_does() {
+        for name in ["handover", "lift_tray"] {
+            let task = crate::task(name).expect("task");
+            for condition in Condition::for_task(task.as_ref()) {
+                for i in 0..3 {
+                    let seed = episode_seed(5, i);
+                    let make = |k: usize| -> Box<dyn Agent> {
+                        if k == 0 {
+                            Box::new(ExpertAgent::new(name, seed).expect("expert"))
+                        } else {
+                            Box::new(crate::agent::NullAgent::new())
+                        }
+                    };
+                    for k in 0..2 {
+                        let want = run_episode(task.as_ref(), condition, seed, make(k).as_mut());
+                        let mut agent = make(k);
+                        let mut ep = ControlledEpisode::new(
+                            crate::task(name).expect("task"),
+                            condition,
+                            seed,
+                        )
+                        .expect("episode");
+                        agent.reset(&ep.observe());
+                        while ep.result().is_none() {
+                            let cmd = agent.act(&ep.observe());
+                            ep.act(&cmd);
+                        }
+                        assert_eq!(ep.result(), Some(&want), "{name} {condition:?} {i} {k}");
+                    }
+                }
             }
         }
     }

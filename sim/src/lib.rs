@@ -32,8 +32,8 @@ pub use dynamics::{Condition, DynamicsSpec, MoveKind, MoveSpec, PerturbSpec, Tri
 pub use episode::EpisodeResult;
 pub use error::SimError;
 pub use eval::{
-    EvalSummary, ExpertAgent, SteppedEpisode, evaluate, evaluate_with, rollout, run_episode,
-    wilson_interval,
+    ControlledEpisode, EvalSummary, ExpertAgent, SteppedEpisode, evaluate, evaluate_with, rollout,
+    run_episode, wilson_interval,
 };
 pub use live::{Driver, LiveSim};
 pub use record::{DemoOptions, demonstrate, demonstrate_with, demonstrations, demonstrations_with};

@@ -26,6 +26,12 @@ pub struct Args {
     /// dataset folder the model sits in (`DATASET/models/…`).
     #[arg(long)]
     pub baseline: bool,
+    /// Also write every episode's result to this CSV (`method,condition,episode,seed,
+    /// success,steps,failure`): episode `i` of `--seed S` is the scene of
+    /// `dynamac_sim::geometry::episode_seed(S, i)`, what the Python environment plays after
+    /// `reset(seed=S)` (docs/python.md).
+    #[arg(long)]
+    pub per_episode: Option<PathBuf>,
 }
 
 /// Runs `evaluate`.
@@ -64,6 +70,7 @@ pub fn run(a: Args) -> Result<()> {
             .map(|c| format!("{:<20}", c.as_str()))
             .collect::<String>()
     );
+    let mut csv = String::from("method,condition,episode,seed,success,steps,failure\n");
     for (name, m) in &models {
         let mut line = format!("{name:<24} ");
         for c in &conditions {
@@ -80,6 +87,16 @@ pub fn run(a: Args) -> Result<()> {
             )?;
             bar.finish_and_clear();
             line.push_str(&format!("{:<20}", evaluate::cell(&s)));
+            for (i, r) in s.results.iter().enumerate() {
+                let seed = dynamac_sim::geometry::episode_seed(a.seed, i as u64);
+                let failure = r.failure.as_deref().unwrap_or("").replace('"', "'");
+                csv.push_str(&format!(
+                    "{name},{},{i},{seed},{},{},\"{failure}\"\n",
+                    c.as_str(),
+                    r.success,
+                    r.steps
+                ));
+            }
         }
         println!("{line}");
     }
@@ -87,5 +104,10 @@ pub fn run(a: Args) -> Result<()> {
         "(success rate [Wilson 95% interval], {} episodes per condition, seed {})",
         a.episodes, a.seed
     );
+    if let Some(path) = &a.per_episode {
+        dynamac_core::atomic::write_atomic(path, csv.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))?;
+        println!("per-episode results: {}", path.display());
+    }
     Ok(())
 }
