@@ -8,9 +8,12 @@
 
 use std::collections::BTreeMap;
 
-use dynamac_core::Pose;
+use dynamac_core::{ArmTrack, Dataset, Demonstration, Pose, PoseTrack, ScalarTrack};
 use dynamac_sim::{ArmCommand, Command, Condition, ControlledEpisode, EpisodeResult};
-use dynamac_trainer::{Model as RsModel, Observation, Policy as RsPolicy, PolicyOptions};
+use dynamac_trainer::{
+    Method, Model as RsModel, Observation, Overrides, Policy as RsPolicy, PolicyOptions,
+    TrainConfig,
+};
 use nalgebra::{Quaternion, Translation3, UnitQuaternion};
 use pyo3::exceptions::{PyKeyError, PyValueError};
 use pyo3::prelude::*;
@@ -319,6 +322,139 @@ fn task_info<'py>(py: Python<'py>, task: &str) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
+/// A demonstration as plain data: `{"t": [s], "ee": {arm: [pose]}, "gripper": {arm: [m]},
+/// "frames": {name: [pose]}}`, every track on the times `t`.
+fn demo_to<'py>(py: Python<'py>, d: &Demonstration) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    let t = d
+        .arms
+        .values()
+        .next()
+        .map(|a| a.ee.t.clone())
+        .unwrap_or_default();
+    out.set_item("t", t)?;
+    let ee = PyDict::new(py);
+    let gripper = PyDict::new(py);
+    for (name, a) in &d.arms {
+        let poses: Vec<[f64; 7]> = a.ee.poses.iter().map(pose_to).collect();
+        ee.set_item(name, poses)?;
+        gripper.set_item(name, a.gripper.v.clone())?;
+    }
+    out.set_item("ee", ee)?;
+    out.set_item("gripper", gripper)?;
+    let frames = PyDict::new(py);
+    for (name, f) in &d.frames {
+        let poses: Vec<[f64; 7]> = f.poses.iter().map(pose_to).collect();
+        frames.set_item(name, poses)?;
+    }
+    out.set_item("frames", frames)?;
+    Ok(out)
+}
+
+fn track_from(what: &str, t: &[f64], rows: Vec<Vec<f64>>) -> PyResult<PoseTrack> {
+    let poses = rows
+        .iter()
+        .enumerate()
+        .map(|(i, r)| pose_from(&format!("{what}[{i}]"), r))
+        .collect::<PyResult<Vec<_>>>()?;
+    PoseTrack::new(what, t.to_vec(), poses).map_err(value_error)
+}
+
+fn demo_from(i: usize, d: &Bound<'_, PyAny>) -> PyResult<Demonstration> {
+    let what = format!("demos[{i}]");
+    let item = |k: &str| -> PyResult<Bound<'_, PyAny>> {
+        d.get_item(k)
+            .map_err(|_| PyKeyError::new_err(format!("{what} has no {k:?}")))
+    };
+    let t: Vec<f64> = item("t")?.extract()?;
+    let ee: BTreeMap<String, Vec<Vec<f64>>> = item("ee")?.extract()?;
+    let gripper: BTreeMap<String, Vec<f64>> = item("gripper")?.extract()?;
+    let frames: BTreeMap<String, Vec<Vec<f64>>> = item("frames")?.extract()?;
+    let mut arms = BTreeMap::new();
+    for (arm, rows) in ee {
+        let v = gripper
+            .get(&arm)
+            .cloned()
+            .ok_or_else(|| value_error(format!("{what}: arm {arm} has no gripper track")))?;
+        let ee = track_from(&format!("{what}['ee'][{arm:?}]"), &t, rows)?;
+        let gripper = ScalarTrack { t: t.clone(), v };
+        arms.insert(arm, ArmTrack { ee, gripper });
+    }
+    let mut fr = BTreeMap::new();
+    for (name, rows) in frames {
+        let track = track_from(&format!("{what}['frames'][{name:?}]"), &t, rows)?;
+        fr.insert(name, track);
+    }
+    let demo = Demonstration {
+        arms,
+        frames: fr,
+        ground_truth: None,
+    };
+    demo.validate()
+        .map_err(|e| value_error(format!("{what}: {e}")))?;
+    Ok(demo)
+}
+
+/// DynaBench's scripted demonstrations of `task` (`n` of them from `seed`, as `dynamac demo
+/// --demos n --seed seed` records them), at the simulator's 100 Hz.
+#[pyfunction]
+fn demonstrations<'py>(
+    py: Python<'py>,
+    task: &str,
+    n: usize,
+    seed: u64,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let t = dynamac_sim::task(task).map_err(value_error)?;
+    let demos = dynamac_sim::demonstrations(t.as_ref(), n, seed).map_err(value_error)?;
+    demos.iter().map(|d| demo_to(py, d)).collect()
+}
+
+/// Trains a model on demonstrations (as [`demonstrations`] gives them). For a DynaBench
+/// task the task's declarations (symmetric objects, the jaws' symmetry) are the defaults, as
+/// `dynamac demo` and `dynamac bench` train (`dynamac_workflows::evaluate::sim_config`);
+/// `jaw_symmetry` and `symmetries` override them.
+#[pyfunction]
+#[pyo3(signature = (demos, task, method = "dynamac", rate_hz = 20.0, jaw_symmetry = None, symmetries = None))]
+fn train(
+    demos: Vec<Bound<'_, PyAny>>,
+    task: &str,
+    method: &str,
+    rate_hz: f64,
+    jaw_symmetry: Option<u32>,
+    symmetries: Option<BTreeMap<String, u32>>,
+) -> PyResult<Model> {
+    let method = Method::parse(method).ok_or_else(|| {
+        value_error(format!(
+            "unknown method {method:?} (dynamac, static_frames, …)"
+        ))
+    })?;
+    let demos = demos
+        .iter()
+        .enumerate()
+        .map(|(i, d)| demo_from(i, d))
+        .collect::<PyResult<Vec<_>>>()?;
+    let sim_task = dynamac_sim::task(task).ok();
+    let config = TrainConfig {
+        rate_hz,
+        symmetries: symmetries
+            .or_else(|| sim_task.as_ref().map(|t| t.symmetries()))
+            .unwrap_or_default(),
+        jaw_symmetry: jaw_symmetry
+            .or_else(|| sim_task.as_ref().map(|t| t.jaw_symmetry()))
+            .unwrap_or(1),
+        ..TrainConfig::for_method(method)
+    };
+    // As `dynamac_workflows::evaluate::fit`: the trainer resamples at the config's rate.
+    let dataset = Dataset {
+        task: task.to_string(),
+        rate_hz,
+        demos,
+    };
+    dynamac_trainer::train(&dataset, &config, &Overrides::default())
+        .map(|(inner, _)| Model { inner })
+        .map_err(value_error)
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Model>()?;
@@ -327,5 +463,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(episode_seed, m)?)?;
     m.add_function(wrap_pyfunction!(task_names, m)?)?;
     m.add_function(wrap_pyfunction!(task_info, m)?)?;
+    m.add_function(wrap_pyfunction!(demonstrations, m)?)?;
+    m.add_function(wrap_pyfunction!(train, m)?)?;
     Ok(())
 }

@@ -123,3 +123,25 @@ def test_a_damaged_model_file_raises_naming_the_problem(tmp_path, handover_model
         policy.reset({"ee": {}})
     with pytest.raises(ValueError, match="7 numbers"):
         policy.reset({"ee": {"left": [0, 0, 0]}, "frames": {}})
+
+
+def success_rate(model, task, condition, episodes=10, seed=1):
+    got = evaluate_in_python(model, task, condition, episodes, seed)
+    return sum(s for s, _, _ in got) / len(got)
+
+
+def test_a_model_trained_from_python_on_the_scripted_demos_solves_the_task():
+    demos = dynabench.demonstrations("handover", 5, 0)
+    assert len(demos) == 5 and demos[0]["ee"]["left"].shape[1] == 7
+    assert demos[0]["frames"]["cube"].shape == (len(demos[0]["t"]), 7)
+    model = dynamac.train(demos, "handover")
+    assert model.task == "handover" and model.arms == ["left", "right"]
+    assert success_rate(model, "handover", "smooth") >= 0.9
+    frozen = dynamac.train(demos, "handover", method="static_frames")
+    assert success_rate(frozen, "handover", "smooth") <= 0.1
+    with pytest.raises(ValueError, match="unknown method"):
+        dynamac.train(demos, "handover", method="nope")
+    broken = dict(demos[0])
+    broken["t"] = broken["t"][::-1]
+    with pytest.raises(ValueError, match="demos\\[0\\]"):
+        dynamac.train([broken], "handover")

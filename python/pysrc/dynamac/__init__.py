@@ -22,7 +22,7 @@ import numpy as np
 
 from . import _native
 
-__all__ = ["Model", "Policy", "dynabench"]
+__all__ = ["Model", "Policy", "dynabench", "train"]
 
 Model = _native.Model
 
@@ -64,6 +64,28 @@ class Policy:
     def finished(self) -> bool:
         """Whether every arm has played its last skill to the end."""
         return self._native.finished
+
+
+def _plain(demo) -> dict:
+    def rows(x):
+        return np.asarray(x, dtype=np.float64).tolist()
+
+    return {
+        "t": rows(demo["t"]),
+        "ee": {a: rows(v) for a, v in demo["ee"].items()},
+        "gripper": {a: rows(v) for a, v in demo["gripper"].items()},
+        "frames": {f: rows(v) for f, v in demo["frames"].items()},
+    }
+
+
+def train(demos, task: str, method: str = "dynamac", rate_hz: float = 20.0,
+          jaw_symmetry: int | None = None, symmetries: dict | None = None) -> Model:
+    """Trains a model on demonstrations as ``dynabench.demonstrations`` gives them (times
+    ``t``; per arm poses ``ee`` (n × 7) and ``gripper`` (n); per frame poses ``frames``).
+    A DynaBench task's declarations (symmetric objects, the jaws' symmetry) are the
+    defaults, as ``dynamac demo`` trains."""
+    return _native.train([_plain(d) for d in demos], task, method, rate_hz, jaw_symmetry,
+                         symmetries)
 
 
 from . import dynabench  # noqa: E402  (registers the environments; needs Policy above)

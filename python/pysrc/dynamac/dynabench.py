@@ -23,7 +23,7 @@ from gymnasium import spaces
 
 from . import _native
 
-__all__ = ["DynaBenchEnv", "conditions", "episode_seed", "make", "tasks"]
+__all__ = ["DynaBenchEnv", "conditions", "demonstrations", "episode_seed", "make", "tasks"]
 
 episode_seed = _native.episode_seed
 
@@ -36,6 +36,23 @@ def tasks() -> list[str]:
 def conditions(task: str) -> list[str]:
     """The conditions of a task."""
     return list(_native.task_info(task)["conditions"])
+
+
+def demonstrations(task: str, n: int, seed: int = 0) -> list[dict]:
+    """The task's scripted demonstrations, as ``dynamac demo --demos n --seed seed`` records
+    them, at 100 Hz: per demo ``t`` (s), per arm ``ee`` (n × 7 poses) and ``gripper`` (n, m),
+    per frame ``frames`` (n × 7): what DynaMAC trains on (``dynamac.train``)."""
+    out = []
+    for d in _native.demonstrations(task, n, seed):
+        out.append(
+            {
+                "t": np.asarray(d["t"], dtype=np.float64),
+                "ee": {a: np.asarray(v, dtype=np.float64) for a, v in d["ee"].items()},
+                "gripper": {a: np.asarray(v, dtype=np.float64) for a, v in d["gripper"].items()},
+                "frames": {f: np.asarray(v, dtype=np.float64) for f, v in d["frames"].items()},
+            }
+        )
+    return out
 
 
 def _pose_box() -> spaces.Box:
