@@ -133,7 +133,9 @@ fn publish(secs: f64, go: &Path) {
         };
         for arm in map.arms.values() {
             send(&arm.ee_pose, pose(stamp, k as f64 * 1e-3));
-            send(&arm.gripper, joints(stamp, 2));
+            if let Some(g) = &arm.gripper {
+                send(g, joints(stamp, 2));
+            }
             if let Some(js) = &arm.joint_states {
                 send(js, joints(stamp, 7));
             }

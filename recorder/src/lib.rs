@@ -37,8 +37,8 @@ pub use error::{RecorderError, Result};
 pub use import::import_bag;
 pub use markers::{EPISODE_TOPIC, EpisodeMarker, MarkerEvent, TASK_TOPIC, TaskAnnouncement};
 pub use reader::{
-    CameraFrame, CameraImage, Episode, ReadReport, read_episode, read_episode_with,
-    read_episode_with_cameras,
+    CameraFrame, CameraImage, Episode, NO_GRIPPER_OPENING, ReadReport, read_episode,
+    read_episode_with, read_episode_with_cameras,
 };
 pub use recover::{RecoveryReport, recover};
 pub use topics::{

@@ -67,11 +67,13 @@ pub(crate) fn wants_of(map: &TopicMap) -> Vec<Want> {
             reading: Reading::Pose,
             joints: Vec::new(),
         });
-        wants.push(Want {
-            topic: t.gripper.clone(),
-            reading: Reading::GripperSum,
-            joints: t.gripper_joints.clone(),
-        });
+        if let Some(g) = &t.gripper {
+            wants.push(Want {
+                topic: g.clone(),
+                reading: Reading::GripperSum,
+                joints: t.gripper_joints.clone(),
+            });
+        }
     }
     for src in map.objects.values() {
         if let ObjectSource::Pose { topic } = src {

@@ -17,6 +17,9 @@
 //! * **Everything else is an error** naming file and topic: malformed CDR, NaN or non-unit
 //!   quaternions, a required topic that is absent, empty or of the wrong type.
 //! * Topics the map does not use are ignored (imported bags carry cameras, diagnostics...).
+//! * **An arm without a gripper topic** (a tool on its flange) gets a constant gripper track
+//!   of [`NO_GRIPPER_OPENING`] at its pose's stamps: a demonstration always has a gripper
+//!   track per arm, and a hand that never opens is what a tool arm is to the trainer.
 //! * **Camera payloads are never loaded.** The file is scanned record by record from disk
 //!   and image messages keep only their times: the demonstration has no pixels, and holding
 //!   a minute of raw frames (1.6 GB at 640×480×30 fps) to build it would be absurd.
@@ -33,6 +36,13 @@ use crate::predecode::{Decoded, Reading, Samples, TopicDecoders, Want, stamp_or_
 use crate::scan::{self, Decoding, Predecode, Scan, ScannedMessage};
 use crate::topics::{ObjectSource, TopicMap};
 use crate::writer::{EPISODE_METADATA, EpisodeMeta, GROUND_TRUTH_METADATA};
+
+/// The gripper opening (m) of an arm whose topic map names no gripper topic, at every
+/// stamp of its pose: closed, because a tool on the flange is held as a closed hand holds
+/// it. A constant track has no gripper events, so the trainer splits such an arm's skills
+/// at speed minima only (when they are on), models closed jaws (no jaw turn, whatever
+/// `jaw_symmetry` says) and its policy commands this constant.
+pub const NO_GRIPPER_OPENING: f64 = 0.0;
 
 /// What reading found besides the demonstration.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -677,16 +687,20 @@ pub(crate) fn interpret(
         if ee.samples.is_empty() {
             return Err(cx.missing(&t.ee_pose, &ee_what, "has no messages"));
         }
+        let Some(g_topic) = &t.gripper else {
+            arm_raw.push((arm.clone(), ee, None));
+            continue;
+        };
         let g_what = format!("arm {arm} gripper");
-        if !by.present(&t.gripper) {
-            return Err(cx.missing(&t.gripper, &g_what, "is not in the file"));
+        if !by.present(g_topic) {
+            return Err(cx.missing(g_topic, &g_what, "is not in the file"));
         }
         let mut lacking = 0usize;
         let mut samples = Vec::new();
         if let Samples::Gripper {
             samples: s,
             lacking: l,
-        } = take(&t.gripper, Reading::GripperSum)?
+        } = take(g_topic, Reading::GripperSum)?
         {
             samples = s;
             lacking = l;
@@ -696,22 +710,22 @@ pub(crate) fn interpret(
                 "has no message with all of the joints {:?}",
                 t.gripper_joints
             );
-            return Err(cx.missing(&t.gripper, &g_what, &problem));
+            return Err(cx.missing(g_topic, &g_what, &problem));
         }
         if lacking > 0 {
             cx.warn(format!(
-                "{g_what}: topic {}: skipped {lacking} messages lacking joints {:?}",
-                t.gripper, t.gripper_joints
+                "{g_what}: topic {g_topic}: skipped {lacking} messages lacking joints {:?}",
+                t.gripper_joints
             ));
         }
         arm_raw.push((
             arm.clone(),
             ee,
-            Raw {
+            Some(Raw {
                 what: g_what,
-                topic: t.gripper.clone(),
+                topic: g_topic.clone(),
                 samples,
-            },
+            }),
         ));
     }
 
@@ -793,7 +807,7 @@ pub(crate) fn interpret(
                 .flat_map(|(_, e, g)| {
                     [
                         e.samples.first().map(|s| s.0),
-                        g.samples.first().map(|s| s.0),
+                        g.as_ref().and_then(|g| g.samples.first()).map(|s| s.0),
                     ]
                 })
                 .chain(
@@ -809,15 +823,24 @@ pub(crate) fn interpret(
         // franka_ros2's current_pose is in the arm's base frame: the episode's topic map
         // holds the base it was recorded with (identity for world-frame poses).
         let ee_track = cx.pose_track(ee, origin, &map.base(arm))?;
-        let (t, v) = cx.finish_raw(g, origin);
-        let gripper = ScalarTrack { t, v };
-        gripper
-            .validate(&g.what)
-            .map_err(|source| RecorderError::InvalidData {
-                path: path.to_path_buf(),
-                topic: g.topic.clone(),
-                source,
-            })?;
+        let gripper = match g {
+            Some(g) => {
+                let (t, v) = cx.finish_raw(g, origin);
+                let gripper = ScalarTrack { t, v };
+                gripper
+                    .validate(&g.what)
+                    .map_err(|source| RecorderError::InvalidData {
+                        path: path.to_path_buf(),
+                        topic: g.topic.clone(),
+                        source,
+                    })?;
+                gripper
+            }
+            None => ScalarTrack {
+                t: ee_track.t.clone(),
+                v: vec![NO_GRIPPER_OPENING; ee_track.t.len()],
+            },
+        };
         arms.insert(
             arm.clone(),
             ArmTrack {

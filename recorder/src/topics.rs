@@ -27,10 +27,16 @@ pub struct ArmTopics {
     /// End-effector pose (`geometry_msgs/msg/PoseStamped`): in the world, or in the arm's
     /// base frame read through [`TopicMap::bases`].
     pub ee_pose: String,
-    /// Gripper joint states (`sensor_msgs/msg/JointState`).
-    pub gripper: String,
+    /// Gripper joint states (`sensor_msgs/msg/JointState`). Absent for an arm without a
+    /// gripper (a tool on its flange): its demonstrations then have a constant gripper track
+    /// of [`crate::reader::NO_GRIPPER_OPENING`] (closed) at its pose's stamps, which the
+    /// trainer reads as a hand that never opens: no gripper events, closed jaws, and a policy
+    /// that commands that constant.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gripper: Option<String>,
     /// Finger joints whose positions add up to the opening (a Franka hand's two fingers each
-    /// move half the width).
+    /// move half the width); empty exactly when there is no gripper topic.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub gripper_joints: Vec<String>,
     /// Arm joint states (`sensor_msgs/msg/JointState`), recorded for review only.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -207,11 +213,16 @@ pub(crate) struct Role {
 impl TopicMap {
     /// Parses TOML and validates.
     pub fn from_toml_str(text: &str, path: &Path) -> Result<Self> {
-        let map: TopicMap = toml::from_str(text).map_err(|e| RecorderError::Config {
+        let config = |problem: String| RecorderError::Config {
             path: path.to_path_buf(),
-            problem: format!("topic map: {e}"),
+            problem: format!("topic map: {problem}"),
+        };
+        let map: TopicMap = toml::from_str(text).map_err(|e| config(e.to_string()))?;
+        // Named with the file: a map that parses but does not hold together is bad input too.
+        map.validate().map_err(|e| match e {
+            RecorderError::TopicMap(problem) => config(problem),
+            e => e,
         })?;
-        map.validate()?;
         Ok(map)
     }
 
@@ -263,16 +274,18 @@ impl TopicMap {
                     required: true,
                 },
             ));
-            out.push((
-                t.gripper.clone(),
-                Role {
-                    what: format!("arm {arm} gripper"),
-                    part: Part::Gripper { arm: arm.clone() },
-                    msg_type: MsgType::JointState,
-                    shareable: true,
-                    required: true,
-                },
-            ));
+            if let Some(g) = &t.gripper {
+                out.push((
+                    g.clone(),
+                    Role {
+                        what: format!("arm {arm} gripper"),
+                        part: Part::Gripper { arm: arm.clone() },
+                        msg_type: MsgType::JointState,
+                        shareable: true,
+                        required: true,
+                    },
+                ));
+            }
             if let Some(j) = &t.joint_states {
                 out.push((
                     j.clone(),
@@ -352,10 +365,21 @@ impl TopicMap {
             if arm.trim().is_empty() {
                 return bad("an arm has an empty name".into());
             }
-            if t.gripper_joints.is_empty() {
-                return bad(format!(
-                    "arm {arm}: gripper_joints is empty (list the finger joints)"
-                ));
+            match (&t.gripper, t.gripper_joints.is_empty()) {
+                (Some(_), true) => {
+                    return bad(format!(
+                        "arm {arm}: gripper_joints is empty (list the finger joints)"
+                    ));
+                }
+                (None, false) => {
+                    return bad(format!(
+                        "arm {arm}: gripper_joints {:?} without a gripper topic (name the \
+                         gripper's joint states topic, or drop gripper_joints for an arm \
+                         without a gripper)",
+                        t.gripper_joints
+                    ));
+                }
+                _ => {}
             }
         }
         for (name, src) in &self.objects {
@@ -643,7 +667,7 @@ impl Preset {
             let t = &self.arm;
             let topics = ArmTopics {
                 ee_pose: sub_arm(&t.ee_pose, arm),
-                gripper: sub_arm(&t.gripper, arm),
+                gripper: Some(sub_arm(&t.gripper, arm)),
                 gripper_joints: t.gripper_joints.iter().map(|j| sub_arm(j, arm)).collect(),
                 joint_states: t.joint_states.as_deref().map(|j| sub_arm(j, arm)),
             };
@@ -708,7 +732,7 @@ mod tests {
         let mut b =
             TopicMap::from_preset("franka-bimanual", &[], &["cup", "tray"]).expect("preset");
         if let Some(l) = b.arms.get_mut("left") {
-            l.gripper = "/elsewhere".into();
+            l.gripper = Some("/elsewhere".into());
         }
         let d = a.differences(&b);
         assert!(
@@ -736,8 +760,8 @@ mod tests {
             "/left/franka_robot_state_broadcaster/current_pose"
         );
         assert_eq!(
-            m.arms["right"].gripper,
-            "/right/franka_gripper/joint_states"
+            m.arms["right"].gripper.as_deref(),
+            Some("/right/franka_gripper/joint_states")
         );
         assert_eq!(
             m.arms["left"].gripper_joints,

@@ -630,12 +630,16 @@ pub fn write_demonstration_with_cameras(
                 Item::Pose(&t.ee_pose, to_base * p),
             ));
         }
-        for (x, v) in track.gripper.t.iter().zip(&track.gripper.v) {
-            items.push((
-                stamp_for(origin, *x),
-                items.len(),
-                Item::Joints(&t.gripper, &t.gripper_joints, *v),
-            ));
+        // An arm without a gripper topic has nothing to write: reading gives it the
+        // constant track again (`reader::NO_GRIPPER_OPENING`).
+        if let Some(g) = &t.gripper {
+            for (x, v) in track.gripper.t.iter().zip(&track.gripper.v) {
+                items.push((
+                    stamp_for(origin, *x),
+                    items.len(),
+                    Item::Joints(g, &t.gripper_joints, *v),
+                ));
+            }
         }
     }
     for (name, track) in &demo.frames {

@@ -52,7 +52,8 @@ fn record_add_reopen_and_load() {
         if i % 10 == 0 {
             for arm in ["left", "right"] {
                 let a = &topics.arms[arm];
-                w.write_joint_state(&a.gripper, ns as u64, ns, &a.gripper_joints, &[0.01, 0.01])
+                let g = a.gripper.as_deref().expect("the preset's gripper");
+                w.write_joint_state(g, ns as u64, ns, &a.gripper_joints, &[0.01, 0.01])
                     .expect("js");
             }
             w.write_pose(&topics.arms["right"].ee_pose, ns as u64, ns, p)

@@ -86,7 +86,7 @@ fn third_party_readers_decode_our_episodes() {
             json!({"type": "geometry_msgs/msg/PoseStamped", "count": ee.len(), "messages": ee}),
         );
         out.insert(
-            a.gripper.clone(),
+            a.gripper.clone().expect("gripper"),
             json!({"type": "sensor_msgs/msg/JointState", "count": g.len(), "messages": g}),
         );
     }
@@ -320,7 +320,7 @@ fn third_party_readers_decode_our_images() {
             .expect("pose");
         ee.push(pose_json(stamp, &p));
         w.write_joint_state(
-            &a.gripper,
+            a.gripper.as_deref().expect("gripper"),
             stamp as u64,
             stamp,
             &a.gripper_joints,
@@ -371,7 +371,11 @@ fn third_party_readers_decode_our_images() {
     let mut out = serde_json::Map::new();
     for (topic, ty, msgs) in [
         (a.ee_pose.as_str(), "geometry_msgs/msg/PoseStamped", ee),
-        (a.gripper.as_str(), "sensor_msgs/msg/JointState", g),
+        (
+            a.gripper.as_deref().expect("gripper"),
+            "sensor_msgs/msg/JointState",
+            g,
+        ),
         ("/scene/image_raw", "sensor_msgs/msg/Image", raw),
         (
             "/wrist/image_raw/compressed",

@@ -181,7 +181,7 @@ fn cyclonedds_publisher_at_1khz_for_10s_is_recorded_without_loss() {
     let mut lost_total = 0usize;
     for topic in [
         &topics.arms["arm"].ee_pose,
-        &topics.arms["arm"].gripper,
+        topics.arms["arm"].gripper.as_ref().expect("gripper"),
         topics.arms["arm"].joint_states.as_ref().expect("joints"),
     ] {
         let got: BTreeSet<i64> = stamps(&bytes, topic)

@@ -143,7 +143,7 @@ fn two_arms_at_1khz_for_3s_arrive_complete_and_exact() {
         if i % 10 == 0 {
             for arm in arms {
                 pubs.publish(
-                    &topics.arms[arm].gripper,
+                    topics.arms[arm].gripper.as_deref().expect("gripper"),
                     gripper(stamp, 0.08 - 1e-5 * i as f64),
                 )
                 .expect("publish gripper");
@@ -389,7 +389,7 @@ fn a_late_start_marker_cuts_by_stamps_from_the_preroll_and_bases_come_from_tf_st
                 pose: arm_pose(a, i),
             });
             pubs.publish(&t.ee_pose, m).expect("pose");
-            pubs.publish(&t.gripper, gripper(stamp, 0.08))
+            pubs.publish(t.gripper.as_deref().expect("gripper"), gripper(stamp, 0.08))
                 .expect("gripper");
         }
         pubs.publish(topics.objects["cup"].topic(), pose(stamp, arm_pose(1, i)))

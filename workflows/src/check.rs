@@ -234,9 +234,14 @@ pub fn late_topics(demo: &Demonstration, topics: &dynamac_recorder::TopicMap) ->
     for (arm, track) in &demo.arms {
         let t = topics.arms.get(arm);
         let ee = t.map_or_else(|| format!("arm {arm} pose"), |t| t.ee_pose.clone());
-        let grip = t.map_or_else(|| format!("arm {arm} gripper"), |t| t.gripper.clone());
         streams.push((ee, &track.ee.t));
-        streams.push((grip, &track.gripper.t));
+        // An arm without a gripper topic has no gripper stream to be late (its track is
+        // the constant the reader gives it at the pose's stamps).
+        match t.map(|t| t.gripper.as_ref()) {
+            Some(None) => {}
+            Some(Some(g)) => streams.push((g.clone(), &track.gripper.t)),
+            None => streams.push((format!("arm {arm} gripper"), &track.gripper.t)),
+        }
     }
     for (name, track) in &demo.frames {
         let topic = topics

@@ -272,10 +272,9 @@ fn stream_names(live: &LiveSim, dir: &DatasetDir) -> Vec<(String, String)> {
             format!("{arm} · end-effector pose"),
             a.map(|a| a.ee_pose.clone()).unwrap_or_default(),
         ));
-        out.push((
-            format!("{arm} · gripper"),
-            a.map(|a| a.gripper.clone()).unwrap_or_default(),
-        ));
+        if let Some(g) = a.map_or(Some(String::new()), |a| a.gripper.clone()) {
+            out.push((format!("{arm} · gripper"), g));
+        }
     }
     for name in w.frames().keys() {
         out.push((

@@ -358,7 +358,7 @@ mod tests {
             .and_then(|p| p.topic_map(&[], &names))
             .expect("preset");
         for t in map.arms.values_mut() {
-            t.joint_states = Some(t.gripper.clone());
+            t.joint_states = t.gripper.clone();
         }
         let mut h = bimanual(15.0);
         h.topics = heard(&map, 0, 15.0, None);

@@ -36,7 +36,7 @@ pub fn live_poses(topics: &TopicMap, latest: &BTreeMap<&str, &Payload>) -> LiveP
             // Through the arm's base: franka_ros2 publishes in the base frame.
             out.ee.insert(arm.clone(), topics.base(arm) * p);
         }
-        if let Some(Payload::Joints(j)) = latest.get(t.gripper.as_str()) {
+        if let Some(Payload::Joints(j)) = t.gripper.as_deref().and_then(|g| latest.get(g)) {
             let w: Option<f64> = t.gripper_joints.iter().map(|n| j.position_of(n)).sum();
             if let Some(w) = w.filter(|w| w.is_finite()) {
                 out.gripper.insert(arm.clone(), w);

@@ -187,15 +187,17 @@ impl Publisher<'_> {
             pose: RosPose::from_pose(ee),
         };
         self.send(&t.ee_pose, Payload::Pose(pose));
-        let n = t.gripper_joints.len().max(1) as f64;
-        self.send(
-            &t.gripper,
-            joints(
-                stamp,
-                t.gripper_joints.clone(),
-                vec![opening / n; t.gripper_joints.len()],
-            ),
-        );
+        if let Some(g) = &t.gripper {
+            let n = t.gripper_joints.len().max(1) as f64;
+            self.send(
+                g,
+                joints(
+                    stamp,
+                    t.gripper_joints.clone(),
+                    vec![opening / n; t.gripper_joints.len()],
+                ),
+            );
+        }
         if let Some(js) = &t.joint_states {
             self.send(
                 js,
