@@ -153,6 +153,10 @@ impl SimSession {
             outcomes: otx,
             speed: spec.speed,
         };
+        // The scene as it stands, before the first physics step: a window that asks at once
+        // sees the robot, not an empty snapshot (the Teleoperate test read the arm's pose
+        // three frames after connecting, before a loaded machine had run the thread).
+        worker.publish(&Clock::default());
         let handle = std::thread::Builder::new()
             .name("dynamac-sim-robot".into())
             .spawn(move || worker.run(rx))
