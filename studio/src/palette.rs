@@ -4,7 +4,8 @@
 //! colour (`left_ee@skill2` and `right_ee` in lift_tray), so the M curves could not be told
 //! apart. A review's frames are instead numbered (`world` first, the others by name) and
 //! take the palette's entries in turn; the palette's entries are at least
-//! [`MIN_DELTA_E`] apart in CIELAB and from the plots' red τ lines and cursor.
+//! [`MIN_DELTA_E`] apart in CIELAB and from the colours the plots keep for other things
+//! ([`TAU`], [`CURSOR`], [`BOUNDARY`]), and [`MIN_DELTA_E_TAU`] from the τ lines' red.
 
 use egui::Color32;
 
@@ -12,16 +13,32 @@ use egui::Color32;
 /// difference a person notices side by side; curves on a dark plot need far more).
 pub const MIN_DELTA_E: f32 = 25.0;
 
-/// Colours for frames on a dark background: grey for `world`, Okabe–Ito's seven
-/// colour-blind-safe colours, then eight chosen greedily to be as far as possible from all
-/// before them and from the plots' reds (a unit test checks the spread).
+/// How far every entry stays from the τ lines' red: a τ_M line runs across the M plot as
+/// the curves do, and Okabe–Ito's vermillion (ΔE 32 from it) read as the same line where a
+/// curve ran along τ_M (stack_wine's rack, store_bottle's `left_ee@skill0`).
+pub const MIN_DELTA_E_TAU: f32 = 40.0;
+
+/// The τ_M and τ_ω threshold lines (and their labels).
+pub const TAU: Color32 = Color32::from_rgb(220, 60, 60);
+/// The demo cursor on the timeline and the M plot: white, so it is told from the τ_M line
+/// (both were red).
+pub const CURSOR: Color32 = Color32::from_rgb(235, 235, 235);
+/// Skill boundaries on the M plot (dotted): a darker grey than `world`'s, which they
+/// shared.
+pub const BOUNDARY: Color32 = Color32::from_rgb(80, 80, 80);
+
+/// Colours for frames on a dark background: grey for `world`, six of Okabe–Ito's
+/// colour-blind-safe colours (its vermillion, too near the τ lines' red, gave way to a
+/// brown: a green there ran beside `right_ee`'s lime in store_bottle and read as one),
+/// then eight chosen greedily to be as far as possible from all before them and
+/// from the plots' own colours (a unit test checks the spread).
 pub const PALETTE: [Color32; 16] = [
     Color32::from_rgb(150, 150, 150),
     Color32::from_rgb(86, 180, 233),
     Color32::from_rgb(230, 159, 0),
     Color32::from_rgb(0, 158, 115),
     Color32::from_rgb(204, 121, 167),
-    Color32::from_rgb(213, 94, 0),
+    Color32::from_rgb(160, 100, 50),
     Color32::from_rgb(240, 228, 66),
     Color32::from_rgb(0, 114, 178),
     Color32::from_rgb(204, 0, 255),
@@ -34,12 +51,8 @@ pub const PALETTE: [Color32; 16] = [
     Color32::from_rgb(0, 255, 255),
 ];
 
-/// The colours the plots use for other things (the τ lines and the cursor), which no frame
-/// may look like.
-pub const RESERVED: [Color32; 2] = [
-    Color32::from_rgb(220, 60, 60),
-    Color32::from_rgb(255, 80, 80),
-];
+/// The colours the plots use for other things, which no frame may look like.
+pub const RESERVED: [Color32; 3] = [TAU, CURSOR, BOUNDARY];
 
 /// The colour of each frame of one review.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -132,13 +145,19 @@ mod tests {
     use super::*;
 
     #[test]
-    fn palette_entries_are_far_apart_and_from_the_reds() {
+    fn palette_entries_are_far_apart_and_from_the_plots_own_colours() {
         for (i, a) in PALETTE.iter().enumerate() {
             for b in &PALETTE[i + 1..] {
                 assert!(delta_e(*a, *b) >= MIN_DELTA_E, "{a:?} vs {b:?}");
             }
             for r in RESERVED {
-                assert!(delta_e(*a, r) >= MIN_DELTA_E, "{a:?} vs the red {r:?}");
+                assert!(delta_e(*a, r) >= MIN_DELTA_E, "{a:?} vs the plots' {r:?}");
+            }
+            assert!(delta_e(*a, TAU) >= MIN_DELTA_E_TAU, "{a:?} vs the τ red");
+        }
+        for (i, a) in RESERVED.iter().enumerate() {
+            for b in &RESERVED[i + 1..] {
+                assert!(delta_e(*a, *b) >= MIN_DELTA_E, "{a:?} vs {b:?}");
             }
         }
     }

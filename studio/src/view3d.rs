@@ -191,13 +191,6 @@ pub fn show(
         );
     }
     triad(&painter, cam, rect, &Pose::identity(), 0.15, 2.0);
-    painter.text(
-        cam.project(rect, &Point3::origin()) + Vec2::new(4.0, 4.0),
-        egui::Align2::LEFT_TOP,
-        "world",
-        egui::FontId::proportional(11.0),
-        ui.visuals().weak_text_color(),
-    );
     for (path, color) in &scene.paths {
         let pts: Vec<Pos2> = path.iter().map(|p| cam.project(rect, p)).collect();
         painter.add(egui::Shape::line(
@@ -209,6 +202,12 @@ pub fn show(
     // Labels are placed after every shape, each clear of those before it: a tray held by
     // both hands had its name printed over the grippers' (lift_tray).
     let mut labels = Labels::default();
+    labels.add(
+        cam.project(rect, &Point3::origin()) + Vec2::new(4.0, 4.0),
+        egui::Align2::LEFT_TOP,
+        "world".into(),
+        ui.visuals().weak_text_color(),
+    );
     for (name, pose) in &scene.frames {
         triad(&painter, cam, rect, pose, 0.06, 2.0);
         labels.add(
@@ -247,11 +246,12 @@ pub fn show(
             Color32::from_rgb(240, 180, 40),
         );
     }
-    labels.paint(&painter);
+    labels.paint(&painter, ui.visuals().extreme_bg_color);
     response
 }
 
-/// Text labels of the 3D view, painted so that none covers another.
+/// Text labels of the 3D view, painted so that none covers another, each on a plate of the
+/// view's background so the lines under it (a gripper's axes, a path) do not cross the text.
 #[derive(Default)]
 struct Labels {
     items: Vec<(Pos2, egui::Align2, String, Color32)>,
@@ -264,7 +264,7 @@ impl Labels {
 
     /// Paints each label where it was asked for, or moved down, a line at a time, until it
     /// clears every label already painted (at most eight lines).
-    fn paint(self, painter: &egui::Painter) {
+    fn paint(self, painter: &egui::Painter, background: Color32) {
         let mut placed: Vec<Rect> = Vec::new();
         for (at, align, text, color) in self.items {
             let galley = painter.layout_no_wrap(text, egui::FontId::proportional(12.0), color);
@@ -276,6 +276,7 @@ impl Labels {
                 }
             }
             placed.push(r);
+            painter.rect_filled(r.expand(1.0), 2.0, background.gamma_multiply(0.85));
             painter.galley(r.min, galley, color);
         }
     }

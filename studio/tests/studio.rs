@@ -577,6 +577,17 @@ fn check_review_labels(h: &mut Harness<'_, Studio>, width: f32) -> usize {
             h.run_steps(3);
             let labels = &h.state().review.labels;
             let window = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(width, 900.0));
+            // Nothing is written over the curves: the legend sits beside the plot (egui_plot's
+            // own covered the last skill's curves), the link names above it.
+            let plot = h.state().review.m_frame.expect("the M plot was drawn");
+            for l in labels.iter() {
+                assert!(
+                    !l.rect.shrink(0.5).intersects(plot),
+                    "{width} px, arm {arm} skill {skill}: {:?} at {:?} lies on the M plot {plot:?}",
+                    l.text,
+                    l.rect
+                );
+            }
             assert!(
                 !labels.is_empty(),
                 "arm {arm} skill {skill}: no labels drawn"

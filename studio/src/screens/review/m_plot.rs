@@ -1,5 +1,6 @@
 //! The M plot: `M_t` of every frame of the shown arm's skills on a log axis, the τ_M line,
-//! linked skills shaded, and the "… linked" names in lanes above the plot.
+//! linked skills shaded, the "… linked" names in lanes above the plot, and the legend in a
+//! column beside it (`legend`).
 //!
 //! egui_plot writes a span's name inside the span, so two frames linked in one skill (tray
 //! and right_ee in lift_tray) printed their names over each other. The spans are drawn
@@ -7,12 +8,14 @@
 //! span's start, in lanes that never overlap.
 
 use egui::{Color32, FontId, Pos2, Rect, Sense, Vec2};
-use egui_plot::{HLine, Legend, Line, LineStyle, Plot, PlotPoints, PlotTransform, Span, VLine};
+use egui_plot::{HLine, Line, LineStyle, Plot, PlotPoints, PlotTransform, Span, VLine};
 
+use super::legend;
 use super::{CURVE_POINTS, ReviewState};
 use crate::context::Settings;
 use crate::decimate;
 use crate::labels::{self, Drawn};
+use crate::palette;
 
 /// Height of one lane of link names, points.
 const LANE_H: f32 = 16.0;
@@ -20,6 +23,10 @@ const LANE_H: f32 = 16.0;
 const LABEL_FONT: f32 = 12.0;
 /// The plot's smallest height, points.
 const MIN_PLOT_H: f32 = 120.0;
+/// The plot's smallest width, points.
+const MIN_PLOT_W: f32 = 200.0;
+/// The most of the width the legend may take (longer names are elided).
+const MAX_LEGEND_SHARE: f32 = 0.3;
 
 /// A linked skill of one frame, in the shown demo's time.
 struct LinkSpan {
@@ -58,14 +65,15 @@ impl ReviewState {
             })
             .collect();
         let duration = arm.demos.get(demo).map_or(1.0, |d| d.duration_s);
-        let width = ui.available_width();
+        let entries = legend::entries(palette, arm);
+        let full_width = ui.available_width();
         // The plot's x axis is known once it is shown: the lanes come from the previous
         // frame's axis (or, at first, the demo across the whole width); a change of lanes
         // asks for one more frame.
         let guess = self.m_transform.unwrap_or_else(|| {
             let left = ui.cursor().left();
             PlotTransform::new(
-                Rect::from_min_size(Pos2::new(left, 0.0), Vec2::new(width, 100.0)),
+                Rect::from_min_size(Pos2::new(left, 0.0), Vec2::new(full_width, 100.0)),
                 egui_plot::PlotBounds::from_min_max([0.0, 0.0], [duration.max(1e-3), 1.0]),
                 egui::Vec2b::FALSE,
             )
@@ -75,79 +83,102 @@ impl ReviewState {
             v.iter().map(|x| x.2.lane + 1).max().unwrap_or(0)
         };
         let n_lanes = lanes_of(&lay_out(ui, &links, &guess, &font));
-        let (strip, _) =
-            ui.allocate_exact_size(Vec2::new(width, n_lanes as f32 * LANE_H), Sense::hover());
+        let (strip, _) = ui.allocate_exact_size(
+            Vec2::new(full_width, n_lanes as f32 * LANE_H),
+            Sense::hover(),
+        );
         let plot_h = (height - strip.height()).max(MIN_PLOT_H);
-        let resp = Plot::new(("m-curves", self.arm))
-            .height(plot_h)
-            .legend(Legend::default())
-            .x_axis_label(format!("time in {episode} (s)"))
-            .y_axis_label("M_t (m, log scale)")
-            .y_grid_spacer(egui_plot::uniform_grid_spacer(|_| [0.5, 1.0, 2.0]))
-            .y_axis_formatter(|m, _| {
-                if (m.value - m.value.round()).abs() < 1e-9 {
-                    format!("{}", 10f64.powi(m.value.round() as i32))
-                } else {
-                    String::new()
-                }
+        let legend_w = legend::width(ui, &entries, plot_h, full_width * MAX_LEGEND_SHARE);
+        let plot_w = (full_width - legend_w - ui.spacing().item_spacing.x).max(MIN_PLOT_W);
+        let hidden = &self.hidden;
+        let (resp, legend_rect) = ui
+            .horizontal_top(|ui| {
+                let resp = Plot::new(("m-curves", self.arm))
+                    .width(plot_w)
+                    .height(plot_h)
+                    .x_axis_label(format!("time in {episode} (s)"))
+                    .y_axis_label("M_t (m, log scale)")
+                    .y_grid_spacer(egui_plot::uniform_grid_spacer(|_| [0.5, 1.0, 2.0]))
+                    .y_axis_formatter(|m, _| {
+                        if (m.value - m.value.round()).abs() < 1e-9 {
+                            format!("{}", 10f64.powi(m.value.round() as i32))
+                        } else {
+                            String::new()
+                        }
+                    })
+                    .label_formatter(|hover| {
+                        let (name, p) = match hover {
+                            egui_plot::HoverPosition::NearDataPoint {
+                                plot_name,
+                                position,
+                                ..
+                            } => (*plot_name, *position),
+                            egui_plot::HoverPosition::Elsewhere { position } => ("", *position),
+                        };
+                        Some(format!(
+                            "{name}\nt = {:.2} s\nM = {:.4}",
+                            p.x,
+                            10f64.powf(p.y)
+                        ))
+                    })
+                    .allow_scroll(false)
+                    .show(ui, |plot| {
+                        for sk in &arm.skills {
+                            let (a, b) = sk.spans.get(demo).copied().unwrap_or((0.0, 0.0));
+                            for f in &sk.frames {
+                                let color = palette.color(&f.name);
+                                if f.linked() {
+                                    // Unnamed: its name goes in the lanes above the plot.
+                                    plot.span(
+                                        Span::new("", a..=b)
+                                            .fill(color.gamma_multiply(0.12))
+                                            .border_width(0.0),
+                                    );
+                                }
+                                if hidden.contains(&f.name) {
+                                    continue;
+                                }
+                                let pts: Vec<[f64; 2]> = f
+                                    .m_curve
+                                    .iter()
+                                    .enumerate()
+                                    .map(|(s, m)| [sk.time_of(demo, s), m.max(1e-6).log10()])
+                                    .collect();
+                                let pts = decimate::min_max(&pts, CURVE_POINTS);
+                                let mut line =
+                                    Line::new(f.name.clone(), PlotPoints::new(pts)).color(color);
+                                if f.linked() {
+                                    line = line.style(LineStyle::dashed_loose());
+                                }
+                                if f.selected() {
+                                    line = line.width(2.5);
+                                }
+                                plot.line(line);
+                            }
+                            if sk.index > 0 {
+                                plot.vline(
+                                    VLine::new("skill boundary", a)
+                                        .color(palette::BOUNDARY)
+                                        .style(LineStyle::dotted_dense()),
+                                );
+                            }
+                        }
+                        plot.hline(HLine::new("τ_M", log_tau).color(palette::TAU));
+                        plot.vline(VLine::new("cursor", cursor).color(palette::CURSOR));
+                        plot.pointer_coordinate()
+                    });
+                let (legend_rect, _) =
+                    ui.allocate_exact_size(Vec2::new(legend_w, plot_h), Sense::hover());
+                (resp, legend_rect)
             })
-            .label_formatter(|hover| {
-                let (name, p) = match hover {
-                    egui_plot::HoverPosition::NearDataPoint {
-                        plot_name,
-                        position,
-                        ..
-                    } => (*plot_name, *position),
-                    egui_plot::HoverPosition::Elsewhere { position } => ("", *position),
-                };
-                Some(format!(
-                    "{name}\nt = {:.2} s\nM = {:.4}",
-                    p.x,
-                    10f64.powf(p.y)
-                ))
-            })
-            .allow_scroll(false)
-            .show(ui, |plot| {
-                for sk in &arm.skills {
-                    let (a, b) = sk.spans.get(demo).copied().unwrap_or((0.0, 0.0));
-                    for f in &sk.frames {
-                        let color = palette.color(&f.name);
-                        if f.linked() {
-                            // Unnamed: its name goes in the lanes above the plot.
-                            plot.span(
-                                Span::new("", a..=b)
-                                    .fill(color.gamma_multiply(0.12))
-                                    .border_width(0.0),
-                            );
-                        }
-                        let pts: Vec<[f64; 2]> = f
-                            .m_curve
-                            .iter()
-                            .enumerate()
-                            .map(|(s, m)| [sk.time_of(demo, s), m.max(1e-6).log10()])
-                            .collect();
-                        let pts = decimate::min_max(&pts, CURVE_POINTS);
-                        let mut line = Line::new(f.name.clone(), PlotPoints::new(pts)).color(color);
-                        if f.linked() {
-                            line = line.style(LineStyle::dashed_loose());
-                        }
-                        if f.selected() {
-                            line = line.width(2.5);
-                        }
-                        plot.line(line);
-                    }
-                    if sk.index > 0 {
-                        plot.vline(
-                            VLine::new("skill boundary", a)
-                                .color(Color32::from_gray(120))
-                                .style(LineStyle::dotted_dense()),
-                        );
-                    }
-                }
-                plot.hline(HLine::new("τ_M", log_tau).color(Color32::from_rgb(220, 60, 60)));
-                plot.vline(VLine::new("cursor", cursor).color(Color32::from_rgb(255, 80, 80)));
-                plot.pointer_coordinate()
-            });
+            .inner;
+        legend::show(
+            ui,
+            legend_rect,
+            &entries,
+            &mut self.hidden,
+            &mut self.labels,
+        );
         let placed = lay_out(ui, &links, &resp.transform, &font);
         if lanes_of(&placed) != n_lanes {
             ui.ctx().request_repaint();
@@ -171,6 +202,7 @@ impl ReviewState {
             painter.galley(min, galley, link.color);
             self.labels.push(Drawn::new(text.clone(), min, size, area));
         }
+        self.m_frame = Some(frame);
         self.m_transform = Some(resp.transform);
         if resp.response.clicked()
             && let Some(p) = resp.inner

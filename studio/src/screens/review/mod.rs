@@ -4,13 +4,14 @@
 //! menu per frame to force or suppress a link or to pin or exclude it, and one demo cursor
 //! moved by a scrubber through every plot and the 3D view.
 //!
-//! The parts are submodules: `timeline` (skills per demo, boundaries to drag), `m_plot`,
-//! `omega` (the ω chart), `scene` (the 3D view), `camera` (camera frames), `settings` (the
-//! left panel: sliders and the frames' decisions).
+//! The parts are submodules: `timeline` (skills per demo, boundaries to drag), `m_plot`
+//! with its `legend`, `omega` (the ω chart), `scene` (the 3D view), `camera` (camera
+//! frames), `settings` (the left panel: sliders and the frames' decisions).
 //!
 //! Every recompute is `Reviewer::review` on a background thread; the reviewer keeps the
 //! streams whose local poses did not change, so a slider move refits almost nothing.
 
+use std::collections::BTreeSet;
 use std::sync::Arc;
 
 use dynamac_annotator::annotations::Editor;
@@ -29,6 +30,7 @@ use crate::screens::Screen;
 use crate::view3d::{self, Camera};
 
 mod camera;
+mod legend;
 mod m_plot;
 mod omega;
 mod scene;
@@ -70,6 +72,11 @@ pub struct ReviewState {
     /// The text labels the last frame drew in the M plot's lanes and the ω chart, with the
     /// area each had to stay in: tests check that none overlaps or is clipped.
     pub labels: Vec<Drawn>,
+    /// Frames whose M curve the legend hid (a click on its entry).
+    pub hidden: BTreeSet<String>,
+    /// Where the last frame drew the M plot's curves: no label (the legend's included) may
+    /// lie on it.
+    pub m_frame: Option<egui::Rect>,
     m_transform: Option<egui_plot::PlotTransform>,
     texture: Option<camera::Shown>,
     reviewer: Arc<Reviewer>,
@@ -91,6 +98,8 @@ impl Default for ReviewState {
             pictures_job: None,
             palette: FramePalette::default(),
             labels: Vec::new(),
+            hidden: BTreeSet::new(),
+            m_frame: None,
             m_transform: None,
             texture: None,
             reviewer: Arc::new(Reviewer::new()),

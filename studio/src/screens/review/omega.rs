@@ -46,7 +46,7 @@ impl ReviewState {
         let inner = rect.shrink(6.0);
         let text = ui.visuals().text_color();
         let weak = ui.visuals().weak_text_color();
-        let red = Color32::from_rgb(220, 60, 60);
+        let red = crate::palette::TAU;
         let mut drawn: Vec<Drawn> = Vec::new();
         let width_of = |s: &str, font: &FontId| {
             painter
@@ -126,15 +126,21 @@ impl ReviewState {
                 painter.rect_stroke(bar, 2.0, Stroke::new(1.0, c), egui::StrokeKind::Inside);
             }
             let value = format!("{:.2}", f.omega);
-            let value_h = painter
+            let value_size = painter
                 .layout_no_wrap(value.clone(), small.clone(), weak)
-                .size()
-                .y;
+                .size();
+            // After the bar, and after the τ_ω line when the text would sit on it (an ω
+            // just below τ_ω printed "0.04" across the line).
+            let mut value_x = bar.right() + 3.0;
+            let xt = x_of(tau);
+            if value_x - 1.5 <= xt && xt <= value_x + value_size.x + 1.5 {
+                value_x = xt + 3.0;
+            }
             put(
                 value,
                 &small,
                 weak,
-                Pos2::new(bar.right() + 3.0, row.center().y - value_h * 0.5),
+                Pos2::new(value_x, row.center().y - value_size.y * 0.5),
             );
             let label = format!("ω of {}: {:.2}, {}", f.name, f.omega, f.decision);
             let mut hover = format!("{}: ω {:.2} · {:#}", f.name, f.omega, f.decision);

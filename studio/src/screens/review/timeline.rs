@@ -127,7 +127,7 @@ impl ReviewState {
                         Pos2::new(x, row.top() - 2.0),
                         Pos2::new(x, row.bottom() + 2.0),
                     ],
-                    Stroke::new(1.5, Color32::from_rgb(255, 80, 80)),
+                    Stroke::new(1.5, crate::palette::CURSOR),
                 );
             }
         }
