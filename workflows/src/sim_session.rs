@@ -153,6 +153,10 @@ impl SimSession {
             outcomes: otx,
             speed: spec.speed,
         };
+        // The scene as it stands, before the first physics step: a window that asks at once
+        // sees the robot, not an empty snapshot (the Teleoperate test read the arm's pose
+        // three frames after connecting, before a loaded machine had run the thread).
+        worker.publish(&Clock::default());
         let handle = std::thread::Builder::new()
             .name("dynamac-sim-robot".into())
             .spawn(move || worker.run(rx))
@@ -272,10 +276,9 @@ fn stream_names(live: &LiveSim, dir: &DatasetDir) -> Vec<(String, String)> {
             format!("{arm} · end-effector pose"),
             a.map(|a| a.ee_pose.clone()).unwrap_or_default(),
         ));
-        out.push((
-            format!("{arm} · gripper"),
-            a.map(|a| a.gripper.clone()).unwrap_or_default(),
-        ));
+        if let Some(g) = a.map_or(Some(String::new()), |a| a.gripper.clone()) {
+            out.push((format!("{arm} · gripper"), g));
+        }
     }
     for name in w.frames().keys() {
         out.push((
