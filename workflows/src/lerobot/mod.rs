@@ -526,7 +526,7 @@ fn write_json(path: &Path, v: &Value) -> Result<()> {
         problem: e.to_string(),
     })?;
     // Inside the staging folder, which is renamed into place whole: a plain write and a
-    // sync (`write_atomic`'s temp file would leave it readable by its owner only).
+    // sync are enough.
     let write = || -> std::io::Result<()> {
         let mut f = std::fs::File::create(path)?;
         std::io::Write::write_all(&mut f, text.as_bytes())?;
