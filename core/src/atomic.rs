@@ -150,27 +150,26 @@ fn sync_folder(folder: &Path) -> std::io::Result<()> {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     #[cfg(unix)]
     #[test]
-    fn a_new_file_is_readable_by_others_and_a_replaced_one_keeps_its_mode() {
+    fn a_new_file_gets_a_new_files_usual_mode_and_a_replaced_one_keeps_its_own() {
         use std::os::unix::fs::PermissionsExt;
         let dir = tempfile::tempdir().expect("tmp");
+        let mode_of =
+            |p: &std::path::Path| std::fs::metadata(p).expect("meta").permissions().mode() & 0o777;
+        // What any program's new file gets here (0666 less this process's umask).
+        let plain = dir.path().join("plain");
+        std::fs::write(&plain, b"x").expect("plain write");
         let p = dir.path().join("model.json");
         super::write_atomic(&p, b"one").expect("write");
-        let mode = std::fs::metadata(&p).expect("meta").permissions().mode() & 0o777;
-        assert_eq!(
-            mode & 0o044,
-            0o044,
-            "new file {mode:o} is not readable by group and others"
-        );
+        assert_eq!(mode_of(&p), mode_of(&plain), "not a new file's usual mode");
         std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o640)).expect("chmod");
         super::write_atomic(&p, b"two").expect("replace");
-        let mode = std::fs::metadata(&p).expect("meta").permissions().mode() & 0o777;
-        assert_eq!(mode, 0o640);
+        assert_eq!(mode_of(&p), 0o640);
         assert_eq!(std::fs::read(&p).expect("read"), b"two");
     }
-
-    use super::*;
 
     #[test]
     fn replaces_the_file_and_leaves_no_temporary_behind() {
