@@ -63,6 +63,9 @@ class Cell:
     wall_s: float = 0.0
     #: Restarts of deploy and the twin after a lost DDS link (see serve_cell).
     restarts: int = 0
+    #: Set when the cell lost its link again after its last restart: it holds only the
+    #: episodes judged by then, and the bench reports it and fails at its end.
+    given_up: bool = False
 
     @property
     def rate(self) -> float:
@@ -203,8 +206,10 @@ def serve_cell(r: Runner, cell: Cell, model: Path, episodes: int, seed: int,
     the start or after thousands of periods, and is not traced yet; see docs/twin.md), both
     are restarted with fresh participants and serve the episodes not yet judged, the
     interrupted one again from its start (episode k is the same scene whichever run serves
-    it). The restarts are counted on the cell and in results.md; a cell still without a
-    link after LINK_RETRIES restarts fails the bench."""
+    it). The restarts are counted on the cell and in results.md. A cell that loses its link
+    again after LINK_RETRIES restarts is given up with the episodes judged so far: the other
+    cells go on (one flaky link stopped a whole 25-episode run of the paper's table), and
+    the bench fails at its end naming it. Any other failure stops the bench at once."""
     t0 = time.monotonic()
     while True:
         tag = f"{cell.task}-{cell.method}-{cell.condition}"
@@ -241,7 +246,13 @@ def serve_cell(r: Runner, cell: Cell, model: Path, episodes: int, seed: int,
         if p.returncode == 0:
             break
         lost = "deploy stopped answering" in text
-        if not lost or cell.restarts >= LINK_RETRIES:
+        if lost and cell.restarts >= LINK_RETRIES:
+            cell.given_up = True
+            print(f"{cell.method:>14} {cell.task:>13} {cell.condition:>19}: the DDS link was "
+                  f"lost again after {cell.restarts} restarts; given up with "
+                  f"{cell.episodes} of {episodes} episodes judged", flush=True)
+            break
+        if not lost:
             log = r.logs / f"{tag}-deploy.log"
             tail = log.read_text(errors="replace").splitlines()[-6:] if log.exists() else []
             raise SystemExit(f"{name} failed ({p.returncode}); last lines of "
@@ -302,7 +313,8 @@ def markdown(cells: list[Cell], meta: dict) -> str:
         out.append(f"| {c.method} | {c.task} | {c.condition} | {'yes' if c.paper else ''} | "
                    f"{c.successes}/{c.episodes} | {c.rate:.2f} [{lo:.2f}, {hi:.2f}] | "
                    f"{reasons} | {c.wall_s:.0f} s"
-                   f"{f' ({c.restarts} link restarts)' if c.restarts else ''} |")
+                   f"{f' ({c.restarts} link restarts)' if c.restarts else ''}"
+                   f"{'; **given up**: the link was lost again' if c.given_up else ''} |")
     out += ["", "Times (wall, this machine): " + json.dumps(meta["times"])]
     return "\n".join(out) + "\n"
 
@@ -390,6 +402,13 @@ def cmd_bench(a) -> int:
     write_results(cells, out, _meta(a, times, t_all))
     print(f"wrote {out / 'results.csv'} and {out / 'results.md'} "
           f"({time.monotonic() - t_all:.0f} s)")
+    given_up = [c for c in cells if c.given_up]
+    if given_up:
+        print("given up (DDS link lost after every restart; only the episodes judged by then "
+              "are counted): " + ", ".join(f"{c.method} {c.task} {c.condition} "
+                                          f"({c.episodes} of {a.episodes})" for c in given_up),
+              file=sys.stderr)
+        return 1
     return 0
 
 

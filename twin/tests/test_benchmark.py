@@ -63,6 +63,30 @@ def test_a_lost_link_restarts_the_cell_and_serves_the_remaining_episodes(tmp_pat
     assert "--first-episode 1" in served and "--episodes 4" in served
 
 
+def test_a_cell_that_keeps_losing_its_link_is_given_up_with_what_it_judged(tmp_path):
+    """After LINK_RETRIES restarts a cell that loses its link again is given up, keeping
+    its judged episodes, rather than stopping every other cell of the bench."""
+    from dynamac_twin import benchmark
+    from dynamac_twin.benchmark import LINK_RETRIES, markdown, serve_cell
+    f = _FakeRunner(tmp_path)
+    # A twin that judges one episode and loses its link, every time.
+    f.script.write_text(
+        "import sys\n"
+        "a = sys.argv[1:]\n"
+        "first = int(a[a.index('--first-episode') + 1])\n"
+        "print(f'episode {first}: success (1.0 s)')\n"
+        "print('twin: deploy stopped answering; giving up', file=sys.stderr)\n"
+        "sys.exit(2)\n")
+    cell = serve_cell(f.r, Cell("dynamac", "handover", "static"), tmp_path / "m.json", 25, 0,
+                      tmp_path / "s.toml")
+    assert cell.given_up and cell.restarts == LINK_RETRIES
+    assert (cell.episodes, cell.successes) == (LINK_RETRIES + 1, LINK_RETRIES + 1)
+    md = markdown([cell], {"base": "midigap", "seed": 0, "episodes": 25, "demos": 5,
+                           "command": "x", "times": {}})
+    assert "**given up**" in md
+    assert benchmark.Cell("a", "b", "c").given_up is False
+
+
 def test_the_default_tasks_are_the_papers_four_each_once():
     """The default once listed a task per paper cell (HandOver four times, StoreItem twice),
     so a default run taught and served them again and again."""
