@@ -122,6 +122,16 @@ fn the_demo_model_deployed_over_ros2_solves_static_and_teleport_scenes() {
         if let Some(l) = deploy.lines().rev().find(|l| !l.trim().is_empty()) {
             eprintln!("{l}");
         }
+        // What deploy warned about (stale or jumping inputs, a lost link), for tracing the
+        // runs where it stops commanding mid-run (issue 20): the first 30 such lines.
+        let warned: Vec<&str> = deploy
+            .lines()
+            .filter(|l| l.contains("WARN") || l.contains("ERROR") || l.contains("stale"))
+            .take(30)
+            .collect();
+        if !warned.is_empty() {
+            eprintln!("-- deploy warnings:\n{}", warned.join("\n"));
+        }
     }
     let k_static = successes(&static_run.0);
     let k_teleport = successes(&teleport_run.0);
