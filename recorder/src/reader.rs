@@ -218,13 +218,7 @@ fn joint_tracks(
             if track.names.is_empty() {
                 track.names = js.name.clone();
             }
-            let stamp = js.header.stamp.as_nanos();
-            let stamp = if stamp == 0 {
-                i64::try_from(m.log_time).unwrap_or(i64::MAX)
-            } else {
-                stamp
-            };
-            let t_s = stamp.saturating_sub(origin) as f64 * 1e-9;
+            let t_s = seconds_since(origin, js.header.stamp.as_nanos(), m.log_time);
             let pos: Option<Vec<f64>> = track.names.iter().map(|n| js.position_of(n)).collect();
             match pos {
                 Some(p) if track.t.last().is_none_or(|last| t_s > *last) => {
@@ -250,6 +244,17 @@ fn unread(path: &Path) -> RecorderError {
         path: path.to_path_buf(),
         problem: "the file's messages could not be read in one pass".to_string(),
     }
+}
+
+/// A message's time on the episode's axis, seconds from `origin`: its header stamp, or its
+/// log time when the stamp is zero (a publisher that does not stamp).
+fn seconds_since(origin: i64, stamp_ns: i64, log_time: u64) -> f64 {
+    let stamp = if stamp_ns == 0 {
+        i64::try_from(log_time).unwrap_or(i64::MAX)
+    } else {
+        stamp_ns
+    };
+    stamp.saturating_sub(origin) as f64 * 1e-9
 }
 
 fn camera_frames(
@@ -291,14 +296,9 @@ fn camera_frames(
                 (i.header.stamp.as_nanos(), CameraImage::Compressed(i))
             }
         };
-        let stamp = if stamp == 0 {
-            i64::try_from(m.log_time).unwrap_or(i64::MAX)
-        } else {
-            stamp
-        };
         out.push(CameraFrame {
             camera: (*name).clone(),
-            t: stamp.saturating_sub(origin) as f64 * 1e-9,
+            t: seconds_since(origin, stamp, m.log_time),
             image,
         });
     }

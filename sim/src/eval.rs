@@ -283,19 +283,10 @@ impl SteppedEpisode {
         if self.result.is_some() {
             return self.result.as_ref();
         }
-        let task = self.task.as_ref();
-        let solved =
-            self.step.is_multiple_of(crate::world::CONTROL_EVERY) && task.success(&self.world);
-        if solved || self.step >= self.max_steps {
-            self.result = Some(crate::episode::outcome(
-                task,
-                &self.world,
-                self.step,
-                self.max_steps,
-                None,
-            ));
+        if self.end_if_due() {
             return self.result.as_ref();
         }
+        let task = self.task.as_ref();
         self.dynamics.apply(&mut self.world);
         self.world.step();
         self.step += 1;
@@ -315,6 +306,24 @@ impl SteppedEpisode {
     pub fn result(&self) -> Option<&EpisodeResult> {
         self.result.as_ref()
     }
+
+    /// Ends the episode, as [`run_episode`]'s loop does before a physics step, when it is
+    /// solved at a control step or has reached its time limit; whether it ended.
+    fn end_if_due(&mut self) -> bool {
+        let task = self.task.as_ref();
+        let solved =
+            self.step.is_multiple_of(crate::world::CONTROL_EVERY) && task.success(&self.world);
+        if solved || self.step >= self.max_steps {
+            self.result = Some(crate::episode::outcome(
+                task,
+                &self.world,
+                self.step,
+                self.max_steps,
+                None,
+            ));
+        }
+        self.result.is_some()
+    }
 }
 
 /// One evaluation episode stepped one control period at a time by a policy that lives
@@ -322,107 +331,55 @@ impl SteppedEpisode {
 /// turned inside out: the same scene for the same seed, the same physics between commands,
 /// success checked at the same control steps, failures and the time limit the same, so its
 /// results equal [`run_episode`]'s for the same commands.
+#[derive(Debug)]
 pub struct ControlledEpisode {
-    task: Box<dyn Task>,
-    world: crate::world::World,
-    dynamics: Dynamics,
-    step: usize,
-    max_steps: usize,
-    result: Option<EpisodeResult>,
-}
-
-impl std::fmt::Debug for ControlledEpisode {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ControlledEpisode")
-            .field("task", &self.task.name())
-            .field("step", &self.step)
-            .field("result", &self.result)
-            .finish_non_exhaustive()
-    }
+    inner: SteppedEpisode,
 }
 
 impl ControlledEpisode {
     /// The scene of `task` under `condition` for episode seed `seed` (see [`episode_seed`]),
     /// at its first control step.
     pub fn new(task: Box<dyn Task>, condition: Condition, seed: u64) -> Result<Self, SimError> {
-        let (world, dynamics) = setup(task.as_ref(), condition, seed)?;
-        let max_steps = (task.time_limit() / crate::world::DT).round() as usize;
-        let mut e = Self {
-            task,
-            world,
-            dynamics,
-            step: 0,
-            max_steps,
-            result: None,
-        };
-        e.at_control_step();
-        Ok(e)
-    }
-
-    /// The task.
-    pub fn task(&self) -> &dyn Task {
-        self.task.as_ref()
+        let mut inner = SteppedEpisode::new(task, condition, seed)?;
+        inner.end_if_due();
+        Ok(Self { inner })
     }
 
     /// What the policy sees now.
     pub fn observe(&self) -> Observation {
-        self.world.observe()
+        self.inner.observe()
     }
 
     /// Physics steps simulated so far.
     pub fn steps(&self) -> usize {
-        self.step
+        self.inner.steps()
     }
 
     /// The result, once the episode is over.
     pub fn result(&self) -> Option<&EpisodeResult> {
-        self.result.as_ref()
-    }
-
-    fn end(&mut self, failure: Option<String>) {
-        self.result = Some(crate::episode::outcome(
-            self.task.as_ref(),
-            &self.world,
-            self.step,
-            self.max_steps,
-            failure,
-        ));
-    }
-
-    /// At a control step, as [`run_episode`]'s loop: success ends the episode before the
-    /// policy acts, and at the time limit it ends after the policy's (then unused) act.
-    fn at_control_step(&mut self) {
-        if self.task.success(&self.world) || self.step >= self.max_steps {
-            self.end(None);
-        }
+        self.inner.result()
     }
 
     /// Applies the policy's command for this control period (arms it does not name keep
-    /// theirs) and simulates up to the next control step; the result once the episode is
-    /// over (then commands change nothing).
+    /// theirs) and simulates up to the next control step, where a solved episode ends before
+    /// the policy acts again; the result once the episode is over (then commands change
+    /// nothing).
     pub fn act(&mut self, cmd: &Command) -> Option<&EpisodeResult> {
-        if self.result.is_some() {
-            return self.result.as_ref();
+        if self.inner.result().is_some() {
+            return self.inner.result();
         }
-        self.world.command(cmd);
-        loop {
-            if self.step >= self.max_steps {
-                self.end(None);
-                break;
-            }
-            self.dynamics.apply(&mut self.world);
-            self.world.step();
-            self.step += 1;
-            if let Some(f) = self.task.failure(&self.world) {
-                self.end(Some(f));
-                break;
-            }
-            if self.step.is_multiple_of(crate::world::CONTROL_EVERY) {
-                self.at_control_step();
+        self.inner.command(cmd);
+        while self.inner.step().is_none() {
+            if self
+                .inner
+                .steps()
+                .is_multiple_of(crate::world::CONTROL_EVERY)
+            {
+                self.inner.end_if_due();
                 break;
             }
         }
-        self.result.as_ref()
+        self.inner.result()
     }
 }
 
