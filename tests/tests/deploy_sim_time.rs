@@ -7,6 +7,8 @@
 //!   and the targets on the wire are in the base frames.
 //! * Without `/clock` the node holds and says why; when the clock stops it holds within
 //!   100 ms of wall time.
+//! * An object's sample that arrives behind its instant's `/clock` still counts for that
+//!   instant: the answers are the same as when it arrives first.
 #![cfg(feature = "ros2")]
 #![allow(clippy::unwrap_used)]
 
@@ -55,9 +57,11 @@ struct Run {
 }
 
 /// The node in sim time against a lockstep robot: each period the robot publishes the
-/// arms (in `bases`' frames when given, else the world) and the cube, then `/clock`, then
-/// waits for one target per arm, and puts each arm where its target says. `stop_clock_at`:
-/// after that many periods the clock stops while poses go on at 100 Hz of wall time.
+/// arms (in `bases`' frames when given, else the world) and the cube (sliding 0.2 mm a
+/// period, so the answers depend on each instant's sample), then `/clock`, then waits for
+/// one target per arm, and puts each arm where its target says. `stop_clock_at`: after that
+/// many periods the clock stops while poses go on at 100 Hz of wall time. `cube_late`: the
+/// cube's sample goes out that long *after* the clock instead of before it.
 fn lockstep(
     domain: u16,
     model: &Path,
@@ -65,6 +69,7 @@ fn lockstep(
     periods: usize,
     clock_delay: Duration,
     stop_clock_at: Option<usize>,
+    cube_late: Option<Duration>,
 ) -> Run {
     let dds_opts = DdsOptions {
         domain_id: domain,
@@ -148,7 +153,18 @@ fn lockstep(
     let base_of = |arm: &str| bases.map_or(Pose::identity(), |b| b[arm]);
     let mut ee = scene.ee.clone();
     let cube = scene.frames["cube"];
-    let publish_state = |ee: &BTreeMap<String, Pose>, t_ns: i64| {
+    let t0_ns: i64 = 5_000_000_000;
+    let publish_cube = |t_ns: i64| {
+        let slid = (t_ns - t0_ns).max(0) as f64 / 10_000_000.0 * 0.0002;
+        let m = PoseStamped {
+            header: Header::new(t_ns, "world"),
+            pose: RosPose::from_pose(&(Translation3::new(0.0, -slid, 0.0) * cube)),
+        };
+        publisher
+            .publish("/objects/cube/pose", Payload::Pose(m))
+            .unwrap();
+    };
+    let publish_arms = |ee: &BTreeMap<String, Pose>, t_ns: i64| {
         for (arm, t) in &plan.topics.arms {
             let m = PoseStamped {
                 header: Header::new(t_ns, &frame_of(arm)),
@@ -156,13 +172,10 @@ fn lockstep(
             };
             publisher.publish(&t.ee_pose, Payload::Pose(m)).unwrap();
         }
-        let m = PoseStamped {
-            header: Header::new(t_ns, "world"),
-            pose: RosPose::from_pose(&cube),
-        };
-        publisher
-            .publish("/objects/cube/pose", Payload::Pose(m))
-            .unwrap();
+    };
+    let publish_state = |ee: &BTreeMap<String, Pose>, t_ns: i64| {
+        publish_arms(ee, t_ns);
+        publish_cube(t_ns);
     };
     let route: BTreeMap<String, String> = plan
         .commands
@@ -176,7 +189,6 @@ fn lockstep(
         answered_again: 0,
     };
     // Before any clock: poses only, for a while (deploy must hold and say why).
-    let t0_ns: i64 = 5_000_000_000;
     let wall0 = Instant::now();
     while wall0.elapsed() < Duration::from_millis(600) {
         publish_state(&ee, t0_ns);
@@ -210,7 +222,10 @@ fn lockstep(
             k += 1;
             continue;
         }
-        publish_state(&ee, t_ns);
+        match cube_late {
+            None => publish_state(&ee, t_ns),
+            Some(_) => publish_arms(&ee, t_ns),
+        }
         std::thread::sleep(clock_delay);
         publisher
             .publish(
@@ -220,6 +235,10 @@ fn lockstep(
                 }),
             )
             .unwrap();
+        if let Some(late) = cube_late {
+            std::thread::sleep(late);
+            publish_cube(t_ns);
+        }
         // Lockstep: one target per arm before the next step (2 s of wall time at most).
         let mut got: BTreeMap<String, Pose> = BTreeMap::new();
         let t_wait = Instant::now();
@@ -262,8 +281,16 @@ fn base_frames_and_world_frames_give_the_same_world_targets_in_lockstep_sim_time
     ]
     .into();
     let n = 300;
-    let world = lockstep(141, &model, None, n, Duration::from_millis(1), None);
-    let based = lockstep(142, &model, Some(&bases), n, Duration::from_millis(1), None);
+    let world = lockstep(141, &model, None, n, Duration::from_millis(1), None, None);
+    let based = lockstep(
+        142,
+        &model,
+        Some(&bases),
+        n,
+        Duration::from_millis(1),
+        None,
+        None,
+    );
     // The node said it held for want of /clock before the first one.
     for r in [&world, &based] {
         assert!(
@@ -326,7 +353,15 @@ fn base_frames_and_world_frames_give_the_same_world_targets_in_lockstep_sim_time
 fn a_stopped_clock_holds_within_100_ms_of_wall_time() {
     let dir = tempfile::tempdir().unwrap();
     let model = model_file(dir.path());
-    let run = lockstep(143, &model, None, 200, Duration::from_millis(1), Some(100));
+    let run = lockstep(
+        143,
+        &model,
+        None,
+        200,
+        Duration::from_millis(1),
+        Some(100),
+        None,
+    );
     // The status reports at 100 Hz of wall time; find the first that holds on the clock
     // after the last answered period.
     let holds: Vec<&DeployStatus> = run
@@ -355,4 +390,50 @@ fn a_stopped_clock_holds_within_100_ms_of_wall_time() {
         stalled_s <= 0.115,
         "held {stalled_s} s after the clock stopped"
     );
+}
+
+/// Cyclone delivers the twin's reliable object stream after the best-effort `/clock` written
+/// behind it now and then; a period that went on without it computed on the last instant's
+/// sample, and two lockstep runs of one scene parted from 0.3 s on. The node waits for the
+/// objects of its instant as it does for the arms.
+#[test]
+fn an_object_sample_behind_its_clock_still_counts_for_its_instant() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = model_file(dir.path());
+    let n = 200;
+    let first = lockstep(144, &model, None, n, Duration::from_millis(1), None, None);
+    let late = lockstep(
+        145,
+        &model,
+        None,
+        n,
+        Duration::from_millis(1),
+        None,
+        Some(Duration::from_millis(4)),
+    );
+    let answered = |r: &Run| r.targets.iter().filter(|t| t.len() == 2).count();
+    assert!(answered(&first) >= n - 2 && answered(&late) >= n - 2);
+    let (mut worst, mut differing) = (0.0f64, 0usize);
+    for (a, b) in first.targets.iter().zip(&late.targets) {
+        let mut d = 0.0f64;
+        for (arm, pa) in a {
+            if let Some(pb) = b.get(arm) {
+                d = d.max((pa.translation.vector - pb.translation.vector).norm());
+            }
+        }
+        worst = worst.max(d);
+        differing += usize::from(d > 1e-9);
+    }
+    let moved = first
+        .targets
+        .first()
+        .zip(first.targets.last())
+        .map_or(0.0, |(a, b)| {
+            (a["left"].translation.vector - b["left"].translation.vector).norm()
+        });
+    eprintln!(
+        "cube behind the clock: {differing} of {n} periods differ, worst {worst:.2e} m; left moved {moved:.3} m"
+    );
+    assert!(moved > 0.05, "the left arm did not move ({moved:.3} m)");
+    assert_eq!(differing, 0, "worst difference {worst:.2e} m");
 }

@@ -16,7 +16,84 @@ mod lerobot_check;
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::process::Command;
+use std::process::{Command, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// One lockstep episode (HandOver, static, seed 0, episode 1) of `model` through `dynamac
+/// deploy --use-sim-time`, with `python -m dynamac_twin serve --trace`; returns the trace (a
+/// row per control period: TCPs, commands, gripper widths, the cube) and the serve output.
+/// With `load`, two threads spin on the CPU meanwhile.
+fn lockstep_trace(bin: &Path, py: &Path, model: &Path, tmp: &Path, load: bool) -> (String, String) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let trace = tmp.join(format!("trace-{load}.csv"));
+    let domain = "119";
+    let mut deploy = Command::new(bin)
+        .arg("deploy")
+        .arg(model)
+        .args(["--preset", "franka-bimanual", "--safety"])
+        .arg(root.join("assets/safety/twin.toml"))
+        .args([
+            "--follow-jumps",
+            "--use-sim-time",
+            "--autostart",
+            "--loopback",
+        ])
+        .args(["--domain-id", domain])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn deploy");
+    let stop = Arc::new(AtomicBool::new(false));
+    let spinners: Vec<_> = (0..if load { 2 } else { 0 })
+        .map(|_| {
+            let stop = stop.clone();
+            std::thread::spawn(move || {
+                let mut x = 0u64;
+                while !stop.load(Ordering::Relaxed) {
+                    x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+                }
+            })
+        })
+        .collect();
+    let serve = Command::new(py)
+        .current_dir(&root)
+        .env("ROS_DOMAIN_ID", domain)
+        .args(["-m", "dynamac_twin", "serve", "--task", "handover"])
+        .args([
+            "--episodes",
+            "1",
+            "--first-episode",
+            "1",
+            "--condition",
+            "static",
+        ])
+        .args([
+            "--seed",
+            "0",
+            "--connect-timeout",
+            "60",
+            "--loopback",
+            "--trace",
+        ])
+        .arg(&trace)
+        .output()
+        .expect("run python -m dynamac_twin serve");
+    stop.store(true, Ordering::Relaxed);
+    spinners
+        .into_iter()
+        .for_each(|t| t.join().expect("spinner"));
+    let _ = deploy.kill();
+    let _ = deploy.wait();
+    let say = format!(
+        "{}\n{}",
+        String::from_utf8_lossy(&serve.stdout),
+        String::from_utf8_lossy(&serve.stderr)
+    );
+    assert!(serve.status.success(), "serve failed:\n{say}");
+    (std::fs::read_to_string(&trace).expect("trace"), say)
+}
 
 /// The live-recorded dataset exported with `dynamac export lerobot`, read back by HF
 /// `datasets` (and lerobot's `LeRobotDataset` with `DYNAMAC_LEROBOT_PYTHON`): every feature of
@@ -129,4 +206,22 @@ fn handover_taught_in_the_twin_recorded_trained_and_deployed() {
         dir.path(),
         Path::new(&py),
     );
+    // Lockstep sim time: the same episode, served once more alone and once with the CPU
+    // busy, is the same episode period by period (the issue's "results do not depend on the
+    // machine's load").
+    let model = out.join("handover/dynamac.dynamac.json");
+    let (quiet, said) = lockstep_trace(&bin, Path::new(&py), &model, dir.path(), false);
+    let (busy, said_busy) = lockstep_trace(&bin, Path::new(&py), &model, dir.path(), true);
+    let rows = quiet.lines().count();
+    assert!(rows > 500, "a short trace ({rows} rows):\n{said}");
+    if let Some((i, (a, b))) = quiet
+        .lines()
+        .zip(busy.lines())
+        .enumerate()
+        .find(|(_, (a, b))| a != b)
+    {
+        panic!("the busy run parted from the quiet one at row {i}:\n{a}\n{b}\n{said}\n{said_busy}");
+    }
+    assert_eq!(rows, busy.lines().count(), "{said}\n{said_busy}");
+    eprintln!("lockstep: {rows} periods, the same with the CPU busy");
 }

@@ -220,7 +220,7 @@ def cmd_serve(a: argparse.Namespace) -> int:
         rng = np.random.default_rng([a.seed, 1_000_000 + ep])
         inst = t.sample(rng)
         pert = t.perturbation(a.condition, rng)
-        lab.new_scene(inst)
+        lab.new_scene(inst, tracker_rng=np.random.default_rng([a.seed, 7, ep]))
         lab.node.take_commands()  # the old scene's late answers are not for this one
         lab.node.scene(ep, lab.now_ns())
         w = lab.world

@@ -91,14 +91,15 @@ class Lab:
         return int(round(self.t * 1e9))
 
     # -- scenes ------------------------------------------------------------------------------
-    def new_scene(self, inst: Instance) -> None:
+    def new_scene(self, inst: Instance, tracker_rng: np.random.Generator | None = None) -> None:
         """Arms at the ready pose with open hands, the instance's objects placed; time goes on
-        from where the last scene ended."""
+        from where the last scene ended. `tracker_rng`: the scene's own stream of tracker
+        errors (serve gives each episode one, so episode k is the same in any run)."""
         self.t_offset = self.t + self.world.dt
         self.world.reset()
         self.task.place(self.world, inst)
         mujoco.mj_forward(self.world.model, self.world.data)
-        self.tracker.reset()
+        self.tracker.reset(tracker_rng)
 
     # -- GripperBackend for franka_gripper's actions ------------------------------------------
     def start_move(self, arm: str, width: float, speed: float) -> None:

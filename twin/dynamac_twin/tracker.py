@@ -37,16 +37,26 @@ class Tracker:
         self.rng = rng
         self._history: deque[tuple[float, dict[str, tuple[np.ndarray, np.ndarray]]]] = deque()
         self._gap_until = -math.inf
+        self._last: tuple[float, dict[str, tuple[np.ndarray, np.ndarray]]] | None = None
 
-    def reset(self) -> None:
-        """A new scene: nothing of the old one is delayed into it."""
+    def reset(self, rng: np.random.Generator | None = None) -> None:
+        """A new scene: nothing of the old one is delayed into it. With `rng`, the scene's
+        noise and gaps come from a stream of its own, so a scene's tracker errs the same
+        whichever scenes a run served before it."""
         self._history.clear()
         self._gap_until = -math.inf
+        self._last = None
+        if rng is not None:
+            self.rng = rng
 
     def observe(self, t: float, truth: dict[str, tuple[np.ndarray, np.ndarray]],
                 dt: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """The report at `t` (empty during a gap), given the truth at `t` and the time since
-        the last call."""
+        the last call. Asked again at the same `t` (the lab re-publishes an instant while it
+        waits for an answer, as often as wall time makes it), it gives the same report and
+        draws nothing: what a run sees depends on sim time only, not on the machine's speed."""
+        if self._last is not None and self._last[0] == t:
+            return self._last[1]
         s = self.spec
         self._history.append((t, truth))
         while len(self._history) > 1 and self._history[1][0] <= t - s.latency_s:
@@ -54,6 +64,7 @@ class Tracker:
         if s.gaps_per_s > 0.0 and self.rng.random() < s.gaps_per_s * dt:
             self._gap_until = t + s.gap_s
         if t < self._gap_until:
+            self._last = (t, {})
             return {}
         seen = self._history[0][1]
         out = {}
@@ -67,4 +78,5 @@ class Tracker:
                     dq = np.concatenate([[math.cos(a / 2)], math.sin(a / 2) * v / a])
                     q = quat_mul(quat, dq)
             out[name] = (p, q)
+        self._last = (t, out)
         return out

@@ -133,6 +133,41 @@ def test_tracker_errs_as_specified():
     assert 0.005 < gaps / 20000 < 0.02
 
 
+def test_the_trackers_report_depends_on_sim_time_only():
+    """The lab re-publishes an instant while it waits for deploy's answer, as often as wall
+    time makes it: asked again at the same instant, the tracker gives the same report and
+    draws nothing, so the next instants' errors do not depend on how long the wait was. A
+    scene given its own stream errs the same whatever came before it."""
+    spec = TrackerSpec(noise_m=0.001, noise_deg=0.5, latency_s=0.01, gap_s=0.05,
+                       gaps_per_s=5.0)
+    q = np.array([1.0, 0.0, 0.0, 0.0])
+
+    def run(repeats: int, before: int = 0) -> list:
+        tr = Tracker(spec, np.random.default_rng(1))
+        for k in range(before):  # another scene served first
+            tr.observe(k * 0.01, {"cube": (np.zeros(3), q)}, 0.01)
+        tr.reset(np.random.default_rng([3, 7, 1]))
+        out = []
+        for k in range(300):
+            t = 100.0 + k * 0.01
+            truth = {"cube": (np.array([t, 0.0, 0.0]), q)}
+            seen = [tr.observe(t, truth, 0.01 if r == 0 else 0.0) for r in range(1 + repeats)]
+            assert all(s.keys() == seen[0].keys() for s in seen)
+            assert all(np.array_equal(s["cube"][0], seen[0]["cube"][0]) for s in seen if s)
+            out.append({n: (p.copy(), qq.copy()) for n, (p, qq) in seen[0].items()})
+        return out
+
+    def same(a: list, b: list) -> bool:
+        return all(x.keys() == y.keys() and all(np.array_equal(x[n][0], y[n][0])
+                                                and np.array_equal(x[n][1], y[n][1])
+                                                for n in x) for x, y in zip(a, b, strict=True))
+
+    once = run(0)
+    assert any(not s for s in once) and any(s for s in once)  # gaps and reports both
+    assert same(once, run(3))
+    assert same(once, run(0, before=57))
+
+
 def taught(name: str, seed: int = 0):
     t, w, inst, rng = placed(name, seed)
     for a in w.arms.values():

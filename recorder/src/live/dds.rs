@@ -514,7 +514,7 @@ pub struct TopicSubscriber {
     // Field order: subscriptions before the node before the context, so they drop in that
     // order.
     subscriptions: Vec<(String, TypedSubscription)>,
-    _node: Node,
+    node: Node,
     _ctx: Context,
 }
 
@@ -564,9 +564,26 @@ impl TopicSubscriber {
             .collect::<Result<Vec<_>>>()?;
         Ok(Self {
             subscriptions,
-            _node: node,
+            node,
             _ctx: ctx,
         })
+    }
+
+    /// Replaces the subscription to `topic` by a fresh one with `qos`: a new reader, matched
+    /// anew, to which a latched writer sends its history again. Deploy does this when a
+    /// late-joining `/tf_static` reader got nothing: RustDDS's transient-local reader now and
+    /// then never receives a Cyclone writer's historical sample (1 of about 50 fresh
+    /// connections to the twin on a quiet machine; more under load). Returns whether `topic`
+    /// was subscribed.
+    pub fn resubscribe(&mut self, topic: &str, ty: MsgType, qos: SubQos) -> Result<bool> {
+        let Some(i) = self.subscriptions.iter().position(|(t, _)| t == topic) else {
+            return Ok(false);
+        };
+        // The old reader goes first, so the writer never sees two of ours at once.
+        self.subscriptions.remove(i);
+        let sub = TypedSubscription::with_qos(&mut self.node, topic, ty, qos.profile())?;
+        self.subscriptions.insert(i, (topic.to_string(), sub));
+        Ok(true)
     }
 
     /// Calls `on_message(topic, payload)` for every sample received since the last call, in

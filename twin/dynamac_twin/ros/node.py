@@ -219,9 +219,6 @@ class TwinNode:
                     {"arm": arm, "active": a.reflex is not None, "reflex": a.reflex,
                      "stamp_ns": t})))
                 self._count("reflex")
-        if self._tick_clock.due(t):
-            write_raw(self._clock, cdr.clock(t))
-            self._count("clock")
         if self._objects and self._tick_objects.due(t):
             for name, (pos, quat) in state.objects.items():
                 w = self._objects.get(name)
@@ -234,6 +231,11 @@ class TwinNode:
         if self._truth_msg is not None and self._tick_truth.due(t):
             self._truth.write(self._truth_msg)
             self._count("ground_truth")
+        # The clock last: a node that acts on an instant's /clock has been sent everything
+        # of that instant before it.
+        if self._tick_clock.due(t):
+            write_raw(self._clock, cdr.clock(t))
+            self._count("clock")
 
     def publish_bases(self, bases: dict[str, tuple[np.ndarray, np.ndarray]], t_ns: int) -> None:
         """/tf_static: world -> `{arm}_fr3_link0` for every arm, as a lab's calibration
@@ -270,13 +272,18 @@ class TwinNode:
             {"event": event, "episode": int(episode), "stamp_ns": int(t_ns)})))
         self._count("episode")
 
-    def scene(self, episode: int, t_ns: int) -> None:
+    def scene(self, episode: int, t_ns: int, ack_timeout_s: float = 1.0) -> None:
         """/dynamac/scene: `{"episode": k, "stamp_ns": t}` (deploy's `SceneReset`): poses
         stamped before t are the old scene's, and deploy restarts its policy from the first
-        skill on poses after it. sim-robot then stays silent for 200 ms so nothing of the new
-        scene arrives before the announcement; in lockstep the caller does the same."""
+        skill on poses after it.
+
+        Returns once every matched reader has acknowledged it (or after `ack_timeout_s`): a
+        reliable sample can reach deploy after best-effort ones written behind it, and a
+        first instant of the new scene answered before the announcement got the old scene's
+        gripper (measured: the right hand closing at 0.01 s in one lockstep run of six)."""
         self._scene.write(m.String(data=json.dumps(
             {"episode": int(episode), "stamp_ns": int(t_ns)})))
+        self._scene.wait_for_acks(int(ack_timeout_s * 1e9))
         self._count("scene")
 
     def set_ground_truth(self, truth: dict | None, publish_now: bool = True) -> None:

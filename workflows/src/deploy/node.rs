@@ -214,6 +214,22 @@ impl SimClock {
         (ns - self.first_ns.unwrap_or(ns)) as f64 * 1e-9
     }
 
+    /// When a message stamped `stamp_ns` counts as received, in the node's time: in sim time
+    /// its stamp (a simulator stamps an instant's messages with that instant), at most
+    /// `ahead` seconds past the clock, since an instant's poses may come just before its
+    /// `/clock` but a stamp far ahead must not keep a stopped stream fresh; else `now`.
+    ///
+    /// Stamping inputs with the clock at the moment they were drained made their ages, and
+    /// so the period a new scene's policy restarts at, depend on which topic a drain visited
+    /// first: two lockstep runs of one scene parted at its second period.
+    fn received_at(&self, use_sim_time: bool, stamp_ns: i64, now: f64, ahead: f64) -> f64 {
+        if use_sim_time && self.first_ns.is_some() {
+            self.secs(stamp_ns).min(now + ahead)
+        } else {
+            now
+        }
+    }
+
     /// The node's time for inputs: in sim time the newest `/clock`'s seconds (0 before
     /// the first), else `wall_s`.
     fn now_s(&self, use_sim_time: bool, wall_s: f64) -> f64 {
@@ -243,6 +259,8 @@ struct Drained {
     now: f64,
     /// The simulator published the instant already answered again (it missed the answer).
     asked_again: bool,
+    /// Sim time: this drain saw `/clock` advance to a new instant.
+    advanced: bool,
 }
 
 /// Whether a control period is due, with its `dt`, and why the arms hold in sim time.
@@ -279,6 +297,9 @@ struct Received {
     refused_bases: BTreeMap<String, String>,
     /// Newest header stamp of each arm's pose (sim time: a period waits for them).
     ee_stamp: BTreeMap<String, i64>,
+    /// Newest header stamp of each object pose of this scene (sim time: a period waits for
+    /// the objects seen so far too; a tracker's gap costs a short wait, not a stale input).
+    object_stamp: BTreeMap<String, i64>,
 }
 
 impl Received {
@@ -322,6 +343,8 @@ impl Received {
                         &Pose::identity(),
                     ) {
                         self.inputs.obs.frames.insert(name.clone(), p);
+                        let e = self.object_stamp.entry(name.clone()).or_insert(stamp);
+                        *e = (*e).max(stamp);
                     }
                 }
                 Role::Object(_, Some(_)) => {}
@@ -385,7 +408,16 @@ struct Node<'a> {
     /// The last period's state, as the status says it.
     last_state: String,
     last_status: Option<DeployStatus>,
+    /// Since when poses have arrived in frames only `/tf_static` can place while it has
+    /// said nothing (wall time), and how often it was subscribed again.
+    tf_static_silent: Option<Instant>,
+    tf_static_retries: u32,
 }
+
+/// How long poses may arrive in frames that only `/tf_static` places, with `/tf_static`
+/// silent, before deploy subscribes to it again ([`TopicSubscriber::resubscribe`]). A latched
+/// sample reaches a late reader within milliseconds when it reaches it at all.
+const TF_STATIC_RETRY: Duration = Duration::from_secs(2);
 
 impl<'a> Node<'a> {
     /// Checks the rate, creates the controller, subscribes to every input topic and the
@@ -453,6 +485,7 @@ impl<'a> Node<'a> {
                 bases,
                 refused_bases: BTreeMap::new(),
                 ee_stamp: BTreeMap::new(),
+                object_stamp: BTreeMap::new(),
             },
             clock: SimClock::default(),
             timing: LoopTiming::default(),
@@ -470,6 +503,8 @@ impl<'a> Node<'a> {
             last_answer: BTreeMap::new(),
             last_state: String::new(),
             last_status: None,
+            tf_static_silent: None,
+            tf_static_retries: 0,
         })
     }
 
@@ -501,8 +536,8 @@ impl<'a> Node<'a> {
     /// Takes every message received since the last period: poses and TF into the
     /// observation (fed to the watchdog), `/clock`, `/tf_static` into the bases, a scene
     /// reset, and gate commands from the control topic and from `keys`, which are applied.
-    /// In sim time the inputs' ages are in the clock's seconds: each is stamped with the
-    /// newest `/clock` (a pose arriving between two periods is as old as that clock).
+    /// In sim time the inputs' ages are in the clock's seconds: a pose, and a scene reset,
+    /// count as received at their header stamps ([`SimClock::received_at`]).
     fn drain_inputs(&mut self, keys: Option<&Receiver<GateCommand>>, wall_s: f64) -> Drained {
         let Self {
             spec,
@@ -514,10 +549,12 @@ impl<'a> Node<'a> {
             ..
         } = self;
         let use_sim_time = spec.use_sim_time;
+        let ahead = 2.0 * self.period.as_secs_f64();
         let mut gate_msgs: Vec<(GateCommand, &'static str)> = Vec::new();
         let mut scene: Option<SceneReset> = None;
         let mut now = clock.now_s(use_sim_time, wall_s);
         let mut asked_again = false;
+        let before_ns = clock.now_ns;
         let tf_static_is_input = roles.contains_key(TF_STATIC_TOPIC);
         subscriber.drain(&mut |topic, payload| match (topic, payload) {
             (CONTROL_TOPIC, Payload::Text(m)) => match m.data.parse::<GateCommand>() {
@@ -542,7 +579,8 @@ impl<'a> Node<'a> {
                 received.bases.add_tf(&m);
             }
             (t, Payload::Pose(m)) => {
-                received.pose(ctl, roles.get(t).map_or(&[], Vec::as_slice), &m, now);
+                let at = clock.received_at(use_sim_time, m.header.stamp.as_nanos(), now, ahead);
+                received.pose(ctl, roles.get(t).map_or(&[], Vec::as_slice), &m, at);
             }
             (t, Payload::Tf(m)) => {
                 received.tf(ctl, roles.get(t).map_or(&[], Vec::as_slice), &m, now);
@@ -550,7 +588,10 @@ impl<'a> Node<'a> {
             _ => {}
         });
         if let Some(s) = scene {
-            self.reset_scene(&s, now);
+            let at = self
+                .clock
+                .received_at(use_sim_time, s.stamp_ns, now, 2.0 * self.dt());
+            self.reset_scene(&s, at);
         }
         if let Some(rx) = keys {
             while let Ok(c) = rx.try_recv() {
@@ -562,7 +603,62 @@ impl<'a> Node<'a> {
                 tracing::warn!("{who}: {e}");
             }
         }
-        Drained { now, asked_again }
+        Drained {
+            now,
+            asked_again,
+            advanced: self.clock.now_ns != before_ns,
+        }
+    }
+
+    /// Subscribes to `/tf_static` again when poses keep arriving in frames it has to place
+    /// and it has delivered nothing for [`TF_STATIC_RETRY`]: a transient-local reader that
+    /// missed the latched sample would otherwise hold the arms for good ("nothing places it
+    /// in the world frame"), as a deploy facing the twin did now and then at start-up.
+    fn retry_tf_static(&mut self) {
+        let silent = !self.roles.contains_key(TF_STATIC_TOPIC)
+            && self.received.bases.static_frames().is_empty()
+            && !self.received.refused_bases.is_empty();
+        if !silent {
+            self.tf_static_silent = None;
+            return;
+        }
+        let since = *self.tf_static_silent.get_or_insert_with(Instant::now);
+        if since.elapsed() < TF_STATIC_RETRY {
+            return;
+        }
+        self.tf_static_retries += 1;
+        tracing::warn!(
+            retries = self.tf_static_retries,
+            "{TF_STATIC_TOPIC}: nothing in {} s while the arms' poses need it; subscribing again",
+            TF_STATIC_RETRY.as_secs()
+        );
+        if let Err(e) =
+            self.subscriber
+                .resubscribe(TF_STATIC_TOPIC, MsgType::TfMessage, SubQos::Latched)
+        {
+            tracing::warn!("{TF_STATIC_TOPIC}: subscribing again failed: {e}");
+        }
+        self.tf_static_silent = Some(Instant::now());
+    }
+
+    /// [`Node::drain_inputs`], and in sim time once more after a drain that saw a new
+    /// instant. The simulator publishes an instant's poses and objects before its `/clock`,
+    /// and DDS hands them to the readers in that order, but a drain visits the topics one
+    /// after another: a pass that reads the clock can have passed the objects' topic just
+    /// before their sample came in. The second pass takes it, so the period computes on
+    /// everything published for its instant, however the machine's threads interleave, and a
+    /// lockstep run gives the same episodes whatever the load.
+    fn drain_period(&mut self, keys: Option<&Receiver<GateCommand>>, wall_s: f64) -> Drained {
+        let first = self.drain_inputs(keys, wall_s);
+        if !(self.spec.use_sim_time && first.advanced) {
+            return first;
+        }
+        let again = self.drain_inputs(keys, wall_s);
+        Drained {
+            now: again.now,
+            asked_again: first.asked_again || again.asked_again,
+            advanced: true,
+        }
     }
 
     /// A new scene: poses stamped before it are refused, the controller waits for every
@@ -570,6 +666,7 @@ impl<'a> Node<'a> {
     /// answer to an instant of the new one).
     fn reset_scene(&mut self, s: &SceneReset, now: f64) {
         self.received.inputs.scene_stamp = s.stamp_ns;
+        self.received.object_stamp.clear();
         self.ctl.scene_reset(now);
         self.scene_resets += 1;
         self.last_setpoint.clear();
@@ -603,16 +700,22 @@ impl<'a> Node<'a> {
                 stalled.as_secs_f64()
             )
         });
-        // The arms' poses of this step are published with the clock: wait for them briefly
-        // (20 ms of wall time), so what a period sees does not depend on which message the
-        // machine happened to deliver first.
+        // The arms' and the objects' poses of this step are published with the clock: wait
+        // for them briefly (20 ms of wall time), so what a period sees does not depend on
+        // which message the machine happened to deliver first. A reliable object stream can
+        // arrive after the best-effort clock published behind it (measured: the cube's
+        // sample of an instant missing from its period in one run of two, which set the two
+        // runs apart from 0.3 s on). Objects count once seen in the scene; during a tracker's
+        // gap nothing comes and the period goes on after the wait.
         let period_ns = self.period.as_nanos() as i64;
-        let poses_in = self.plan.commands.keys().all(|arm| {
-            self.received
-                .ee_stamp
-                .get(arm)
-                .is_some_and(|s| *s >= ns - period_ns / 2)
-        }) || stalled > Duration::from_millis(20);
+        let fresh = |s: Option<&i64>| s.is_some_and(|s| *s >= ns - period_ns / 2);
+        let poses_in = (self
+            .plan
+            .commands
+            .keys()
+            .all(|arm| fresh(self.received.ee_stamp.get(arm)))
+            && self.received.object_stamp.values().all(|s| fresh(Some(s))))
+            || stalled > Duration::from_millis(20);
         let (due, dt) = match self.clock.last_tick_ns {
             None => (poses_in, dt),
             Some(last) if ns - last >= period_ns - 1_000 => {
@@ -627,9 +730,20 @@ impl<'a> Node<'a> {
         }
     }
 
-    /// A simulator that re-sends the instant it waits on gets the same answer again.
+    /// A simulator that re-sends the instant it waits on gets the same answer again, the
+    /// targets last (see [`Node::publish_arm`]).
     fn answer_again(&self) {
-        for (topic, m) in &self.last_answer {
+        let targets: Vec<&str> = self
+            .plan
+            .commands
+            .values()
+            .map(|c| c.target_pose.as_str())
+            .collect();
+        let (last, first): (Vec<_>, Vec<_>) = self
+            .last_answer
+            .iter()
+            .partition(|(topic, _)| targets.contains(&topic.as_str()));
+        for (topic, m) in first.into_iter().chain(last) {
             if let Err(e) = self.publisher.publish(topic, m.clone()) {
                 tracing::debug!(%topic, error = %e, "publish failed");
             }
@@ -714,13 +828,6 @@ impl<'a> Node<'a> {
             }
         };
         let (frame, target) = received.bases.to_command(arm, &out.setpoint);
-        send(
-            &topics.target_pose,
-            Payload::Pose(PoseStamped {
-                header: Header::new(stamp, &frame),
-                pose: RosPose::from_pose(&target),
-            }),
-        );
         match grippers.as_mut() {
             Some(g) => g.command(arm, out.gripper),
             None => send(
@@ -753,6 +860,17 @@ impl<'a> Node<'a> {
                 }),
             );
         }
+        // The target last: a lockstep simulator steps once it has the period's target, so
+        // the gripper and twist of the period must be on their way before it (sent after
+        // it, the gripper's change now and then landed a period late, and two runs of one
+        // scene parted).
+        send(
+            &topics.target_pose,
+            Payload::Pose(PoseStamped {
+                header: Header::new(stamp, &frame),
+                pose: RosPose::from_pose(&target),
+            }),
+        );
         last_setpoint.insert(arm.to_string(), out.setpoint);
     }
 
@@ -886,7 +1004,8 @@ pub fn run(
     let mut next_status = 0.0;
     loop {
         let wake = node.wait_for_period();
-        let drained = node.drain_inputs(keys, wake.wall_s);
+        let drained = node.drain_period(keys, wake.wall_s);
+        node.retry_tf_static();
         let due = node.period_due();
         if drained.asked_again && !due.due {
             node.answer_again();
