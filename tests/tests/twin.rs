@@ -24,9 +24,33 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// deploy --use-sim-time`, with `python -m dynamac_twin serve --trace`; returns the trace (a
 /// row per control period: TCPs, commands, gripper widths, the cube) and the serve output.
 /// With `load`, two threads spin on the CPU meanwhile.
+///
+/// A serve whose deploy never answered (the DDS link lost at start-up, docs/twin.md "Lost
+/// links") is run again, at most twice, as the bench restarts a cell: what this checks is
+/// the trace of an episode that ran, not the link.
 fn lockstep_trace(bin: &Path, py: &Path, model: &Path, tmp: &Path, load: bool) -> (String, String) {
+    let mut said = String::new();
+    for attempt in 0..3 {
+        match lockstep_trace_once(bin, py, model, tmp, load, attempt) {
+            Ok(out) => return out,
+            Err(e) if e.contains("deploy stopped answering") => said += &e,
+            Err(e) => panic!("serve failed:\n{e}"),
+        }
+    }
+    panic!("serve never connected in 3 attempts:\n{said}");
+}
+
+fn lockstep_trace_once(
+    bin: &Path,
+    py: &Path,
+    model: &Path,
+    tmp: &Path,
+    load: bool,
+    attempt: u32,
+) -> Result<(String, String), String> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let trace = tmp.join(format!("trace-{load}.csv"));
+    let trace = tmp.join(format!("trace-{load}-{attempt}.csv"));
+    let deploy_log = tmp.join(format!("deploy-{load}-{attempt}.log"));
     let domain = "119";
     let mut deploy = Command::new(bin)
         .arg("deploy")
@@ -42,7 +66,7 @@ fn lockstep_trace(bin: &Path, py: &Path, model: &Path, tmp: &Path, load: bool) -
         .args(["--domain-id", domain])
         .stdin(Stdio::null())
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(std::fs::File::create(&deploy_log).expect("deploy log"))
         .spawn()
         .expect("spawn deploy");
     let stop = Arc::new(AtomicBool::new(false));
@@ -91,8 +115,15 @@ fn lockstep_trace(bin: &Path, py: &Path, model: &Path, tmp: &Path, load: bool) -
         String::from_utf8_lossy(&serve.stdout),
         String::from_utf8_lossy(&serve.stderr)
     );
-    assert!(serve.status.success(), "serve failed:\n{say}");
-    (std::fs::read_to_string(&trace).expect("trace"), say)
+    if !serve.status.success() {
+        let log = std::fs::read_to_string(&deploy_log).unwrap_or_default();
+        let tail: Vec<&str> = log.lines().rev().take(6).collect();
+        return Err(format!(
+            "{say}\n-- deploy's last lines:\n{}\n",
+            tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+        ));
+    }
+    Ok((std::fs::read_to_string(&trace).expect("trace"), say))
 }
 
 /// The live-recorded dataset exported with `dynamac export lerobot`, read back by HF
