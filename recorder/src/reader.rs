@@ -192,12 +192,7 @@ fn joint_tracks(
         let Some(topic) = &t.joint_states else {
             continue;
         };
-        let channels: Vec<u16> = scan
-            .channels
-            .iter()
-            .filter(|(_, c)| &c.topic == topic)
-            .map(|(id, _)| *id)
-            .collect();
+        let channels = scan.channel_ids(topic);
         let mut track = JointTrack {
             names: Vec::new(),
             t: Vec::new(),
@@ -393,12 +388,7 @@ fn ground_truth_topic(
     let Some(topic) = &map.ground_truth else {
         return Ok(None);
     };
-    let channels: Vec<u16> = scan
-        .channels
-        .iter()
-        .filter(|(_, c)| &c.topic == topic)
-        .map(|(id, _)| *id)
-        .collect();
+    let channels = scan.channel_ids(topic);
     let Some((index, m)) = scan
         .messages
         .iter()

@@ -118,6 +118,16 @@ pub(crate) enum Decoding {
 }
 
 impl Scan {
+    /// The ids of the channels that carry `topic` (a topic may have several, one per
+    /// writer's schema or QoS).
+    pub fn channel_ids(&self, topic: &str) -> Vec<u16> {
+        self.channels
+            .iter()
+            .filter(|(_, c)| c.topic == topic)
+            .map(|(id, _)| *id)
+            .collect()
+    }
+
     /// Messages read, whether kept or decoded.
     pub fn message_count(&self) -> usize {
         let fed = match &self.predecode {

@@ -588,9 +588,7 @@ impl<'a> Node<'a> {
             _ => {}
         });
         if let Some(s) = scene {
-            let at = self
-                .clock
-                .received_at(use_sim_time, s.stamp_ns, now, 2.0 * self.dt());
+            let at = self.clock.received_at(use_sim_time, s.stamp_ns, now, ahead);
             self.reset_scene(&s, at);
         }
         if let Some(rx) = keys {
@@ -627,11 +625,21 @@ impl<'a> Node<'a> {
             return;
         }
         self.tf_static_retries += 1;
-        tracing::warn!(
-            retries = self.tf_static_retries,
-            "{TF_STATIC_TOPIC}: nothing in {} s while the arms' poses need it; subscribing again",
-            TF_STATIC_RETRY.as_secs()
-        );
+        // Said once: a lab with no tf publisher at all would otherwise read it every 2 s,
+        // and the status's bases line already says what is missing.
+        if self.tf_static_retries == 1 {
+            tracing::warn!(
+                "{TF_STATIC_TOPIC}: nothing for {} s while the arms' poses need it; \
+                 subscribing again every {} s until it comes",
+                TF_STATIC_RETRY.as_secs(),
+                TF_STATIC_RETRY.as_secs()
+            );
+        } else {
+            tracing::debug!(
+                retries = self.tf_static_retries,
+                "{TF_STATIC_TOPIC}: subscribing again"
+            );
+        }
         if let Err(e) =
             self.subscriber
                 .resubscribe(TF_STATIC_TOPIC, MsgType::TfMessage, SubQos::Latched)
