@@ -231,7 +231,7 @@ def cmd_serve(a: argparse.Namespace) -> int:
         waited_first = ep > a.first_episode
         while True:
             lab.publish(force=True)
-            lab.node.publish_clock(lab.now_ns())
+            lab.node.publish_clock(lab.now_ns(), again=False)
             if a.lockstep:
                 answer = _await_answer(lab, a, first=not waited_first)
                 # Answers lost one after another for --connect-timeout: deploy hears nothing

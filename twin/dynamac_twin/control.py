@@ -29,6 +29,14 @@ from .geom import mat_to_quat, quat_conj, quat_mul, quat_to_mat
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 
 
+def _span(ids) -> slice:
+    """Consecutive model indices as a slice, so indexing the data gives views, not copies."""
+    ids = [int(i) for i in ids]
+    if ids != list(range(ids[0], ids[0] + len(ids))):
+        raise ValueError(f"indices {ids} are not consecutive in the model")
+    return slice(ids[0], ids[-1] + 1)
+
+
 @dataclass
 class Gains:
     """Cartesian impedance, as a lab sets it.
@@ -79,17 +87,24 @@ class Arm:
         self.name = name
         self.gains = gains or Gains()
         jid = [m.joint(f"{name}/{j}").id for j in fr3.JOINT_NAMES]
-        self.qadr = np.array([m.jnt_qposadr[j] for j in jid])
-        self.dadr = np.array([m.jnt_dofadr[j] for j in jid])
-        self.act = np.array([m.actuator(f"{name}/tau{i}").id for i in range(1, 8)])
-        self.cart = np.array([m.actuator(f"{name}/imp_{a}").id for a in AXES])
+        self.qadr = _span(m.jnt_qposadr[j] for j in jid)
+        self.dadr = _span(m.jnt_dofadr[j] for j in jid)
+        self.act = _span(m.actuator(f"{name}/tau{i}").id for i in range(1, 8))
+        self.cart = _span(m.actuator(f"{name}/imp_{a}").id for a in AXES)
         self.site = m.site(f"{name}/tcp").id
         self.base_body = m.body(f"{name}/link0").id
+        if m.body_parentid[self.base_body] != 0:
+            raise ValueError(f"{name}'s base must stand in the world, not on another body")
+        # The base is fixed in the world: its pose is the model's, before any forward pass.
+        self._base = (m.body_pos[self.base_body].copy(), m.body_quat[self.base_body].copy())
+        self._base_mat = quat_to_mat(self._base[1])
+        self._base_conj = quat_conj(self._base[1])
         self.mocap = int(m.body_mocapid[m.body(f"{name}/equilibrium").id])
         self.mode = Mode.GRAVITY
         #: The newest equilibrium pose in the world (position, (w, x, y, z)) and its stamp.
         self.equilibrium: tuple[np.ndarray, np.ndarray] | None = None
         self._prev: tuple[np.ndarray, np.ndarray] | None = None
+        self._step = (np.zeros(3), np.zeros(4))
         self._stamp = 0.0
         self._period = 0.0
         self._velocity = np.zeros(6)
@@ -97,12 +112,19 @@ class Arm:
         self.reflex: Reflex | None = None
         self._brake_q = np.zeros(7)
         self._jac = np.zeros((6, m.nv))
+        self._jacp, self._jacr = self._jac[:3], self._jac[3:]
         #: The gains last written to the model; None after a reset writes them anew.
         self._gains_set: tuple[float, float] | None = None
-        self._eye6 = 1e-6 * np.eye(6)
-        self._eye7 = np.eye(7)
+        #: Per axis D / K of the impedance actuators (the feed-forward's scale).
+        self._ff_scale = np.zeros(6)
+        self._inv_dq_max = 1.0 / fr3.DQ_MAX
+        self._inv_tau_max = 1.0 / fr3.TAU_MAX
+        self._chol = np.zeros((6, 6))
+        self._z = np.zeros(6)
+        self._rmat = np.zeros(9)
 
     # -- state -----------------------------------------------------------------------------
+    # q, dq and tau are views into the data, live until the next step: copy what you keep.
     def q(self, d: mujoco.MjData) -> np.ndarray:
         return d.qpos[self.qadr]
 
@@ -117,43 +139,52 @@ class Arm:
         """The TCP in the world: position and (w, x, y, z)."""
         return d.site_xpos[self.site].copy(), mat_to_quat(d.site_xmat[self.site])
 
-    def base(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        return d.xpos[self.base_body].copy(), d.xquat[self.base_body].copy()
+    def base(self, d: mujoco.MjData | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Where the base stands in the world (fixed; `d` is not needed)."""
+        return self._base[0].copy(), self._base[1].copy()
 
     def tcp_in_base(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """The TCP in this arm's base frame: what franka_robot_state_broadcaster publishes."""
-        p, q = self.tcp(d)
-        bp, bq = self.base(d)
-        bi = quat_conj(bq)
-        return quat_to_mat(bi) @ (p - bp), quat_mul(bi, q)
+        q = np.empty(4)
+        mujoco.mju_mat2Quat(q, d.site_xmat[self.site])
+        out = np.empty(4)
+        mujoco.mju_mulQuat(out, self._base_conj, q)
+        return self._base_mat.T @ (d.site_xpos[self.site] - self._base[0]), out
 
     # -- commands --------------------------------------------------------------------------
     def set_equilibrium_base(self, d: mujoco.MjData, pos, quat, stamp_s: float,
                              offset: np.ndarray | None = None) -> None:
         """A new equilibrium pose in the base frame, as the controller's topic carries it;
         `offset` (world) displaces it, as an outside push that stays."""
-        bp, bq = self.base(d)
-        p = quat_to_mat(bq) @ np.asarray(pos, float) + bp
+        bp, bq = self._base
+        p = self._base_mat @ np.asarray(pos, float) + bp
         if offset is not None:
             p = p + offset
-        self.set_equilibrium(p, quat_mul(bq, np.asarray(quat, float)), stamp_s)
+        self.set_equilibrium(p, quat_mul(bq, quat), stamp_s)
 
     def set_equilibrium(self, pos, quat, stamp_s: float) -> None:
         """A new equilibrium pose in the world, stamped; the stream's velocity is the
         difference to the last one over their stamps."""
         pos = np.asarray(pos, dtype=float)
-        quat = np.asarray(quat, dtype=float)
-        quat = quat / np.linalg.norm(quat)
+        quat = np.array(quat, dtype=float)
+        mujoco.mju_normalize4(quat)
         prev = self.equilibrium
         dt = stamp_s - self._stamp
         if prev is not None and 0.0 < dt <= 0.1:
-            if np.dot(prev[1], quat) < 0.0:
+            if prev[1] @ quat < 0.0:
                 quat = -quat
-            w = np.empty(3)
-            mujoco.mju_quat2Vel(w, quat_mul(quat_conj(prev[1]), quat), dt)
-            self._velocity = np.concatenate([(pos - prev[0]) / dt, quat_to_mat(prev[1]) @ w])
+            conj, rel, w = np.empty(4), np.empty(4), np.empty(3)
+            mujoco.mju_negQuat(conj, prev[1])
+            mujoco.mju_mulQuat(rel, conj, quat)
+            mujoco.mju_quat2Vel(w, rel, dt)
+            v = np.empty(6)
+            v[:3] = (pos - prev[0]) / dt
+            mujoco.mju_rotVecQuat(v[3:], w, prev[1])
+            self._velocity = v
             self._period = dt
             self._prev = prev
+            # The first-order hold's increments, for `_reference` at every tick.
+            self._step = (pos - prev[0], quat - prev[1])
         else:
             self._velocity = np.zeros(6)
             self._period = 0.0
@@ -187,21 +218,25 @@ class Arm:
 
     # -- every physics step ------------------------------------------------------------------
     def control(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
-        """Checks the limits, then sets what MuJoCo's actuators do in the coming step."""
+        """Checks the limits, then sets what MuJoCo's actuators do in the coming step.
+
+        Runs at the controller's tick for every arm, so it keeps to a few numpy calls on
+        preallocated arrays: this loop is most of the twin's time when it serves."""
         q, dq = self.q(d), self.dq(d)
         if self.mode is not Mode.REFLEX:
-            speed = np.abs(dq) / fr3.DQ_MAX
-            j = int(np.argmax(speed))
+            speed = np.abs(dq) * self._inv_dq_max
+            j = int(speed.argmax())
             if speed[j] > 1.0:
                 self.trip(d, Reflex("joint_velocity_violation", j, float(abs(dq[j])),
                                     float(fr3.DQ_MAX[j])))
-            else:
+            elif self.mode is Mode.IMPEDANCE:
                 # The impedance asked for more than a joint can give: clamped this step,
                 # and libfranka's torque-limit reflex stops the arm.
-                tau = np.abs(self.tau(d)) / fr3.TAU_MAX
-                j = int(np.argmax(tau))
-                if tau[j] > 1.0 - 1e-9 and self.mode is Mode.IMPEDANCE:
-                    self.trip(d, Reflex("joint_torque_limit", j, float(self.tau(d)[j]),
+                tau = self.tau(d)
+                load = np.abs(tau) * self._inv_tau_max
+                j = int(load.argmax())
+                if load[j] > 1.0 - 1e-9:
+                    self.trip(d, Reflex("joint_torque_limit", j, float(tau[j]),
                                         float(fr3.TAU_MAX[j])))
         if self.mode is Mode.REFLEX:
             self._set_gains(m, 0.0, 0.0)
@@ -213,21 +248,21 @@ class Arm:
             return
         g = self.gains
         self._set_gains(m, g.translational, g.rotational)
-        pos, quat = self._reference(float(d.time))
-        d.mocap_pos[self.mocap] = pos
-        d.mocap_quat[self.mocap] = quat
-        # Feed-forward: ctrl = (D / K) v_d makes the actuator K (ctrl - l) - D l' into
-        # -K l - D (l' - v_d), the velocity expressed in the equilibrium's frame.
-        if self._period > 0.0 and d.time - self._stamp > 1.5 * self._period:
+        t = float(d.time)
+        if self._period > 0.0 and t - self._stamp > 1.5 * self._period:
             # The stream stopped: the equilibrium stands still where it last was.
             self._velocity = np.zeros(6)
             self._prev = None
             self._period = 0.0
-        if g.feedforward:
-            r = quat_to_mat(quat)
-            v = np.concatenate([r.T @ self._velocity[:3], r.T @ self._velocity[3:]])
-            k = np.array([g.translational] * 3 + [g.rotational] * 3)
-            d.ctrl[self.cart] = 2.0 * np.sqrt(k) / k * v
+        pos, quat = self._reference(t)
+        d.mocap_pos[self.mocap] = pos
+        d.mocap_quat[self.mocap] = quat
+        # Feed-forward: ctrl = (D / K) v_d makes the actuator K (ctrl - l) - D l' into
+        # -K l - D (l' - v_d), the velocity expressed in the equilibrium's frame.
+        if g.feedforward and self._prev is not None:
+            mujoco.mju_quat2Mat(self._rmat, quat)
+            v = self._velocity.reshape(2, 3) @ self._rmat.reshape(3, 3)
+            d.ctrl[self.cart] = self._ff_scale * v.reshape(6)
         else:
             d.ctrl[self.cart] = 0.0
         d.ctrl[self.act] = self._nullspace(m, d, q, dq)
@@ -240,31 +275,39 @@ class Arm:
             return self.equilibrium
         s = min(max((t - self._stamp) / self._period, 0.0), 1.0)
         p0, q0 = self._prev
-        p1, q1 = self.equilibrium
-        quat = (1.0 - s) * q0 + s * q1
-        return p0 + s * (p1 - p0), quat / np.linalg.norm(quat)
+        dp, dq = self._step
+        quat = q0 + s * dq
+        mujoco.mju_normalize4(quat)
+        return p0 + s * dp, quat
 
     def _set_gains(self, m: mujoco.MjModel, kt: float, kr: float) -> None:
         if self._gains_set == (kt, kr):
             return
         self._gains_set = (kt, kr)
-        for i, a in enumerate(self.cart):
+        for i in range(6):
+            a = self.cart.start + i
             k = kt if i < 3 else kr
+            self._ff_scale[i] = 2.0 / math.sqrt(k) if k > 0.0 else 0.0
             if m.actuator_gainprm[a, 0] != k:
                 m.actuator_gainprm[a, 0] = k
                 m.actuator_biasprm[a, 1] = -k
                 m.actuator_biasprm[a, 2] = -2.0 * math.sqrt(k)
 
     def _nullspace(self, m, d, q, dq) -> np.ndarray:
-        """franka's null-space term (I - J^T J^T+) (K_n (q_rest - q) - D_n dq)."""
+        """franka's null-space term (I - J^T J^T+) (K_n (q_rest - q) - D_n dq), as
+        v - J^T (J J^T + eps)^-1 J v: one 6x6 Cholesky solve instead of a projector."""
         kn = self.gains.nullspace
         if kn <= 0.0:
             return np.zeros(7)
-        mujoco.mj_jacSite(m, d, self._jac[:3], self._jac[3:], self.site)
+        mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self.site)
         jac = self._jac[:, self.dadr]
-        x = np.linalg.solve(jac @ jac.T + self._eye6, jac)
-        proj = self._eye7 - jac.T @ x
-        return proj @ (kn * (self.q_rest - q) - 2.0 * math.sqrt(kn) * dq)
+        v = kn * (self.q_rest - q) - 2.0 * math.sqrt(kn) * dq
+        a = self._chol
+        np.matmul(jac, jac.T, out=a)
+        a.flat[::7] += 1e-6
+        mujoco.mju_cholFactor(a, 0.0)
+        mujoco.mju_cholSolve(self._z, a, jac @ v)
+        return v - jac.T @ self._z
 
 
 @dataclass
@@ -347,9 +390,11 @@ class Gripper:
         """Advances the fingers' target by `dt` and judges a move or grasp that has ended."""
         w = self.width(d)
         delta = self._goal - self.target
-        self.target += float(np.clip(delta, -self._speed * dt, self._speed * dt))
-        for a in self.act:
-            d.ctrl[a] = self.target / 2
+        reach = self._speed * dt
+        self.target += min(max(delta, -reach), reach)
+        half = self.target / 2
+        d.ctrl[self.act[0]] = half
+        d.ctrl[self.act[1]] = half
         if self.progress.done:
             self.progress.width = w
             return

@@ -25,6 +25,7 @@ class World:
         self._obj_body = {n: self.model.body(n).id for n in self.objects}
         self.dt = float(self.model.opt.timestep)
         self._ids: dict[tuple[str, str], int] = {}
+        self._geom_body = self.model.geom_bodyid.tolist()
         self.substeps = max(1, round(0.004 / self.dt))
         self._phase = 0
         # Model fields the controllers change at run time, restored by every reset so a scene
@@ -113,15 +114,23 @@ class World:
         n = self.data.ncon
         if n == 0:
             return 0
-        ga, bb = self._id("geom", geom_a), self._id("body", body_b)
-        g = self.data.contact.geom
-        b = self.model.geom_bodyid[g]
-        return int((((g[:, 0] == ga) & (b[:, 1] == bb)) | ((g[:, 1] == ga) & (b[:, 0] == bb)))
-                   .sum())
+        return self._contacts(self.data.contact.geom.tolist(), self._id("geom", geom_a),
+                              self._id("body", body_b))
+
+    def _contacts(self, pairs: list[list[int]], ga: int, bb: int) -> int:
+        # A few contacts a step: a loop over Python ints beats numpy's per-call cost here.
+        body = self._geom_body
+        return sum(1 for g0, g1 in pairs
+                   if (g0 == ga and body[g1] == bb) or (g1 == ga and body[g0] == bb))
 
     def holding(self, arm: str, body: str) -> bool:
         """Both of an arm's pads touch the body: it is in that hand."""
-        return all(self.contacts(f"{arm}/pad{k}", body) > 0 for k in (1, 2))
+        if self.data.ncon == 0:
+            return False
+        pairs = self.data.contact.geom.tolist()
+        bb = self._id("body", body)
+        return all(self._contacts(pairs, self._id("geom", f"{arm}/pad{k}"), bb) > 0
+                   for k in (1, 2))
 
     def tcp(self, arm: str) -> tuple[np.ndarray, np.ndarray]:
         return self.arms[arm].tcp(self.data)

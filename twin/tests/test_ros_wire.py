@@ -103,3 +103,27 @@ def test_grasp_verdict_is_width_within_epsilon():
     g = m.Grasp_Goal(width=0.02, epsilon=m.GraspEpsilon(inner=0.005, outer=0.005))
     assert grasp_succeeded(g, 0.02) and grasp_succeeded(g, 0.0151) and grasp_succeeded(g, 0.0249)
     assert not grasp_succeeded(g, 0.05) and not grasp_succeeded(g, 0.0149)
+
+
+@pytest.mark.parametrize("frame", ["", "w", "world", "left_fr3_link0", "abcdefg"])
+@pytest.mark.parametrize("big_endian", [False, True])
+def test_pose_stamped_decoder_reads_what_the_generic_serializer_writes(frame, big_endian):
+    from cyclonedds.idl._support import Endianness
+
+    pos, quat = np.array([0.1, -0.2, 0.3]), np.array([0.5, 0.5, -0.5, 0.5])
+    t = 1_765_000_123_456_789_012
+    msg = m.pose_stamped(pos, quat, t, frame)
+    b = msg.serialize(use_version_2=False,
+                      endianness=Endianness.Big if big_endian else Endianness.Little)
+    p, q, stamp = cdr.read_pose_stamped(b, m.PoseStamped)
+    assert stamp == t
+    assert p.tolist() == pos.tolist() and q.tolist() == quat.tolist()
+
+
+@pytest.mark.parametrize("big_endian", [False, True])
+def test_float64_decoder_reads_what_the_generic_serializer_writes(big_endian):
+    from cyclonedds.idl._support import Endianness
+
+    b = m.Float64(data=0.0375).serialize(
+        use_version_2=False, endianness=Endianness.Big if big_endian else Endianness.Little)
+    assert cdr.read_float64(b, m.Float64) == 0.0375

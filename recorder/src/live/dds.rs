@@ -8,6 +8,7 @@
 use std::net::{IpAddr, Ipv4Addr};
 
 use ros2_client::dds::rustdds::DomainParticipantBuilder;
+use ros2_client::dds::rustdds::mio1::{Events, Poll, Token};
 use ros2_client::{
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
     Subscription,
@@ -509,13 +510,19 @@ impl TopicPublisher {
 
 /// Subscribes to a set of topics and hands out what arrived since the last call, without
 /// blocking: what a fixed-rate control loop (`dynamac deploy`, the closed-loop sim robot)
-/// polls once per period.
+/// polls once per period. [`TopicSubscriber::wait`] sleeps until something arrives, for a
+/// loop driven by its inputs (deploy in sim time) rather than by the wall clock.
 pub struct TopicSubscriber {
     // Field order: subscriptions before the node before the context, so they drop in that
     // order.
     subscriptions: Vec<(String, TypedSubscription)>,
     node: Node,
     _ctx: Context,
+    /// Every subscription is registered here, token = its index.
+    poll: Poll,
+    events: Events,
+    /// Warned that the poll failed (once; later waits sleep).
+    poll_failed: bool,
 }
 
 impl std::fmt::Debug for TopicSubscriber {
@@ -553,20 +560,44 @@ impl TopicSubscriber {
     ) -> Result<Self> {
         let ctx = context(opts)?;
         let mut node = node(&ctx, node_name)?;
+        let poll = Poll::new().map_err(|e| dds_err("creating the poll", None, e))?;
         let subscriptions = topics
             .iter()
-            .map(|(t, ty, q)| {
-                Ok((
-                    t.clone(),
-                    TypedSubscription::with_qos(&mut node, t, *ty, q.profile())?,
-                ))
+            .enumerate()
+            .map(|(i, (t, ty, q))| {
+                let mut sub = TypedSubscription::with_qos(&mut node, t, *ty, q.profile())?;
+                sub.register(poll.registry(), Token(i))
+                    .map_err(|e| dds_err("registering the subscription", Some(t), e))?;
+                Ok((t.clone(), sub))
             })
             .collect::<Result<Vec<_>>>()?;
         Ok(Self {
             subscriptions,
             node,
             _ctx: ctx,
+            poll,
+            events: Events::with_capacity(64),
+            poll_failed: false,
         })
+    }
+
+    /// Sleeps until a sample arrives on any topic, or `timeout` passed; true if one came.
+    /// A sample that arrived since the last [`drain`](Self::drain) wakes it at once, so a
+    /// loop of `wait` then `drain` loses none; it may wake for samples already drained.
+    pub fn wait(&mut self, timeout: std::time::Duration) -> bool {
+        match self.poll.poll(&mut self.events, Some(timeout)) {
+            Ok(()) => !self.events.is_empty(),
+            // Interrupted by a signal: the caller's loop comes round again.
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => false,
+            Err(e) => {
+                if !self.poll_failed {
+                    self.poll_failed = true;
+                    tracing::warn!(error = %e, "waiting for samples failed; sleeping instead");
+                }
+                std::thread::sleep(timeout);
+                false
+            }
+        }
     }
 
     /// Replaces the subscription to `topic` by a fresh one with `qos`: a new reader, matched
@@ -581,7 +612,9 @@ impl TopicSubscriber {
         };
         // The old reader goes first, so the writer never sees two of ours at once.
         self.subscriptions.remove(i);
-        let sub = TypedSubscription::with_qos(&mut self.node, topic, ty, qos.profile())?;
+        let mut sub = TypedSubscription::with_qos(&mut self.node, topic, ty, qos.profile())?;
+        sub.register(self.poll.registry(), Token(i))
+            .map_err(|e| dds_err("registering the subscription", Some(topic), e))?;
         self.subscriptions.insert(i, (topic.to_string(), sub));
         Ok(true)
     }

@@ -177,6 +177,7 @@ class TwinNode:
         self._tick_camera = _Tick(r.camera_hz)
         self._tick_truth = _Tick(r.ground_truth_hz)
         self._truth_msg: m.String | None = None
+        self._clock_ns: int | None = None  # the instant /clock was last written for
         self._waitset = WaitSet(self.participant)
         for io in self._arm.values():
             self._waitset.attach(io.new_equilibrium)
@@ -234,8 +235,7 @@ class TwinNode:
         # The clock last: a node that acts on an instant's /clock has been sent everything
         # of that instant before it.
         if self._tick_clock.due(t):
-            write_raw(self._clock, cdr.clock(t))
-            self._count("clock")
+            self.publish_clock(t)
 
     def publish_bases(self, bases: dict[str, tuple[np.ndarray, np.ndarray]], t_ns: int) -> None:
         """/tf_static: world -> `{arm}_fr3_link0` for every arm, as a lab's calibration
@@ -258,9 +258,15 @@ class TwinNode:
         self._task.write(m.String(data=json.dumps(announcement)))
         self._count("task")
 
-    def publish_clock(self, t_ns: int) -> None:
-        """/clock now, whatever the rate (lockstep: tell deploy the step it must answer)."""
-        write_raw(self._clock, cdr.clock(int(t_ns)))
+    def publish_clock(self, t_ns: int, again: bool = True) -> None:
+        """/clock now, whatever the rate (lockstep: tell deploy the step it must answer).
+        With `again` false, an instant the clock was just written for is not written twice:
+        deploy takes a repeated instant as a request to answer it again."""
+        t = int(t_ns)
+        if not again and t == self._clock_ns:
+            return
+        write_raw(self._clock, cdr.clock(t))
+        self._clock_ns = t
         self._count("clock")
 
     def episode(self, event: str, episode: int, t_ns: int) -> None:
@@ -299,17 +305,16 @@ class TwinNode:
 
     def _drain(self) -> None:
         for io in self._arm.values():
-            for s in _valid(io.equilibrium_in.take(N=64)):
-                pos, quat = m.pose_arrays(s.pose)
-                stamp = m.stamp_ns(s.header.stamp)
+            for b in cdr.take_raw(io.equilibrium_in, 64):
+                pos, quat, stamp = cdr.read_pose_stamped(b, m.PoseStamped)
                 # The newest stamp wins: a late duplicate of an older answer (deploy answers a
                 # re-sent instant again) must not replace the answer to the current one.
                 old = io.pending.equilibrium
                 if old is None or stamp >= old[2]:
                     io.pending.equilibrium = (pos, quat, stamp)
-            for s in _valid(io.gripper_in.take(N=64)):
-                io.pending.gripper = float(s.data)
-            if _valid(io.recovery_in.take(N=64)):
+            for b in cdr.take_raw(io.gripper_in, 64):
+                io.pending.gripper = cdr.read_float64(b, m.Float64)
+            if cdr.take_raw(io.recovery_in, 64):
                 io.pending.error_recovery = True
 
     def take_commands(self) -> dict[str, Commands]:
@@ -371,11 +376,6 @@ class TwinNode:
         """Delete the participant and everything in it (Cyclone deletes children)."""
         self.participant.__del__()
 
-
-def _valid(samples):
-    """Data samples only: a writer that goes away (deploy quits) leaves an invalid sample
-    that carries the instance state, not a message."""
-    return [s for s in samples if s.sample_info.valid_data]
 
 
 def image_cdr(img: np.ndarray, t_ns: int, frame_id: str = CAMERA_FRAME) -> bytes:

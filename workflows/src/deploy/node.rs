@@ -131,6 +131,10 @@ fn roles(topics: &TopicMap) -> BTreeMap<String, Vec<Role>> {
     out
 }
 
+/// The longest deploy sleeps in sim time without an input: the watchdog, the status and
+/// the gripper actions still come round at least this often when the simulator is silent.
+const SIM_TIME_WAIT: Duration = Duration::from_millis(1);
+
 /// Sleeps until `deadline`: the OS sleep for all but the last `spin`, then a busy wait,
 /// because a control loop cannot afford the scheduler's wake-up slack.
 fn sleep_until(deadline: Instant, spin: Duration) {
@@ -514,10 +518,12 @@ impl<'a> Node<'a> {
     }
 
     /// Waits for the next period: its deadline on the wall clock, or (sim time, driven by
-    /// `/clock`) a short look for input, never longer than a period.
+    /// `/clock`) until an input arrives, at most [`SIM_TIME_WAIT`]. A simulator in lockstep
+    /// waits for each answer, so the time from its `/clock` to deploy's wake-up is time
+    /// the whole loop stands still.
     fn wait_for_period(&mut self) -> Wake {
         let (deadline, woke) = if self.spec.use_sim_time {
-            std::thread::sleep(Duration::from_micros(200));
+            self.subscriber.wait(SIM_TIME_WAIT);
             let woke = Instant::now();
             (woke, woke)
         } else {
