@@ -140,6 +140,8 @@ struct State {
     /// The current skill has just started: take its virtual frame, choose the hand's variant
     /// and the turns of symmetric frames.
     choose_variants: bool,
+    /// Where the end-effector was when the current skill started.
+    skill_start_ee: Pose,
 }
 
 /// The policy of one arm.
@@ -261,6 +263,85 @@ fn choose_at_skill_start(
     best.1
 }
 
+/// Tolerances of [`still_at_skill_start`]: metres and radians.
+const AT_START_M: f64 = 0.01;
+const AT_START_RAD: f64 = 0.05;
+
+/// Whether the end-effector is still where the current skill started (within [`AT_START_M`]
+/// and [`AT_START_RAD`]): the arm has not yet moved by this skill's choices.
+fn still_at_skill_start(st: &State, ee: &Pose) -> bool {
+    let s = &st.skill_start_ee;
+    (ee.translation.vector - s.translation.vector).norm() <= AT_START_M
+        && ee.rotation.angle_to(&s.rotation) <= AT_START_RAD
+}
+
+/// Later in a skill: a symmetric frame turns to another variant when the frames that move
+/// with the scene (objects, other arms) agree clearly better under it where the skill ends
+/// (by more than [`DISAGREEMENT_TIE`]), with those frames where they are now.
+///
+/// Why not only at the start: the frames that tell the variants apart may not stand where
+/// they will until later. Receiving a cube, the arm's skill starts while the other hand is
+/// still at rest; judged then, the cube's four-fold turn that agrees best can be one whose
+/// faces that hand will hold, and the arm reached for the occupied faces (HandOver on the
+/// twin: the receiving wrist ran into joint 7's limit in 12 of 25 episodes of seed 21). Once
+/// the other hand holds the cube, its stream tells.
+///
+/// Why only the frames that move with the scene: the world and the arm's own start say where
+/// the demos ended, which tells no side of a symmetric object from another. Why only while
+/// the arm still stands where the skill started ([`still_at_skill_start`]): once it moves, it
+/// moves by the variant it has, and a turn then costs a wrist turn mid-reach (DynaBench's
+/// WipeDesk with its sponge and spots moving during the reach fell from 0.98 to 0.77 when a
+/// turn could change at any step). The margin keeps a turn from flickering between near ties.
+fn rechoose_variants(
+    skill: &RtSkill,
+    poses: &[Option<Pose>],
+    variants: &mut [u32],
+    product: &ProductOptions,
+    buf: &mut Vec<Expert>,
+) {
+    let moving = |f: &RtFrame| matches!(f.source, Source::Object(_) | Source::OtherArm(_));
+    if skill.frames.iter().filter(|f| moving(f)).count() < 2 {
+        return;
+    }
+    for i in 0..skill.frames.len() {
+        let n = skill.frames[i].symmetry;
+        if n <= 1 || !moving(&skill.frames[i]) {
+            continue;
+        }
+        let current = variants[i];
+        let mut scores = Vec::with_capacity(n as usize);
+        for v in 0..n {
+            variants[i] = v;
+            buf.clear();
+            for ((f, p), v) in skill.frames.iter().zip(poses).zip(variants.iter()) {
+                if let (true, Some(p), Some(last)) = (moving(f), p, f.experts.last()) {
+                    let frame = p * crate::symmetry::variant(f.symmetry, *v);
+                    buf.push(expert_to_world(last, &frame));
+                }
+            }
+            scores.push(
+                fuse(buf, product)
+                    .ok()
+                    .map(|end| disagreement(buf, &end.mean)),
+            );
+        }
+        variants[i] = current;
+        let Some(Some(now)) = scores.get(current as usize).copied() else {
+            continue;
+        };
+        let best = scores
+            .iter()
+            .enumerate()
+            .filter_map(|(v, d)| d.map(|d| (d, v as u32)))
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some((d, v)) = best
+            && d < now - DISAGREEMENT_TIE
+        {
+            variants[i] = v;
+        }
+    }
+}
+
 /// The experts of a skill's last step, with the frames' current poses (`None`: this skill's
 /// own virtual frame, taken as `own_virtual`) and symmetric frames turned by `variants`.
 fn end_experts(
@@ -369,6 +450,7 @@ impl ArmPolicy {
             finished: false,
             variants: Vec::new(),
             choose_variants: true,
+            skill_start_ee: Pose::identity(),
         });
         Ok(())
     }
@@ -458,6 +540,14 @@ impl ArmPolicy {
                 &mut poses,
                 &mut self.buf,
             )?;
+        } else if still_at_skill_start(st, &ee) {
+            rechoose_variants(
+                skill,
+                &poses,
+                &mut st.variants,
+                &self.opts.product,
+                &mut self.buf,
+            );
         }
         let cmd = fused_command(
             &self.name,
@@ -590,6 +680,7 @@ fn choose_hand(
     };
     let c = choose_at_skill_start(skill, poses, &offsets, &ee, product, &mut st.variants, buf);
     st.virtuals[st.skill] = Some(ee * c);
+    st.skill_start_ee = ee;
     st.hand = c;
     if matches!(skill.hand, Hand::Jaws { .. }) {
         st.jaw = c;

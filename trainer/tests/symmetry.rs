@@ -146,3 +146,104 @@ fn symmetric_grasps_are_aligned_and_chosen() {
     sym.save(&path).unwrap();
     assert_eq!(Model::load(&path).unwrap(), sym);
 }
+
+/// Where the marker stands for a cube at `cube`: 12 cm out along the cube's grasped side,
+/// turned by `turn` about the cube's vertical axis.
+fn marker(cube: &Pose, turn: f64) -> Pose {
+    cube * p(
+        0.12,
+        0.0,
+        0.0,
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), turn),
+    )
+}
+
+#[test]
+fn a_symmetric_frame_turns_when_the_frame_that_tells_its_sides_apart_moves() {
+    // A four-fold cube, always grasped at the side a marker stands by: at the skill's start
+    // the marker stands by another side and the cube's turn is chosen to agree with it;
+    // then the marker is moved to the side the demos grasped, and the grasp must follow.
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let demos = (0..6)
+        .map(|_| {
+            let cube = p(
+                rng.random_range(0.35..0.55),
+                rng.random_range(-0.15..0.15),
+                0.02,
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), rng.random_range(-0.6..0.6)),
+            );
+            let goal = p(0.45, -0.3, 0.02, UnitQuaternion::identity());
+            let mut d = pick_place_yaw(&mut rng, cube, goal, 0.001, 0.0);
+            let track = d.frames.remove("distractor").unwrap();
+            let m = marker(&cube, 0.0);
+            d.frames.insert(
+                "marker".into(),
+                dynamac_core::PoseTrack::new("marker", track.t.clone(), vec![m; track.t.len()])
+                    .unwrap(),
+            );
+            d
+        })
+        .collect();
+    let ds = dynamac_core::Dataset {
+        task: "sym4".into(),
+        rate_hz: 20.0,
+        demos,
+    };
+    let cfg = TrainConfig {
+        symmetries: BTreeMap::from([("cube".to_string(), 4)]),
+        ..TrainConfig::default()
+    };
+    let (model, _) = train(&ds, &cfg, &Overrides::default()).unwrap();
+    let s0 = &model.arms[0].skills[0];
+    for name in ["cube", "marker"] {
+        assert!(
+            s0.frames.iter().any(|f| f.name == name && f.selected),
+            "the approach follows {name}"
+        );
+    }
+    let cube = p(
+        0.45,
+        0.05,
+        0.02,
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.2),
+    );
+    let obs = |m: Pose| Observation {
+        ee: BTreeMap::from([("arm".to_string(), p(0.35, 0.0, 0.45, down(0.0)))]),
+        frames: BTreeMap::from([
+            ("cube".to_string(), cube),
+            ("marker".to_string(), m),
+            (
+                "goal".to_string(),
+                p(0.45, -0.3, 0.02, UnitQuaternion::identity()),
+            ),
+        ]),
+    };
+    let mut policy = Policy::new(
+        &model,
+        PolicyOptions {
+            wait_when_lagging: None,
+            ..PolicyOptions::default()
+        },
+    )
+    .unwrap();
+    let early = obs(marker(&cube, std::f64::consts::FRAC_PI_2));
+    policy.reset(&early).unwrap();
+    policy.step(&early).unwrap();
+    let late = obs(marker(&cube, 0.0));
+    let mut last = None;
+    for _ in 0..400 {
+        let c = &policy.step(&late).unwrap()["arm"];
+        if c.skill > 0 {
+            break;
+        }
+        last = Some(c.target);
+    }
+    let t = last.unwrap();
+    let err = (cube * p(0.0, 0.0, 0.0, down(0.0)))
+        .rotation
+        .angle_to(&t.rotation);
+    assert!(
+        err < 0.1,
+        "the grasp follows the side the marker now stands by: {err:.3} rad off"
+    );
+}

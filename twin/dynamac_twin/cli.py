@@ -8,15 +8,17 @@ from __future__ import annotations
 
 import argparse
 import csv
+import math
 import os
 import sys
 import time
 
 import numpy as np
 
-from . import __version__, benchmark
+from . import __version__, benchmark, fr3
 from .conditions import CONDITIONS
 from .control import Mode
+from .geom import angle_between
 from .lab import Lab, LabOptions, Pacer
 from .ros.node import EPISODE_TOPIC, Rates, ground_truth
 from .scene import SceneSpec
@@ -298,8 +300,11 @@ def cmd_serve(a: argparse.Namespace) -> int:
 
 class _Trace:
     """`serve --trace FILE`: one CSV row per control period, for tracing a failed episode:
-    each arm's TCP, its commanded equilibrium and its hand's opening, and each tracked
-    object's true position (world frame, metres)."""
+    each arm's TCP, its commanded equilibrium (position, then after the joint angles its
+    orientation), the angle between their orientations, its
+    hand's opening, how near its joints are to the reflexes (the largest |tau| / limit and
+    |dq| / limit, with the joint, 1-based) and its joint angles; then each tracked object's
+    true pose (world frame, metres, quaternion w x y z)."""
 
     def __init__(self, path: str, lab: Lab, t: Task):
         self.lab, self.task = lab, t
@@ -308,22 +313,34 @@ class _Trace:
         arms = list(lab.world.arms)
         head = ["episode", "t"]
         for n in arms:
-            head += [f"{n}_{k}" for k in ("x", "y", "z", "cmd_x", "cmd_y", "cmd_z", "width")]
+            head += [f"{n}_{k}" for k in ("x", "y", "z", "cmd_x", "cmd_y", "cmd_z", "rot_err_deg",
+                                          "width", "load", "load_joint", "speed",
+                                          "speed_joint")]
+            head += [f"{n}_q{j}" for j in range(1, 8)]
+            head += [f"{n}_cmd_{k}" for k in ("qw", "qx", "qy", "qz")]
         for o in t.tracked:
-            head += [f"{o}_{k}" for k in ("x", "y", "z")]
+            head += [f"{o}_{k}" for k in ("x", "y", "z", "qw", "qx", "qy", "qz")]
         self.w.writerow(head)
 
     def row(self, ep: int) -> None:
         w = self.lab.world
         r: list = [ep, round(w.time, 4)]
         for n, arm in w.arms.items():
-            p, _ = arm.tcp(w.data)
-            eq = arm.equilibrium[0] if arm.equilibrium is not None else (np.nan,) * 3
-            r += [*np.round(p, 5), *np.round(eq, 5),
-                  round(w.grippers[n].width(w.data), 5)]
+            p, q = arm.tcp(w.data)
+            if arm.equilibrium is not None:
+                eq, eq_q = arm.equilibrium
+                rot = round(math.degrees(angle_between(q, eq_q)), 2)
+            else:
+                eq, eq_q, rot = (np.nan,) * 3, (np.nan,) * 4, np.nan
+            load = np.abs(arm.tau(w.data)) / fr3.TAU_MAX
+            speed = np.abs(arm.dq(w.data)) / fr3.DQ_MAX
+            jl, js = int(load.argmax()), int(speed.argmax())
+            r += [*np.round(p, 5), *np.round(eq, 5), rot, round(w.grippers[n].width(w.data), 5),
+                  round(float(load[jl]), 3), jl + 1, round(float(speed[js]), 3), js + 1,
+                  *np.round(arm.q(w.data), 4), *np.round(eq_q, 5)]
         truth = self.task.observe(w)
         for o in self.task.tracked:
-            r += list(np.round(truth[o][0], 5))
+            r += [*np.round(truth[o][0], 5), *np.round(truth[o][1], 5)]
         self.w.writerow(r)
 
     def close(self) -> None:
