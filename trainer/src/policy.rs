@@ -140,8 +140,6 @@ struct State {
     /// The current skill has just started: take its virtual frame, choose the hand's variant
     /// and the turns of symmetric frames.
     choose_variants: bool,
-    /// Where the end-effector was when the current skill started.
-    skill_start_ee: Pose,
 }
 
 /// The policy of one arm.
@@ -270,7 +268,11 @@ const AT_START_RAD: f64 = 0.05;
 /// Whether the end-effector is still where the current skill started (within [`AT_START_M`]
 /// and [`AT_START_RAD`]): the arm has not yet moved by this skill's choices.
 fn still_at_skill_start(st: &State, ee: &Pose) -> bool {
-    let s = &st.skill_start_ee;
+    // The skill's virtual frame is the end-effector at its start, turned by the hand.
+    let Some(virtual_frame) = st.virtuals[st.skill] else {
+        return false;
+    };
+    let s = st.hand_inv.map_or(virtual_frame, |inv| virtual_frame * inv);
     (ee.translation.vector - s.translation.vector).norm() <= AT_START_M
         && ee.rotation.angle_to(&s.rotation) <= AT_START_RAD
 }
@@ -312,13 +314,8 @@ fn rechoose_variants(
         let mut scores = Vec::with_capacity(n as usize);
         for v in 0..n {
             variants[i] = v;
-            buf.clear();
-            for ((f, p), v) in skill.frames.iter().zip(poses).zip(variants.iter()) {
-                if let (true, Some(p), Some(last)) = (moving(f), p, f.experts.last()) {
-                    let frame = p * crate::symmetry::variant(f.symmetry, *v);
-                    buf.push(expert_to_world(last, &frame));
-                }
-            }
+            // Later in a skill every frame has its pose, the skill's own virtual frame too.
+            end_experts_of(skill, poses, variants, &Pose::identity(), moving, buf);
             scores.push(
                 fuse(buf, product)
                     .ok()
@@ -351,8 +348,23 @@ fn end_experts(
     own_virtual: &Pose,
     buf: &mut Vec<Expert>,
 ) {
+    end_experts_of(skill, poses, variants, own_virtual, |_| true, buf);
+}
+
+/// [`end_experts`] of the frames `keep` accepts.
+fn end_experts_of(
+    skill: &RtSkill,
+    poses: &[Option<Pose>],
+    variants: &[u32],
+    own_virtual: &Pose,
+    keep: impl Fn(&RtFrame) -> bool,
+    buf: &mut Vec<Expert>,
+) {
     buf.clear();
     for ((f, p), v) in skill.frames.iter().zip(poses).zip(variants) {
+        if !keep(f) {
+            continue;
+        }
         if let Some(last) = f.experts.last() {
             let frame = p.unwrap_or(*own_virtual) * crate::symmetry::variant(f.symmetry, *v);
             buf.push(expert_to_world(last, &frame));
@@ -450,7 +462,6 @@ impl ArmPolicy {
             finished: false,
             variants: Vec::new(),
             choose_variants: true,
-            skill_start_ee: Pose::identity(),
         });
         Ok(())
     }
@@ -680,7 +691,6 @@ fn choose_hand(
     };
     let c = choose_at_skill_start(skill, poses, &offsets, &ee, product, &mut st.variants, buf);
     st.virtuals[st.skill] = Some(ee * c);
-    st.skill_start_ee = ee;
     st.hand = c;
     if matches!(skill.hand, Hand::Jaws { .. }) {
         st.jaw = c;

@@ -115,7 +115,7 @@ def test_pose_stamped_decoder_reads_what_the_generic_serializer_writes(frame, bi
     msg = m.pose_stamped(pos, quat, t, frame)
     b = msg.serialize(use_version_2=False,
                       endianness=Endianness.Big if big_endian else Endianness.Little)
-    p, q, stamp = cdr.read_pose_stamped(b, m.PoseStamped)
+    p, q, stamp = cdr.read_pose_stamped(b)
     assert stamp == t
     assert p.tolist() == pos.tolist() and q.tolist() == quat.tolist()
 
@@ -126,4 +126,4 @@ def test_float64_decoder_reads_what_the_generic_serializer_writes(big_endian):
 
     b = m.Float64(data=0.0375).serialize(
         use_version_2=False, endianness=Endianness.Big if big_endian else Endianness.Little)
-    assert cdr.read_float64(b, m.Float64) == 0.0375
+    assert cdr.read_float64(b) == 0.0375

@@ -18,6 +18,8 @@ import numpy as np
 from cyclonedds._clayer import ddspy_take, ddspy_write
 from cyclonedds.core import DDSException, InstanceState, SampleState, ViewState
 
+from . import msgs
+
 CDR_LE = b"\x00\x01\x00\x00"
 _U32 = Struct("<I")
 _TIME = Struct("<iI")
@@ -151,15 +153,13 @@ def take_raw(reader, n: int) -> list[bytes]:
     return [data for data, info in ret if info.valid_data]
 
 
-def read_pose_stamped(b: bytes, msg_type) -> tuple[np.ndarray, np.ndarray, int]:
+def read_pose_stamped(b: bytes) -> tuple[np.ndarray, np.ndarray, int]:
     """(position, quaternion w x y z, stamp ns) of a serialized geometry_msgs/PoseStamped.
-    Plain little-endian CDR is read here; any other encoding goes through `msg_type`'s
-    generic deserializer."""
+    Plain little-endian CDR is read here; any other encoding goes through the generic
+    deserializer."""
     if b[:4] != CDR_LE:
-        s = msg_type.deserialize(b)
-        p, q = s.pose.position, s.pose.orientation
-        return (np.array([p.x, p.y, p.z]), np.array([q.w, q.x, q.y, q.z]),
-                int(s.header.stamp.sec) * 1_000_000_000 + int(s.header.stamp.nanosec))
+        s = msgs.PoseStamped.deserialize(b)
+        return (*msgs.pose_arrays(s.pose), msgs.stamp_ns(s.header.stamp))
     sec, nsec = _TIME.unpack_from(b, 4)
     (n,) = _U32.unpack_from(b, 12)
     off = 12 + n  # end of frame_id, relative to the data's start
@@ -168,8 +168,8 @@ def read_pose_stamped(b: bytes, msg_type) -> tuple[np.ndarray, np.ndarray, int]:
     return np.array([x, y, z]), np.array([qw, qx, qy, qz]), sec * 1_000_000_000 + nsec
 
 
-def read_float64(b: bytes, msg_type) -> float:
+def read_float64(b: bytes) -> float:
     """The value of a serialized std_msgs/Float64 (see `read_pose_stamped` on encodings)."""
     if b[:4] != CDR_LE:
-        return float(msg_type.deserialize(b).data)
+        return float(msgs.Float64.deserialize(b).data)
     return _F64.unpack_from(b, 4)[0]

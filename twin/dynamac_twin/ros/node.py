@@ -306,14 +306,14 @@ class TwinNode:
     def _drain(self) -> None:
         for io in self._arm.values():
             for b in cdr.take_raw(io.equilibrium_in, 64):
-                pos, quat, stamp = cdr.read_pose_stamped(b, m.PoseStamped)
+                pos, quat, stamp = cdr.read_pose_stamped(b)
                 # The newest stamp wins: a late duplicate of an older answer (deploy answers a
                 # re-sent instant again) must not replace the answer to the current one.
                 old = io.pending.equilibrium
                 if old is None or stamp >= old[2]:
                     io.pending.equilibrium = (pos, quat, stamp)
             for b in cdr.take_raw(io.gripper_in, 64):
-                io.pending.gripper = cdr.read_float64(b, m.Float64)
+                io.pending.gripper = cdr.read_float64(b)
             if cdr.take_raw(io.recovery_in, 64):
                 io.pending.error_recovery = True
 
