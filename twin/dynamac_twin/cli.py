@@ -70,6 +70,21 @@ def _lesson_rng(seed: int, k: int, attempt: int) -> np.random.Generator:
     return np.random.default_rng([seed, k, attempt])
 
 
+def begin_lesson(lab: Lab, t: Task, seed: int, k: int, attempt: int) -> Teacher:
+    """Sets demonstration `k` up in the lab, as its rehearsal `attempt` found it, with a
+    tracker whose errors are the demonstration's own: demonstration k is then recorded the same
+    in any run, however long the lab waited for a recorder first (the tracker's draws during
+    that wait used to shift every demonstration's noise and gaps, so two runs of one seed
+    trained different models)."""
+    rng = _lesson_rng(seed, k, attempt)
+    inst = t.sample(rng)
+    lab.new_scene(inst, tracker_rng=np.random.default_rng([seed, 8, k]))
+    w = lab.world
+    for arm in w.arms.values():
+        arm.mode = Mode.GRAVITY
+    return Teacher(w, t.lesson(w, inst, rng), rng)
+
+
 def rehearse(t: Task, seed: int, k: int, attempts: int = 8) -> int | None:
     """The first attempt whose lesson succeeds, tried in a world of its own: a person
     re-teaches a demonstration that went wrong, and only the good one is recorded. Physics is
@@ -133,13 +148,8 @@ def cmd_teach(a: argparse.Namespace) -> int:
             print(f"twin: demonstration {k} failed in every rehearsal; giving up",
                   file=sys.stderr)
             return 1
-        rng = _lesson_rng(a.seed, k, attempt)
-        inst = t.sample(rng)
-        lab.new_scene(inst)
+        teacher = begin_lesson(lab, t, a.seed, k, attempt)
         w = lab.world
-        for arm in w.arms.values():
-            arm.mode = Mode.GRAVITY
-        teacher = Teacher(w, t.lesson(w, inst, rng), rng)
         t0 = lab.t
         lab.node.episode("start", k, lab.now_ns())
 

@@ -100,6 +100,12 @@ class Lab:
         self.task.place(self.world, inst)
         mujoco.mj_forward(self.world.model, self.world.data)
         self.tracker.reset(tracker_rng)
+        # The scene's first instant is due, and what follows is due on the scene's own clock,
+        # so what is sent at which instant of a scene does not depend on how long the lab ran
+        # before it (a recorder's wait, the scenes served first).
+        self._next_due = 0.0
+        self._camera_next = 0.0
+        self._last_publish = self.t
 
     # -- GripperBackend for franka_gripper's actions ------------------------------------------
     def start_move(self, arm: str, width: float, speed: float) -> None:
@@ -134,25 +140,32 @@ class Lab:
         seen = self.tracker.observe(self.t, truth, max(dt, 0.0))
         return Snapshot(t_ns=self.now_ns(), arms=arms, objects=seen, image=image)
 
-    def publish(self, force: bool = False) -> None:
-        """Everything that is due now, and the gripper actions' progress. Between the
-        fastest topics' periods there is nothing to send, so nothing is built."""
-        if self.node is None:
-            return
-        if not force and self.t < self._next_due:
-            if self.actions is not None:
-                self.actions.spin_once()
-            return
-        self._next_due = (math.floor(self.t / self._fastest) + 1) * self._fastest
+    def due_snapshot(self, force: bool = False) -> Snapshot | None:
+        """What is due now (`force`: due anyway), or None between the fastest topics' periods,
+        where nothing is built. Due times run on the scene's clock."""
+        now = self.world.time
+        if not force and now < self._next_due:
+            return None
+        self._next_due = (math.floor(now / self._fastest) + 1) * self._fastest
         image = None
-        if self._renderer is not None and self.t >= self._camera_next:
-            self._camera_next = (math.floor(self.t / self._camera_period) + 1) \
+        if self._renderer is not None and now >= self._camera_next:
+            self._camera_next = (math.floor(now / self._camera_period) + 1) \
                 * self._camera_period
             self._renderer.update_scene(self.world.data, camera="scene")
             image = self._renderer.render()
-        self.node.publish(self.snapshot(image))
+        return self.snapshot(image)
+
+    def publish(self, force: bool = False) -> None:
+        """Everything that is due now, and the gripper actions' progress."""
+        if self.node is None:
+            return
+        snap = self.due_snapshot(force)
+        if snap is not None:
+            self.node.publish(snap)
         if self.actions is not None:
             self.actions.spin_once()
+        if snap is None:
+            return
         for name, arm in self.world.arms.items():
             if arm.reflex is not None and (not self.reflexes or self.reflexes[-1][1] != name):
                 self.reflexes.append((self.t, name, arm.reflex.describe()))

@@ -66,3 +66,47 @@ def test_published_tcp_is_in_the_base_frame():
         assert np.allclose(quat_to_mat(base.quat()) @ a.ee_pos_base + base.pos, p_world)
         assert np.allclose(np.abs(quat_mul(base.quat(), a.ee_quat_base) @ q_world), 1.0)
         assert np.linalg.norm(a.ee_pos_base - p_world) > 0.1
+
+
+def test_a_taught_demonstration_does_not_depend_on_the_wait_before_it():
+    """`teach` first idles the lab until a recorder listens, for as long as wall time makes
+    it. What demonstration k sends, instant by instant from its start, must not depend on that
+    wait: two bench runs of one seed recorded different demonstrations (tracker errors drawn
+    during the wait, publish instants on the lab's clock) and trained different models."""
+    from dynamac_twin.cli import begin_lesson, rehearse
+    from dynamac_twin.teacher import teach
+
+    t = task("handover")
+    attempt = rehearse(t, 3, 1)
+    assert attempt is not None
+
+    def recorded(idle_steps: int) -> list:
+        lab = Lab(t, LabOptions(seed=3), network=False)
+        w = lab.world
+        for _ in range(idle_steps):  # waiting for a recorder: stepping and publishing
+            w.step(1)
+            lab.due_snapshot()
+        teacher = begin_lesson(lab, t, 3, 1, attempt)
+        t0 = lab.now_ns()
+        out = []
+
+        def on_tick() -> None:
+            s = lab.due_snapshot()
+            if s is not None:
+                out.append((s.t_ns - t0, {n: (p.round(12), q.round(12))
+                                          for n, (p, q) in s.objects.items()},
+                            {n: a.ee_pos_base.round(12) for n, a in s.arms.items()}))
+
+        teach(w, teacher, limit=2.0, on_tick=on_tick)  # the first 2 s of it
+        lab.close()
+        return out
+
+    a, b = recorded(0), recorded(1237)
+    assert len(a) == len(b) > 100
+    for (ta, oa, ea), (tb, ob, eb) in zip(a, b, strict=True):
+        assert abs(ta - tb) <= 2  # ns: the scenes start at other instants of the lab's clock
+        assert oa.keys() == ob.keys()
+        assert all(np.array_equal(oa[n][0], ob[n][0]) and np.array_equal(oa[n][1], ob[n][1])
+                   for n in oa)
+        assert all(np.array_equal(ea[n], eb[n]) for n in ea)
+    assert any(not o for _, o, _ in a)  # the tracker's gaps are in it too
