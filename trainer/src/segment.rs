@@ -95,32 +95,48 @@ pub fn commanded_closed(gripper: &[f64]) -> Vec<bool> {
 
 /// Indices where the gripper has finished closing or opening.
 ///
-/// The threshold is the midpoint of the demo's own opening range (a gripper that closes on an
-/// object stops at the object's width, not at zero), and the boundary is placed where the
-/// jaws settle, so that a held object is attached for the whole of the next skill.
+/// Closing is a fall below the midpoint of the demo's own opening range (a gripper that closes
+/// on an object stops at the object's width, not at zero), or below `gripper_closed_below`
+/// where that lies inside the range. Opening is a rise back above the midpoint between the
+/// narrowest the jaws were while closed and fully open: a held object that turns or slips in
+/// the jaws widens them by millimetres, and an object as wide as `gripper_closed_below` (the
+/// twin's 4 cm item) sits right at that threshold, so a single threshold cut a carry in two
+/// where the jaws never let go. The boundary is placed where the jaws settle, so that a held
+/// object is attached for the whole of the next skill.
 pub fn gripper_events(gripper: &[f64], cfg: &SegmentationConfig) -> Vec<usize> {
     let (lo, hi) = opening_range(gripper);
     if !(hi - lo > 1e-3) {
         return Vec::new();
     }
-    let mid = if cfg.gripper_closed_below > lo && cfg.gripper_closed_below < hi {
+    let close_below = if cfg.gripper_closed_below > lo && cfg.gripper_closed_below < hi {
         cfg.gripper_closed_below.min(0.5 * (lo + hi))
     } else {
         0.5 * (lo + hi)
     };
-    let closed = |v: f64| v < mid;
     let mut events = Vec::new();
-    let mut state = closed(gripper[0]);
+    // While closed: the narrowest opening since the jaws closed.
+    let mut narrowest = (gripper[0] < close_below).then_some(gripper[0]);
     let mut i = 1;
     while i < gripper.len() {
-        if closed(gripper[i]) != state {
-            state = closed(gripper[i]);
+        let v = gripper[i];
+        let crossed = match narrowest.as_mut() {
+            None => v < close_below,
+            Some(n) => {
+                *n = n.min(v);
+                v > 0.5 * (*n + hi)
+            }
+        };
+        if crossed {
             // Settle: the first step after the crossing where the jaws stop moving.
             let mut j = i;
             while j + 1 < gripper.len() && (gripper[j + 1] - gripper[j]).abs() > 1e-4 {
                 j += 1;
             }
             events.push(j);
+            narrowest = match narrowest {
+                None => Some(gripper[i..=j].iter().copied().fold(f64::INFINITY, f64::min)),
+                Some(_) => None,
+            };
             i = j + 1;
         } else {
             i += 1;

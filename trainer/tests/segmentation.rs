@@ -130,6 +130,27 @@ fn human_boundaries_override_and_are_checked() {
 }
 
 #[test]
+fn a_held_object_that_widens_the_jaws_is_not_a_release() {
+    // The twin's StoreItem: jaws close on a 4 cm item, right at `gripper_closed_below`; on the
+    // way to the drawer the item turns in the jaws and widens them to 4.9 cm for a while, then
+    // the hand lets go at the drawer. One release, at the drawer.
+    let mut v = vec![0.08; 10];
+    v.extend((1..=8).map(|i| 0.08 - 0.005 * i as f64)); // settles at 0.040
+    v.extend(vec![0.0399; 20]);
+    v.extend([0.043, 0.048, 0.049, 0.048, 0.046, 0.045, 0.043, 0.041]);
+    v.extend(vec![0.041; 10]);
+    let release = v.len();
+    v.extend((1..=8).map(|i| 0.041 + 0.0049 * i as f64));
+    v.extend(vec![0.08; 10]);
+    let ev = gripper_events(&v, &SegmentationConfig::default());
+    assert_eq!(ev.len(), 2, "close and one release: {ev:?}");
+    assert!(
+        ev[1] >= release,
+        "the release is where the jaws open: {ev:?}"
+    );
+}
+
+#[test]
 fn the_gripper_command_leads_the_measured_opening() {
     // Open for 10 samples, closing over 6 (to an object 5 cm wide), closed for 10, opening.
     let mut v = vec![0.08; 10];
