@@ -541,6 +541,16 @@ impl SafetyLayer {
         }
     }
 
+    /// Forgets each gripper's last commanded opening, at a new scene: until a proposal says
+    /// otherwise the grippers are commanded open (`gripper_max`), as at start-up. A scene
+    /// starts with open hands (the simulators reset them so), and the old scene's closed
+    /// command, held while the policy waits for the new scene's inputs, closed the new scene's
+    /// hand for a period: the physics twin's episode k went otherwise inside a run than served
+    /// alone.
+    pub fn forget_grippers(&mut self) {
+        self.grippers.clear();
+    }
+
     /// Re-initialises the setpoints at the `measured` poses (zero velocity) and rebaselines
     /// the watchdog, at an episode or scene reset: the arms must not sweep back to an old
     /// setpoint, and objects that were moved on purpose are not jumps. An arm without a

@@ -389,6 +389,28 @@ fn reset_setpoints_reinitialises_and_rebaselines() {
 }
 
 #[test]
+fn a_new_scene_forgets_the_closed_gripper() {
+    let mut l = layer();
+    let measured = one("left", at(0.3, 0.0, 0.4));
+    l.gate_mut()
+        .apply(GateCommand::Start, "test")
+        .expect("start");
+    let closing = propose("left", at(0.3, 0.0, 0.4), 0.0);
+    l.command(0.0, DT, &measured, &closing);
+    // Without proposals (the policy waits for the new scene) the last command holds...
+    let out = l.command(DT, DT, &measured, &BTreeMap::new());
+    assert_eq!(out.arms["left"].gripper, 0.0);
+    // ...until the scene is new: then the hand is commanded open, as at start-up.
+    l.forget_grippers();
+    l.reset_setpoints(&measured);
+    let out = l.command(2.0 * DT, DT, &measured, &BTreeMap::new());
+    assert_eq!(
+        out.arms["left"].gripper,
+        SafetyConfig::default().gripper_max
+    );
+}
+
+#[test]
 fn new_refuses_bad_configs() {
     let mut config = SafetyConfig::default();
     config

@@ -145,6 +145,7 @@ impl Controller {
     /// once every input is fresh again.
     pub fn scene_reset(&mut self, now: f64) {
         self.safety.watchdog_mut().rebaseline();
+        self.safety.forget_grippers();
         self.needs_reset = true;
         self.scene_at = Some(now);
         self.targets.clear();
