@@ -191,11 +191,21 @@ impl Inputs {
     }
 }
 
+/// A `/clock` this far behind the newest one is not a late copy of an instant (a simulator
+/// re-sends only the instant it waits on) but another clock: a second simulator on the domain,
+/// or one that restarted.
+const CLOCK_WENT_BACK_NS: i64 = 1_000_000_000;
+
 /// Simulated time (`--use-sim-time`): the newest `/clock` and when it last advanced.
 #[derive(Debug, Default)]
 struct SimClock {
     /// Newest `/clock`, ns.
     now_ns: Option<i64>,
+    /// The first `/clock` that went back by more than [`CLOCK_WENT_BACK_NS`]: (newest, it).
+    /// Latched: following the newest of two clocks mixes two simulators' poses, so the node
+    /// holds until it is restarted (seen on the twin's bench: two cells' samples crossed, and
+    /// the arms tripped at once).
+    went_back: Option<(i64, i64)>,
     /// The first `/clock`, ns (the node's time 0 in sim time).
     first_ns: Option<i64>,
     /// Wall time of the newest advance.
@@ -206,11 +216,30 @@ struct SimClock {
 
 impl SimClock {
     fn feed(&mut self, ns: i64) {
-        if self.now_ns.is_none_or(|n| ns > n) {
-            self.now_ns = Some(ns);
-            self.first_ns.get_or_insert(ns);
-            self.advanced = Some(Instant::now());
+        match self.now_ns {
+            Some(n) if ns <= n => {
+                if ns < n - CLOCK_WENT_BACK_NS {
+                    self.went_back.get_or_insert((n, ns));
+                }
+            }
+            _ => {
+                self.now_ns = Some(ns);
+                self.first_ns.get_or_insert(ns);
+                self.advanced = Some(Instant::now());
+            }
         }
+    }
+
+    /// Why the clock cannot be followed, once it went back.
+    fn went_back_problem(&self) -> Option<String> {
+        self.went_back.map(|(newest, back)| {
+            format!(
+                "holding: {CLOCK_TOPIC} went back from {:.2} s to {:.2} s: a second simulator \
+                 on this ROS domain, or a restarted one; restart deploy",
+                newest as f64 * 1e-9,
+                back as f64 * 1e-9
+            )
+        })
     }
 
     /// Seconds since the first `/clock`.
@@ -707,6 +736,13 @@ impl<'a> Node<'a> {
                 )),
             };
         };
+        if let Some(problem) = self.clock.went_back_problem() {
+            return Due {
+                due: false,
+                dt,
+                clock_problem: Some(problem),
+            };
+        }
         let stalled = at.elapsed();
         let clock_problem = (stalled > self.clock_timeout).then(|| {
             format!(
@@ -1047,4 +1083,25 @@ pub fn run(
         }
     }
     node.last_status.ok_or(Error::Cancelled)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_clock_that_goes_back_is_latched_and_a_repeated_instant_is_not() {
+        let mut c = SimClock::default();
+        c.feed(5_000_000_000);
+        c.feed(5_010_000_000);
+        c.feed(5_010_000_000); // the instant re-sent
+        c.feed(5_000_000_000); // a late copy of the last instant but one
+        assert_eq!(c.went_back_problem(), None);
+        assert_eq!(c.now_ns, Some(5_010_000_000));
+        c.feed(2_000_000); // another simulator's clock, or a restarted one
+        let p = c.went_back_problem().expect("went back");
+        assert!(p.contains("went back from 5.01 s to 0.00 s"), "{p}");
+        c.feed(5_020_000_000); // the newest clock goes on: still latched
+        assert!(c.went_back_problem().is_some());
+    }
 }
