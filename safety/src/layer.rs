@@ -543,10 +543,9 @@ impl SafetyLayer {
 
     /// Forgets each gripper's last commanded opening, at a new scene: until a proposal says
     /// otherwise the grippers are commanded open (`gripper_max`), as at start-up. A scene
-    /// starts with open hands (the simulators reset them so), and the old scene's closed
-    /// command, held while the policy waits for the new scene's inputs, closed the new scene's
-    /// hand for a period: the physics twin's episode k went otherwise inside a run than served
-    /// alone.
+    /// starts with open hands (the simulators reset them so); the old scene's closed command,
+    /// held while the policy waits for the new scene's inputs, would close the new scene's
+    /// hand, and an episode would run otherwise inside a run than served alone.
     pub fn forget_grippers(&mut self) {
         self.grippers.clear();
     }
@@ -555,7 +554,8 @@ impl SafetyLayer {
     /// the watchdog, at an episode or scene reset: the arms must not sweep back to an old
     /// setpoint, and objects that were moved on purpose are not jumps. An arm without a
     /// finite measured pose is uninitialised (re-initialised at its next measured pose).
-    /// Grippers keep their last commanded opening.
+    /// Grippers keep their last commanded opening ([`SafetyLayer::forget_grippers`] clears
+    /// them at a new scene).
     pub fn reset_setpoints(&mut self, measured: &BTreeMap<String, Pose>) {
         for arm in &self.arms {
             match measured.get(arm) {

@@ -100,8 +100,8 @@ pub fn commanded_closed(gripper: &[f64]) -> Vec<bool> {
 /// where that lies inside the range. Opening is a rise back above the midpoint between the
 /// narrowest the jaws were while closed and fully open: a held object that turns or slips in
 /// the jaws widens them by millimetres, and an object as wide as `gripper_closed_below` (the
-/// twin's 4 cm item) sits right at that threshold, so a single threshold cut a carry in two
-/// where the jaws never let go. The boundary is placed where the jaws settle, so that a held
+/// twin's 4 cm item) sits right at that threshold, so one threshold both ways would cut a
+/// carry in two where the jaws never let go. The boundary is placed where the jaws settle, so that a held
 /// object is attached for the whole of the next skill.
 pub fn gripper_events(gripper: &[f64], cfg: &SegmentationConfig) -> Vec<usize> {
     let (lo, hi) = opening_range(gripper);

@@ -22,7 +22,7 @@ from .geom import angle_between
 from .lab import Lab, LabOptions, Pacer
 from .ros.node import EPISODE_TOPIC, Rates, ground_truth
 from .scene import SceneSpec
-from .tasks import TASKS, Task, task
+from .tasks import TASKS, Instance, Task, task
 from .teacher import Teacher, teach
 from .tracker import TrackerSpec
 from .world import World
@@ -70,19 +70,22 @@ def _lesson_rng(seed: int, k: int, attempt: int) -> np.random.Generator:
     return np.random.default_rng([seed, k, attempt])
 
 
-def begin_lesson(lab: Lab, t: Task, seed: int, k: int, attempt: int) -> Teacher:
-    """Sets demonstration `k` up in the lab, as its rehearsal `attempt` found it, with a
-    tracker whose errors are the demonstration's own: demonstration k is then recorded the same
-    in any run, however long the lab waited for a recorder first (the tracker's draws during
-    that wait used to shift every demonstration's noise and gaps, so two runs of one seed
-    trained different models)."""
-    rng = _lesson_rng(seed, k, attempt)
-    inst = t.sample(rng)
-    lab.new_scene(inst, tracker_rng=np.random.default_rng([seed, 8, k]))
-    w = lab.world
+def _teacher(t: Task, w: World, inst: Instance, rng: np.random.Generator) -> Teacher:
+    """The arms in gravity compensation and a person's hand on them, for `inst`'s lesson."""
     for arm in w.arms.values():
         arm.mode = Mode.GRAVITY
     return Teacher(w, t.lesson(w, inst, rng), rng)
+
+
+def begin_lesson(lab: Lab, t: Task, seed: int, k: int, attempt: int) -> Teacher:
+    """Sets demonstration `k` up in the lab, as its rehearsal `attempt` found it, with a
+    tracker whose errors are the demonstration's own, so demonstration k is recorded the same
+    in any run however long the lab waited for a recorder first: a recording that depended on
+    that wait would train another model from the same seed."""
+    rng = _lesson_rng(seed, k, attempt)
+    inst = t.sample(rng)
+    lab.new_scene(inst, tracker_rng=np.random.default_rng([seed, 8, k]))
+    return _teacher(t, lab.world, inst, rng)
 
 
 def rehearse(t: Task, seed: int, k: int, attempts: int = 8) -> int | None:
@@ -96,10 +99,7 @@ def rehearse(t: Task, seed: int, k: int, attempts: int = 8) -> int | None:
         w.reset()
         t.place(w, inst)
         w.step(0)
-        for arm in w.arms.values():
-            arm.mode = Mode.GRAVITY
-        teacher = Teacher(w, t.lesson(w, inst, rng), rng)
-        if teach(w, teacher) and t.judge(w).success:
+        if teach(w, _teacher(t, w, inst, rng)) and t.judge(w).success:
             return attempt
     return None
 

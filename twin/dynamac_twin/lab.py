@@ -94,7 +94,8 @@ class Lab:
     def new_scene(self, inst: Instance, tracker_rng: np.random.Generator | None = None) -> None:
         """Arms at the ready pose with open hands, the instance's objects placed; time goes on
         from where the last scene ended. `tracker_rng`: the scene's own stream of tracker
-        errors (serve gives each episode one, so episode k is the same in any run)."""
+        errors (serve gives each episode one and teach each demonstration, so episode k is the
+        same in any run)."""
         self.t_offset = self.t + self.world.dt
         self.world.reset()
         self.task.place(self.world, inst)

@@ -202,9 +202,8 @@ struct SimClock {
     /// Newest `/clock`, ns.
     now_ns: Option<i64>,
     /// The first `/clock` that went back by more than [`CLOCK_WENT_BACK_NS`]: (newest, it).
-    /// Latched: following the newest of two clocks mixes two simulators' poses, so the node
-    /// holds until it is restarted (seen on the twin's bench: two cells' samples crossed, and
-    /// the arms tripped at once).
+    /// Latched: following the newest of two clocks would mix two simulators' poses and send
+    /// one scene's targets into the other, so the node holds until it is restarted.
     went_back: Option<(i64, i64)>,
     /// The first `/clock`, ns (the node's time 0 in sim time).
     first_ns: Option<i64>,
