@@ -3,11 +3,15 @@ tracker and the camera, stepped together in sim time.
 
 Stamps are sim time, and never go back: each new scene starts where the last one ended
 (`t_offset`), so a recorder that cuts episodes by stamps sees one clock across episodes.
+
+Both clocks are counted in integer nanoseconds. What is due is decided once, on the scene's
+clock, and the node's per-topic rates tick on that same clock: two grids a scene offset apart,
+compared in floating point, agree on some instants and not on the next, and then every other
+100 Hz sample went unsent.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
@@ -57,7 +61,7 @@ class Lab:
         self.opts = opts
         self.world = World(SceneSpec(bodies=task.bodies(), camera=opts.camera))
         self.arms = list(self.world.arms)
-        self.t_offset = 0.0
+        self._offset_ns = 0
         self.tracker = Tracker(opts.tracker, np.random.default_rng([opts.seed, 7]))
         self.node: TwinNode | None = None
         self.actions: GripperActionServer | None = None
@@ -73,22 +77,35 @@ class Lab:
         if opts.camera:
             w, h = opts.camera_size
             self._renderer = mujoco.Renderer(self.world.model, h, w)
-        self._camera_period = 1.0 / opts.rates.camera_hz if opts.rates.camera_hz > 0 else 0.0
-        self._camera_next = 0.0
+        self._camera_period_ns = (int(round(1e9 / opts.rates.camera_hz))
+                                  if opts.rates.camera_hz > 0 else 0)
+        self._camera_next_ns = 0
         self._last_publish = 0.0
         r = opts.rates
-        self._fastest = 1.0 / max(r.pose_hz, r.objects_hz, r.clock_hz, r.joint_states_hz)
-        self._next_due = 0.0
+        self._fastest_ns = int(round(1e9 / max(r.pose_hz, r.objects_hz, r.clock_hz,
+                                                r.joint_states_hz)))
+        self._next_due_ns = 0
         self.reflexes: list[tuple[float, str, str]] = []
 
     # -- time --------------------------------------------------------------------------------
     @property
-    def t(self) -> float:
-        """Sim time across scenes, seconds."""
-        return self.t_offset + self.world.time
+    def t_offset(self) -> float:
+        """Sim time at which the current scene began, seconds."""
+        return self._offset_ns * 1e-9
+
+    def scene_ns(self) -> int:
+        """The scene's clock. MuJoCo sums its steps in floating point; the sum is within far
+        less than a nanosecond of the step count's, so rounding gives the exact instant."""
+        return int(round(self.world.time * 1e9))
 
     def now_ns(self) -> int:
-        return int(round(self.t * 1e9))
+        """Sim time across scenes, ns."""
+        return self._offset_ns + self.scene_ns()
+
+    @property
+    def t(self) -> float:
+        """Sim time across scenes, seconds."""
+        return self.now_ns() * 1e-9
 
     # -- scenes ------------------------------------------------------------------------------
     def new_scene(self, inst: Instance, tracker_rng: np.random.Generator | None = None) -> None:
@@ -96,7 +113,7 @@ class Lab:
         from where the last scene ended. `tracker_rng`: the scene's own stream of tracker
         errors (serve gives each episode one and teach each demonstration, so episode k is the
         same in any run)."""
-        self.t_offset = self.t + self.world.dt
+        self._offset_ns = self.now_ns() + int(round(self.world.dt * 1e9))
         self.world.reset()
         self.task.place(self.world, inst)
         mujoco.mj_forward(self.world.model, self.world.data)
@@ -104,8 +121,8 @@ class Lab:
         # The scene's first instant is due, and what follows is due on the scene's own clock,
         # so what is sent at which instant of a scene does not depend on how long the lab ran
         # before it (a recorder's wait, the scenes served first).
-        self._next_due = 0.0
-        self._camera_next = 0.0
+        self._next_due_ns = 0
+        self._camera_next_ns = 0
         self._last_publish = self.t
 
     # -- GripperBackend for franka_gripper's actions ------------------------------------------
@@ -139,19 +156,19 @@ class Lab:
         dt = self.t - self._last_publish
         self._last_publish = self.t
         seen = self.tracker.observe(self.t, truth, max(dt, 0.0))
-        return Snapshot(t_ns=self.now_ns(), arms=arms, objects=seen, image=image)
+        return Snapshot(t_ns=self.now_ns(), arms=arms, objects=seen, image=image,
+                        grid_ns=self.scene_ns())
 
     def due_snapshot(self, force: bool = False) -> Snapshot | None:
         """What is due now (`force`: due anyway), or None between the fastest topics' periods,
         where nothing is built. Due times run on the scene's clock."""
-        now = self.world.time
-        if not force and now < self._next_due:
+        now = self.scene_ns()
+        if not force and now < self._next_due_ns:
             return None
-        self._next_due = (math.floor(now / self._fastest) + 1) * self._fastest
+        self._next_due_ns = (now // self._fastest_ns + 1) * self._fastest_ns
         image = None
-        if self._renderer is not None and now >= self._camera_next:
-            self._camera_next = (math.floor(now / self._camera_period) + 1) \
-                * self._camera_period
+        if self._renderer is not None and now >= self._camera_next_ns:
+            self._camera_next_ns = (now // self._camera_period_ns + 1) * self._camera_period_ns
             self._renderer.update_scene(self.world.data, camera="scene")
             image = self._renderer.render()
         return self.snapshot(image)

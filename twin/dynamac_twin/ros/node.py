@@ -78,6 +78,9 @@ class Snapshot:
     arms: dict[str, ArmSnapshot]
     objects: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)  # (pos, wxyz)
     image: np.ndarray | None = None  # (H, W, 3) uint8 RGB, or None when not rendered
+    #: The clock the topics' rates tick on (the lab's scene clock, on which it decides what
+    #: is due); None: `t_ns`.
+    grid_ns: int | None = None
 
 
 @dataclass
@@ -189,11 +192,13 @@ class TwinNode:
         self.published[kind] = self.published.get(kind, 0) + n
 
     def publish(self, state: Snapshot, t_ns: int | None = None) -> None:
-        """Publish every topic that is due at sim time `t_ns` (default `state.t_ns`)."""
+        """Publish every topic that is due at sim time `t_ns` (default `state.t_ns`), each
+        topic's rate ticking on `state.grid_ns` when given."""
         t = int(state.t_ns if t_ns is None else t_ns)
-        pose_due = self._tick_pose.due(t)
-        grip_due = self._tick_gripper.due(t)
-        joints_due = self._tick_joints.due(t)
+        g = t if state.grid_ns is None or t_ns is not None else int(state.grid_ns)
+        pose_due = self._tick_pose.due(g)
+        grip_due = self._tick_gripper.due(g)
+        joints_due = self._tick_joints.due(g)
         for arm, a in state.arms.items():
             io = self._arm[arm]
             if pose_due or joints_due:
@@ -220,21 +225,21 @@ class TwinNode:
                     {"arm": arm, "active": a.reflex is not None, "reflex": a.reflex,
                      "stamp_ns": t})))
                 self._count("reflex")
-        if self._objects and self._tick_objects.due(t):
+        if self._objects and self._tick_objects.due(g):
             for name, (pos, quat) in state.objects.items():
                 w = self._objects.get(name)
                 if w is not None:
                     write_raw(w, cdr.pose_stamped(t, WORLD_FRAME, pos, quat))
                     self._count("objects")
-        if self._camera is not None and state.image is not None and self._tick_camera.due(t):
+        if self._camera is not None and state.image is not None and self._tick_camera.due(g):
             write_raw(self._camera, image_cdr(state.image, t))
             self._count("camera")
-        if self._truth_msg is not None and self._tick_truth.due(t):
+        if self._truth_msg is not None and self._tick_truth.due(g):
             self._truth.write(self._truth_msg)
             self._count("ground_truth")
         # The clock last: a node that acts on an instant's /clock has been sent everything
         # of that instant before it.
-        if self._tick_clock.due(t):
+        if self._tick_clock.due(g):
             self.publish_clock(t)
 
     def publish_bases(self, bases: dict[str, tuple[np.ndarray, np.ndarray]], t_ns: int) -> None:
