@@ -197,18 +197,28 @@ _EPISODE = re.compile(r"^episode (\d+): (success|failure: (.*)) \(")
 LINK_RETRIES = 3
 
 
+def _link_fault(serve_log: str) -> str | None:
+    """Why the twin stopped serving for the link's sake, from its log; None if it did not."""
+    if "deploy stopped answering" in serve_log:
+        return "the DDS link was lost"
+    if "another simulator's deploy is on this ROS domain" in serve_log:
+        return "another simulator's commands arrived"
+    return None
+
+
 def serve_cell(r: Runner, cell: Cell, model: Path, episodes: int, seed: int,
                safety: Path, domain: int | None = None) -> Cell:
     """One cell: `dynamac deploy` and `python -m dynamac_twin serve` on `domain` (the
     runner's when None), so cells on different domains can run side by side.
 
-    When their DDS link is lost (the twin hears no answer for 30 s: it happens rarely, at
-    the start or after thousands of periods, and is not traced yet; see docs/twin.md), both
-    are restarted with fresh participants and serve the episodes not yet judged, the
-    interrupted one again from its start (episode k is the same scene whichever run serves
-    it). The restarts are counted on the cell and in results.md. A cell that loses its link
-    again after LINK_RETRIES restarts is given up with the episodes judged so far: the other
-    cells go on (one flaky link stopped a whole 25-episode run of the paper's table), and
+    When their DDS link is lost (the twin hears no answer for 30 s: it happens rarely, at the
+    start or after thousands of periods, and is not traced yet; see docs/twin.md), or commands
+    stamped on another clock reach the twin (another cell's deploy, heard across domains once,
+    not traced either), both are restarted with fresh participants and serve the episodes not
+    yet judged, the interrupted one again from its start (episode k is the same scene whichever
+    run serves it). The restarts are counted on the cell and in results.md. A cell that loses
+    its link again after LINK_RETRIES restarts is given up with the episodes judged so far: the
+    other cells go on (one flaky link stopped a whole 25-episode run of the paper's table), and
     the bench fails at its end naming it. Any other failure stops the bench at once."""
     t0 = time.monotonic()
     while True:
@@ -245,11 +255,12 @@ def serve_cell(r: Runner, cell: Cell, model: Path, episodes: int, seed: int,
                     cell.failures.append(m.group(3))
         if p.returncode == 0:
             break
-        lost = "deploy stopped answering" in text
+        why = _link_fault(text)
+        lost = why is not None
         if lost and cell.restarts >= LINK_RETRIES:
             cell.given_up = True
-            print(f"{cell.method:>14} {cell.task:>13} {cell.condition:>19}: the DDS link was "
-                  f"lost again after {cell.restarts} restarts; given up with "
+            print(f"{cell.method:>14} {cell.task:>13} {cell.condition:>19}: {why} again "
+                  f"after {cell.restarts} restarts; given up with "
                   f"{cell.episodes} of {episodes} episodes judged", flush=True)
             break
         if not lost:
@@ -260,9 +271,8 @@ def serve_cell(r: Runner, cell: Cell, model: Path, episodes: int, seed: int,
                              + "\n".join(text.splitlines()[-15:])
                              + f"\nlast lines of {log}:\n" + "\n".join(tail))
         cell.restarts += 1
-        print(f"{cell.method:>14} {cell.task:>13} {cell.condition:>19}: the DDS link was "
-              f"lost after {cell.episodes - done} episodes; restart {cell.restarts}",
-              flush=True)
+        print(f"{cell.method:>14} {cell.task:>13} {cell.condition:>19}: {why} after "
+              f"{cell.episodes - done} episodes; restart {cell.restarts}", flush=True)
     cell.wall_s = time.monotonic() - t0
     return cell
 

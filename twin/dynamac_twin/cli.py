@@ -220,6 +220,9 @@ def cmd_serve(a: argparse.Namespace) -> int:
                          f"{', '.join(t.conditions())}")
     lab = _lab(a, camera=a.camera)
     assert lab.node is not None
+    if a.lockstep:
+        # Another simulator's deploy on the domain would otherwise move these arms.
+        lab.node.own_clock_within_ns = 1_000_000_000
     period = 1.0 / a.rate
     steps = max(1, round(period / lab.world.dt))
     pacer = Pacer(0.0 if a.lockstep else 1.0)
@@ -262,6 +265,14 @@ def cmd_serve(a: argparse.Namespace) -> int:
                 waited_first = True
             offsets = pert.step(w)
             lab.apply_commands(offsets)
+            if lab.node.foreign:
+                print(f"twin: {lab.node.foreign} commands stamped "
+                      f"{lab.node.first_foreign_ns * 1e-9:.2f} s arrived at sim time "
+                      f"{lab.t:.2f} s: another simulator's deploy is on this ROS domain "
+                      "(or a restarted one); stopping, episode "
+                      f"{ep} not judged", file=sys.stderr, flush=True)
+                lab.close()
+                return 3
             w.step(steps)
             pacer.wait(lab.t)
             if trace is not None:

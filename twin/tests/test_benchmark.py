@@ -28,7 +28,7 @@ class _FakeRunner:
     """serve_cell's bookkeeping without a network: deploy sleeps; the 'twin' loses its
     link after its first episode on the first run, then serves what it is asked for."""
 
-    def __init__(self, tmp):
+    def __init__(self, tmp, fault="twin: deploy stopped answering; giving up", code=2):
         from dynamac_twin.benchmark import Runner
         self.r = Runner("unused", tmp, 0, True)
         self.state = tmp / "lost-once"
@@ -42,8 +42,8 @@ class _FakeRunner:
             "if not state.exists():\n"
             "    state.write_text('x')\n"
             "    print(f'episode {first}: success (1.0 s)')\n"
-            "    print('twin: deploy stopped answering; giving up', file=sys.stderr)\n"
-            "    sys.exit(2)\n"
+            f"    print({fault!r}, file=sys.stderr)\n"
+            f"    sys.exit({code})\n"
             "for k in range(first, first + n):\n"
             "    said = 'success' if k % 2 else 'failure: dropped'\n"
             "    print(f'episode {k}: {said} (1.0 s)')\n")
@@ -61,6 +61,21 @@ def test_a_lost_link_restarts_the_cell_and_serves_the_remaining_episodes(tmp_pat
     assert cell.failures == ["dropped", "dropped"]
     served = (tmp_path / "logs" / "handover-dynamac-static-restart1-serve.log").read_text()
     assert "--first-episode 1" in served and "--episodes 4" in served
+
+
+def test_another_simulators_commands_restart_the_cell_from_the_episode_they_spoilt(tmp_path):
+    """A twin that hears another cell's deploy stops unjudged (exit 3) rather than serve
+    the episode with foreign targets; the cell restarts from that episode."""
+    from dynamac_twin.benchmark import serve_cell
+    f = _FakeRunner(tmp_path, fault="twin: 2 commands stamped 309.00 s arrived at sim time "
+                                    "6.00 s: another simulator's deploy is on this ROS domain "
+                                    "(or a restarted one); stopping, episode 1 not judged",
+                    code=3)
+    cell = serve_cell(f.r, Cell("dynamac", "handover", "static"), tmp_path / "m.json", 5, 0,
+                      tmp_path / "s.toml")
+    assert (cell.episodes, cell.successes, cell.restarts) == (5, 3, 1)
+    served = (tmp_path / "logs" / "handover-dynamac-static-restart1-serve.log").read_text()
+    assert "--first-episode 1" in served
 
 
 def test_a_cell_that_keeps_losing_its_link_is_given_up_with_what_it_judged(tmp_path):

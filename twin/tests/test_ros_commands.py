@@ -133,3 +133,32 @@ def test_in_lockstep_only_an_answer_to_the_instant_counts_and_a_late_old_one_is_
     assert c["left"].equilibrium[2] == instant and np.isclose(c["left"].equilibrium[0][0], 0.2)
     assert c["right"].equilibrium[2] == instant
     node.close()
+
+
+def test_in_lockstep_a_command_stamped_on_another_clock_is_dropped_and_counted():
+    """A bench cell's twin once obeyed another cell's deploy (heard across domains): targets
+    stamped 300 s ahead ended its wait at instant 0 and tripped both arms at once. In
+    lockstep a command stamped more than 1 s from this twin's /clock is no answer of its
+    own deploy: it neither ends the wait nor moves an arm, and it is counted."""
+    domain = fresh_domain()
+    node = TwinNode(domain, True, ["left", "right"], [])
+    node.own_clock_within_ns = 1_000_000_000
+    d = Deploy(domain, ["left", "right"])
+    d.matched()
+    instant = 6_000_000_000
+    node.publish_clock(instant)
+    for a in ("left", "right"):
+        d.target(a, 0.9, 309_000_000_000)  # the other simulator's deploy
+    assert not node.wait_commands(0.3, at_ns=instant)
+    assert node.foreign == 2 and node.first_foreign_ns == 309_000_000_000
+    for a in ("left", "right"):
+        d.target(a, 0.2, instant)
+    assert node.wait_commands(2.0, at_ns=instant)
+    c = node.take_commands()
+    assert np.isclose(c["left"].equilibrium[0][0], 0.2) and c["right"].equilibrium[2] == instant
+    # Off (real time, teleop: stamps are another machine's clock), it is taken as it comes.
+    node.own_clock_within_ns = None
+    d.target("left", 0.9, 309_000_000_000)
+    time.sleep(0.1)
+    assert np.isclose(node.take_commands()["left"].equilibrium[0][0], 0.9)
+    node.close()

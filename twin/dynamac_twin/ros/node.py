@@ -185,6 +185,13 @@ class TwinNode:
         for io in self._arm.values():
             self._waitset.attach(io.new_equilibrium)
         self.published: dict[str, int] = {}  # messages per kind, for logs and tests
+        #: Lockstep sets it: an equilibrium stamped farther than this from the instant last
+        #: written on /clock was not an answer of this simulator's deploy (deploy stamps
+        #: its answer with the instant it answers). Such commands are dropped, counted in
+        #: `foreign`, and the first one's stamp kept in `first_foreign_ns`.
+        self.own_clock_within_ns: int | None = None
+        self.foreign = 0
+        self.first_foreign_ns: int | None = None
 
     # ------------------------------------------------------------------ publishing
 
@@ -312,6 +319,8 @@ class TwinNode:
         for io in self._arm.values():
             for b in cdr.take_raw(io.equilibrium_in, 64):
                 pos, quat, stamp = cdr.read_pose_stamped(b)
+                if self._foreign(stamp):
+                    continue
                 # The newest stamp wins: a late duplicate of an older answer (deploy answers a
                 # re-sent instant again) must not replace the answer to the current one.
                 old = io.pending.equilibrium
@@ -321,6 +330,15 @@ class TwinNode:
                 io.pending.gripper = cdr.read_float64(b)
             if cdr.take_raw(io.recovery_in, 64):
                 io.pending.error_recovery = True
+
+    def _foreign(self, stamp_ns: int) -> bool:
+        g, c = self.own_clock_within_ns, self._clock_ns
+        if g is None or c is None or abs(stamp_ns - c) <= g:
+            return False
+        self.foreign += 1
+        if self.first_foreign_ns is None:
+            self.first_foreign_ns = stamp_ns
+        return True
 
     def take_commands(self) -> dict[str, Commands]:
         """Per arm, the newest target pose (base frame, as the controller takes it) and
