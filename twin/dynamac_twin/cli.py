@@ -425,7 +425,7 @@ def _await_answer(lab: Lab, a: argparse.Namespace, first: bool) -> str:
         if now - said > 5.0:
             said = now
             print("twin: waiting for deploy's commands at sim time "
-                  f"{lab.t:.2f} s", file=sys.stderr, flush=True)
+                  f"{lab.t:.2f} s ({lab.node.link_report()})", file=sys.stderr, flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:

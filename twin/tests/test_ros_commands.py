@@ -156,6 +156,9 @@ def test_in_lockstep_a_command_stamped_on_another_clock_is_dropped_and_counted()
     assert node.wait_commands(2.0, at_ns=instant)
     c = node.take_commands()
     assert np.isclose(c["left"].equilibrium[0][0], 0.2) and c["right"].equilibrium[2] == instant
+    # While an answer is missing, the log says which way the link still works.
+    assert node.link_report() == ("/clock readers matched 0, equilibrium writers matched "
+                                  "left 1, right 1, equilibria received 4")
     # Off (real time, teleop: stamps are another machine's clock), it is taken as it comes.
     node.own_clock_within_ns = None
     d.target("left", 0.9, 309_000_000_000)

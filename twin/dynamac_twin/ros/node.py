@@ -190,6 +190,7 @@ class TwinNode:
         #: its answer with the instant it answers). Such commands are dropped, counted in
         #: `foreign`, and the first one's stamp kept in `first_foreign_ns`.
         self.own_clock_within_ns: int | None = None
+        self.received = 0  # equilibria taken, stale and foreign ones included
         self.foreign = 0
         self.first_foreign_ns: int | None = None
 
@@ -319,6 +320,7 @@ class TwinNode:
         for io in self._arm.values():
             for b in cdr.take_raw(io.equilibrium_in, 64):
                 pos, quat, stamp = cdr.read_pose_stamped(b)
+                self.received += 1
                 if self._foreign(stamp):
                     continue
                 # The newest stamp wins: a late duplicate of an older answer (deploy answers a
@@ -394,6 +396,16 @@ class TwinNode:
         if w is None:
             raise KeyError(f"the twin publishes no {ros_topic}")
         return len(w.get_matched_subscriptions())
+
+    def link_report(self) -> str:
+        """Which way a link to deploy still works, for a log line while an answer is
+        missing: the readers matched to /clock (deploy's), the writers matched to each arm's
+        equilibrium reader (deploy's), and the equilibria taken so far, stale ones included."""
+        writers = ", ".join(f"{a} {len(io.equilibrium_in.get_matched_publications())}"
+                            for a, io in self._arm.items())
+        return (f"/clock readers matched {len(self._clock.get_matched_subscriptions())}, "
+                f"equilibrium writers matched {writers}, equilibria received "
+                f"{self.received}")
 
     def close(self) -> None:
         """Delete the participant and everything in it (Cyclone deletes children)."""
