@@ -5,6 +5,7 @@ import json
 import time
 
 import numpy as np
+import pytest
 from cyclonedds.sub import DataReader
 
 from dynamac_twin.geom import quat_mul, quat_to_mat
@@ -112,26 +113,27 @@ def test_a_taught_demonstration_does_not_depend_on_the_wait_before_it():
     assert any(not o for _, o, _ in a)  # the tracker's gaps are in it too
 
 
-def test_every_period_of_a_scene_is_sent_whatever_instant_the_scene_began():
+@pytest.mark.parametrize("stride", [1, 2])  # 2: teach publishes every other 2 ms step
+def test_every_period_of_a_scene_is_sent_whatever_instant_the_scene_began(stride):
     """The lab decides what is due on the scene's clock, and the node's rates ticked on the
-    lab's clock across scenes. A scene that began 8 ms into a 10 ms period then sent every
-    other 100 Hz sample for seconds at a time: two recorded demonstrations had 27 % fewer
-    poses and object poses than the same demonstrations in another run."""
+    lab's clock across scenes. A scene that began 6 or 8 ms into a 10 ms period then sent
+    every other 100 Hz sample for seconds at a time (200 of 301 periods here, publishing
+    every 4 ms): two recorded demonstrations had 27 % fewer poses and object poses than the
+    same demonstrations in another run."""
     t = task("handover")
     lab = Lab(t, LabOptions(domain=dds.test_domain(), loopback=True))
     try:
         w = lab.world
         inst = t.sample(np.random.default_rng(0))
-        for idle in (0, 618, 1236, 1501):  # scene starts at other phases of the period
+        for idle in (0, 4, 618, 1236, 1501):  # scene starts at other phases of the period
             for _ in range(idle):
                 w.step(1)
                 lab.publish()
             lab.new_scene(inst)
             before = dict(lab.node.published)
-            steps = int(round(3.0 / w.dt))
-            for _ in range(steps + 1):
+            for _ in range(int(round(3.0 / w.dt)) // stride + 1):
                 lab.publish()
-                w.step(1)
+                w.step(stride)
             sent = {k: v - before.get(k, 0) for k, v in lab.node.published.items()}
             periods = 301  # scene instants 0, 10 ms, ..., 3.0 s
             assert sent["pose"] == 2 * 2 * periods, (idle, sent)  # two arms, pose and joints
