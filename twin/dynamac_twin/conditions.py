@@ -55,7 +55,15 @@ class Perturbation:
 
 @dataclass
 class Push(Perturbation):
-    """An outside hand drags `body` by `displacement` over `duration` from `start`."""
+    """An outside hand drags `body` by `displacement` over `duration` from `start`, and
+    lets go once the body is there.
+
+    A spring-damper alone stops short wherever the spring's pull falls below static friction:
+    the 8 kg cabinet ended 2.8 cm short of every push (62 % of the displacement on average).
+    A person pushes on until the object is where it should go: once the path has arrived,
+    an integral term adds what friction holds back. The hand lets go when the body rests
+    within `reach` of the displaced place, or at `duration` + `settle` at the latest.
+    """
 
     body: str
     start: float
@@ -63,30 +71,50 @@ class Push(Perturbation):
     displacement: np.ndarray
     stiffness: float = 300.0
     damping: float = 20.0
+    #: How fast the integral term grows once the path has arrived (stiffness / s).
+    integral_rate: float = 10.0
+    reach: float = 0.005
+    settle: float = 1.0
     fired_at: float | None = None
+    #: Where the body came to rest relative to where it started, once let go (m).
+    moved: np.ndarray | None = None
     _origin: np.ndarray | None = None
+    _integral: np.ndarray | None = None
+    _last: float | None = None
 
     def step(self, world: World) -> dict[str, np.ndarray]:
         t = world.time
-        if t < self.start:
+        if t < self.start or self.moved is not None:
             return {}
+        p = world.object_pose(self.body)[0]
         if self._origin is None:
-            self._origin = world.object_pose(self.body)[0]
+            self._origin = p.copy()
+            self._integral = np.zeros(3)
             self.fired_at = t
         u = (t - self.start) / self.duration
-        if u > 1.2:
-            world.push(self.body, np.zeros(3))
-            return {}
-        ref = self._origin + min_jerk(u) * self.displacement
-        p = world.object_pose(self.body)[0]
+        ref = self._origin + min_jerk(min(u, 1.0)) * self.displacement
         v = world.object_velocity(self.body)[:3]
-        f = self.stiffness * (ref - p) - self.damping * v
+        e = ref - p
+        e[2] = 0.0
+        arrived = u >= 1.0
+        there = np.linalg.norm(e) < self.reach and np.linalg.norm(v[:2]) < 0.01
+        if arrived and (there or t - self.start >= self.duration + self.settle):
+            world.push(self.body, np.zeros(3))
+            self.moved = p - self._origin
+            return {}
+        if arrived and self._last is not None:
+            self._integral += e * (t - self._last)
+        self._last = t
+        f = self.stiffness * (e + self.integral_rate * self._integral) - self.damping * v
         f[2] = 0.0
         world.push(self.body, f)
         return {}
 
     def describe(self) -> str:
-        return f"push {self.body} by {np.linalg.norm(self.displacement) * 100:.1f} cm"
+        text = f"push {self.body} by {np.linalg.norm(self.displacement) * 100:.1f} cm"
+        if self.moved is not None:
+            text += f" (it moved {np.linalg.norm(self.moved[:2]) * 100:.1f} cm)"
+        return text
 
 
 @dataclass

@@ -82,6 +82,28 @@ def test_a_push_moves_the_cube_through_the_physics():
     assert push.fired_at is not None and abs(push.fired_at - 0.2) < 0.01
 
 
+@pytest.mark.parametrize("name", ["store_item", "handover", "sweep_blocks", "lift_jointly"])
+def test_a_push_takes_the_object_to_the_displaced_place(name):
+    """`dynamic` drags the object by its displacement. A spring alone stopped where its pull
+    fell below static friction: the 8 kg cabinet ended 2.8 cm short of every push, the tray
+    1.6 cm. The arms stand at rest, so only friction holds the object."""
+    t, w, _, _ = placed(name)
+    for ep in range(6):
+        rng = np.random.default_rng([0, 1_000_000 + ep])
+        inst = t.sample(rng)
+        push = t.perturbation("dynamic", rng)
+        w.reset()
+        t.place(w, inst)
+        mujoco.mj_forward(w.model, w.data)
+        p0 = w.object_pose(push.body)[0].copy()
+        while w.time < push.start + push.duration + push.settle + 0.5:
+            push.step(w)
+            w.step(w.substeps)
+        moved = w.object_pose(push.body)[0] - p0
+        assert np.linalg.norm(moved[:2] - push.displacement[:2]) < 0.006, (ep, moved)
+        assert push.moved is not None and "it moved" in push.describe()
+
+
 def test_a_teleport_displaces_at_once():
     _, w, _, _ = placed("handover")
     p0 = w.object_pose("cube")[0]
