@@ -80,7 +80,7 @@ class Lab:
         self._camera_period_ns = (int(round(1e9 / opts.rates.camera_hz))
                                   if opts.rates.camera_hz > 0 else 0)
         self._camera_next_ns = 0
-        self._last_publish = 0.0
+        self._last_publish_ns = 0  # scene clock
         r = opts.rates
         self._fastest_ns = int(round(1e9 / max(r.pose_hz, r.objects_hz, r.clock_hz,
                                                 r.joint_states_hz)))
@@ -123,7 +123,7 @@ class Lab:
         # before it (a recorder's wait, the scenes served first).
         self._next_due_ns = 0
         self._camera_next_ns = 0
-        self._last_publish = self.t
+        self._last_publish_ns = 0
 
     # -- GripperBackend for franka_gripper's actions ------------------------------------------
     def start_move(self, arm: str, width: float, speed: float) -> None:
@@ -153,9 +153,13 @@ class Lab:
                 ee_pos_base=p, ee_quat_base=q, finger_width=w.grippers[name].width(d),
                 reflex=arm.reflex.describe() if arm.reflex is not None else None)
         truth = self.task.observe(w)
-        dt = self.t - self._last_publish
-        self._last_publish = self.t
-        seen = self.tracker.observe(self.t, truth, max(dt, 0.0))
+        # The tracker runs on the scene's clock: its latency compares times, and on the lab's
+        # clock `t - latency` rounded one way 88 s into a run and the other in a fresh one, so
+        # a third of a scene's reports came from a sample one period older or newer.
+        now = self.scene_ns()
+        dt = (now - self._last_publish_ns) * 1e-9
+        self._last_publish_ns = now
+        seen = self.tracker.observe(now * 1e-9, truth, max(dt, 0.0))
         return Snapshot(t_ns=self.now_ns(), arms=arms, objects=seen, image=image,
                         grid_ns=self.scene_ns())
 

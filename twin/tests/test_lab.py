@@ -139,3 +139,36 @@ def test_every_period_of_a_scene_is_sent_whatever_instant_the_scene_began():
             assert sent["joint_states"] == 2 * 91, (idle, sent)  # 30 Hz: 0, 33.3 ms, ..., 3 s
     finally:
         lab.close()
+
+
+def test_a_scene_sees_the_same_objects_however_long_the_lab_ran_before_it():
+    """The tracker compared times on the lab's clock, where `t - latency` rounds one way 88 s
+    into a run and the other at 0 s: 108 of a 3 s scene's 301 reports came from a sample one
+    period older or newer than the same scene's alone (a few µm at rest, 3 mm at 0.3 m/s)."""
+    t = task("handover")
+    inst = t.sample(np.random.default_rng(3))
+
+    def seen(before_s: float) -> list:
+        lab = Lab(t, LabOptions(seed=3), network=False)
+        w = lab.world
+        if before_s:
+            lab.new_scene(inst)
+            while w.time < before_s:
+                w.step(5)
+                lab.due_snapshot()
+        lab.new_scene(inst, tracker_rng=np.random.default_rng([3, 7, 7]))
+        out = []
+        while w.time < 3.0:
+            s = lab.due_snapshot()
+            if s is not None:
+                out.append({n: (p.copy(), q.copy()) for n, (p, q) in s.objects.items()})
+            w.step(5)
+        lab.close()
+        return out
+
+    a, b = seen(0.0), seen(88.2)
+    assert len(a) == len(b) > 250
+    for k, (x, y) in enumerate(zip(a, b, strict=True)):
+        assert x.keys() == y.keys(), k
+        assert all(np.array_equal(x[n][0], y[n][0]) and np.array_equal(x[n][1], y[n][1])
+                   for n in x), k
