@@ -144,7 +144,7 @@ def test_every_period_of_a_scene_is_sent_whatever_instant_the_scene_began():
 def test_a_scene_sees_the_same_objects_however_long_the_lab_ran_before_it():
     """The tracker compared times on the lab's clock, where `t - latency` rounds one way 88 s
     into a run and the other at 0 s: 108 of a 3 s scene's 301 reports came from a sample one
-    period older or newer than the same scene's alone (a few µm at rest, 3 mm at 0.3 m/s)."""
+    period older or newer than the same scene's alone (µm here, the cube at rest)."""
     t = task("handover")
     inst = t.sample(np.random.default_rng(3))
 
