@@ -14,6 +14,7 @@ from dynamac_twin.ros import dds
 from dynamac_twin.ros import msgs as m
 from dynamac_twin.ros.node import TASK_TOPIC, TF_STATIC_TOPIC
 from dynamac_twin.tasks import task
+from dynamac_twin.tracker import TrackerSpec
 
 
 def take_one(r, timeout=5.0):
@@ -121,7 +122,9 @@ def test_every_period_of_a_scene_is_sent_whatever_instant_the_scene_began(stride
     every 4 ms): two recorded demonstrations had 27 % fewer poses and object poses than the
     same demonstrations in another run."""
     t = task("handover")
-    lab = Lab(t, LabOptions(domain=dds.test_domain(), loopback=True))
+    # A perfect tracker: its gaps would leave periods without object poses on purpose.
+    lab = Lab(t, LabOptions(domain=dds.test_domain(), loopback=True,
+                            tracker=TrackerSpec.perfect()))
     try:
         w = lab.world
         inst = t.sample(np.random.default_rng(0))
