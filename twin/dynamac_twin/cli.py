@@ -259,7 +259,8 @@ def cmd_serve(a: argparse.Namespace) -> int:
                 else:
                     lost_since = None
                 if answer == "gone":
-                    print("twin: deploy stopped answering; giving up", file=sys.stderr)
+                    print("twin: deploy stopped answering; giving up "
+                          f"({lab.node.link_report()})", file=sys.stderr)
                     return 2
                 lost += answer == "lost"
                 waited_first = True
