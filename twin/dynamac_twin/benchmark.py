@@ -190,7 +190,9 @@ def record_demonstrations(r: Runner, name: str, demos: int, seed: int, dataset: 
     return time.monotonic() - t0
 
 
-_EPISODE = re.compile(r"^episode (\d+): (success|failure: (.*)) \(")
+#: A judged episode's line; the reason ends where the episode's own "(12.3 s" begins, since a
+#: reason and a perturbation's description can hold parentheses of their own.
+_EPISODE = re.compile(r"^episode (\d+): (success|failure: (.*?)) \(\d+\.\d s[,)]")
 
 
 #: How often a cell restarts deploy and the twin after their DDS link was lost.

@@ -113,3 +113,15 @@ def test_the_default_tasks_are_the_papers_four_each_once():
     a = p.parse_args(["bench", "--out", "x"])
     assert a.tasks.split(",") == list(PAPER_TASKS)
     assert PAPER_TASKS == ("store_item", "handover", "sweep_blocks", "lift_jointly")
+
+
+def test_a_failure_reason_ends_where_the_episode_time_begins():
+    """A push's description holds parentheses of its own ("(it moved 6.5 cm)"), and the
+    reason took everything up to the last one: no two reasons of a cell were alike."""
+    from dynamac_twin.benchmark import _EPISODE
+    line = ("episode 3: failure: time out (the item is not in the drawer) (30.0 s, push cabinet "
+            "by 6.6 cm (it moved 6.5 cm) at 0.9 s)")
+    assert _EPISODE.match(line).group(3) == "time out (the item is not in the drawer)"
+    assert _EPISODE.match("episode 5: success (12.5 s)").group(2) == "success"
+    reflex = "episode 4: failure: reflex left: joint 6 at -12 (limit 12) (7.4 s)"
+    assert _EPISODE.match(reflex).group(3) == "reflex left: joint 6 at -12 (limit 12)"
