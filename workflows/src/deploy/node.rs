@@ -211,10 +211,19 @@ struct SimClock {
     advanced: Option<Instant>,
     /// The clock time of the last control period, ns.
     last_tick_ns: Option<i64>,
+    /// Samples of the newest instant received after the first (a simulator waiting for an
+    /// answer re-sends it): when the clock stops, they tell whether the simulator is still
+    /// heard.
+    repeats: u64,
+    /// Answers sent again since the newest instant came (see [`Node::answer_again`]).
+    answered_again: u64,
 }
 
 impl SimClock {
     fn feed(&mut self, ns: i64) {
+        if self.now_ns == Some(ns) {
+            self.repeats += 1;
+        }
         match self.now_ns {
             Some(n) if ns <= n => {
                 if ns < n - CLOCK_WENT_BACK_NS {
@@ -225,6 +234,8 @@ impl SimClock {
                 self.now_ns = Some(ns);
                 self.first_ns.get_or_insert(ns);
                 self.advanced = Some(Instant::now());
+                self.repeats = 0;
+                self.answered_again = 0;
             }
         }
     }
@@ -745,8 +756,11 @@ impl<'a> Node<'a> {
         let stalled = at.elapsed();
         let clock_problem = (stalled > self.clock_timeout).then(|| {
             format!(
-                "holding: {CLOCK_TOPIC} stopped {:.2} s ago (wall time)",
-                stalled.as_secs_f64()
+                "holding: {CLOCK_TOPIC} stopped {:.2} s ago (wall time; its instant heard {} \
+                 times more since, answered again {} times)",
+                stalled.as_secs_f64(),
+                self.clock.repeats,
+                self.clock.answered_again
             )
         });
         // The arms' and the objects' poses of this step are published with the clock: wait
@@ -781,7 +795,8 @@ impl<'a> Node<'a> {
 
     /// A simulator that re-sends the instant it waits on gets the same answer again, the
     /// targets last (see [`Node::publish_arm`]).
-    fn answer_again(&self) {
+    fn answer_again(&mut self) {
+        self.clock.answered_again += 1;
         let targets: Vec<&str> = self
             .plan
             .commands
@@ -1097,10 +1112,12 @@ mod tests {
         c.feed(5_000_000_000); // a late copy of the last instant but one
         assert_eq!(c.went_back_problem(), None);
         assert_eq!(c.now_ns, Some(5_010_000_000));
+        assert_eq!(c.repeats, 1);
         c.feed(2_000_000); // another simulator's clock, or a restarted one
         let p = c.went_back_problem().expect("went back");
         assert!(p.contains("went back from 5.01 s to 0.00 s"), "{p}");
         c.feed(5_020_000_000); // the newest clock goes on: still latched
         assert!(c.went_back_problem().is_some());
+        assert_eq!(c.repeats, 0);
     }
 }
