@@ -74,6 +74,17 @@ enum Command {
     Import(cmd::record::ImportArgs),
 }
 
+/// Logs to stderr; with `ros2`, RustDDS's end of an event loop is noted for the nodes.
+fn init_tracing(filter: tracing_subscriber::EnvFilter) {
+    use tracing_subscriber::prelude::*;
+    let registry = tracing_subscriber::registry()
+        .with(filter)
+        .with(tracing_subscriber::fmt::layer().with_writer(std::io::stderr));
+    #[cfg(feature = "ros2")]
+    let registry = registry.with(dynamac_recorder::live::event_loop::EventLoopWatch);
+    registry.init();
+}
+
 fn main() -> std::process::ExitCode {
     quiet_on_closed_pipe();
     let cli = Cli::parse();
@@ -82,18 +93,18 @@ fn main() -> std::process::ExitCode {
         1 => "info",
         _ => "debug",
     };
-    // RustDDS logs every unreachable discovery locator as a warning; keep it for -vv.
+    // RustDDS logs every unreachable discovery locator as a warning; keep it for -vv. Its
+    // threads' ends stay in: after them a node hears nothing more (see
+    // `dynamac_recorder::live::event_loop`).
     let dds = if cli.verbose < 2 {
-        ",rustdds=off,ros2_client=error"
+        ",rustdds=off,rustdds::rtps::dp_event_loop=error,rustdds::discovery::discovery=error,\
+         ros2_client=error"
     } else {
         ""
     };
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(format!("{level}{dds}")));
-    tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .init();
+    init_tracing(filter);
     let result = match cli.command {
         Command::Demo(a) => cmd::demo::run(a),
         Command::Train(a) => cmd::train::run(a),

@@ -15,6 +15,7 @@
 //! `publish_time`, as rosbag2 does.
 
 pub mod dds;
+pub mod event_loop;
 mod health;
 mod poses;
 

@@ -730,6 +730,16 @@ impl<'a> Node<'a> {
     /// simulated clock has advanced by one (to within 1 µs of rounding).
     fn period_due(&self) -> Due {
         let dt = self.dt();
+        if let Some(why) = dynamac_recorder::live::event_loop::event_loop_stopped() {
+            return Due {
+                due: false,
+                dt,
+                clock_problem: Some(format!(
+                    "holding: this node receives nothing more: RustDDS ended its event loop \
+                     ({why}), as it does when the process is stopped and continued; restart deploy"
+                )),
+            };
+        }
         if !self.spec.use_sim_time {
             return Due {
                 due: true,
