@@ -21,7 +21,7 @@ import numpy as np
 from . import fr3
 from .control import Mode
 from .ros.actions import GripperActionServer, GripperProgress
-from .ros.node import ArmSnapshot, Rates, Snapshot, TwinNode
+from .ros.node import ArmSnapshot, Rates, Snapshot, Tick, TwinNode
 from .scene import SceneSpec
 from .tasks import Instance, Task
 from .tracker import Tracker, TrackerSpec
@@ -77,14 +77,12 @@ class Lab:
         if opts.camera:
             w, h = opts.camera_size
             self._renderer = mujoco.Renderer(self.world.model, h, w)
-        self._camera_period_ns = (int(round(1e9 / opts.rates.camera_hz))
-                                  if opts.rates.camera_hz > 0 else 0)
-        self._camera_next_ns = 0
         self._last_publish_ns = 0  # scene clock
         r = opts.rates
-        self._fastest_ns = int(round(1e9 / max(r.pose_hz, r.objects_hz, r.clock_hz,
-                                                r.joint_states_hz)))
-        self._next_due_ns = 0
+        # On the scene's clock, as the node's rates: a snapshot is built once per period of
+        # the fastest topic, a camera frame once per camera period.
+        self._due = Tick(max(r.pose_hz, r.objects_hz, r.clock_hz, r.joint_states_hz))
+        self._camera_due = Tick(r.camera_hz)
         self.reflexes: list[tuple[float, str, str]] = []
 
     # -- time --------------------------------------------------------------------------------
@@ -121,8 +119,7 @@ class Lab:
         # The scene's first instant is due, and what follows is due on the scene's own clock,
         # so what is sent at which instant of a scene does not depend on how long the lab ran
         # before it (a recorder's wait, the scenes served first).
-        self._next_due_ns = 0
-        self._camera_next_ns = 0
+        self._due.last = self._camera_due.last = None
         self._last_publish_ns = 0
 
     # -- GripperBackend for franka_gripper's actions ------------------------------------------
@@ -160,19 +157,17 @@ class Lab:
         dt = (now - self._last_publish_ns) * 1e-9
         self._last_publish_ns = now
         seen = self.tracker.observe(now * 1e-9, truth, max(dt, 0.0))
-        return Snapshot(t_ns=self.now_ns(), arms=arms, objects=seen, image=image,
-                        grid_ns=self.scene_ns())
+        return Snapshot(t_ns=self._offset_ns + now, arms=arms, objects=seen, image=image,
+                        grid_ns=now)
 
     def due_snapshot(self, force: bool = False) -> Snapshot | None:
         """What is due now (`force`: due anyway), or None between the fastest topics' periods,
         where nothing is built. Due times run on the scene's clock."""
         now = self.scene_ns()
-        if not force and now < self._next_due_ns:
+        if not self._due.due(now) and not force:
             return None
-        self._next_due_ns = (now // self._fastest_ns + 1) * self._fastest_ns
         image = None
-        if self._renderer is not None and now >= self._camera_next_ns:
-            self._camera_next_ns = (now // self._camera_period_ns + 1) * self._camera_period_ns
+        if self._renderer is not None and self._camera_due.due(now):
             self._renderer.update_scene(self.world.data, camera="scene")
             image = self._renderer.render()
         return self.snapshot(image)

@@ -92,7 +92,7 @@ class Commands:
     error_recovery: bool = False  # a message arrived on {arm}/twin/error_recovery
 
 
-class _Tick:
+class Tick:
     """Due when sim time enters a new period of the grid (t // period), so the mean rate is
     exact whatever the physics step, and a step back in time (a new scene) publishes."""
 
@@ -172,13 +172,13 @@ class TwinNode:
         # profile, and on loopback a lost fragment of a best-effort 900 kB frame loses it.
         self._camera = e.writer(CAMERA_TOPIC, m.Image, dds.reliable(2)) if camera else None
         r = self.rates
-        self._tick_pose = _Tick(r.pose_hz)
-        self._tick_gripper = _Tick(r.gripper_hz)
-        self._tick_joints = _Tick(r.joint_states_hz)
-        self._tick_clock = _Tick(r.clock_hz)
-        self._tick_objects = _Tick(r.objects_hz)
-        self._tick_camera = _Tick(r.camera_hz)
-        self._tick_truth = _Tick(r.ground_truth_hz)
+        self._tick_pose = Tick(r.pose_hz)
+        self._tick_gripper = Tick(r.gripper_hz)
+        self._tick_joints = Tick(r.joint_states_hz)
+        self._tick_clock = Tick(r.clock_hz)
+        self._tick_objects = Tick(r.objects_hz)
+        self._tick_camera = Tick(r.camera_hz)
+        self._tick_truth = Tick(r.ground_truth_hz)
         self._truth_msg: m.String | None = None
         self._clock_ns: int | None = None  # the instant /clock was last written for
         self._waitset = WaitSet(self.participant)
@@ -199,11 +199,11 @@ class TwinNode:
     def _count(self, kind: str, n: int = 1):
         self.published[kind] = self.published.get(kind, 0) + n
 
-    def publish(self, state: Snapshot, t_ns: int | None = None) -> None:
-        """Publish every topic that is due at sim time `t_ns` (default `state.t_ns`), each
-        topic's rate ticking on `state.grid_ns` when given."""
-        t = int(state.t_ns if t_ns is None else t_ns)
-        g = t if state.grid_ns is None or t_ns is not None else int(state.grid_ns)
+    def publish(self, state: Snapshot) -> None:
+        """Publish every topic that is due at sim time `state.t_ns`, each topic's rate ticking
+        on `state.grid_ns` when given."""
+        t = int(state.t_ns)
+        g = t if state.grid_ns is None else int(state.grid_ns)
         pose_due = self._tick_pose.due(g)
         grip_due = self._tick_gripper.due(g)
         joints_due = self._tick_joints.due(g)
