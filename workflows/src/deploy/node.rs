@@ -196,6 +196,20 @@ impl Inputs {
 /// or one that restarted.
 const CLOCK_WENT_BACK_NS: i64 = 1_000_000_000;
 
+/// The status after RustDDS's event loop ended (`report`: its log line, printed in full on
+/// stderr): what to do first, so a terminal-wide status line never cuts it off, then the OS
+/// error alone (`Interrupted system call`) rather than the whole `Os { .. }` debug text.
+fn event_loop_problem(report: &str) -> String {
+    let cause = report
+        .split_once("message: \"")
+        .and_then(|(_, rest)| rest.split_once('"'))
+        .map_or(report, |(message, _)| message);
+    format!(
+        "holding: restart deploy: RustDDS stopped receiving ({cause}), as after a stop and \
+         continue"
+    )
+}
+
 /// Simulated time (`--use-sim-time`): the newest `/clock` and when it last advanced.
 #[derive(Debug, Default)]
 struct SimClock {
@@ -730,14 +744,11 @@ impl<'a> Node<'a> {
     /// simulated clock has advanced by one (to within 1 µs of rounding).
     fn period_due(&self) -> Due {
         let dt = self.dt();
-        if let Some(why) = dynamac_recorder::live::event_loop::event_loop_stopped() {
+        if let Some(report) = dynamac_recorder::live::event_loop::event_loop_stopped() {
             return Due {
                 due: false,
                 dt,
-                clock_problem: Some(format!(
-                    "holding: this node receives nothing more: RustDDS ended its event loop \
-                     ({why}), as it does when the process is stopped and continued; restart deploy"
-                )),
+                clock_problem: Some(event_loop_problem(report)),
             };
         }
         if !self.spec.use_sim_time {
@@ -1112,6 +1123,22 @@ pub fn run(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_ended_event_loop_says_what_to_do_first_and_the_os_error_alone() {
+        let p = event_loop_problem(
+            "dp_event_loop poll failed: Os { code: 4, kind: Interrupted, message: \
+             \"Interrupted system call\" }",
+        );
+        assert!(p.starts_with("holding: restart deploy: "), "{p}");
+        assert!(p.contains("(Interrupted system call)"), "{p}");
+        assert!(p.len() < 120, "{p}");
+        let other = event_loop_problem("dp_event_loop poll failed: something else");
+        assert!(
+            other.contains("(dp_event_loop poll failed: something else)"),
+            "{other}"
+        );
+    }
 
     #[test]
     fn a_clock_that_goes_back_is_latched_and_a_repeated_instant_is_not() {
