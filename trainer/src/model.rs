@@ -97,8 +97,9 @@ pub struct FrameModel {
     pub linked: bool,
     /// Used by the policy in this skill.
     pub selected: bool,
-    /// n-fold symmetry about the frame's z axis (object frames only): the policy picks, at
-    /// each skill start, the turn under which the streams agree best (see `symmetry`).
+    /// n-fold symmetry about the frame's z axis (an object's as declared, another arm's its
+    /// open jaws' fold): the policy picks, at each skill start, the turn under which the
+    /// streams agree best (see `symmetry`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub symmetry: Option<u32>,
     /// Per-step local Gaussians (selected frames only; empty otherwise).
@@ -399,12 +400,12 @@ impl Model {
                         ));
                     }
                     if let Some(n) = frame.symmetry
-                        && (n < 2 || frame.kind != FrameKind::Object)
+                        && (n < 2 || !matches!(frame.kind, FrameKind::Object | FrameKind::OtherArm))
                     {
                         return Err(bad(
                             format!("{fp}.symmetry"),
                             format!(
-                                "must be at least 2 and on an object frame, is {n} on a {:?} frame",
+                                "must be at least 2 and on an object or other-arm frame, is {n} on a {:?} frame",
                                 frame.kind
                             ),
                         ));

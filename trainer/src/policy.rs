@@ -218,7 +218,12 @@ fn choose_at_skill_start(
     variants.resize(skill.frames.len(), 0);
     for i in 0..skill.frames.len() {
         let n = skill.frames[i].symmetry;
-        if n <= 1 || poses[i].is_none() {
+        // Another arm's frame keeps the turn of that arm's jaws (variant 0): at this arm's
+        // skill start the other arm is mostly still on its way, and judged from there its
+        // half turn is a guess (DynaBench's HandOver: the giving arm, starting its carry,
+        // took the receiving hand's frame the wrong way round in half the episodes).
+        // `rechoose_variants` turns it once the scene tells.
+        if n <= 1 || poses[i].is_none() || matches!(skill.frames[i].source, Source::OtherArm(_)) {
             continue;
         }
         let mut best = (f64::INFINITY, 0);
@@ -227,6 +232,7 @@ fn choose_at_skill_start(
             end_experts(skill, poses, variants, &(ee * first), buf);
             if let Ok(end) = fuse(buf, product) {
                 let d = disagreement(buf, &end.mean);
+                tracing::trace!(frame = ?skill.frames[i].source, turn = v, d, "at skill start");
                 if d < best.0 {
                     best = (d, v);
                 }
@@ -277,9 +283,10 @@ fn still_at_skill_start(st: &State, ee: &Pose) -> bool {
         && ee.rotation.angle_to(&s.rotation) <= AT_START_RAD
 }
 
-/// Later in a skill: a symmetric frame turns to another variant when the frames that move
-/// with the scene (objects, other arms) agree clearly better under it where the skill ends
-/// (by more than [`DISAGREEMENT_TIE`]), with those frames where they are now.
+/// Later in a skill: the symmetric frames that move with the scene (objects, other arms) turn
+/// to other variants when, with those frames where they are now, they agree clearly better
+/// under them where the skill ends (by more than [`DISAGREEMENT_TIE`]); among turns under
+/// which they agree as well, every frame of the skill decides.
 ///
 /// Why not only at the start: the frames that tell the variants apart may not stand where
 /// they will until later. Receiving a cube, the arm's skill starts while the other hand is
@@ -288,12 +295,26 @@ fn still_at_skill_start(st: &State, ee: &Pose) -> bool {
 /// twin: the receiving wrist ran into joint 7's limit in 12 of 25 episodes of seed 21). Once
 /// the other hand holds the cube, its stream tells.
 ///
-/// Why only the frames that move with the scene: the world and the arm's own start say where
-/// the demos ended, which tells no side of a symmetric object from another. Why only while
-/// the arm still stands where the skill started ([`still_at_skill_start`]): once it moves, it
-/// moves by the variant it has, and a turn then costs a wrist turn mid-reach (DynaBench's
-/// WipeDesk with its sponge and spots moving during the reach fell from 0.98 to 0.77 when a
-/// turn could change at any step). The margin keeps a turn from flickering between near ties.
+/// Why the moving frames first: the world and the arm's own start say where the demos ended,
+/// not which faces the other hand holds now. Why every frame after them: the moving frames
+/// agree with each other under more than one joint turn. The giving hand's frame is two-fold
+/// like its open jaws, and the cube turned by a half turn with it agrees as well, which puts
+/// the receiving hand on the far side of the cube (seed 7: 8 of 25 dynamic episodes failed with
+/// turns tried one frame at a time; episode 10 traced). Which side the
+/// demos took it from is what the world and the start tell. Why turns are tried jointly: one
+/// frame at a time cannot leave such a pair, as each half alone agrees worse.
+///
+/// Why only to turns under which the moving frames agree (within the χ² 95 % quantile): while
+/// the other arm is still far from where the skill will meet it, one turn merely disagrees
+/// less than another, and that is no evidence against the turn its jaws have (DynaBench's
+/// StoreBottle: the drawer-holding arm's frame, judged at the start against a resting arm,
+/// flipped and lost the bottle in a sixth of the episodes of seeds 7 and 21).
+///
+/// Why only while the arm still stands where the skill started ([`still_at_skill_start`]): once
+/// it moves, it moves by the variants it has, and a turn then costs a wrist turn mid-reach
+/// (DynaBench's WipeDesk with its sponge and spots moving during the reach fell from 0.98 to
+/// 0.77 when a turn could change at any step). The margin keeps a turn from flickering between
+/// near ties.
 fn rechoose_variants(
     skill: &RtSkill,
     poses: &[Option<Pose>],
@@ -305,36 +326,103 @@ fn rechoose_variants(
     if skill.frames.iter().filter(|f| moving(f)).count() < 2 {
         return;
     }
-    for i in 0..skill.frames.len() {
-        let n = skill.frames[i].symmetry;
-        if n <= 1 || !moving(&skill.frames[i]) {
-            continue;
-        }
-        let current = variants[i];
-        let mut scores = Vec::with_capacity(n as usize);
-        for v in 0..n {
+    let turned: Vec<usize> = (0..skill.frames.len())
+        .filter(|&i| skill.frames[i].symmetry > 1 && moving(&skill.frames[i]))
+        .collect();
+    if turned.is_empty() {
+        return;
+    }
+    let current: Vec<u32> = turned.iter().map(|&i| variants[i]).collect();
+    // How much the moving frames, and all frames, disagree where the skill ends.
+    let mut score = |turns: &[u32], buf: &mut Vec<Expert>| -> Option<(f64, f64, f64)> {
+        for (&i, &v) in turned.iter().zip(turns) {
             variants[i] = v;
-            // Later in a skill every frame has its pose, the skill's own virtual frame too.
-            end_experts_of(skill, poses, variants, &Pose::identity(), moving, buf);
-            scores.push(
-                fuse(buf, product)
-                    .ok()
-                    .map(|end| disagreement(buf, &end.mean)),
-            );
         }
-        variants[i] = current;
-        let Some(Some(now)) = scores.get(current as usize).copied() else {
-            continue;
-        };
-        let best = scores
-            .iter()
-            .enumerate()
-            .filter_map(|(v, d)| d.map(|d| (d, v as u32)))
-            .min_by(|a, b| a.0.total_cmp(&b.0));
-        if let Some((d, v)) = best
-            && d < now - DISAGREEMENT_TIE
-        {
+        // Later in a skill every frame has its pose, the skill's own virtual frame too.
+        end_experts_of(skill, poses, variants, &Pose::identity(), moving, buf);
+        if buf.len() < 2 {
+            return None;
+        }
+        let plausible = chi2_95(6 * (buf.len() - 1));
+        let among_moving = fuse(buf, product)
+            .ok()
+            .map(|end| disagreement(buf, &end.mean))?;
+        end_experts_of(skill, poses, variants, &Pose::identity(), |_| true, buf);
+        let among_all = fuse(buf, product)
+            .ok()
+            .map(|end| disagreement(buf, &end.mean))?;
+        Some((among_moving, among_all, plausible))
+    };
+    let scored: Vec<(Vec<u32>, (f64, f64, f64))> = candidate_turns(skill, &turned, &current)
+        .into_iter()
+        .filter_map(|turns| score(&turns, buf).map(|d| (turns, d)))
+        .collect();
+    for (&i, &v) in turned.iter().zip(&current) {
+        variants[i] = v;
+    }
+    tracing::trace!(?current, ?scored, "symmetric frames' disagreement per turn");
+    let Some(now) = scored.iter().find(|(t, _)| *t == current).map(|s| s.1) else {
+        return;
+    };
+    let least = scored.iter().map(|s| s.1.0).fold(f64::INFINITY, f64::min);
+    let best = scored
+        .iter()
+        .filter(|s| s.1.0 <= least + DISAGREEMENT_TIE)
+        .min_by(|a, b| a.1.1.total_cmp(&b.1.1));
+    if let Some((turns, (moving, all, plausible))) = best
+        && moving <= plausible
+        && (now.0 > least + DISAGREEMENT_TIE || now.1 > all + DISAGREEMENT_TIE)
+    {
+        for (&i, &v) in turned.iter().zip(turns) {
             variants[i] = v;
+        }
+    }
+}
+
+/// The 95 % quantile of χ² with `dof` degrees of freedom (Wilson and Hilferty's cube-root
+/// approximation, within 0.3 % from 6 degrees on): how far streams that agree may still
+/// disagree by chance.
+fn chi2_95(dof: usize) -> f64 {
+    let v = dof as f64;
+    let h = 2.0 / (9.0 * v);
+    v * (1.0 - h + 1.644_853_6 * h.sqrt()).powi(3)
+}
+
+/// At most this many joint turns of a skill's moving symmetric frames are tried at a step;
+/// beyond it, one frame's turns at a time (a cube and the other hand: 8).
+const MAX_JOINT_TURNS: usize = 64;
+
+/// The turns of the frames `turned` that [`rechoose_variants`] weighs: every combination, or
+/// where there are more than [`MAX_JOINT_TURNS`], `current` with one frame turned.
+fn candidate_turns(skill: &RtSkill, turned: &[usize], current: &[u32]) -> Vec<Vec<u32>> {
+    let folds: Vec<u32> = turned.iter().map(|&i| skill.frames[i].symmetry).collect();
+    let joint = folds
+        .iter()
+        .try_fold(1usize, |n, f| n.checked_mul(*f as usize))
+        .filter(|n| *n <= MAX_JOINT_TURNS);
+    match joint {
+        Some(n) => (0..n)
+            .map(|mut k| {
+                folds
+                    .iter()
+                    .map(|f| {
+                        let v = (k % *f as usize) as u32;
+                        k /= *f as usize;
+                        v
+                    })
+                    .collect()
+            })
+            .collect(),
+        None => {
+            let mut out = vec![current.to_vec()];
+            for (j, f) in folds.iter().enumerate() {
+                for v in (0..*f).filter(|v| *v != current[j]) {
+                    let mut t = current.to_vec();
+                    t[j] = v;
+                    out.push(t);
+                }
+            }
+            out
         }
     }
 }
@@ -539,6 +627,8 @@ impl ArmPolicy {
             .ok_or_else(|| PolicyError::MissingArm(self.name.clone()))?;
         check(&self.name, &ee)?;
         let skill = &self.skills[st.skill];
+        let _arm = tracing::trace_span!("arm", name = %self.name, skill = st.skill, step = st.step)
+            .entered();
         frame_poses(&self.name, skill, st, obs, &others, &mut poses)?;
         if st.choose_variants {
             choose_hand(
@@ -885,5 +975,138 @@ impl Policy {
         self.arms
             .iter()
             .all(|a| a.state.as_ref().is_some_and(|s| s.finished))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix6, Rotation3, UnitQuaternion, Vector3, Vector6};
+
+    /// A Gaussian at `mean` with standard deviations `sp` (m) and `sr` (rad), as a local expert.
+    fn expert(mean: Pose, sp: f64, sr: f64) -> Expert {
+        let var = Vector6::new(sp, sp, sp, sr, sr, sr).map(|s| 1.0 / (s * s));
+        Expert {
+            mean,
+            precision: Matrix6::from_diagonal(&var),
+        }
+    }
+
+    fn frame(source: Source, local: Expert, symmetry: u32) -> RtFrame {
+        RtFrame {
+            source,
+            experts: vec![local],
+            symmetry,
+        }
+    }
+
+    fn at(x: f64, y: f64, z: f64, r: UnitQuaternion<f64>) -> Pose {
+        pose::pose(Vector3::new(x, y, z), r)
+    }
+
+    /// The twin's HandOver in one step: a cube (four-fold) held from above by the other hand
+    /// (two-fold), and the receiving hand, taught from the world's -y side, approaching
+    /// along +y 12 mm short of the cube's centre. World poses of the cube and the giving hand.
+    fn handover() -> (RtSkill, Pose, Pose) {
+        let cube = at(0.5, 0.0, 0.35, UnitQuaternion::identity());
+        // The giving hand points down, its fingers along the world's x.
+        let giver = at(
+            0.5,
+            0.0,
+            0.362,
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+                nalgebra::Matrix3::new(0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, -1.0),
+            )),
+        );
+        // Approach (the hand's z) along +y, its x up.
+        let hand = at(
+            0.5,
+            -0.012,
+            0.337,
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+                nalgebra::Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0),
+            )),
+        );
+        let skill = RtSkill {
+            gripper: vec![0.08],
+            frames: vec![
+                frame(Source::World, expert(hand, 0.04, 0.3), 1),
+                frame(
+                    Source::Object("cube".into()),
+                    expert(cube.inverse() * hand, 0.002, 0.03),
+                    4,
+                ),
+                frame(
+                    Source::OtherArm("left".into()),
+                    expert(giver.inverse() * hand, 0.003, 0.03),
+                    2,
+                ),
+            ],
+            hand: Hand::Jaws { fold: 2 },
+        };
+        (skill, cube, giver)
+    }
+
+    #[test]
+    fn a_pair_of_turns_that_agree_as_well_is_told_apart_by_the_world() {
+        let (skill, cube, giver) = handover();
+        let poses = [Some(Pose::identity()), Some(cube), Some(giver)];
+        // The cube and the giving hand both turned by a half turn agree with each other as
+        // well as unturned: the receiving hand would take the cube from the far side.
+        let mut variants = vec![0, 2, 1];
+        let mut buf = Vec::new();
+        rechoose_variants(
+            &skill,
+            &poses,
+            &mut variants,
+            &ProductOptions::default(),
+            &mut buf,
+        );
+        assert_eq!(variants, [0, 0, 0], "the side the demos took it from");
+        // And there it stays.
+        rechoose_variants(
+            &skill,
+            &poses,
+            &mut variants,
+            &ProductOptions::default(),
+            &mut buf,
+        );
+        assert_eq!(variants, [0, 0, 0]);
+    }
+
+    #[test]
+    fn turns_under_which_the_moving_frames_still_disagree_are_no_evidence() {
+        let (skill, cube, giver) = handover();
+        // The giving hand 30 cm away and a half turn round: turning its frame disagrees less,
+        // yet still far beyond chance, so its jaws' turn stands.
+        let away = at(
+            0.0,
+            0.3,
+            0.0,
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 3.0),
+        ) * giver;
+        let poses = [Some(Pose::identity()), Some(cube), Some(away)];
+        let mut variants = vec![0, 0, 0];
+        let mut buf = Vec::new();
+        rechoose_variants(
+            &skill,
+            &poses,
+            &mut variants,
+            &ProductOptions::default(),
+            &mut buf,
+        );
+        assert_eq!(variants, [0, 0, 0]);
+    }
+
+    #[test]
+    fn chi2_quantiles_match_the_tables() {
+        // Tables: 12.59 (6), 21.03 (12), 28.87 (18).
+        for (dof, q) in [(6, 12.592), (12, 21.026), (18, 28.869)] {
+            assert!(
+                (chi2_95(dof) - q).abs() < 0.03 * q / 10.0,
+                "{dof}: {}",
+                chi2_95(dof)
+            );
+        }
     }
 }

@@ -231,7 +231,7 @@ fn frame_stream<B: BasePolicy>(
                 .collect()
         })
         .collect();
-    if let Some(n) = object_symmetry(ctx.cfg, c) {
+    if let Some(n) = frame_symmetry(ctx.cfg, c) {
         crate::symmetry::align(&mut frame_world, hand_world, n);
     }
     let local: PerDemo = frame_world
@@ -374,7 +374,7 @@ fn fit_hand<B: BasePolicy, S>(
                 .filter(|((c, _), l)| c.kind != FrameKind::Virtual && !l.linked)
                 .map(|((c, s), _)| hand::Reference {
                     poses: &s.frame_world,
-                    symmetry: object_symmetry(cfg, c).unwrap_or(1),
+                    symmetry: frame_symmetry(cfg, c).unwrap_or(1),
                 })
                 .collect();
             let carried_frame = carried.map(|i| candidates[i].source.as_str());
@@ -567,7 +567,7 @@ fn assemble_skill<B: BasePolicy, S: StreamModel>(
             omega: selection.omega[i],
             linked: l.linked,
             selected,
-            symmetry: object_symmetry(ctx.cfg, c),
+            symmetry: frame_symmetry(ctx.cfg, c),
             steps,
             shared_by: 1,
             gmm: s
@@ -655,6 +655,24 @@ fn object_symmetry(cfg: &TrainConfig, c: &Candidate) -> Option<u32> {
         .then(|| cfg.symmetries.get(&c.name).copied())
         .flatten()
         .filter(|n| *n > 1)
+}
+
+/// The n-fold symmetry of a frame about its z axis (`None` for n ≤ 1): an object's as
+/// declared; another arm's is its open jaws' fold.
+///
+/// Why another arm's frame too: this arm's pose in it is taught relative to that hand, which
+/// looks the same after a half turn of its open jaws, and which way round that arm's own
+/// training turns its jaws is decided by its own streams alone. Where those cannot tell (a
+/// symmetric cube grasped from above, the demos' wrists a quarter turn apart), one demo of
+/// five lands a half turn off the others and the stream spreads by 48°, no longer telling
+/// the receiving hand which side of the cube is free (HandOver on the twin, seed 7). Aligned
+/// per demo as a symmetric object is, and turned at run time by agreement, the stream keeps
+/// what the demos share.
+fn frame_symmetry(cfg: &TrainConfig, c: &Candidate) -> Option<u32> {
+    match c.kind {
+        FrameKind::OtherArm => Some(cfg.jaw_symmetry).filter(|n| *n > 1),
+        _ => object_symmetry(cfg, c),
+    }
 }
 
 /// The gripper command per step: closed (0) where most demos had commanded it closed, else
