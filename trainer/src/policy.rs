@@ -1047,31 +1047,28 @@ mod tests {
         (skill, cube, giver)
     }
 
+    /// The turns `rechoose_variants` leaves, from `variants`.
+    fn rechoose(skill: &RtSkill, poses: &[Option<Pose>], mut variants: Vec<u32>) -> Vec<u32> {
+        rechoose_variants(
+            skill,
+            poses,
+            &mut variants,
+            &ProductOptions::default(),
+            &mut Vec::new(),
+        );
+        variants
+    }
+
     #[test]
     fn a_pair_of_turns_that_agree_as_well_is_told_apart_by_the_world() {
         let (skill, cube, giver) = handover();
         let poses = [Some(Pose::identity()), Some(cube), Some(giver)];
         // The cube and the giving hand both turned by a half turn agree with each other as
         // well as unturned: the receiving hand would take the cube from the far side.
-        let mut variants = vec![0, 2, 1];
-        let mut buf = Vec::new();
-        rechoose_variants(
-            &skill,
-            &poses,
-            &mut variants,
-            &ProductOptions::default(),
-            &mut buf,
-        );
-        assert_eq!(variants, [0, 0, 0], "the side the demos took it from");
+        let turned = rechoose(&skill, &poses, vec![0, 2, 1]);
+        assert_eq!(turned, [0, 0, 0], "the side the demos took it from");
         // And there it stays.
-        rechoose_variants(
-            &skill,
-            &poses,
-            &mut variants,
-            &ProductOptions::default(),
-            &mut buf,
-        );
-        assert_eq!(variants, [0, 0, 0]);
+        assert_eq!(rechoose(&skill, &poses, turned), [0, 0, 0]);
     }
 
     #[test]
@@ -1086,16 +1083,7 @@ mod tests {
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 3.0),
         ) * giver;
         let poses = [Some(Pose::identity()), Some(cube), Some(away)];
-        let mut variants = vec![0, 0, 0];
-        let mut buf = Vec::new();
-        rechoose_variants(
-            &skill,
-            &poses,
-            &mut variants,
-            &ProductOptions::default(),
-            &mut buf,
-        );
-        assert_eq!(variants, [0, 0, 0]);
+        assert_eq!(rechoose(&skill, &poses, vec![0, 0, 0]), [0, 0, 0]);
     }
 
     #[test]
