@@ -333,45 +333,81 @@ fn rechoose_variants(
         return;
     }
     let current: Vec<u32> = turned.iter().map(|&i| variants[i]).collect();
-    // How much the moving frames, and all frames, disagree where the skill ends.
-    let mut score = |turns: &[u32], buf: &mut Vec<Expert>| -> Option<(f64, f64, f64)> {
+    // How much the moving frames (or all frames) disagree where the skill ends under `turns`,
+    // and how much frames that agree may disagree by chance, for as many experts.
+    let mut score = |turns: &[u32], all: bool, buf: &mut Vec<Expert>| -> Option<(f64, f64)> {
         for (&i, &v) in turned.iter().zip(turns) {
             variants[i] = v;
         }
         // Later in a skill every frame has its pose, the skill's own virtual frame too.
-        end_experts_of(skill, poses, variants, &Pose::identity(), moving, buf);
+        end_experts_of(
+            skill,
+            poses,
+            variants,
+            &Pose::identity(),
+            |f| all || moving(f),
+            buf,
+        );
         if buf.len() < 2 {
             return None;
         }
-        let plausible = chi2_95(6 * (buf.len() - 1));
-        let among_moving = fuse(buf, product)
+        let d = fuse(buf, product)
             .ok()
             .map(|end| disagreement(buf, &end.mean))?;
-        end_experts_of(skill, poses, variants, &Pose::identity(), |_| true, buf);
-        let among_all = fuse(buf, product)
-            .ok()
-            .map(|end| disagreement(buf, &end.mean))?;
-        Some((among_moving, among_all, plausible))
+        Some((d, chi2_95(6 * (buf.len() - 1))))
     };
-    let scored: Vec<(Vec<u32>, (f64, f64, f64))> = candidate_turns(skill, &turned, &current)
+    let among_moving: Vec<(Vec<u32>, f64, f64)> = candidate_turns(skill, &turned, &current)
         .into_iter()
-        .filter_map(|turns| score(&turns, buf).map(|d| (turns, d)))
+        .filter_map(|t| score(&t, false, buf).map(|(d, q)| (t, d, q)))
         .collect();
+    let least = among_moving
+        .iter()
+        .map(|s| s.1)
+        .fold(f64::INFINITY, f64::min);
+    let ties: Vec<&(Vec<u32>, f64, f64)> = among_moving
+        .iter()
+        .filter(|s| s.1 <= least + DISAGREEMENT_TIE)
+        .collect();
+    // All frames are weighed only where the moving ones cannot tell turns apart (most steps
+    // they can, and the step stays at one product per turn).
+    let among_all: Vec<Option<f64>> = if ties.len() > 1 {
+        ties.iter()
+            .map(|s| score(&s.0, true, buf).map(|d| d.0))
+            .collect()
+    } else {
+        Vec::new()
+    };
     for (&i, &v) in turned.iter().zip(&current) {
         variants[i] = v;
     }
-    tracing::trace!(?current, ?scored, "symmetric frames' disagreement per turn");
-    let Some(now) = scored.iter().find(|(t, _)| *t == current).map(|s| s.1) else {
+    tracing::trace!(
+        ?current,
+        ?among_moving,
+        ?among_all,
+        "symmetric frames' disagreement per turn"
+    );
+    let Some(now) = among_moving.iter().find(|s| s.0 == current).map(|s| s.1) else {
         return;
     };
-    let least = scored.iter().map(|s| s.1.0).fold(f64::INFINITY, f64::min);
-    let best = scored
+    let best = if among_all.is_empty() {
+        ties.first().map(|s| (*s, None))
+    } else {
+        ties.iter()
+            .zip(&among_all)
+            .filter_map(|(s, a)| a.map(|a| (*s, a)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(s, a)| (s, Some(a)))
+    };
+    let now_all = ties
         .iter()
-        .filter(|s| s.1.0 <= least + DISAGREEMENT_TIE)
-        .min_by(|a, b| a.1.1.total_cmp(&b.1.1));
-    if let Some((turns, (moving, all, plausible))) = best
+        .zip(&among_all)
+        .find(|(s, _)| s.0 == current)
+        .and_then(|(_, a)| *a);
+    if let Some(((turns, moving, plausible), all)) = best
+        && *turns != current
         && moving <= plausible
-        && (now.0 > least + DISAGREEMENT_TIE || now.1 > all + DISAGREEMENT_TIE)
+        && (now > least + DISAGREEMENT_TIE
+            || matches!((now_all, all), (Some(n), Some(a)) if n > a + DISAGREEMENT_TIE))
     {
         for (&i, &v) in turned.iter().zip(turns) {
             variants[i] = v;
