@@ -192,7 +192,8 @@ impl OtherHands<'_> {
 const TURN_TIE: f64 = 1e-9;
 
 /// Disagreements (summed squared Mahalanobis distances) within this of the least are a tie at
-/// a skill start: the 95 % quantile of χ² with 6 degrees of freedom, one expert's pose.
+/// a skill start: the 95 % quantile of χ² with 6 degrees of freedom, one expert's pose
+/// ([`chi2_95`]`(6)`).
 const DISAGREEMENT_TIE: f64 = 12.59;
 
 /// At a skill's start: the turns of its symmetric frames — the ones under which the skill's
@@ -356,63 +357,70 @@ fn rechoose_variants(
             .map(|end| disagreement(buf, &end.mean))?;
         Some((d, chi2_95(6 * (buf.len() - 1))))
     };
-    let among_moving: Vec<(Vec<u32>, f64, f64)> = candidate_turns(skill, &turned, &current)
+    let mut scored: Vec<Scored> = candidate_turns(skill, &turned, &current)
         .into_iter()
-        .filter_map(|t| score(&t, false, buf).map(|(d, q)| (t, d, q)))
+        .filter_map(|turns| {
+            let (moving, plausible) = score(&turns, false, buf)?;
+            Some(Scored {
+                turns,
+                moving,
+                plausible,
+                all: None,
+            })
+        })
         .collect();
-    let least = among_moving
+    let least = scored
         .iter()
-        .map(|s| s.1)
+        .map(|s| s.moving)
         .fold(f64::INFINITY, f64::min);
-    let ties: Vec<&(Vec<u32>, f64, f64)> = among_moving
-        .iter()
-        .filter(|s| s.1 <= least + DISAGREEMENT_TIE)
-        .collect();
+    let tied = |s: &Scored| s.moving <= least + DISAGREEMENT_TIE;
     // All frames are weighed only where the moving ones cannot tell turns apart (most steps
     // they can, and the step stays at one product per turn).
-    let among_all: Vec<Option<f64>> = if ties.len() > 1 {
-        ties.iter()
-            .map(|s| score(&s.0, true, buf).map(|d| d.0))
-            .collect()
-    } else {
-        Vec::new()
-    };
+    let n_tied = scored.iter().filter(|s| tied(s)).count();
+    if n_tied > 1 {
+        for s in scored.iter_mut().filter(|s| tied(s)) {
+            s.all = score(&s.turns, true, buf).map(|d| d.0);
+        }
+    }
     for (&i, &v) in turned.iter().zip(&current) {
         variants[i] = v;
     }
-    tracing::trace!(
-        ?current,
-        ?among_moving,
-        ?among_all,
-        "symmetric frames' disagreement per turn"
-    );
-    let Some(now) = among_moving.iter().find(|s| s.0 == current).map(|s| s.1) else {
+    tracing::trace!(?current, ?scored, "symmetric frames' disagreement per turn");
+    let Some(now) = scored.iter().find(|s| s.turns == current) else {
         return;
     };
-    let best = if among_all.is_empty() {
-        ties.first().map(|s| (*s, None))
-    } else {
-        ties.iter()
-            .zip(&among_all)
-            .filter_map(|(s, a)| a.map(|a| (*s, a)))
+    let best = if n_tied > 1 {
+        scored
+            .iter()
+            .filter(|s| tied(s))
+            .filter_map(|s| s.all.map(|a| (s, a)))
             .min_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(s, a)| (s, Some(a)))
+            .map(|(s, _)| s)
+    } else {
+        scored.iter().find(|s| tied(s))
     };
-    let now_all = ties
-        .iter()
-        .zip(&among_all)
-        .find(|(s, _)| s.0 == current)
-        .and_then(|(_, a)| *a);
-    if let Some(((turns, moving, plausible), all)) = best
-        && *turns != current
-        && moving <= plausible
-        && (now > least + DISAGREEMENT_TIE
-            || matches!((now_all, all), (Some(n), Some(a)) if n > a + DISAGREEMENT_TIE))
+    if let Some(best) = best
+        && best.turns != current
+        && best.moving <= best.plausible
+        && (now.moving > least + DISAGREEMENT_TIE
+            || matches!((now.all, best.all), (Some(n), Some(a)) if n > a + DISAGREEMENT_TIE))
     {
-        for (&i, &v) in turned.iter().zip(turns) {
+        for (&i, &v) in turned.iter().zip(&best.turns) {
             variants[i] = v;
         }
     }
+}
+
+/// One joint turn of the moving symmetric frames, as [`rechoose_variants`] weighs it.
+#[derive(Debug)]
+struct Scored {
+    turns: Vec<u32>,
+    /// How much the moving frames disagree where the skill ends.
+    moving: f64,
+    /// How much they may disagree by chance (the χ² 95 % quantile for as many experts).
+    plausible: f64,
+    /// How much every frame disagrees; weighed only among turns the moving frames tie on.
+    all: Option<f64>,
 }
 
 /// The 95 % quantile of χ² with `dof` degrees of freedom (Wilson and Hilferty's cube-root
